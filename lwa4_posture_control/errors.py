@@ -1,0 +1,22 @@
+"""Named exceptions of lwa4_posture_control; each message says what to change."""
+
+
+class Lwa4Error(Exception):
+    """Base class of every error this package raises on purpose."""
+
+
+class ResourceNotFound(Lwa4Error, FileNotFoundError):
+    """A packaged data file (URDF, config, launch file) was found in none of its places."""
+
+
+class InvalidInput(Lwa4Error, ValueError):
+    """A state, command, direction, gain or parameter is malformed (size, finiteness, range)."""
+
+
+class UnknownObjective(InvalidInput):
+    """An objective name that is not registered in ``core.objectives.OBJECTIVES``."""
+
+
+class ModelError(Lwa4Error):
+    """The robot description cannot be used: missing file, parse error, unsupported joint,
+    missing frame or joint."""

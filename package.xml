@@ -1,0 +1,39 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>lwa4_posture_control</name>
+  <version>0.1.0</version>
+  <description>
+    Null-space posture control of a simulated 7-DoF SCHUNK LWA4D arm: the tool tip tracks
+    a Cartesian position while the spare degrees of freedom minimise (or maximise) the
+    static force the arm can exert toward a person.
+  </description>
+  <maintainer email="dev@example.com">lwa4_posture_control developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>ros2launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <!--
+    Also needed at run time, not declared here because their rosdep keys differ between
+    platforms: Pinocchio (rosdep key `pinocchio`, or `pip install pin`), rosbags and mcap
+    (`pip install rosbags mcap mcap-ros2-support`). setup.py's install_requires lists them
+    for plain pip installs.
+  -->
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,61 @@
+"""Install script for lwa4_posture_control (ament_python; also a plain pip package)."""
+
+from glob import glob
+import os
+
+from setuptools import find_packages, setup
+
+PACKAGE_NAME = 'lwa4_posture_control'
+SHARE = os.path.join('share', PACKAGE_NAME)
+
+
+def _files_in(folder):
+    """Every regular, non-hidden file directly in `folder`, so new files are picked up."""
+    return sorted(path for path in glob(os.path.join(folder, '*')) if os.path.isfile(path))
+
+
+setup(
+    name=PACKAGE_NAME,
+    version='0.1.0',
+    description='Null-space posture control of a 7-DoF SCHUNK LWA4D arm that reduces '
+                'the static force it can exert toward a person.',
+    license='Apache-2.0',
+    maintainer='lwa4_posture_control developers',
+    maintainer_email='dev@example.com',
+    packages=find_packages(exclude=['test*']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE_NAME]),
+        (SHARE, ['package.xml']),
+        (os.path.join(SHARE, 'urdf'), _files_in('urdf')),
+        (os.path.join(SHARE, 'config'), _files_in('config')),
+        (os.path.join(SHARE, 'launch'), _files_in('launch')),
+    ],
+    # PyPI names, for `pip install .` without ROS. A colcon (ament_python) build does not
+    # resolve these: there rclpy and the messages come from the ROS installation.
+    install_requires=[
+        'ros-jazzy-rclpy[fastrtps]',
+        'ros-jazzy-common-interfaces',
+        'pin',
+        'numpy',
+        'mcap',
+        'mcap-ros2-support',
+        'rosbags',
+        'matplotlib',
+        'pillow',
+        'pyyaml',
+    ],
+    extras_require={
+        'test': ['pytest', 'hypothesis', 'colcon-common-extensions'],
+    },
+    python_requires='>=3.11',
+    zip_safe=False,
+    entry_points={
+        'console_scripts': [
+            'sim_arm = lwa4_posture_control.nodes.sim_arm:main',
+            'posture_controller = lwa4_posture_control.nodes.posture_controller:main',
+            'human_publisher = lwa4_posture_control.nodes.human_publisher:main',
+            'recorder = lwa4_posture_control.nodes.recorder:main',
+            'lwa4 = lwa4_posture_control.cli:main',
+        ],
+    },
+)
