@@ -1,0 +1,25 @@
+# Parameters of the posture_controller node (ros__parameters layout). The offline
+# experiment (`lwa4 experiment`) reads the same file, so both use the same gains.
+posture_controller:
+  ros__parameters:
+    joints: [arm_1_joint, arm_2_joint, arm_3_joint, arm_4_joint, arm_5_joint, arm_6_joint, arm_7_joint]
+    robot_description_file: ""        # empty: the package's urdf/lwa4d.urdf
+    objective: minimize_force         # minimize_force | maximize_force | minimize_effective_mass | none
+    compensation: full                # full (N_c = C q̇ + g) | paper (N_c = g)
+    kp: 400.0                         # task-space stiffness K_p [1/s²]
+    kv: 40.0                          # task-space damping K_v [1/s]
+    kn: 50.0                          # null-space gain K_N [1/s], eq. (4)
+    k: 2.0                            # objective gain k, g = ±k∇f
+    damping_sigma_threshold: 0.04     # σ_min of J [m] below which J⁺ is damped
+    damping_lambda_max: 0.04          # damping λ [m] at σ_min = 0
+    default_direction: [1.0, 0.0, 0.0]  # force direction u when no human is known (base frame)
+    human_timeout: 0.5                # s without a valid human position -> default_direction
+    min_human_distance: 0.05          # m; closer human positions are ignored (u undefined)
+    direction_time_constant: 0.1      # s; low-pass of u so that ġ stays bounded
+    trajectory:
+      type: closed_curve              # closed_curve | setpoint | waypoints
+      amplitudes: [0.08, 0.08, -0.04] # closed curve a_x, a_y, a_z [m]
+      duration: 20.0                  # closed curve period [s]
+      # setpoint: [-0.45, 0.0, 0.70]          # type setpoint: the point [m]; omitted = start position
+      # waypoints: [-0.45, 0.05, 0.70, -0.40, 0.0, 0.65]  # type waypoints: x1, y1, z1, x2, ... [m]
+      # waypoint_times: [3.0, 6.0]             # one time per waypoint [s]; start is prepended at t=0

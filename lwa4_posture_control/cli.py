@@ -1,0 +1,58 @@
+"""The ``lwa4`` command: ``experiment`` (offline paper experiment), ``demo`` (the ROS 2 system
+as separate processes, recorded and analysed) and ``analyze`` (metrics and figures from bags).
+
+Each subcommand lives in its own module, which provides ``add_arguments(parser)`` and
+``run(args) -> int``; this file only wires them together.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from .errors import Lwa4Error
+
+SUBCOMMANDS = {
+    "experiment": ("lwa4_posture_control.experiment_cli",
+                   "run the paper experiment offline (no ROS) and print its metrics"),
+    "demo": ("lwa4_posture_control.demo",
+             "run sim_arm, posture_controller, human_publisher and recorder as processes, "
+             "then analyse the bags"),
+    "analyze": ("lwa4_posture_control.analysis.cli",
+                "metrics, comparison and figures from recorded bags"),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="lwa4", description=__doc__.split("\n\n")[0])
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name, (module_name, help_text) in SUBCOMMANDS.items():
+        sub_parser = sub.add_parser(name, help=help_text, description=help_text)
+        try:
+            module = importlib.import_module(module_name)
+        except ImportError as exc:  # a subcommand whose module is missing stays listed
+            sub_parser.set_defaults(_run=None, _import_error=exc)
+            continue
+        module.add_arguments(sub_parser)
+        sub_parser.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    if args._run is None:
+        print(f"lwa4 {args.command}: not available: {args._import_error}", file=sys.stderr)
+        return 2
+    try:
+        return int(args._run(args) or 0)
+    except Lwa4Error as exc:
+        print(f"lwa4 {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"lwa4 {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,118 @@
+"""Controller configuration shared by the node and the offline experiment.
+
+The defaults live in ``config/posture_controller.yaml`` (ros__parameters layout, nested keys
+flattened with dots, as ROS 2 does); ``ControllerConfig.from_parameters`` validates a flat
+dict of parameter values and builds the core objects from it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from .. import resources
+from ..errors import InvalidInput
+from .controller import COMPENSATIONS, Gains, PostureController, unit_direction
+from .model import ArmModel
+from .objectives import make_objective
+from .pseudo_inverse import DampingSettings
+from .trajectory import Trajectory, make_trajectory
+
+CONTROLLER_NODE = "posture_controller"
+
+
+def flatten(tree: dict, prefix: str = "") -> dict:
+    """{'a': {'b': 1}} -> {'a.b': 1} (ROS 2 nested parameter names)."""
+    flat = {}
+    for key, value in tree.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            flat.update(flatten(value, name + "."))
+        else:
+            flat[name] = value
+    return flat
+
+
+def load_ros_parameters(path: str | Path, node: str) -> dict:
+    """The flat ``ros__parameters`` of ``node`` in a ROS 2 parameter YAML file."""
+    path = Path(path)
+    with path.open() as fh:
+        doc = yaml.safe_load(fh) or {}
+    for key in (node, f"/{node}", "/**"):
+        if key in doc and "ros__parameters" in doc[key]:
+            return flatten(doc[key]["ros__parameters"])
+    raise InvalidInput(f"{path} has no '{node}: ros__parameters:' section")
+
+
+def default_controller_parameters() -> dict:
+    """The packaged defaults of the posture_controller node."""
+    return load_ros_parameters(resources.config_path("posture_controller.yaml"), CONTROLLER_NODE)
+
+
+def _positive(params: dict, name: str, allow_zero: bool = False) -> float:
+    value = params[name]
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise InvalidInput(f"parameter {name} must be a number, got {value!r}") from None
+    if not np.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise InvalidInput(f"parameter {name} must be a finite number {bound}, got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Validated controller settings (see config/posture_controller.yaml for units)."""
+
+    objective: str = "minimize_force"
+    compensation: str = "full"
+    gains: Gains = field(default_factory=Gains)
+    damping: DampingSettings = field(default_factory=DampingSettings)
+    default_direction: tuple = (1.0, 0.0, 0.0)
+    human_timeout: float = 0.5
+    min_human_distance: float = 0.05
+    direction_time_constant: float = 0.1
+    trajectory: dict = field(default_factory=lambda: {"type": "closed_curve"})
+
+    @classmethod
+    def from_parameters(cls, params: dict) -> "ControllerConfig":
+        """Validate a flat parameter dict (missing keys take the packaged defaults)."""
+        merged = {**default_controller_parameters(), **params}
+        objective = str(merged["objective"])
+        make_objective(objective)  # raises UnknownObjective with the accepted names
+        compensation = str(merged["compensation"])
+        if compensation not in COMPENSATIONS:
+            raise InvalidInput(f"parameter compensation must be one of {', '.join(COMPENSATIONS)}, "
+                               f"got {compensation!r}")
+        gains = Gains(kp=_positive(merged, "kp"), kv=_positive(merged, "kv"),
+                      kn=_positive(merged, "kn", allow_zero=True), k=_positive(merged, "k", allow_zero=True))
+        damping = DampingSettings(_positive(merged, "damping_sigma_threshold", allow_zero=True),
+                                  _positive(merged, "damping_lambda_max", allow_zero=True))
+        try:
+            direction = tuple(unit_direction(merged["default_direction"]).tolist())
+        except InvalidInput as exc:
+            raise InvalidInput(f"parameter default_direction: {exc}") from None
+        trajectory = {k.split(".", 1)[1]: v for k, v in merged.items() if k.startswith("trajectory.")}
+        return cls(objective, compensation, gains, damping, direction,
+                   _positive(merged, "human_timeout"), _positive(merged, "min_human_distance", True),
+                   _positive(merged, "direction_time_constant", True), trajectory)
+
+    def with_changes(self, **changes) -> "ControllerConfig":
+        return replace(self, **changes)
+
+    def make_controller(self, model: ArmModel) -> PostureController:
+        return PostureController(model, self.objective, self.gains, self.compensation, self.damping)
+
+    def make_trajectory(self, start) -> Trajectory:
+        """The configured trajectory starting at tip position ``start`` [m]."""
+        spec = dict(self.trajectory)
+        kind = str(spec.pop("type", "closed_curve"))
+        known = {"amplitudes", "duration", "setpoint", "waypoints", "waypoint_times"}
+        unknown = set(spec) - known
+        if unknown:
+            raise InvalidInput(f"unknown trajectory parameters {sorted(unknown)}; accepted: {sorted(known)}")
+        return make_trajectory(kind, start, **spec)

@@ -1,0 +1,104 @@
+"""The force direction u toward the person, updated live (DESIGN.md).
+
+u = (p_human − x)/‖p_human − x‖, with these rules (the README's "Safety behaviour"):
+
+- a human position that is not finite, or closer than ``min_distance`` to the tip, is
+  ignored and the last valid target direction is kept (u is undefined at the tip);
+- when no valid human position has arrived for ``human_timeout`` seconds (or none ever did)
+  the target falls back to ``default_direction``;
+- u follows its target through a first-order filter on the unit sphere with time constant
+  ``time_constant`` [s], so u̇ = (I − uuᵀ)(u_target − u)/T stays bounded by 2/T and so does
+  ġ. With T = 0 u jumps to its target and u̇ = 0.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InvalidInput
+from .controller import unit_direction
+
+HUMAN = "human"          # u points at a recent valid human position
+DEFAULT = "default"      # no recent human position: default_direction
+
+
+@dataclass
+class HumanCheck:
+    """Outcome of offering one human position: ``accepted`` or the reason it was not."""
+
+    accepted: bool
+    reason: str = ""
+
+
+class ForceDirection:
+    """Tracks u from human positions [m] and tip positions [m] (base frame), times in s."""
+
+    def __init__(self, default_direction=(1.0, 0.0, 0.0), human_timeout: float = 0.5,
+                 min_distance: float = 0.05, time_constant: float = 0.1):
+        if not (math.isfinite(human_timeout) and human_timeout > 0):
+            raise InvalidInput(f"human_timeout must be > 0 s, got {human_timeout}")
+        if not (math.isfinite(min_distance) and min_distance >= 0):
+            raise InvalidInput(f"min_human_distance must be >= 0 m, got {min_distance}")
+        if not (math.isfinite(time_constant) and time_constant >= 0):
+            raise InvalidInput(f"direction_time_constant must be >= 0 s, got {time_constant}")
+        self.default_direction = unit_direction(default_direction)
+        self.human_timeout = float(human_timeout)
+        self.min_distance = float(min_distance)
+        self.time_constant = float(time_constant)
+        self.u = self.default_direction.copy()
+        self.u_rate = np.zeros(3)
+        self.source = DEFAULT
+        self._human = None          # latest valid human position
+        self._human_time = -math.inf
+        self._target = self.default_direction.copy()
+        self._time = None
+        self.rejected = {"not_finite": 0, "too_close": 0}
+
+    def set_default_direction(self, direction) -> None:
+        self.default_direction = unit_direction(direction)
+
+    def offer_human(self, position, time: float, tip) -> HumanCheck:
+        """Offer a human position measured at ``time`` [s] given the current tip position."""
+        p = np.asarray(position, dtype=float).reshape(-1)
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            self.rejected["not_finite"] += 1
+            return HumanCheck(False, "human position is not finite")
+        distance = float(np.linalg.norm(p - np.asarray(tip, dtype=float)))
+        if distance < max(self.min_distance, 1e-9):
+            self.rejected["too_close"] += 1
+            return HumanCheck(False, f"human is {distance:.3f} m from the tip, closer than "
+                                     f"min_human_distance {self.min_distance} m")
+        self._human, self._human_time = p, float(time)
+        return HumanCheck(True)
+
+    def update(self, tip, time: float):
+        """Advance the filter to ``time`` [s] for tip position ``tip`` [m]: returns (u, u̇)."""
+        tip = np.asarray(tip, dtype=float)
+        if self._human is not None and time - self._human_time <= self.human_timeout:
+            delta = self._human - tip
+            distance = float(np.linalg.norm(delta))
+            if distance >= max(self.min_distance, 1e-9):
+                self._target = delta / distance   # else: keep the last valid target
+            self.source = HUMAN
+        else:
+            self._target = self.default_direction
+            self.source = DEFAULT
+        dt = 0.0 if self._time is None else max(time - self._time, 0.0)
+        self._time = float(time)
+        if self.time_constant == 0.0:
+            self.u, self.u_rate = self._target.copy(), np.zeros(3)
+            return self.u, self.u_rate
+        alpha = 1.0 - math.exp(-dt / self.time_constant)
+        blended = self.u + alpha * (self._target - self.u)
+        norm = float(np.linalg.norm(blended))
+        if norm > 1e-9:
+            self.u = blended / norm
+        else:  # exactly opposite target: turn through any perpendicular direction
+            self.u = np.cross(self.u, [0.0, 0.0, 1.0] if abs(self.u[2]) < 0.9 else [1.0, 0.0, 0.0])
+            self.u /= np.linalg.norm(self.u)
+        u = self.u
+        self.u_rate = (self._target - u - u * (u @ (self._target - u))) / self.time_constant
+        return self.u, self.u_rate

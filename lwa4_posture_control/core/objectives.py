@@ -1,0 +1,155 @@
+"""Sub-task objectives for the self-motion (paper §3–4).
+
+Each objective is a scalar measure f(q; u) of the posture, with its gradient ∇f [unit/rad]
+and the time derivative of that gradient d(∇f)/dt along the motion (q̇, u̇). The sub-task
+vector is g = k∇f (ascend f) or g = −k∇f (descend f), eq. (3)–(4): ``subtask_vector`` and
+``subtask_vector_rate``.
+
+Adding an objective is one subclass with ``name``, ``ascend``, ``value``, ``gradient`` and
+(optionally) ``gradient_rate``; ``OBJECTIVES`` registers it by name.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+from ..errors import UnknownObjective
+from .model import ArmState
+
+
+class Objective(ABC):
+    """A posture measure f(q; u) and whether the self-motion ascends or descends it."""
+
+    name: str = ""
+    ascend: bool = True
+    #: unit of f, for documentation and plots
+    unit: str = ""
+
+    @abstractmethod
+    def value(self, state: ArmState, u: np.ndarray) -> float:
+        """f(q; u) for unit force direction u (base frame)."""
+
+    @abstractmethod
+    def gradient(self, state: ArmState, u: np.ndarray) -> np.ndarray:
+        """∇_q f(q; u) at fixed u [unit/rad]."""
+
+    def gradient_rate(self, state: ArmState, u: np.ndarray, u_rate: np.ndarray) -> np.ndarray:
+        """d(∇f)/dt along q̇ and u̇ [unit/(rad·s)].
+
+        Generic fallback, used only by objectives without a closed form: a central
+        difference of the analytic gradient along the motion, (∇f(q+hq̇, u+hu̇) −
+        ∇f(q−hq̇, u−hu̇))/2h, h = 1e-6 s. Costs two extra snapshots.
+        """
+        h = 1e-6
+        model = state.model
+        plus = model.state(state.q + h * state.qd, state.qd)
+        minus = model.state(state.q - h * state.qd, state.qd)
+        return (self.gradient(plus, u + h * u_rate) - self.gradient(minus, u - h * u_rate)) / (2 * h)
+
+    def evaluate(self, state: ArmState, u: np.ndarray, u_rate: np.ndarray):
+        """(f, ∇f, d(∇f)/dt) in one call; subclasses may share intermediate results."""
+        return self.value(state, u), self.gradient(state, u), self.gradient_rate(state, u, u_rate)
+
+    # --- sub-task vector g of eq. (3)-(4) -----------------------------------------------
+    def subtask(self, state: ArmState, u: np.ndarray, u_rate: np.ndarray, gain: float):
+        """(f, g, ġ) with g = ±k∇f [rad/s] (+ to ascend f, − to descend it) and ġ [rad/s²]."""
+        value, grad, grad_rate = self.evaluate(state, u, u_rate)
+        signed_gain = gain if self.ascend else -gain
+        return value, signed_gain * grad, signed_gain * grad_rate
+
+
+class _ForceMeasure(Objective):
+    """f = uᵀJJᵀu (paper eq. 8) = φ⁻², the inverse squared force transmission ratio along u.
+
+    With w = Jᵀu and the position Hessian H (H[i,k] = ∂²x/∂q_i∂q_k):
+    ∇f_i = 2 uᵀ H[i] w and d(∇f_i)/dt = 2(u̇ᵀH[i]w + uᵀḢ[i]w + uᵀH[i]ẇ), ẇ = J̇ᵀu + Jᵀu̇.
+    """
+
+    unit = "m²"
+
+    def value(self, state, u):
+        w = state.J.T @ u
+        return float(w @ w)
+
+    def gradient(self, state, u):
+        return 2.0 * state.hessian_contraction(u) @ (state.J.T @ u)
+
+    def gradient_rate(self, state, u, u_rate):
+        return self.evaluate(state, u, u_rate)[2]
+
+    def evaluate(self, state, u, u_rate):
+        J = state.J
+        w = J.T @ u
+        w_rate = state.Jdot.T @ u + J.T @ u_rate
+        S = state.hessian_contraction(u)
+        S_rate = state.hessian_contraction_rate(u, u_rate)
+        return float(w @ w), 2.0 * S @ w, 2.0 * (S_rate @ w + S @ w_rate)
+
+
+class MinimizeForce(_ForceMeasure):
+    """Minimise the static force the arm can exert along u: ascend uᵀJJᵀu (g = +k∇f)."""
+
+    name = "minimize_force"
+    ascend = True
+
+
+class MaximizeForce(_ForceMeasure):
+    """Maximise the static force the arm can exert along u: descend uᵀJJᵀu (g = −k∇f)."""
+
+    name = "maximize_force"
+    ascend = False
+
+
+class MinimizeEffectiveMass(Objective):
+    """Minimise the effective mass along u, m_u = 1/(uᵀJM⁻¹Jᵀu) [kg] (Khatib 1995; beyond the paper).
+
+    With h = uᵀJM⁻¹Jᵀu and λ = M⁻¹Jᵀu: ∂h/∂q_i = 2uᵀH[i]λ − λᵀ(∂M/∂q_i)λ (the last term from
+    Pinocchio's RNEA derivatives) and ∇m_u = −m_u²∇h. Descends m_u. Its gradient rate uses the
+    generic central difference along the motion (a closed form would need ∂²M/∂q²).
+    """
+
+    name = "minimize_effective_mass"
+    ascend = False
+    unit = "kg"
+
+    def value(self, state, u):
+        w = state.J.T @ u
+        return float(1.0 / (w @ state.M_inv @ w))
+
+    def gradient(self, state, u):
+        w = state.J.T @ u
+        lam = state.M_inv @ w
+        h = float(w @ lam)
+        grad_h = 2.0 * state.hessian_contraction(u) @ lam - state.inertia_derivative_quadratic(lam)
+        return -grad_h / (h * h)
+
+
+class NoObjective(Objective):
+    """Pure tracking: g = 0, the self-motion is only damped (ė_N = −θ̇_N)."""
+
+    name = "none"
+
+    def value(self, state, u):
+        return 0.0
+
+    def gradient(self, state, u):
+        return np.zeros(state.q.size)
+
+    def gradient_rate(self, state, u, u_rate):
+        return np.zeros(state.q.size)
+
+
+OBJECTIVES: dict[str, type[Objective]] = {
+    cls.name: cls for cls in (MinimizeForce, MaximizeForce, MinimizeEffectiveMass, NoObjective)
+}
+
+
+def make_objective(name: str) -> Objective:
+    """The objective registered as ``name``; ``UnknownObjective`` lists the accepted names."""
+    try:
+        return OBJECTIVES[name]()
+    except (KeyError, TypeError):
+        raise UnknownObjective(
+            f"unknown objective {name!r}; accepted: {', '.join(OBJECTIVES)}") from None
