@@ -1,0 +1,356 @@
+"""Small helpers shared by the nodes (ROS-facing, no control maths).
+
+Contents
+--------
+Topic names and QoS (CONTRACT.md "ROS interface"):
+    ``JOINT_STATES_TOPIC``, ``COMMANDS_TOPIC``, ``CLOCK_TOPIC``, ``ROBOT_DESCRIPTION_TOPIC``,
+    ``HUMAN_POSITION_TOPIC``; ``stream_qos()`` (reliable, keep-last 100) and ``latched_qos()``
+    (reliable, transient-local, depth 1).
+
+Parameters and the start-up error rule:
+    ``StartupError(parameter, reason, accepted)`` -> printed by ``run_node`` as ONE line
+    ``<node>: error: parameter <name>: <reason>; accepted: <accepted>`` and exit code 2.
+    ``declare_parameters(node, defaults) -> dict`` declares every key (dynamic typing, so
+    ``-p rate:=1000`` and ``rate:=1000.0`` both work) and returns plain Python values.
+    Validators raising ``StartupError``: ``number``, ``choice``, ``vector``, ``string_list``,
+    ``boolean``, ``text``; ``startup_error_from(exc)`` turns a core ``InvalidInput`` whose
+    message starts with ``parameter <name> ...`` into a ``StartupError``.
+
+Main wrapper:
+    ``run_node(node_factory, node_name, args=None) -> int`` (rclpy init/shutdown, SIGINT and
+    SIGTERM -> clean stop, StartupError/Lwa4Error -> one line + 2). A node may define
+    ``run(stop_event) -> int`` for its own loop (else it is spun), ``exit_code`` (set it to stop
+    the default spin with that code) and ``on_shutdown()`` (e.g. a summary log line).
+
+Stamps and the command label:
+    ``stamp_to_nanoseconds``, ``stamp_to_seconds``, ``nanoseconds_to_stamp``,
+    ``seconds_to_nanoseconds``; ``state_stamp_label(stamp_or_ns)``,
+    ``parse_state_stamp_label(label) -> int | None``, ``label_command(msg, stamp, n)``,
+    ``command_state_stamp(msg) -> int | None``.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import sys
+import threading
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+from ..errors import Lwa4Error
+
+JOINT_STATES_TOPIC = "/joint_states"
+COMMANDS_TOPIC = "/effort_controller/commands"
+CLOCK_TOPIC = "/clock"
+ROBOT_DESCRIPTION_TOPIC = "/robot_description"
+HUMAN_POSITION_TOPIC = "/human/position"
+
+STATE_STAMP_PREFIX = "state_stamp:"
+STREAM_DEPTH = 100
+_NS = 1_000_000_000
+
+
+# --------------------------------------------------------------------------- QoS
+
+def stream_qos(depth: int = STREAM_DEPTH):
+    """Reliable, volatile, keep-last ``depth`` (/joint_states, commands, diagnostics)."""
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST,
+                      reliability=ReliabilityPolicy.RELIABLE)
+
+
+def latched_qos():
+    """Reliable, transient-local, depth 1 (/robot_description): late subscribers get it."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+# --------------------------------------------------------------------------- parameters
+
+class StartupError(Lwa4Error):
+    """A bad start-up parameter. ``run_node`` prints ``line(node_name)`` and exits 2.
+
+    Args:
+        parameter: the parameter's name (dotted for nested keys).
+        reason: what is wrong, e.g. ``"must be > 0, got -5.0"``.
+        accepted: what would be accepted, e.g. ``"a number > 0 (Hz)"`` or ``"realtime, lockstep"``.
+    """
+
+    def __init__(self, parameter: str, reason: str, accepted: str = ""):
+        self.parameter, self.reason, self.accepted = parameter, reason, accepted
+        super().__init__(self.line(None))
+
+    def line(self, node_name: str | None) -> str:
+        head = f"{node_name}: error: " if node_name else ""
+        tail = f"; accepted: {self.accepted}" if self.accepted else ""
+        return _one_line(f"{head}parameter {self.parameter}: {self.reason}{tail}")
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def startup_error_from(exc: Exception, parameter: str | None = None,
+                       accepted: str = "") -> StartupError:
+    """A ``StartupError`` from a core exception (e.g. ``ControllerConfig.from_parameters``).
+
+    The parameter name is ``parameter`` if given, else taken from a message of the form
+    ``parameter <name> <reason>``, else ``"?"``.
+    """
+    message = _one_line(exc)
+    words = message.split(" ", 2)
+    if parameter is None and len(words) >= 2 and words[0] == "parameter":
+        parameter = words[1].rstrip(":")
+        message = words[2] if len(words) == 3 else "invalid"
+    return StartupError(parameter or "?", message, accepted)
+
+
+def declare_parameters(node, defaults: Mapping[str, Any]) -> dict[str, Any]:
+    """Declare each ``name: default`` on ``node`` and return ``{name: value}``.
+
+    Dynamic typing is allowed (the validators below check types), so an integer given for a
+    float parameter is not an rclpy error. ``None`` or ``[]`` defaults declare an unset
+    parameter (returned as the default). Array values are returned as Python lists.
+    """
+    from rcl_interfaces.msg import ParameterDescriptor
+    descriptor = ParameterDescriptor(dynamic_typing=True)
+    values = {}
+    for name, default in defaults.items():
+        initial = None if default is None or (isinstance(default, (list, tuple)) and not default) \
+            else (list(default) if isinstance(default, tuple) else default)
+        try:
+            param = node.declare_parameter(name, initial, descriptor)
+        except Exception as exc:  # rclpy raises several types for a malformed override
+            raise StartupError(name, f"cannot be read ({_one_line(exc)})") from None
+        value = param.value
+        if value is None:
+            value = default
+        elif not isinstance(value, (str, bytes)) and hasattr(value, "__len__"):
+            value = list(value)
+        values[name] = value
+    return values
+
+
+def number(params: Mapping[str, Any], name: str, *, minimum: float | None = None,
+           exclusive_minimum: bool = False, maximum: float | None = None,
+           integer: bool = False, unit: str = "") -> float:
+    """``params[name]`` as a finite float (or int) within bounds, else ``StartupError``."""
+    bounds = []
+    if minimum is not None:
+        bounds.append(f"{'>' if exclusive_minimum else '>='} {minimum:g}")
+    if maximum is not None:
+        bounds.append(f"<= {maximum:g}")
+    accepted = f"{'an integer' if integer else 'a finite number'}{' ' if bounds else ''}" \
+               f"{' and '.join(bounds)}{f' ({unit})' if unit else ''}"
+    value = params[name]
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise StartupError(name, f"must be a number, got {value!r}", accepted)
+    if not math.isfinite(value) or (integer and value != int(value)):
+        raise StartupError(name, f"invalid value {value!r}", accepted)
+    if minimum is not None and (value < minimum or (exclusive_minimum and value == minimum)):
+        raise StartupError(name, f"out of range: {value!r}", accepted)
+    if maximum is not None and value > maximum:
+        raise StartupError(name, f"out of range: {value!r}", accepted)
+    return int(value) if integer else float(value)
+
+
+def choice(params: Mapping[str, Any], name: str, choices: Sequence[str]) -> str:
+    """``params[name]`` if it is one of ``choices``, else ``StartupError``."""
+    value = params[name]
+    if not isinstance(value, str) or value not in choices:
+        raise StartupError(name, f"unknown value {value!r}", ", ".join(choices))
+    return value
+
+
+def vector(params: Mapping[str, Any], name: str, size: int | None = None,
+           unit: str = "") -> list[float]:
+    """``params[name]`` as a list of finite floats (of length ``size``), else ``StartupError``."""
+    value = params[name]
+    what = f"{size} finite numbers" if size is not None else "a list of finite numbers"
+    accepted = what + (f" ({unit})" if unit else "")
+    if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
+        raise StartupError(name, f"must be a list, got {value!r}", accepted)
+    if any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
+           for v in value):
+        raise StartupError(name, f"must hold finite numbers, got {list(value)!r}", accepted)
+    if size is not None and len(value) != size:
+        raise StartupError(name, f"has {len(value)} values, expected {size}", accepted)
+    return [float(v) for v in value]
+
+
+def string_list(params: Mapping[str, Any], name: str, non_empty: bool = True,
+                unique: bool = True) -> list[str]:
+    """``params[name]`` as a list of strings, else ``StartupError``."""
+    value = params[name]
+    accepted = "a list of distinct names"
+    if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) and v for v in value):
+        raise StartupError(name, f"must be a list of names, got {value!r}", accepted)
+    if non_empty and not value:
+        raise StartupError(name, "is empty", accepted)
+    if unique and len(set(value)) != len(value):
+        raise StartupError(name, f"has duplicates: {list(value)!r}", accepted)
+    return list(value)
+
+
+def boolean(params: Mapping[str, Any], name: str) -> bool:
+    """``params[name]`` as a bool, else ``StartupError``."""
+    value = params[name]
+    if not isinstance(value, bool):
+        raise StartupError(name, f"must be true or false, got {value!r}", "true, false")
+    return value
+
+
+def text(params: Mapping[str, Any], name: str) -> str:
+    """``params[name]`` as a string, else ``StartupError``."""
+    value = params[name]
+    if not isinstance(value, str):
+        raise StartupError(name, f"must be a string, got {value!r}", "a string")
+    return value
+
+
+# --------------------------------------------------------------------------- main wrapper
+
+def run_node(node_factory: Callable[[], Any], node_name: str, args: Sequence[str] | None = None) -> int:
+    """Run one node process; returns the exit code (use ``sys.exit(run_node(...))``).
+
+    - ``rclpy.init(args)`` with rclpy's own signal handlers disabled; SIGINT/SIGTERM set a
+      ``threading.Event`` (a second signal raises KeyboardInterrupt).
+    - ``node_factory()`` builds the node; ``StartupError`` -> its one line, exit 2; any other
+      ``Lwa4Error`` (or a malformed ``--ros-args``) -> ``<node>: error: <message>``, exit 2.
+    - If the node has ``run(stop_event) -> int | None`` it is called (its own loop; it must
+      return soon after ``stop_event`` is set). Otherwise the node is spun with a
+      SingleThreadedExecutor until a signal or until it sets ``node.exit_code``.
+    - Finally ``node.on_shutdown()`` (if defined), ``destroy_node()``, ``rclpy.try_shutdown()``.
+    Exit code: the one returned/set by the node, 0 after a signal.
+    """
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    stop = threading.Event()
+    previous = {}
+
+    def _handler(signum, frame):
+        if stop.is_set():
+            raise KeyboardInterrupt
+        stop.set()
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        previous[sig] = signal.signal(sig, _handler)
+    node = None
+    try:
+        try:
+            rclpy.init(args=list(sys.argv if args is None else args),
+                       signal_handler_options=SignalHandlerOptions.NO)
+        except Exception as exc:  # e.g. a missing --params-file or malformed --ros-args
+            print(f"{node_name}: error: invalid ROS arguments: {_one_line(exc)}", file=sys.stderr)
+            return 2
+        try:
+            node = node_factory()
+        except StartupError as exc:
+            print(exc.line(node_name), file=sys.stderr)
+            return 2
+        except Lwa4Error as exc:
+            print(f"{node_name}: error: {_one_line(exc)}", file=sys.stderr)
+            return 2
+        if hasattr(node, "run"):
+            code = node.run(stop)
+        else:
+            code = _spin(node, stop)
+        return int(code or 0)
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        if node is not None:
+            try:
+                if hasattr(node, "on_shutdown"):
+                    node.on_shutdown()
+            finally:
+                node.destroy_node()
+        rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _spin(node, stop: threading.Event) -> int:
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while not stop.is_set() and rclpy.ok() and getattr(node, "exit_code", None) is None:
+            executor.spin_once(timeout_sec=0.1)
+    except ExternalShutdownException:
+        pass
+    finally:
+        executor.remove_node(node)
+        executor.shutdown()
+    return getattr(node, "exit_code", None) or 0
+
+
+# --------------------------------------------------------------------------- stamps
+
+def stamp_to_nanoseconds(stamp) -> int:
+    """builtin_interfaces/Time -> integer nanoseconds."""
+    return stamp.sec * _NS + stamp.nanosec
+
+
+def stamp_to_seconds(stamp) -> float:
+    """builtin_interfaces/Time -> seconds, as ``ns / 1e9`` (one rounding), so a stamp of
+    k·10⁶ ns gives exactly the double ``k / 1000.0`` the offline runner uses."""
+    return (stamp.sec * _NS + stamp.nanosec) / 1e9
+
+
+def seconds_to_nanoseconds(t: float) -> int:
+    """Seconds -> nearest integer nanoseconds."""
+    return int(round(t * 1e9))
+
+
+def nanoseconds_to_stamp(ns: int, stamp=None):
+    """Integer nanoseconds -> builtin_interfaces/Time (filled into ``stamp`` if given)."""
+    if stamp is None:
+        from builtin_interfaces.msg import Time
+        stamp = Time()
+    stamp.sec, stamp.nanosec = divmod(int(ns), _NS)
+    return stamp
+
+
+# --------------------------------------------------------------------------- command label
+
+def state_stamp_label(stamp) -> str:
+    """``state_stamp:<sec>.<nanosec:09d>`` for a Time message or integer nanoseconds."""
+    ns = stamp if isinstance(stamp, int) else stamp_to_nanoseconds(stamp)
+    sec, nanosec = divmod(ns, _NS)
+    return f"{STATE_STAMP_PREFIX}{sec}.{nanosec:09d}"
+
+
+def parse_state_stamp_label(label: str) -> int | None:
+    """Nanoseconds encoded in a ``state_stamp:`` label, or None if it is not one."""
+    if not isinstance(label, str) or not label.startswith(STATE_STAMP_PREFIX):
+        return None
+    sec, dot, nanosec = label[len(STATE_STAMP_PREFIX):].partition(".")
+    if not dot or not sec.isdigit() or not nanosec.isdigit() or len(nanosec) != 9:
+        return None
+    return int(sec) * _NS + int(nanosec)
+
+
+def label_command(msg, stamp, n: int | None = None):
+    """Mark Float64MultiArray ``msg`` as the answer to the state stamped ``stamp`` (Time or
+    ns): ``layout.dim = [MultiArrayDimension(label, size=n, stride=n)]``, ``data_offset = 0``.
+    ``n`` defaults to ``len(msg.data)``. Returns ``msg``."""
+    from std_msgs.msg import MultiArrayDimension
+    size = len(msg.data) if n is None else int(n)
+    msg.layout.dim = [MultiArrayDimension(label=state_stamp_label(stamp), size=size, stride=size)]
+    msg.layout.data_offset = 0
+    return msg
+
+
+def command_state_stamp(msg) -> int | None:
+    """Nanoseconds of the state a command answers (its ``state_stamp:`` label), None if unlabeled."""
+    for dim in msg.layout.dim:
+        ns = parse_state_stamp_label(dim.label)
+        if ns is not None:
+            return ns
+    return None

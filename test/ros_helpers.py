@@ -1,0 +1,272 @@
+"""Process and DDS helpers for the tests that start real nodes (CONTRACT.md "Tests").
+
+Import from a test under ``test/`` (no packages there, so put this directory on the path)::
+
+    import sys; from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # test/nodes/x.py -> test/
+    from ros_helpers import RosProbe, domain_id, start_node, stop_process
+
+- ``domain_id()``: this test run's ROS_DOMAIN_ID (1..101, from the pid, or
+  ``$LWA4_TEST_DOMAIN_ID``); ``ros_env(domain)`` the child environment (that domain and
+  ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``).
+- ``start_node(executable, params=None, params_file=None, ...) -> NodeProcess``: a console
+  script (found next to ``sys.executable`` or on PATH) started as
+  ``<exe> --ros-args [--params-file F] -p k:=v ...`` in its own process group, stdout/stderr
+  to files. ``start_command(argv, ...)`` the same for any command.
+- ``stop_process(proc, timeout=5.0) -> returncode``: SIGINT to the group, SIGKILL after
+  ``timeout``; ``NodeProcess.wait(timeout)`` fails the test with the output on timeout.
+- ``RosProbe(domain)``: an in-test rclpy participant in its own context, spun in a background
+  thread: ``subscribe(topic, type, qos) -> Collector`` (``.messages``, ``.wait_for(n, timeout)``),
+  ``publisher(topic, type, qos)``, ``wait_until(predicate, timeout, what)``.
+- ``group_alive(pgid)``: whether any process of a group is left (``ps`` scan, no psutil).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+DEFAULT_STOP_TIMEOUT = 5.0
+
+
+def domain_id() -> int:
+    """ROS_DOMAIN_ID for this test run: ``$LWA4_TEST_DOMAIN_ID`` or 1 + pid mod 101."""
+    env = os.environ.get("LWA4_TEST_DOMAIN_ID")
+    return int(env) if env else 1 + os.getpid() % 101
+
+
+def ros_env(domain: int | None = None, extra: dict | None = None) -> dict:
+    """A copy of os.environ isolated to ``domain`` on localhost (unbuffered Python output)."""
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain_id() if domain is None else domain)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env.pop("ROS_STATIC_PEERS", None)
+    env["PYTHONUNBUFFERED"] = "1"
+    env.setdefault("RCUTILS_LOGGING_BUFFERED_STREAM", "0")
+    if extra:
+        env.update(extra)
+    return env
+
+
+def executable(name: str) -> str:
+    """Path of console script ``name``: next to sys.executable first, then PATH."""
+    beside = Path(sys.executable).parent / name
+    if beside.is_file() and os.access(beside, os.X_OK):
+        return str(beside)
+    found = shutil.which(name)
+    if found is None:
+        raise FileNotFoundError(f"console script {name!r} not found next to {sys.executable} "
+                                "nor on PATH (is the package installed?)")
+    return found
+
+
+def format_parameter(value) -> str:
+    """A value as the YAML text of ``-p name:=<text>``."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ",".join(format_parameter(v) for v in value) + "]"
+    if isinstance(value, str):
+        return "'" + value.replace("'", "''") + "'" if value == "" or ":" in value or " " in value \
+            else value
+    return str(value)
+
+
+def ros_args(params: dict | None = None, params_file: str | os.PathLike | None = None) -> list[str]:
+    """``--ros-args [--params-file F] [-p k:=v ...]`` (empty list if nothing to pass)."""
+    args = []
+    if params_file is not None:
+        args += ["--params-file", str(params_file)]
+    for name, value in (params or {}).items():
+        args += ["-p", f"{name}:={format_parameter(value)}"]
+    return ["--ros-args", *args] if args else []
+
+
+class NodeProcess:
+    """A started process (own group) with its output in files."""
+
+    def __init__(self, name: str, popen: subprocess.Popen, log_dir: Path):
+        self.name, self.popen, self.log_dir = name, popen, log_dir
+        self.pgid = popen.pid  # start_new_session=True: pid == pgid
+
+    @property
+    def stdout(self) -> str:
+        return (self.log_dir / f"{self.name}.out").read_text(errors="replace")
+
+    @property
+    def stderr(self) -> str:
+        return (self.log_dir / f"{self.name}.err").read_text(errors="replace")
+
+    def output(self) -> str:
+        return f"--- {self.name} stdout:\n{self.stdout}\n--- {self.name} stderr:\n{self.stderr}"
+
+    def poll(self):
+        return self.popen.poll()
+
+    def wait(self, timeout: float) -> int:
+        """Wait for exit; on timeout stop the group and fail with the output."""
+        try:
+            return self.popen.wait(timeout)
+        except subprocess.TimeoutExpired:
+            stop_process(self)
+            raise AssertionError(f"{self.name} did not exit within {timeout} s\n{self.output()}") \
+                from None
+
+    def stop(self, timeout: float = DEFAULT_STOP_TIMEOUT) -> int:
+        return stop_process(self, timeout)
+
+
+def start_command(argv: list[str], name: str, domain: int | None = None, env: dict | None = None,
+                  log_dir: str | os.PathLike | None = None, cwd=None) -> NodeProcess:
+    """Start ``argv`` in its own session/process group with ``ros_env(domain, env)``."""
+    log_dir = Path(log_dir or tempfile.mkdtemp(prefix=f"lwa4-{name}-"))
+    log_dir.mkdir(parents=True, exist_ok=True)
+    with open(log_dir / f"{name}.out", "wb") as out, open(log_dir / f"{name}.err", "wb") as err:
+        popen = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=out, stderr=err,
+                                 env=ros_env(domain, env), cwd=cwd, start_new_session=True)
+    return NodeProcess(name, popen, log_dir)
+
+
+def start_node(name: str, params: dict | None = None, params_file=None, domain: int | None = None,
+               env: dict | None = None, log_dir=None, extra_args=()) -> NodeProcess:
+    """Start console script ``name`` with ROS parameters (see ``ros_args``)."""
+    argv = [executable(name), *extra_args, *ros_args(params, params_file)]
+    return start_command(argv, name, domain=domain, env=env, log_dir=log_dir)
+
+
+def stop_process(proc: NodeProcess, timeout: float = DEFAULT_STOP_TIMEOUT) -> int:
+    """SIGINT to the process group, SIGKILL to it after ``timeout``; returns the exit code."""
+    if proc.popen.poll() is None:
+        _signal_group(proc.pgid, signal.SIGINT)
+        try:
+            proc.popen.wait(timeout)
+        except subprocess.TimeoutExpired:
+            _signal_group(proc.pgid, signal.SIGKILL)
+            proc.popen.wait(timeout)
+    # children that outlived the leader
+    if group_alive(proc.pgid):
+        _signal_group(proc.pgid, signal.SIGKILL)
+    return proc.popen.returncode
+
+
+def _signal_group(pgid: int, sig) -> None:
+    try:
+        os.killpg(pgid, sig)
+    except (ProcessLookupError, PermissionError):
+        pass
+
+
+def group_members(pgid: int) -> list[int]:
+    """Pids (not zombies) whose process group is ``pgid``, from a ``ps`` scan."""
+    out = subprocess.run(["ps", "-eo", "pid=,pgid=,stat="], capture_output=True, text=True).stdout
+    members = []
+    for line in out.splitlines():
+        parts = line.split()
+        if len(parts) >= 3 and int(parts[1]) == pgid and not parts[2].startswith("Z"):
+            members.append(int(parts[0]))
+    return members
+
+
+def group_alive(pgid: int) -> bool:
+    return bool(group_members(pgid))
+
+
+def wait_until(predicate, timeout: float, what: str, interval: float = 0.01):
+    """Poll ``predicate`` until truthy (returned) or fail after ``timeout`` s naming ``what``."""
+    deadline = time.monotonic() + timeout
+    while True:
+        value = predicate()
+        if value:
+            return value
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+        time.sleep(interval)
+
+
+class Collector:
+    """Messages received on one subscription (thread-safe append, arrival times)."""
+
+    def __init__(self):
+        self.messages, self.arrivals = [], []
+        self._lock = threading.Lock()
+
+    def __call__(self, msg):
+        with self._lock:
+            self.messages.append(msg)
+            self.arrivals.append(time.monotonic())
+
+    def __len__(self):
+        return len(self.messages)
+
+    def clear(self):
+        with self._lock:
+            self.messages.clear()
+            self.arrivals.clear()
+
+    def wait_for(self, count: int = 1, timeout: float = 10.0, what: str = "messages"):
+        wait_until(lambda: len(self.messages) >= count, timeout, f"{count} {what}")
+        return self.messages
+
+
+class RosProbe:
+    """An rclpy participant inside the test process, in its own context and domain."""
+
+    def __init__(self, domain: int | None = None, name: str = "lwa4_test_probe"):
+        self.domain, self.name = (domain_id() if domain is None else domain), name
+
+    def __enter__(self):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=self.domain,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node(self.name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+        return self
+
+    def _spin(self):
+        while not self._stop.is_set() and self.context.ok():
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except Exception:  # context shut down under us
+                break
+
+    def subscribe(self, topic: str, msg_type, qos=None) -> Collector:
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        collector = Collector()
+        qos = qos or QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
+        self.node.create_subscription(msg_type, topic, collector, qos)
+        return collector
+
+    def publisher(self, topic: str, msg_type, qos=None):
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        qos = qos or QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        return self.node.create_publisher(msg_type, topic, qos)
+
+    def wait_for_subscribers(self, publisher, count: int = 1, timeout: float = 10.0):
+        wait_until(lambda: publisher.get_subscription_count() >= count, timeout,
+                   f"{count} subscriber(s) on {publisher.topic_name}")
+
+    def __exit__(self, *exc):
+        self._stop.set()
+        self._thread.join(2.0)
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.context.try_shutdown()
+        return False
