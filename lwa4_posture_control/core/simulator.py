@@ -51,6 +51,7 @@ class ArmSimulator:
         self.friction = np.full(n, float(fr[0])) if fr.size == 1 else as_vector(fr, n, "friction")
         if np.any(self.friction < 0):
             raise InvalidInput("friction must be >= 0")
+        self._check_friction_stability(as_vector(q0, n, "initial positions"))
         self._frictionless = not np.any(self.friction)
         self.clamp_effort = clamp_effort
         self.q = as_vector(q0, n, "initial positions").copy()
@@ -60,6 +61,17 @@ class ArmSimulator:
         self.tau_applied = np.zeros(n)
         self.braked = False
         self.violations = LimitViolations()
+
+    def _check_friction_stability(self, q0):
+        """Explicit RK4 is stable for a joint's viscous decay rate b/I only while
+        h·b/I ≲ 2.78; refuse frictions beyond 2.0·I_ii/dt (I_ii from M(q0)) with a clear error."""
+        inertia = np.diag(pin.crba(self.model, self.data, q0))
+        bound = 2.0 * inertia / self.dt
+        bad = np.flatnonzero(self.friction > bound)
+        if bad.size:
+            names = ", ".join(f"{self.arm.joint_names[i]}: {self.friction[i]:g} > {bound[i]:.3g}" for i in bad)
+            raise InvalidInput(f"viscous friction too high for a stable {self.dt:g} s step ({names} "
+                               "N·m·s/rad); lower it or the physics step")
 
     def _acceleration(self, q, qd, tau):
         if self._frictionless:
