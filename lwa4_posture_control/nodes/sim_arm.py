@@ -1,0 +1,399 @@
+"""``sim_arm``: the simulated LWA4D behind the ros2_control-style effort interface.
+
+Subscribes ``/effort_controller/commands`` (Float64MultiArray, one torque per joint in the
+``joints`` order, matched to the model by name), integrates ``core.simulator.ArmSimulator``
+and publishes ``/joint_states`` (effort = applied torque after saturation), ``/clock`` (the
+simulated time) and ``/robot_description`` (transient-local). No dynamics code here.
+
+Modes (parameter ``mode``):
+
+- ``realtime``: a dedicated loop on absolute wall-clock deadlines (``time.perf_counter`` and
+  ``sleep``, no executor). At deadline k+1 it takes every queued command, steps the model from
+  state k to k+1 with the latest valid one (zero-order hold) and publishes state k+1. A command
+  that answers state k in time is therefore applied exactly as in lockstep; ``late`` counts
+  the cycles where the applied command answered an older state.
+- ``lockstep``: publish state k, wait (wait set, no polling) for the command answering it
+  (``state_stamp:`` label equal to state k's stamp, or unlabeled), then advance one control
+  period. Stale labels are ignored and counted. Same inputs -> the same trajectory bit for bit,
+  equal to ``core.experiment.run_experiment``.
+
+Command timeout (``command_timeout``; simulated time in realtime, wall time in lockstep): the
+brakes hold the arm (``sim.brake()``) and a warning is logged once per loss; lockstep
+re-publishes the held state every ``command_timeout`` so that a new controller can answer it.
+Valid commands release the brakes. Malformed commands (wrong length, non-finite) are rejected
+with a rate-limited warning and counted. ``duration`` > 0: exit 0 after that much simulated
+time; the node publishes states k = 0 .. duration·rate − 1 (as many as the offline log rows).
+``state_log`` (non-empty path): write ``t``, ``q``, ``qd``, ``tau`` (applied over [t_k, t_k+1]),
+``joint_names`` to that .npz at exit, one row per control step (the offline log layout).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import common
+from ..errors import ModelError
+
+NODE_NAME = "sim_arm"
+MODES = ("realtime", "lockstep")
+
+# A realtime loop this far behind its deadlines skips ahead instead of catching up in a burst.
+MAX_CATCH_UP_PERIODS = 20
+
+
+def default_parameters() -> dict:
+    from ..core.experiment import PAPER_Q0
+    from ..core.model import ArmModel  # noqa: F401  (import cost paid once, here)
+    return {
+        "mode": "realtime",
+        "rate": 1000.0,
+        "physics_dt": 0.001,
+        "robot_description_file": "",
+        "initial_positions": list(PAPER_Q0),
+        "command_timeout": 0.1,
+        "joints": [f"arm_{i}_joint" for i in range(1, 8)],
+        "friction": 0.0,
+        "duration": 0.0,
+        "state_log": "",
+    }
+
+
+@dataclass(frozen=True)
+class Settings:
+    mode: str
+    rate: float
+    physics_dt: float
+    urdf_path: Path
+    initial_positions: np.ndarray   # model joint order [rad]
+    command_timeout: float
+    joints: list                    # command/state joint order
+    to_model: np.ndarray            # tau_model = command[to_model]
+    friction: float | list
+    duration: float
+    state_log: str
+
+    @property
+    def steps(self) -> int:
+        """Control steps until ``duration`` (0 = forever)."""
+        return int(round(self.duration * self.rate))
+
+
+def read_settings(params: dict):
+    """Validate the raw parameters; returns (Settings, ArmModel). Raises StartupError."""
+    from .. import resources
+    from ..core.model import ArmModel
+    mode = common.choice(params, "mode", MODES)
+    rate = common.number(params, "rate", minimum=0.0, exclusive_minimum=True, unit="Hz")
+    physics_dt = common.number(params, "physics_dt", minimum=0.0, exclusive_minimum=True, unit="s")
+    substeps = (1.0 / rate) / physics_dt
+    if round(substeps) < 1 or abs(substeps - round(substeps)) > 1e-6:
+        raise common.StartupError("physics_dt", f"{physics_dt} s does not divide the control "
+                                  f"period 1/rate = {1.0 / rate} s", "a divisor of 1/rate (s)")
+    timeout = common.number(params, "command_timeout", minimum=0.0, exclusive_minimum=True, unit="s")
+    duration = common.number(params, "duration", minimum=0.0, unit="s of simulated time, 0 = forever")
+    state_log = common.text(params, "state_log")
+
+    urdf = common.text(params, "robot_description_file")
+    urdf_path = Path(urdf) if urdf else resources.urdf_path()
+    if not urdf_path.is_file():
+        raise common.StartupError("robot_description_file", f"no such file: {urdf_path}",
+                                  "a readable URDF file, or \"\" for the package URDF")
+    try:
+        model = ArmModel(urdf_path)
+    except (ModelError, ValueError, RuntimeError) as exc:
+        raise common.StartupError("robot_description_file", f"cannot load {urdf_path}: {exc}",
+                                  "a URDF of the arm") from None
+
+    joints = common.string_list(params, "joints")
+    accepted_joints = "the URDF's joints in any order: " + ", ".join(model.joint_names)
+    missing = [name for name in joints if name not in model.joint_names]
+    if missing:
+        raise common.StartupError("joints", f"not in {urdf_path.name}: {', '.join(missing)}",
+                                  accepted_joints)
+    if len(joints) != model.n:
+        raise common.StartupError("joints", f"{len(joints)} joints given, the model has {model.n}",
+                                  accepted_joints)
+    to_model = np.array([joints.index(name) for name in model.joint_names])
+    q0 = np.array(common.vector(params, "initial_positions", model.n, unit="rad, joints order"))
+
+    friction = params["friction"]
+    if isinstance(friction, list):
+        friction = common.vector(params, "friction", model.n, unit="N·m·s/rad")
+        bad = any(f < 0 for f in friction)
+        friction = np.array(friction)[to_model].tolist()
+    else:
+        friction = common.number(params, "friction", minimum=0.0, unit="N·m·s/rad, or one per joint")
+        bad = False
+    if bad:
+        raise common.StartupError("friction", "must be >= 0", "numbers >= 0 (N·m·s/rad)")
+    settings = Settings(mode, rate, physics_dt, urdf_path, q0[to_model], timeout, joints, to_model,
+                        friction, duration, state_log)
+    return settings, model
+
+
+class Counters:
+    """What happened to the commands; logged at exit."""
+
+    __slots__ = ("accepted", "rejected", "stale", "timeouts", "late", "overruns", "steps")
+
+    def __init__(self):
+        for name in self.__slots__:
+            setattr(self, name, 0)
+
+    def summary(self) -> str:
+        return ", ".join(f"{name} {getattr(self, name)}" for name in self.__slots__)
+
+
+class CommandInbox:
+    """The command subscription read without an executor: a reusable wait set and direct
+    takes (an rclpy executor costs ~0.3 ms per cycle; this costs a few µs)."""
+
+    def __init__(self, node, qos):
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+        from std_msgs.msg import Float64MultiArray
+        self._type = Float64MultiArray
+        self.subscription = node.create_subscription(Float64MultiArray, common.COMMANDS_TOPIC,
+                                                     lambda msg: None, qos)
+        self._handle = self.subscription.handle
+        self._wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, node.context.handle)
+
+    def wait(self, timeout_s: float) -> None:
+        """Block until a command is queued or ``timeout_s`` passed."""
+        ws = self._wait_set
+        ws.clear_entities()
+        ws.add_subscription(self._handle)
+        ws.wait(max(0, int(timeout_s * 1e9)))
+
+    def take(self):
+        """The next queued command, or None."""
+        taken = self._handle.take_message(self._type, False)
+        return None if taken is None else taken[0]
+
+
+def _make_node_class():
+    from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+
+    class SimArm(Node):
+        def __init__(self):
+            super().__init__(NODE_NAME)
+            params = common.declare_parameters(self, default_parameters())
+            self.settings, self.model = read_settings(params)
+            s = self.settings
+            from ..core.simulator import ArmSimulator
+            self.sim = ArmSimulator(self.model, s.initial_positions, dt=s.physics_dt,
+                                    friction=s.friction)
+            self.sim.brake()   # held (at rest) until the first valid command
+            self.n = self.model.n
+            self.period = 1.0 / s.rate
+            self.counters = Counters()
+            self.k = 0
+            self._from_model = np.argsort(s.to_model)  # joints-order view of a model-order vector
+            self._zeros = np.zeros(self.n)
+            self._tau = self._zeros             # latest valid command, model order
+            self._tau_stamp = None              # stamp (ns) it answers; None = unlabeled
+            self._lost = True                   # no valid command yet / since the timeout
+            self._ever_commanded = False
+            self._log = [] if s.state_log else None
+
+            self.state_pub = self.create_publisher(JointState, common.JOINT_STATES_TOPIC,
+                                                   common.stream_qos())
+            self.clock_pub = self.create_publisher(Clock, common.CLOCK_TOPIC, common.stream_qos())
+            self.description_pub = self.create_publisher(String, common.ROBOT_DESCRIPTION_TOPIC,
+                                                         common.latched_qos())
+            self.inbox = CommandInbox(self, common.stream_qos())
+            self._state_msg = JointState()
+            self._state_msg.header.frame_id = ""
+            self._state_msg.name = list(s.joints)
+            self._clock_msg = Clock()
+            self.description_pub.publish(String(data=s.urdf_path.read_text()))
+            self.get_logger().info(
+                f"{s.mode} at {s.rate:g} Hz, physics dt {s.physics_dt:g} s, command timeout "
+                f"{s.command_timeout:g} s ({'wall' if s.mode == 'lockstep' else 'simulated'} time)"
+                + (f", duration {s.duration:g} s" if s.duration else "")
+                + f"; waiting for commands on {common.COMMANDS_TOPIC}")
+
+        # ------------------------------------------------------------------ helpers
+        def stamp_ns(self, k: int) -> int:
+            return int(round(k * 1e9 / self.settings.rate))
+
+        def publish_state(self) -> None:
+            msg = self._state_msg
+            common.nanoseconds_to_stamp(self.stamp_ns(self.k), msg.header.stamp)
+            order = self._from_model
+            msg.position = self.sim.q[order].tolist()
+            msg.velocity = self.sim.qd[order].tolist()
+            effort = self._zeros if self.sim.braked else self.sim.tau_applied
+            msg.effort = effort[order].tolist()
+            self.state_pub.publish(msg)
+            self._clock_msg.clock = msg.header.stamp
+            self.clock_pub.publish(self._clock_msg)
+
+        def validate(self, msg):
+            """Model-order torques of a valid command, else None (counted, warned)."""
+            data = np.frombuffer(msg.data, dtype=float) if len(msg.data) else np.empty(0)
+            if data.size != self.n:
+                reason = f"{data.size} values, expected {self.n} ({', '.join(self.settings.joints)})"
+            elif not np.isfinite(data).all():
+                reason = "non-finite values"
+            else:
+                return data[self.settings.to_model]
+            self.counters.rejected += 1
+            self.get_logger().warning(f"rejected command: {reason} ({self.counters.rejected} "
+                                      "rejected so far)", throttle_duration_sec=2.0)
+            return None
+
+        def commands_resumed(self) -> None:
+            if self._lost:
+                self._lost = False
+                if self.sim.braked:
+                    self.sim.release()
+                self.get_logger().info("commands received" if not self._ever_commanded
+                                       else "commands resumed: brakes released")
+                self._ever_commanded = True
+
+        def commands_lost(self) -> None:
+            if not self._lost:
+                self._lost = True
+                self.counters.timeouts += 1
+                self.get_logger().warning(
+                    f"no valid command for {self.settings.command_timeout:g} s: brakes engaged, "
+                    "holding the arm until commands return")
+            if not self.sim.braked:
+                self.sim.brake()
+
+        def advance(self, tau) -> None:
+            q, qd = self.sim.q, self.sim.qd   # the simulator rebinds, never mutates, them
+            self.sim.step(tau, self.period)
+            if self._log is not None:
+                self._log.append((self.k * self.period, q, qd,
+                                  self._zeros if self.sim.braked else self.sim.tau_applied))
+            self.k += 1
+            self.counters.steps += 1
+
+        def finished(self) -> bool:
+            steps = self.settings.steps
+            return steps > 0 and self.k >= steps
+
+        # ------------------------------------------------------------------ loops
+        def run(self, stop) -> int:
+            if self.settings.mode == "lockstep":
+                self._run_lockstep(stop)
+            else:
+                self._run_realtime(stop)
+            if self.finished():
+                self.get_logger().info(f"duration {self.settings.duration:g} s reached")
+            return 0
+
+        def _run_lockstep(self, stop) -> None:
+            timeout = self.settings.command_timeout
+            perf = time.perf_counter
+            inbox, counters = self.inbox, self.counters
+            while not stop.is_set() and not self.finished():
+                self.publish_state()
+                current = self.stamp_ns(self.k)
+                published = perf()
+                answer = None
+                while answer is None and not stop.is_set():
+                    msg = inbox.take()
+                    if msg is None:
+                        remaining = published + timeout - perf()
+                        if remaining <= 0:
+                            self.commands_lost()
+                            self.publish_state()   # the held state, for a new controller
+                            published = perf()
+                            continue
+                        inbox.wait(min(remaining, 0.1))
+                        continue
+                    tau = self.validate(msg)
+                    if tau is None:
+                        continue
+                    label = common.command_state_stamp(msg)
+                    if label is not None and label != current:
+                        counters.stale += 1
+                        continue
+                    counters.accepted += 1
+                    answer = tau
+                if answer is None:
+                    break
+                self.commands_resumed()
+                self.advance(answer)
+
+        def _run_realtime(self, stop) -> None:
+            period, timeout = self.period, self.settings.command_timeout
+            perf, sleep = time.perf_counter, time.sleep
+            inbox, counters = self.inbox, self.counters
+            last_command_t = None     # simulated time of the latest valid command
+            self.publish_state()
+            deadline = perf()
+            while not stop.is_set() and not self.finished():
+                deadline += period
+                delay = deadline - perf()
+                if delay > 0:
+                    sleep(delay)
+                elif delay < -MAX_CATCH_UP_PERIODS * period:
+                    counters.overruns += 1
+                    deadline = perf()
+                state_stamp = self.stamp_ns(self.k)
+                now_t = self.k * period
+                while (msg := inbox.take()) is not None:
+                    tau = self.validate(msg)
+                    if tau is None:
+                        continue
+                    counters.accepted += 1
+                    self._tau, self._tau_stamp = tau, common.command_state_stamp(msg)
+                    last_command_t = now_t
+                    self.commands_resumed()
+                if last_command_t is None or now_t - last_command_t > timeout + 1e-12:
+                    if last_command_t is not None:
+                        self.commands_lost()
+                    self.advance(self._zeros)
+                else:
+                    if self._tau_stamp is not None and self._tau_stamp != state_stamp:
+                        counters.late += 1
+                    self.advance(self._tau)
+                if not self.finished():
+                    self.publish_state()
+
+        def on_shutdown(self) -> None:
+            v = self.sim.violations
+            self.get_logger().info(
+                f"summary: {self.counters.summary()}; simulated {self.k * self.period:.3f} s; "
+                f"limit violations: position {v.position}, velocity {v.velocity}, "
+                f"effort clamped {v.effort_clamped}")
+            if self._log is not None:
+                self.write_state_log()
+
+        def write_state_log(self) -> None:
+            path = Path(self.settings.state_log)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            rows = self._log
+            n = self.n
+            np.savez(path,
+                     t=np.array([r[0] for r in rows]),
+                     q=np.array([r[1] for r in rows]).reshape(-1, n),
+                     qd=np.array([r[2] for r in rows]).reshape(-1, n),
+                     tau=np.array([r[3] for r in rows]).reshape(-1, n),
+                     joint_names=np.array(self.model.joint_names),
+                     counters=np.array([getattr(self.counters, f) for f in Counters.__slots__]),
+                     counter_names=np.array(Counters.__slots__))
+            self.get_logger().info(f"state log ({len(rows)} rows) written to {path}")
+
+    return SimArm
+
+
+def main(args=None) -> int:
+    code = common.run_node(lambda: _make_node_class()(), NODE_NAME, args)
+    sys.exit(code)
+
+
+if __name__ == "__main__":
+    main()
