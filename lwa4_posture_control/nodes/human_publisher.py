@@ -1,0 +1,110 @@
+"""human_publisher: a simulated person's position on /human/position for posture_controller.
+
+Publishes geometry_msgs/PointStamped (frame ``frame_id``, default ``arm_base_link``) at
+``rate`` Hz. ``mode``:
+
+- ``fixed``: the person stands at ``position`` [m];
+- ``walk``: the person walks a closed ellipse around the arm (``center``, ``radii``, ``height``,
+  ``period``, ``phase``), with ``approach: true`` stepping once per lap to
+  ``approach_distance`` m of ``approach_point`` (default: the rest tip, 0.25 m) at lap fraction
+  ``approach_phase`` (core/human_path.py).
+
+Time: the node's clock. With ``use_sim_time:=true`` the path time is the /clock time itself
+(the walk is reproducible in lockstep runs, and nothing is published before /clock arrives);
+otherwise it is the time since the node started. header.stamp is the node clock's time.
+
+Defaults: config/human_publisher.yaml. Parameters are read at start-up only; a bad one →
+one line ``human_publisher: error: parameter ...`` on stderr and exit code 2.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from geometry_msgs.msg import PointStamped
+from rclpy.node import Node
+
+from ..core.config import load_ros_parameters
+from ..core.human_path import EllipseWalk, FixedPosition
+from ..errors import InvalidInput
+from ..resources import config_path
+from . import common
+
+NODE_NAME = "human_publisher"
+MODES = ("fixed", "walk")
+
+
+def default_parameters() -> dict:
+    """The packaged defaults (config/human_publisher.yaml)."""
+    return load_ros_parameters(config_path("human_publisher.yaml"), NODE_NAME)
+
+
+def path_from_parameters(params: dict):
+    """A ``FixedPosition`` or ``EllipseWalk`` from validated-type parameters (StartupError)."""
+    mode = common.choice(params, "mode", MODES)
+    if mode == "fixed":
+        return FixedPosition(common.vector(params, "position", 3, "m"))
+    center = common.vector(params, "center", 2, "m")
+    radii = common.vector(params, "radii", 2, "m")
+    if min(radii) <= 0:
+        raise common.StartupError("radii", f"must be > 0, got {radii}", "2 numbers > 0 (m)")
+    height = common.number(params, "height", unit="m")
+    period = common.number(params, "period", minimum=0.0, exclusive_minimum=True, unit="s")
+    phase = common.number(params, "phase", unit="fraction of a lap")
+    approach = common.boolean(params, "approach")
+    point = common.vector(params, "approach_point", 3, "m")
+    distance = common.number(params, "approach_distance", minimum=0.0, exclusive_minimum=True,
+                             unit="m")
+    approach_phase = common.number(params, "approach_phase", unit="fraction of a lap")
+    try:
+        return EllipseWalk(center, radii, height, period, phase, point if approach else None,
+                           distance, approach_phase)
+    except InvalidInput as exc:
+        raise common.startup_error_from(exc, parameter="mode") from None
+
+
+class HumanPublisherNode(Node):
+    """See the module docstring."""
+
+    def __init__(self):
+        super().__init__(NODE_NAME)
+        params = common.declare_parameters(self, default_parameters())
+        rate = common.number(params, "rate", minimum=0.0, exclusive_minimum=True, maximum=1000.0,
+                             unit="Hz")
+        self.frame_id = common.text(params, "frame_id")
+        self.path = path_from_parameters(params)
+        self.use_sim_time = bool(self.get_parameter("use_sim_time").value)
+        self._start_ns = None
+        self._msg = PointStamped()
+        self._msg.header.frame_id = self.frame_id
+        self._publisher = self.create_publisher(PointStamped, common.HUMAN_POSITION_TOPIC, 10)
+        self.create_timer(1.0 / rate, self._tick)
+        self.get_logger().info(f"mode {params['mode']} at {rate:g} Hz in frame {self.frame_id!r}"
+                               + (" (path time = /clock)" if self.use_sim_time else ""))
+
+    def path_time(self, now_ns: int) -> float:
+        """Seconds into the path for clock time ``now_ns``."""
+        if self.use_sim_time:
+            return now_ns / 1e9
+        if self._start_ns is None:
+            self._start_ns = now_ns
+        return (now_ns - self._start_ns) / 1e9
+
+    def _tick(self) -> None:
+        now = self.get_clock().now()
+        now_ns = now.nanoseconds
+        if self.use_sim_time and now_ns == 0:
+            return  # no /clock yet
+        p = self.path.at(self.path_time(now_ns))
+        msg = self._msg
+        msg.header.stamp = now.to_msg()
+        msg.point.x, msg.point.y, msg.point.z = float(p[0]), float(p[1]), float(p[2])
+        self._publisher.publish(msg)
+
+
+def main(args=None) -> int:
+    sys.exit(common.run_node(HumanPublisherNode, NODE_NAME, args))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,495 @@
+"""posture_controller: the self-motion posture controller (paper eq. (2)–(4)) as a ROS 2 node.
+
+The node is an adapter: parameters → ``ControllerConfig``; each /joint_states message → one
+core call (``ArmModel.state`` + ``PostureController.compute_from_state``) → one torque command
+and the diagnostics. No control mathematics lives here.
+
+Topics
+    in   /joint_states (sensor_msgs/JointState), /human/position (geometry_msgs/PointStamped)
+    out  /effort_controller/commands (std_msgs/Float64MultiArray, ``joints`` order, labelled
+         ``state_stamp:<sec>.<nanosec>`` with the stamp of the JointState it answers),
+         /posture_controller/tip_position, /posture_controller/tip_position_desired
+         (PointStamped), /posture_controller/force_direction (Vector3Stamped, unit u),
+         /posture_controller/diagnostics (JointState used as a named vector, CONTRACT.md),
+         /posture_controller/markers (visualization_msgs/MarkerArray, ~30 Hz wall clock).
+
+Behaviour (README "Safety behaviour" copies this list)
+    - Time: the controller's time is the joint-state stamp (simulated time from sim_arm). The
+      trajectory starts at the tip position of the FIRST joint state (its stamp is t = 0 of
+      the trajectory). Human positions are used with the time of the joint state being
+      answered, not their own stamp (the publisher may run on another clock).
+    - Joint states are matched by joint NAME; extra joints are ignored. A state that lacks a
+      controlled joint, whose position/velocity arrays do not match its names, or that the
+      core refuses (e.g. non-finite q from a broken simulator) gets NO command and a
+      rate-limited warning; a NaN torque is never published.
+    - /human/position must have header.frame_id ``arm_base_link`` (no tf is used). Any other
+      frame, including an empty one, is rejected with a rate-limited warning and u is kept.
+    - A human position that is not finite, or closer to the tip than ``min_human_distance``,
+      is ignored (warning, rate-limited); the last valid u is kept.
+    - No valid human position for ``human_timeout`` s (simulated time) → u falls back to
+      ``default_direction`` (one warning per episode; an info line when a human appears).
+    - u follows its target through the core's first-order filter (``direction_time_constant``),
+      so u̇ and ġ stay bounded when the person moves or jumps.
+    - A joint-state stamp earlier than the previous one means sim_arm restarted: the
+      trajectory restarts at the current tip and the direction filter is reset (one warning),
+      so there is no torque spike.
+    - Runtime changes (``ros2 param set``): ``objective``, ``compensation``, ``kp``, ``kv``,
+      ``kn``, ``k``, ``default_direction``. They are validated by the core exactly as at
+      start-up; an invalid value is refused with a reason and nothing changes. All other
+      parameters are read-only. Types are fixed (kp is a double: write 500.0, not 500).
+    - Bad start-up parameter → one line ``posture_controller: error: parameter ...`` on stderr,
+      exit code 2.
+
+Markers (namespace: shape): ``arm``: LINE_STRIP through the joint origins and tip (id 0) and
+SPHERE_LIST at them (id 1); ``human``: SPHERE (DELETE while no human is known);
+``force_direction``: ARROW of 0.2 m along u from the tip; ``desired_path``: LINE_STRIP of the
+trajectory sampled once; ``force_ellipsoid``: SPHERE at the tip with axes along the
+eigenvectors of JJᵀ and diameters 2·0.02 m²·λ^(−1/2), clipped to [0.01, 0.6] m
+(core/visual.py). All in frame ``arm_base_link``.
+
+On exit the node logs the control callback's duration (median, p99, max over the cycles seen).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, PointStamped, Vector3Stamped
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_msgs.msg import ColorRGBA, Float64MultiArray, MultiArrayDimension
+from visualization_msgs.msg import Marker, MarkerArray
+
+from ..core.config import ControllerConfig, default_controller_parameters
+from ..core.controller import COMPENSATIONS
+from ..core.force_direction import HUMAN, ForceDirection
+from ..core.model import ArmModel
+from ..core.objectives import OBJECTIVES, make_objective
+from ..core import visual
+from ..errors import InvalidInput, Lwa4Error, ModelError, UnknownObjective
+from . import common
+
+NODE_NAME = "posture_controller"
+FRAME = "arm_base_link"
+DIAGNOSTIC_NAMES = ["objective", "force_measure", "force_transmission_ratio", "effective_mass",
+                    "tip_error_norm", "subtask_error_norm", "sigma_min", "damping_squared",
+                    "saturated_joints", "direction_from_human"]
+RUNTIME_PARAMETERS = ("objective", "compensation", "kp", "kv", "kn", "k", "default_direction")
+# Optional trajectory keys (commented out in config/posture_controller.yaml): declared unset.
+OPTIONAL_PARAMETERS = ("trajectory.setpoint", "trajectory.waypoints", "trajectory.waypoint_times")
+ACCEPTED = {
+    "kp": "a number > 0 (1/s²)", "kv": "a number > 0 (1/s)", "kn": "a number >= 0 (1/s)",
+    "k": "a number >= 0", "damping_sigma_threshold": "a number >= 0 (m)",
+    "damping_lambda_max": "a number >= 0 (m)", "default_direction": "3 finite numbers, not all 0",
+    "human_timeout": "a number > 0 (s)", "min_human_distance": "a number >= 0 (m)",
+    "direction_time_constant": "a number >= 0 (s)",
+    "trajectory": "trajectory.type closed_curve (amplitudes, duration), setpoint (setpoint) or "
+                  "waypoints (waypoints, waypoint_times)",
+}
+MARKER_PERIOD = 1.0 / 30.0
+ARROW_LENGTH = 0.2
+TIMING_SAMPLES = 20000
+
+
+def _parameter_type(value) -> Parameter.Type:
+    if isinstance(value, bool):
+        return Parameter.Type.BOOL
+    if isinstance(value, int):
+        return Parameter.Type.INTEGER
+    if isinstance(value, float):
+        return Parameter.Type.DOUBLE
+    if isinstance(value, str):
+        return Parameter.Type.STRING
+    if isinstance(value, (list, tuple)) and value and all(isinstance(v, str) for v in value):
+        return Parameter.Type.STRING_ARRAY
+    return Parameter.Type.DOUBLE_ARRAY
+
+
+def _typed_default(value, kind: Parameter.Type):
+    if kind == Parameter.Type.DOUBLE_ARRAY:
+        return [float(v) for v in value]
+    return list(value) if isinstance(value, tuple) else value
+
+
+def _rgba(r, g, b, a=1.0) -> ColorRGBA:
+    return ColorRGBA(r=float(r), g=float(g), b=float(b), a=float(a))
+
+
+class PostureControllerNode(Node):
+    """See the module docstring."""
+
+    def __init__(self):
+        super().__init__(NODE_NAME)
+        self._params = self._declare_parameters()
+        self.config = self._startup_config(self._params)
+        self.model = self._startup_model(self._params["robot_description_file"])
+        joints = common.string_list(self._params, "joints")
+        unknown = [j for j in joints if j not in self.model.joint_names]
+        if unknown or len(joints) != self.model.n:
+            raise common.StartupError("joints", f"{joints!r} is not an ordering of the model's joints",
+                                      ", ".join(self.model.joint_names) + " (each once)")
+        self.joints = joints
+        # command order (joints parameter) -> model order
+        self._model_to_command = np.array([self.model.joint_names.index(j) for j in joints])
+        try:  # validate the trajectory settings now, not at the first joint state
+            self.config.make_trajectory(self.model.tip_position(np.zeros(self.model.n)))
+        except InvalidInput as exc:
+            raise common.startup_error_from(exc, parameter="trajectory",
+                                            accepted=ACCEPTED["trajectory"]) from None
+        self.controller = self.config.make_controller(self.model)
+        self.direction = self._new_direction()
+
+        # episode state
+        self.trajectory = None
+        self._t_start_ns = None
+        self._last_stamp_ns = None
+        self._trajectory_epoch = 0
+        self._pending_human = None      # latest frame-valid human point, offered next cycle
+        self._human_point = None        # latest accepted point, for the marker
+        self._source = None
+        self._names = None              # names of the last joint state (match cache)
+        self._index = None              # positions in msg arrays of the model's joints
+        self._latest = None             # (ArmState, ControlOutput, stamp) for the markers
+        self._timings = np.zeros(TIMING_SAMPLES)
+        self._cycles = 0
+
+        qos = common.stream_qos()
+        self._command_pub = self.create_publisher(Float64MultiArray, common.COMMANDS_TOPIC, qos)
+        self._tip_pub = self.create_publisher(PointStamped, f"/{NODE_NAME}/tip_position", qos)
+        self._desired_pub = self.create_publisher(PointStamped, f"/{NODE_NAME}/tip_position_desired", qos)
+        self._direction_pub = self.create_publisher(Vector3Stamped, f"/{NODE_NAME}/force_direction", qos)
+        self._diagnostics_pub = self.create_publisher(JointState, f"/{NODE_NAME}/diagnostics", qos)
+        self._marker_pub = self.create_publisher(MarkerArray, f"/{NODE_NAME}/markers", 10)
+        self._preallocate_messages()
+
+        self.create_subscription(JointState, common.JOINT_STATES_TOPIC, self._on_joint_state, qos)
+        self.create_subscription(PointStamped, common.HUMAN_POSITION_TOPIC, self._on_human, 10)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._marker_timer = self.create_timer(MARKER_PERIOD, self._publish_markers,
+                                               clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(
+            f"objective {self.config.objective}, compensation {self.config.compensation}, "
+            f"joints {', '.join(self.joints)}; waiting for {common.JOINT_STATES_TOPIC}")
+
+    # --- start-up ------------------------------------------------------------------------
+    def _declare_parameters(self) -> dict:
+        """Declare every key of config/posture_controller.yaml with its default's type."""
+        values = {}
+        for name, default in default_controller_parameters().items():
+            kind = _parameter_type(default)
+            descriptor = ParameterDescriptor(read_only=name not in RUNTIME_PARAMETERS)
+            try:
+                param = self.declare_parameter(name, _typed_default(default, kind), descriptor)
+            except Exception as exc:  # InvalidParameterTypeException, malformed override
+                raise common.StartupError(
+                    name, f"wrong type ({' '.join(str(exc).split())})",
+                    f"a value of type {kind.name.lower()} (e.g. {default!r})") from None
+            values[name] = param.value if not isinstance(param.value, tuple) else list(param.value)
+        for name in OPTIONAL_PARAMETERS:
+            try:
+                param = self.declare_parameter(name, Parameter.Type.DOUBLE_ARRAY,
+                                               ParameterDescriptor(read_only=True))
+            except Exception as exc:
+                raise common.StartupError(name, f"wrong type ({' '.join(str(exc).split())})",
+                                          "a list of numbers, e.g. [0.1, 0.2, 0.3]") from None
+            if param.value is not None:
+                values[name] = list(param.value)
+        return {k: (list(v) if hasattr(v, "tolist") or isinstance(v, tuple) else v)
+                for k, v in values.items()}
+
+    @staticmethod
+    def _startup_config(params: dict) -> ControllerConfig:
+        common.choice(params, "objective", list(OBJECTIVES))
+        common.choice(params, "compensation", list(COMPENSATIONS))
+        try:
+            return ControllerConfig.from_parameters(params)
+        except InvalidInput as exc:
+            error = common.startup_error_from(exc)
+            error = common.startup_error_from(exc, accepted=ACCEPTED.get(error.parameter, ""))
+            raise error from None
+
+    @staticmethod
+    def _startup_model(path: str) -> ArmModel:
+        try:
+            return ArmModel(path or None)
+        except (ModelError, Lwa4Error) as exc:
+            raise common.StartupError("robot_description_file", " ".join(str(exc).split()),
+                                      "empty (the package URDF) or a readable URDF file") from None
+
+    def _new_direction(self) -> ForceDirection:
+        c = self.config
+        return ForceDirection(c.default_direction, c.human_timeout, c.min_human_distance,
+                              c.direction_time_constant)
+
+    def _preallocate_messages(self) -> None:
+        n = self.model.n
+        self._command = Float64MultiArray()
+        self._command_dim = MultiArrayDimension(label="", size=n, stride=n)
+        self._command.layout.dim = [self._command_dim]
+        self._command.layout.data_offset = 0
+        self._tip_msg = PointStamped()
+        self._desired_msg = PointStamped()
+        self._direction_msg = Vector3Stamped()
+        self._diagnostics = JointState()
+        self._diagnostics.name = list(DIAGNOSTIC_NAMES)
+        for msg in (self._tip_msg, self._desired_msg, self._direction_msg, self._diagnostics):
+            msg.header.frame_id = FRAME
+        self._diagnostic_values = np.zeros(len(DIAGNOSTIC_NAMES))
+
+    # --- human ---------------------------------------------------------------------------
+    def _on_human(self, msg: PointStamped) -> None:
+        frame = msg.header.frame_id
+        if frame != FRAME:
+            self.get_logger().warning(
+                f"/human/position in frame {frame!r} ignored: it must be {FRAME!r} (no tf is used); "
+                "u keeps its last value", throttle_duration_sec=2.0)
+            return
+        self._pending_human = (msg.point.x, msg.point.y, msg.point.z)
+
+    # --- control cycle -------------------------------------------------------------------
+    def _match(self, names) -> np.ndarray | None:
+        lookup = {name: i for i, name in enumerate(names)}
+        try:
+            return np.array([lookup[j] for j in self.model.joint_names])
+        except KeyError:
+            return None
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        started = time.perf_counter()
+        names = msg.name
+        if names != self._names:
+            self._names = list(names)
+            self._index = self._match(names)
+        index = self._index
+        if index is None:
+            missing = sorted(set(self.model.joint_names) - set(names))
+            self.get_logger().warning(f"joint state lacks joints {missing}: no command",
+                                      throttle_duration_sec=2.0)
+            return
+        if len(msg.position) != len(names) or len(msg.velocity) != len(names):
+            self.get_logger().warning(
+                f"joint state has {len(names)} names but {len(msg.position)} positions and "
+                f"{len(msg.velocity)} velocities: no command", throttle_duration_sec=2.0)
+            return
+        q = np.asarray(msg.position)[index]
+        qd = np.asarray(msg.velocity)[index]
+        stamp = msg.header.stamp
+        stamp_ns = common.stamp_to_nanoseconds(stamp)
+        try:
+            if self._last_stamp_ns is None or stamp_ns < self._last_stamp_ns:
+                self._start_episode(q, stamp_ns)
+            self._last_stamp_ns = stamp_ns
+            out = self._compute(q, qd, stamp_ns)
+        except InvalidInput as exc:
+            self.get_logger().warning(f"state refused ({exc}): no command", throttle_duration_sec=2.0)
+            return
+        self._publish(out, stamp, stamp_ns)
+        self._timings[self._cycles % TIMING_SAMPLES] = time.perf_counter() - started
+        self._cycles += 1
+
+    def _start_episode(self, q, stamp_ns: int) -> None:
+        start = self.model.tip_position(q)   # as the offline runner: tip of the first state
+        trajectory = self.config.make_trajectory(start)
+        if self._last_stamp_ns is not None:
+            self.get_logger().warning(
+                f"joint-state time went back from {self._last_stamp_ns / 1e9:.3f} s to "
+                f"{stamp_ns / 1e9:.3f} s (sim_arm restarted?): trajectory and force direction "
+                "restart at the current tip")
+        self.trajectory, self._t_start_ns = trajectory, stamp_ns
+        self.direction = self._new_direction()
+        self._source = None
+        self._trajectory_epoch += 1
+
+    def _compute(self, q, qd, stamp_ns: int):
+        state = self.model.state(q, qd)
+        t = stamp_ns / 1e9
+        if self._pending_human is not None:
+            check = self.direction.offer_human(self._pending_human, t, state.x)
+            if check.accepted:
+                self._human_point = self._pending_human
+            else:
+                self.get_logger().warning(f"human position ignored: {check.reason}; u keeps its "
+                                          "last valid value", throttle_duration_sec=2.0)
+            self._pending_human = None
+        u, u_rate = self.direction.update(state.x, t)
+        if self.direction.source != self._source:
+            self._log_source_change(self.direction.source)
+        x_d, xd_d, xdd_d = self.trajectory.sample((stamp_ns - self._t_start_ns) / 1e9)
+        out = self.controller.compute_from_state(state, x_d, xd_d, xdd_d, u, u_rate)
+        self._latest = (state, out, stamp_ns)
+        return out
+
+    def _log_source_change(self, source: str) -> None:
+        if source == HUMAN:
+            self.get_logger().info("human position received: u points from the tip to the human")
+        elif self._source == HUMAN:
+            self.get_logger().warning(
+                f"no valid human position for {self.config.human_timeout} s: u falls back to "
+                f"default_direction {list(self.direction.default_direction)}")
+        else:
+            self.get_logger().info("no human position yet: u = default_direction "
+                                   f"{list(self.direction.default_direction)}")
+        self._source = source
+
+    def _publish(self, out, stamp, stamp_ns: int) -> None:
+        command = self._command
+        command.data = out.tau[self._model_to_command]
+        self._command_dim.label = common.state_stamp_label(stamp_ns)
+        self._command_pub.publish(command)
+
+        tip, desired, direction = self._tip_msg, self._desired_msg, self._direction_msg
+        tip.header.stamp = desired.header.stamp = direction.header.stamp = stamp
+        x, x_d, u = out.x, out.x_desired, out.u
+        tip.point.x, tip.point.y, tip.point.z = float(x[0]), float(x[1]), float(x[2])
+        desired.point.x, desired.point.y, desired.point.z = float(x_d[0]), float(x_d[1]), float(x_d[2])
+        direction.vector.x, direction.vector.y, direction.vector.z = float(u[0]), float(u[1]), float(u[2])
+        self._tip_pub.publish(tip)
+        self._desired_pub.publish(desired)
+        self._direction_pub.publish(direction)
+
+        values = self._diagnostic_values
+        values[0], values[1] = out.objective, out.force_measure
+        values[2], values[3] = out.force_transmission_ratio, out.effective_mass
+        values[4], values[5] = out.tip_error_norm, out.subtask_error_norm
+        values[6], values[7] = out.sigma_min, out.damping_squared
+        values[8] = np.count_nonzero(out.saturated)
+        values[9] = 1.0 if self.direction.source == HUMAN else 0.0
+        diagnostics = self._diagnostics
+        diagnostics.header.stamp = stamp
+        diagnostics.position = values
+        self._diagnostics_pub.publish(diagnostics)
+
+    # --- runtime parameters --------------------------------------------------------------
+    def _on_set_parameters(self, parameters) -> SetParametersResult:
+        changes = {}
+        for param in parameters:
+            if param.name not in RUNTIME_PARAMETERS:
+                # read-only ones are refused by rclpy before this callback; this covers the rest
+                return SetParametersResult(
+                    successful=False,
+                    reason=f"{param.name} cannot be changed at runtime; runtime parameters: "
+                           f"{', '.join(RUNTIME_PARAMETERS)}")
+            value = param.value
+            changes[param.name] = list(value) if not isinstance(value, (str, float, int)) else value
+        try:
+            if "objective" in changes:
+                make_objective(changes["objective"])
+            config = ControllerConfig.from_parameters({**self._params, **changes})
+            config.gains.vectors(3, self.model.n)
+        except (InvalidInput, UnknownObjective) as exc:
+            return SetParametersResult(successful=False, reason=" ".join(str(exc).split()))
+        # everything validated: apply
+        if config.objective != self.config.objective:
+            self.controller.objective = make_objective(config.objective)
+        self.controller.set_gains(config.gains)
+        self.controller.compensation = config.compensation
+        self.direction.set_default_direction(config.default_direction)
+        self.config = config
+        self._params.update(changes)
+        self.get_logger().info("parameters changed: " + ", ".join(
+            f"{name}={value}" for name, value in changes.items()))
+        return SetParametersResult(successful=True)
+
+    # --- markers (wall-clock timer, off the control path) ---------------------------------
+    def _publish_markers(self) -> None:
+        latest = self._latest
+        if latest is None:
+            return
+        state, out, stamp_ns = latest
+        stamp = common.nanoseconds_to_stamp(stamp_ns, Time())
+        try:
+            markers = self._markers(state, out, stamp)
+        except (InvalidInput, ValueError) as exc:
+            self.get_logger().warning(f"markers skipped: {exc}", throttle_duration_sec=5.0)
+            return
+        self._marker_pub.publish(MarkerArray(markers=markers))
+
+    def _marker(self, ns: str, marker_id: int, kind: int, stamp, color: ColorRGBA) -> Marker:
+        m = Marker(ns=ns, id=marker_id, type=kind, action=Marker.ADD, color=color)
+        m.header.frame_id = FRAME
+        m.header.stamp = stamp
+        m.pose.orientation.w = 1.0
+        return m
+
+    def _markers(self, state, out, stamp) -> list:
+        points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2]))
+                  for p in self.model.joint_placements(state.q)]
+        links = self._marker("arm", 0, Marker.LINE_STRIP, stamp, _rgba(1.0, 0.55, 0.0))
+        links.scale.x = 0.04
+        links.points = points
+        joints = self._marker("arm", 1, Marker.SPHERE_LIST, stamp, _rgba(0.2, 0.2, 0.2))
+        joints.scale.x = joints.scale.y = joints.scale.z = 0.07
+        joints.points = points
+        markers = [links, joints]
+
+        human = self._marker("human", 0, Marker.SPHERE, stamp, _rgba(0.1, 0.8, 0.2, 0.8))
+        if self._human_point is None:
+            human.action = Marker.DELETE
+        else:
+            human.pose.position = Point(x=float(self._human_point[0]), y=float(self._human_point[1]),
+                                        z=float(self._human_point[2]))
+            human.scale.x = human.scale.y = human.scale.z = 0.15
+        markers.append(human)
+
+        start, end = visual.direction_arrow(out.x, out.u, ARROW_LENGTH)
+        arrow = self._marker("force_direction", 0, Marker.ARROW, stamp, _rgba(0.9, 0.1, 0.1))
+        arrow.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in (start, end)]
+        arrow.scale.x, arrow.scale.y, arrow.scale.z = 0.015, 0.03, 0.04
+        markers.append(arrow)
+
+        markers.append(self._path_marker(stamp))
+
+        ellipsoid = visual.force_ellipsoid(state.J)
+        shape = self._marker("force_ellipsoid", 0, Marker.SPHERE, stamp, _rgba(0.2, 0.4, 1.0, 0.35))
+        shape.pose.position = Point(x=float(out.x[0]), y=float(out.x[1]), z=float(out.x[2]))
+        qx, qy, qz, qw = ellipsoid.quaternion()
+        shape.pose.orientation.x, shape.pose.orientation.y = float(qx), float(qy)
+        shape.pose.orientation.z, shape.pose.orientation.w = float(qz), float(qw)
+        dx, dy, dz = ellipsoid.display_diameters()
+        shape.scale.x, shape.scale.y, shape.scale.z = float(dx), float(dy), float(dz)
+        markers.append(shape)
+        return markers
+
+    def _path_marker(self, stamp) -> Marker:
+        cached = getattr(self, "_path_cache", None)
+        if cached is None or cached[0] != self._trajectory_epoch:
+            marker = self._marker("desired_path", 0, Marker.LINE_STRIP, stamp, _rgba(0.6, 0.6, 0.6))
+            marker.scale.x = 0.005
+            marker.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2]))
+                             for p in visual.sample_path(self.trajectory)]
+            self._path_cache = cached = (self._trajectory_epoch, marker)
+        cached[1].header.stamp = stamp
+        return cached[1]
+
+    # --- shutdown -----------------------------------------------------------------------
+    def timing_summary(self) -> dict:
+        count = min(self._cycles, TIMING_SAMPLES)
+        if count == 0:
+            return {"cycles": 0}
+        samples = self._timings[:count] * 1e6
+        return {"cycles": self._cycles, "median_us": float(np.median(samples)),
+                "p99_us": float(np.percentile(samples, 99)), "max_us": float(samples.max())}
+
+    def on_shutdown(self) -> None:
+        s = self.timing_summary()
+        if s["cycles"]:
+            self.get_logger().info(
+                f"control callback over the last {min(s['cycles'], TIMING_SAMPLES)} of "
+                f"{s['cycles']} cycles: median {s['median_us']:.0f} us, p99 {s['p99_us']:.0f} us, "
+                f"max {s['max_us']:.0f} us")
+
+
+def main(args=None) -> int:
+    code = common.run_node(PostureControllerNode, NODE_NAME, args)
+    sys.exit(code)
+
+
+if __name__ == "__main__":
+    main()
