@@ -61,6 +61,7 @@ def default_parameters() -> dict:
         "friction": 0.0,
         "duration": 0.0,
         "state_log": "",
+        "wait_for_subscribers": 0,
     }
 
 
@@ -77,6 +78,7 @@ class Settings:
     friction: float | list
     duration: float
     state_log: str
+    wait_for_subscribers: int
 
     @property
     def steps(self) -> int:
@@ -98,6 +100,8 @@ def read_settings(params: dict):
     timeout = common.number(params, "command_timeout", minimum=0.0, exclusive_minimum=True, unit="s")
     duration = common.number(params, "duration", minimum=0.0, unit="s of simulated time, 0 = forever")
     state_log = common.text(params, "state_log")
+    wait_for = common.number(params, "wait_for_subscribers", minimum=0, integer=True,
+                             unit="subscriptions of /joint_states to wait for before state 0")
 
     urdf = common.text(params, "robot_description_file")
     urdf_path = Path(urdf) if urdf else resources.urdf_path()
@@ -133,7 +137,7 @@ def read_settings(params: dict):
     if bad:
         raise common.StartupError("friction", "must be >= 0", "numbers >= 0 (N·m·s/rad)")
     settings = Settings(mode, rate, physics_dt, urdf_path, q0[to_model], timeout, joints, to_model,
-                        friction, duration, state_log)
+                        friction, duration, state_log, wait_for)
     return settings, model
 
 
@@ -285,6 +289,8 @@ def _make_node_class():
 
         # ------------------------------------------------------------------ loops
         def run(self, stop) -> int:
+            if not self._wait_for_subscribers(stop):
+                return 0
             if self.settings.mode == "lockstep":
                 self._run_lockstep(stop)
             else:
@@ -292,6 +298,17 @@ def _make_node_class():
             if self.finished():
                 self.get_logger().info(f"duration {self.settings.duration:g} s reached")
             return 0
+
+        def _wait_for_subscribers(self, stop) -> bool:
+            """Hold state 0 until ``wait_for_subscribers`` readers (e.g. a recorder) matched."""
+            wanted = self.settings.wait_for_subscribers
+            if wanted and self.state_pub.get_subscription_count() < wanted:
+                self.get_logger().info(f"waiting for {wanted} subscriber(s) of "
+                                       f"{common.JOINT_STATES_TOPIC}")
+                while self.state_pub.get_subscription_count() < wanted:
+                    if stop.wait(0.01):
+                        return False
+            return True
 
         def _run_lockstep(self, stop) -> None:
             timeout = self.settings.command_timeout

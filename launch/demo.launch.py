@@ -1,0 +1,71 @@
+"""Launch the simulated arm, the posture controller, the simulated person and the recorder.
+
+    ros2 launch lwa4_posture_control demo.launch.py [mode:=realtime|lockstep]
+        [objective:=minimize_force|maximize_force|minimize_effective_mass|none]
+        [duration:=0.0] [record:=true] [bag:=lwa4_demo_bag]
+
+Parameters come from the package's config/*.yaml; the launch arguments override them.
+(`lwa4 demo` starts the same executables as processes where `ros2 launch` is unavailable.)
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, EmitEvent, RegisterEventHandler
+from launch.conditions import IfCondition
+from launch.event_handlers import OnProcessExit
+from launch.events import Shutdown
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+PACKAGE = 'lwa4_posture_control'
+
+
+def _config(name):
+    return os.path.join(get_package_share_directory(PACKAGE), 'config', name)
+
+
+def generate_launch_description():
+    mode = LaunchConfiguration('mode')
+    objective = LaunchConfiguration('objective')
+    duration = LaunchConfiguration('duration')
+    record = LaunchConfiguration('record')
+    bag = LaunchConfiguration('bag')
+
+    sim_arm = Node(
+        package=PACKAGE, executable='sim_arm', name='sim_arm', output='screen',
+        parameters=[_config('sim_arm.yaml'),
+                    {'mode': mode, 'duration': duration}])
+    controller = Node(
+        package=PACKAGE, executable='posture_controller', name='posture_controller',
+        output='screen',
+        parameters=[_config('posture_controller.yaml'), {'objective': objective}])
+    human = Node(
+        package=PACKAGE, executable='human_publisher', name='human_publisher', output='screen',
+        parameters=[_config('human_publisher.yaml')])
+    recorder = Node(
+        package=PACKAGE, executable='recorder', name='recorder', output='screen',
+        parameters=[_config('recorder.yaml'), {'output': bag}],
+        condition=IfCondition(record))
+
+    return LaunchDescription([
+        DeclareLaunchArgument('mode', default_value='realtime',
+                              description='sim_arm mode: realtime | lockstep'),
+        DeclareLaunchArgument('objective', default_value='minimize_force',
+                              description='minimize_force | maximize_force | '
+                                          'minimize_effective_mass | none'),
+        DeclareLaunchArgument('duration', default_value='0.0',
+                              description='simulated seconds before sim_arm exits (0 = forever)'),
+        DeclareLaunchArgument('record', default_value='true',
+                              description='start the recorder (rosbag2 MCAP)'),
+        DeclareLaunchArgument('bag', default_value='lwa4_demo_bag',
+                              description='bag directory the recorder writes'),
+        recorder,
+        human,
+        controller,
+        sim_arm,
+        # The run ends when the simulation does (duration > 0): stop everything else.
+        RegisterEventHandler(OnProcessExit(target_action=sim_arm,
+                                           on_exit=[EmitEvent(event=Shutdown(reason='sim_arm exited'))])),
+    ])
