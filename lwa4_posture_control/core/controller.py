@@ -22,7 +22,7 @@ only approximately. Torques are clipped per joint at the URDF effort limits.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -90,7 +90,6 @@ class ControlOutput:
     effective_mass: float           # m_u = 1/(uᵀJM⁻¹Jᵀu) [kg]
     sigma_min: float                # smallest singular value of J [m]
     damping_squared: float          # λ² used in J⁺ [m²]
-    extra: dict = field(default_factory=dict)
 
     @property
     def tip_error_norm(self) -> float:

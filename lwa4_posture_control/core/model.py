@@ -26,6 +26,11 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 def as_vector(value, size: int, name: str) -> np.ndarray:
     """``value`` as a finite float vector of length ``size``, else ``InvalidInput``."""
+    if type(value) is np.ndarray and value.shape == (size,) and value.dtype == np.float64:
+        # fast path for the control loop: one dot product tests finiteness
+        if math.isfinite(value @ value):
+            return value
+        raise InvalidInput(f"{name} must be finite, got {value.tolist()}")
     try:
         arr = np.asarray(value, dtype=float).reshape(-1)
     except (TypeError, ValueError) as exc:
@@ -104,10 +109,16 @@ class ArmState:
     def hessian_contraction_rate(self, u: np.ndarray, u_rate: np.ndarray) -> np.ndarray:
         """dS/dt = u̇ᵀH + uᵀḢ along q̇, with Ḣ[i, k] = ż_i × J_k + z_i × J̇_k (i ≤ k) from
         Pinocchio's J̇ of the tip frame (its angular rows are the axis rates ż)."""
+        return self.hessian_contraction_with_rate(u, u_rate)[1]
+
+    def hessian_contraction_with_rate(self, u: np.ndarray, u_rate: np.ndarray):
+        """(S, dS/dt) in one pass (they share u × z_i)."""
         su = _skew(u)
-        P = ((_skew(u_rate) @ self.axes).T @ self.J + (su @ self.axes_rate).T @ self.J
-             + (su @ self.axes).T @ self.Jdot)
-        return np.where(_upper_mask(P.shape[0]), P, P.T)
+        A = (su @ self.axes).T
+        P = A @ self.J
+        P_rate = (_skew(u_rate) @ self.axes + su @ self.axes_rate).T @ self.J + A @ self.Jdot
+        upper = _upper_mask(P.shape[0])
+        return np.where(upper, P, P.T), np.where(upper, P_rate, P_rate.T)
 
     def inertia_derivative_quadratic(self, lam: np.ndarray) -> np.ndarray:
         """The vector [λᵀ (∂M/∂q_i) λ]_i [kg·m²·(unit of λ)²/rad], from Pinocchio's RNEA derivatives."""
@@ -175,7 +186,7 @@ class ArmModel:
         pin.updateFramePlacement(model, data, fid)
         J6 = pin.getFrameJacobian(model, data, fid, _LWA)
         J6dot = pin.getFrameJacobianTimeVariation(model, data, fid, _LWA)
-        x = data.oMf[fid].translation
+        x = data.oMf[fid].translation  # a view into data (copied below); the Jacobians are copies
         if not self._base_is_world_aligned:
             Rt = self._R_base.T
             J6 = np.vstack((Rt @ J6[:3], Rt @ J6[3:]))
@@ -192,8 +203,7 @@ class ArmModel:
             M_inv = np.where(upper, M_inv, M_inv.T)
             nonlinear = pin.nonLinearEffects(model, data, q, qd).copy()
             gravity = pin.computeGeneralizedGravity(model, data, q).copy()
-        return ArmState(self, q, qd, np.array(x), np.array(J6), np.array(J6dot), M, M_inv,
-                        nonlinear, gravity)
+        return ArmState(self, q, qd, x, J6, J6dot, M, M_inv, nonlinear, gravity)
 
     def tip_position(self, q) -> np.ndarray:
         """Tip position [m] in the base frame for joint positions q [rad]."""

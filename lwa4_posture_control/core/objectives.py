@@ -83,9 +83,9 @@ class _ForceMeasure(Objective):
         J = state.J
         w = J.T @ u
         w_rate = state.Jdot.T @ u + J.T @ u_rate
-        S = state.hessian_contraction(u)
-        S_rate = state.hessian_contraction_rate(u, u_rate)
-        return float(w @ w), 2.0 * S @ w, 2.0 * (S_rate @ w + S @ w_rate)
+        S, S_rate = state.hessian_contraction_with_rate(u, u_rate)
+        Sw = S @ w
+        return float(w @ w), 2.0 * Sw, 2.0 * (S_rate @ w + S @ w_rate)
 
 
 class MinimizeForce(_ForceMeasure):

@@ -48,16 +48,18 @@ def smallest_singular_value(J: np.ndarray) -> float:
     return float(np.sqrt(max(eig[0], 0.0)))
 
 
-@dataclass(frozen=True)
 class PseudoInverse:
     """J⁺, A⁻¹ = (JJᵀ + λ²I)⁻¹ and the projector N = I − J⁺J for one Jacobian."""
 
-    J: np.ndarray
-    J_pinv: np.ndarray
-    A_inv: np.ndarray
-    null_space_projector: np.ndarray
-    damping_squared: float
-    sigma_min: float
+    __slots__ = ("J", "J_pinv", "A_inv", "null_space_projector", "damping_squared", "sigma_min")
+
+    def __init__(self, J, J_pinv, A_inv, null_space_projector, damping_squared, sigma_min):
+        self.J = J
+        self.J_pinv = J_pinv
+        self.A_inv = A_inv
+        self.null_space_projector = null_space_projector
+        self.damping_squared = damping_squared
+        self.sigma_min = sigma_min
 
     def rate(self, Jdot: np.ndarray) -> np.ndarray:
         """J̇⁺ (n×m) for the time derivative J̇ of J (DESIGN.md; λ treated as constant)."""
