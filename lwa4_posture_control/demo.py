@@ -1,0 +1,277 @@
+"""``lwa4 demo``: the ROS 2 system as separate processes, recorded and analysed.
+
+Where ``ros2 launch`` is unavailable (the PyPI install), this starts the same console scripts
+as ``launch/demo.launch.py`` does: for each objective, ``recorder`` (if installed),
+``human_publisher``, ``posture_controller`` and ``sim_arm`` (with ``duration``), each in its own
+process group, with ``--ros-args --params-file <package config> -p ...`` overrides. It waits
+until ``sim_arm`` has simulated ``--duration`` seconds, stops the others (SIGINT to each group,
+SIGKILL after a timeout), then analyses the bags (``lwa4 analyze``) into ``--out``.
+
+Isolation: the processes run on a private ROS_DOMAIN_ID (derived from this process id) on
+localhost, unless ROS_DOMAIN_ID is set in the environment. Each node's output goes to
+``<out>/<objective>/logs/<node>.log``. A node that fails to start is named, with the last
+lines of its log, and nothing is left running (also on Ctrl-C).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+
+from . import resources
+from .errors import Lwa4Error
+
+NODES = ("recorder", "human_publisher", "posture_controller", "sim_arm")
+DEFAULT_OBJECTIVES = ("minimize_force", "maximize_force")
+STOP_TIMEOUT_S = 10.0            # SIGINT -> SIGKILL
+STARTUP_GRACE_S = 60.0           # sim_arm must report simulated progress within this
+LOCKSTEP_COMMAND_TIMEOUT_S = 2.0  # wall time; a loaded 2-core machine must not brake a run
+
+
+class DemoError(Lwa4Error):
+    """A node failed to start or the run did not complete."""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", type=Path, default=None,
+                        help="output directory (default out/demo-<timestamp>)")
+    parser.add_argument("--duration", type=float, default=20.0,
+                        help="simulated seconds per run (default 20)")
+    parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
+                        help="sim_arm mode (default lockstep: reproducible, as fast as possible)")
+    parser.add_argument("--objective", nargs="+", default=list(DEFAULT_OBJECTIVES),
+                        metavar="NAME", help="one run per objective (default: minimize_force "
+                                             "maximize_force)")
+    parser.add_argument("--no-human", action="store_true",
+                        help="do not start human_publisher (u = default_direction)")
+    parser.add_argument("--timeout", type=float, default=None,
+                        help="wall-clock limit per run [s] (default: generous, from --duration)")
+
+
+@dataclass
+class Process:
+    name: str
+    popen: subprocess.Popen
+    log: Path
+
+    def tail(self, lines: int = 5) -> str:
+        try:
+            text = self.log.read_text(errors="replace").strip().splitlines()
+        except OSError:
+            return ""
+        return "\n".join("    " + line for line in text[-lines:])
+
+
+@dataclass
+class RunResult:
+    objective: str
+    wall_s: float
+    exit_codes: dict = field(default_factory=dict)
+    sim_summary: str = ""
+    bag: Path | None = None
+
+
+def find_executable(name: str) -> str:
+    """Console script ``name`` next to ``sys.executable``, else on PATH."""
+    beside = Path(sys.executable).parent / name
+    if beside.is_file() and os.access(beside, os.X_OK):
+        return str(beside)
+    found = shutil.which(name)
+    if found is None:
+        raise DemoError(f"{name}: executable not found next to {sys.executable} nor on PATH "
+                        "(install the package: pip install .)")
+    return found
+
+
+def have_module(name: str) -> bool:
+    try:
+        return importlib.util.find_spec(name) is not None
+    except ImportError:
+        return False
+
+
+def demo_environment() -> dict:
+    env = dict(os.environ)
+    if not env.get("ROS_DOMAIN_ID"):
+        env["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 101)
+        env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+def _param(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def node_command(name: str, overrides: dict) -> list[str]:
+    argv = [find_executable(name), "--ros-args", "--params-file", str(resources.config_path(f"{name}.yaml"))]
+    for key, value in overrides.items():
+        argv += ["-p", f"{key}:={_param(value)}"]
+    return argv
+
+
+class Group:
+    """The processes of one run; ``stop()`` ends every one of them (idempotent)."""
+
+    def __init__(self, env: dict, log_dir: Path):
+        self.env, self.log_dir, self.processes = env, log_dir, []
+
+    def start(self, name: str, overrides: dict) -> Process:
+        argv = node_command(name, overrides)
+        log = self.log_dir / f"{name}.log"
+        with open(log, "wb") as fh:
+            popen = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=fh, stderr=subprocess.STDOUT,
+                                     env=self.env, start_new_session=True)
+        process = Process(name, popen, log)
+        self.processes.append(process)
+        return process
+
+    def stop(self, timeout: float = STOP_TIMEOUT_S) -> None:
+        for process in self.processes:
+            if process.popen.poll() is None:
+                _killpg(process.popen.pid, signal.SIGINT)
+        deadline = time.monotonic() + timeout
+        for process in self.processes:
+            try:
+                process.popen.wait(max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                print(f"lwa4 demo: {process.name} did not stop within {timeout:g} s: killed",
+                      file=sys.stderr)
+        for process in self.processes:
+            _killpg(process.popen.pid, signal.SIGKILL)   # the group, including any children
+            process.popen.wait()
+
+
+def _killpg(pgid: int, sig) -> None:
+    try:
+        os.killpg(pgid, sig)
+    except (ProcessLookupError, PermissionError):
+        pass
+
+
+def run_once(objective: str, args, env: dict, out: Path, record: bool) -> RunResult:
+    run_dir = out / objective
+    log_dir = run_dir / "logs"
+    log_dir.mkdir(parents=True, exist_ok=True)
+    bag = run_dir / "bag"
+    if bag.exists():
+        raise DemoError(f"{bag} exists already; choose another --out")
+    group = Group(env, log_dir)
+    result = RunResult(objective, 0.0, bag=bag if record else None)
+    started = time.monotonic()
+    lockstep = args.mode == "lockstep"
+    try:
+        readers = 1
+        if record:
+            group.start("recorder", {"output": str(bag)})
+            readers += 1
+        if not args.no_human:
+            group.start("human_publisher", {})
+        group.start("posture_controller", {"objective": objective})
+        sim_overrides = {"mode": args.mode, "duration": float(args.duration),
+                         "wait_for_subscribers": readers}
+        if lockstep:
+            sim_overrides["command_timeout"] = LOCKSTEP_COMMAND_TIMEOUT_S
+        sim = group.start("sim_arm", sim_overrides)
+        limit = args.timeout or (STARTUP_GRACE_S + args.duration * (30.0 if lockstep else 1.5))
+        while True:
+            code = sim.popen.poll()
+            for process in group.processes:
+                if process is not sim and process.popen.poll() is not None:
+                    raise DemoError(f"{process.name} exited early (code {process.popen.returncode}) "
+                                    f"in the {objective} run; its log {process.log}:\n{process.tail()}")
+            if code is not None:
+                if code != 0:
+                    raise DemoError(f"sim_arm failed (exit code {code}) in the {objective} run; "
+                                    f"its log {sim.log}:\n{sim.tail()}")
+                break
+            if time.monotonic() - started > limit:
+                raise DemoError(f"the {objective} run did not finish within {limit:.0f} s; "
+                                f"sim_arm log {sim.log}:\n{sim.tail()}")
+            time.sleep(0.05)
+    finally:
+        group.stop()
+    result.wall_s = time.monotonic() - started
+    result.exit_codes = {p.name: p.popen.returncode for p in group.processes}
+    for line in sim.log.read_text(errors="replace").splitlines():
+        if "summary:" in line:
+            result.sim_summary = line.split("summary:", 1)[1].strip()
+    for process in group.processes:
+        if process.name == "recorder" and process.popen.returncode not in (0, -signal.SIGINT):
+            raise DemoError(f"recorder exited with code {process.popen.returncode}; its log "
+                            f"{process.log}:\n{process.tail()}")
+    return result
+
+
+def run_analysis(bags: list[Path], out: Path) -> int | None:
+    """``lwa4 analyze`` over the bags into ``out`` (None if the analysis is not installed)."""
+    if not have_module("lwa4_posture_control.analysis.cli"):
+        return None
+    from .analysis import cli as analysis_cli
+    parser = argparse.ArgumentParser(prog="lwa4 analyze")
+    analysis_cli.add_arguments(parser)
+    args = parser.parse_args([*map(str, bags), "--out", str(out)])
+    return int(analysis_cli.run(args) or 0)
+
+
+def run(args) -> int:
+    if not (args.duration > 0):
+        raise DemoError(f"--duration must be > 0 s, got {args.duration}")
+    out = args.out or Path("out") / f"demo-{datetime.now():%Y%m%d-%H%M%S}"
+    out.mkdir(parents=True, exist_ok=True)
+    for name in NODES:
+        if name != "recorder":
+            find_executable(name)
+    record = have_module("lwa4_posture_control.nodes.recorder")
+    env = demo_environment()
+    previous = signal.signal(signal.SIGTERM, _terminate)
+    try:
+        print(f"lwa4 demo: {args.mode}, {args.duration:g} s simulated per run, objectives "
+              f"{', '.join(args.objective)}; ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}; output {out}",
+              flush=True)
+        results = []
+        for objective in args.objective:
+            result = run_once(objective, args, env, out, record)
+            results.append(result)
+            print(f"  {objective}: done in {result.wall_s:.1f} s wall; sim_arm: {result.sim_summary}",
+                  flush=True)
+        analysis = run_analysis([r.bag for r in results], out) if record else None
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    print_summary(results, out, record, analysis)
+    return 0 if analysis in (None, 0) else int(analysis)
+
+
+def _terminate(signum, frame):
+    raise KeyboardInterrupt
+
+
+def print_summary(results, out: Path, record: bool, analysis) -> None:
+    print("lwa4 demo summary")
+    print(f"  {'objective':<26} {'wall [s]':>9}  exit codes")
+    for r in results:
+        codes = ", ".join(f"{name} {code}" for name, code in r.exit_codes.items())
+        print(f"  {r.objective:<26} {r.wall_s:>9.1f}  {codes}")
+    if record:
+        for r in results:
+            print(f"  bag: {r.bag}")
+    else:
+        print("  recorder not installed: no bags")
+    if analysis is None:
+        print("  analysis: not available" if record else "  analysis: skipped (no bags)")
+    else:
+        print(f"  analysis: exit {analysis}; metrics and figures in {out}")
+    print(f"output: {out}")
