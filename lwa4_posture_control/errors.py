@@ -20,3 +20,7 @@ class UnknownObjective(InvalidInput):
 class ModelError(Lwa4Error):
     """The robot description cannot be used: missing file, parse error, unsupported joint,
     missing frame or joint."""
+
+
+class BagError(Lwa4Error):
+    """A bag cannot be written (output exists) or read (not a bag, no readable data)."""

@@ -1,0 +1,20 @@
+# Parameters of the recorder node (ros__parameters layout).
+# ros2 run lwa4_posture_control recorder --ros-args --params-file config/recorder.yaml -p output:=my_bag
+recorder:
+  ros__parameters:
+    output: ""            # bag directory to create; "" = lwa4_<YYYYmmdd_HHMMSS>; never overwritten
+    topics:               # recorded as they appear (topics that start later are picked up)
+      - /joint_states
+      - /effort_controller/commands
+      - /clock
+      - /robot_description
+      - /human/position
+      - /posture_controller/tip_position
+      - /posture_controller/tip_position_desired
+      - /posture_controller/force_direction
+      - /posture_controller/diagnostics
+      - /posture_controller/markers
+      - /rosout
+    poll_period: 0.5      # s between polls of the ROS graph for configured topics
+    flush_period: 0.5     # s between MCAP chunk flushes (a SIGKILL loses at most about this)
+    depth: 1000           # keep-last history depth of each subscription (1 s at 1 kHz)

@@ -1,0 +1,91 @@
+"""Write an offline experiment log (``core.experiment.run_experiment``) as a bag of this
+package's topics, as the ROS system would have recorded it (no ROS needed).
+
+Used by the analysis tests (metrics from the bag must equal ``log_metrics`` of the same run)
+and the bag benchmark. Per control step k: /joint_states (q_k, q̇_k, τ_k), the command
+labelled with the state's stamp, /clock, the controller's diagnostics topics; /robot_description
+once; optionally a fixed human position at ~30 Hz. Bag time = ``wall_start_ns`` + t_k.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .bag import BagWriter, typestore
+
+_NS = 1_000_000_000
+DIAGNOSTIC_NAMES = ["objective", "force_measure", "force_transmission_ratio", "effective_mass",
+                    "tip_error_norm", "subtask_error_norm", "sigma_min", "damping_squared",
+                    "saturated_joints", "direction_from_human"]
+
+
+def write_log_bag(log: dict, path: str | Path, human_position=None, robot_description: str = "",
+                  wall_start_ns: int = 1_700_000_000 * _NS, skip_topics=()) -> dict:
+    """Write ``log`` as a bag at ``path``; returns {topic: messages written}."""
+    store = typestore()
+    T = store.types
+    Time, Header = T["builtin_interfaces/msg/Time"], T["std_msgs/msg/Header"]
+    JointState, PointStamped = T["sensor_msgs/msg/JointState"], T["geometry_msgs/msg/PointStamped"]
+    Point, Vector3 = T["geometry_msgs/msg/Point"], T["geometry_msgs/msg/Vector3"]
+    Vector3Stamped, Clock = T["geometry_msgs/msg/Vector3Stamped"], T["rosgraph_msgs/msg/Clock"]
+    Float64MultiArray = T["std_msgs/msg/Float64MultiArray"]
+    Layout, Dim = T["std_msgs/msg/MultiArrayLayout"], T["std_msgs/msg/MultiArrayDimension"]
+    String = T["std_msgs/msg/String"]
+    names = [str(n) for n in log["joint_names"]]
+    n = len(names)
+    empty = np.empty(0, dtype=np.float64)
+    topics = {
+        "/joint_states": "sensor_msgs/msg/JointState",
+        "/effort_controller/commands": "std_msgs/msg/Float64MultiArray",
+        "/clock": "rosgraph_msgs/msg/Clock",
+        "/robot_description": "std_msgs/msg/String",
+        "/posture_controller/tip_position": "geometry_msgs/msg/PointStamped",
+        "/posture_controller/tip_position_desired": "geometry_msgs/msg/PointStamped",
+        "/posture_controller/force_direction": "geometry_msgs/msg/Vector3Stamped",
+        "/posture_controller/diagnostics": "sensor_msgs/msg/JointState",
+    }
+    if human_position is not None:
+        topics["/human/position"] = "geometry_msgs/msg/PointStamped"
+    tip_error = np.linalg.norm(log["x_desired"] - log["x"], axis=1)
+    with BagWriter(path, store) as writer:
+        conns = {t: writer.add_topic(t, ty) for t, ty in topics.items() if t not in skip_topics}
+
+        def put(topic, ns, msg):
+            if topic in conns:
+                writer.write_message(conns[topic], wall_start_ns + ns, msg)
+
+        put("/robot_description", 0, String(data=robot_description))
+        next_human = 0
+        for k, t in enumerate(log["t"]):
+            ns = int(round(float(t) * 1e9))
+            stamp = Time(sec=ns // _NS, nanosec=ns % _NS)
+            header = Header(stamp=stamp, frame_id="arm_base_link")
+            put("/clock", ns, Clock(clock=stamp))
+            put("/joint_states", ns, JointState(header=Header(stamp=stamp, frame_id=""), name=names,
+                                                position=log["q"][k], velocity=log["qd"][k],
+                                                effort=log["tau"][k]))
+            label = f"state_stamp:{ns // _NS}.{ns % _NS:09d}"
+            put("/effort_controller/commands", ns + 1000, Float64MultiArray(
+                layout=Layout(dim=[Dim(label=label, size=n, stride=n)], data_offset=0),
+                data=np.asarray(log["tau"][k], dtype=np.float64)))
+            put("/posture_controller/tip_position", ns + 1000,
+                PointStamped(header=header, point=Point(x=log["x"][k][0], y=log["x"][k][1], z=log["x"][k][2])))
+            xd = log["x_desired"][k]
+            put("/posture_controller/tip_position_desired", ns + 1000,
+                PointStamped(header=header, point=Point(x=xd[0], y=xd[1], z=xd[2])))
+            u = log["u"][k]
+            put("/posture_controller/force_direction", ns + 1000,
+                Vector3Stamped(header=header, vector=Vector3(x=u[0], y=u[1], z=u[2])))
+            values = np.array([log["objective"][k], log["force_measure"][k], log["phi"][k],
+                               log["effective_mass"][k], tip_error[k], log["e_N"][k],
+                               log["sigma_min"][k], 0.0, float(log["saturated"][k]),
+                               0.0 if human_position is None else 1.0])
+            put("/posture_controller/diagnostics", ns + 1000, JointState(
+                header=header, name=DIAGNOSTIC_NAMES, position=values, velocity=empty, effort=empty))
+            if human_position is not None and t >= next_human:
+                p = human_position
+                put("/human/position", ns, PointStamped(header=header, point=Point(x=p[0], y=p[1], z=p[2])))
+                next_human += 1.0 / 30.0
+        return dict(writer.counts)
