@@ -18,7 +18,8 @@ Import from a test under ``test/`` (no packages there, so put this directory on 
 - ``RosProbe(domain)``: an in-test rclpy participant in its own context, spun in a background
   thread: ``subscribe(topic, type, qos) -> Collector`` (``.messages``, ``.wait_for(n, timeout)``),
   ``publisher(topic, type, qos)``, ``wait_until(predicate, timeout, what)``.
-- ``group_alive(pgid)``: whether any process of a group is left (``ps`` scan, no psutil).
+- ``group_alive(pgid)``: whether any process of a group is left (``ps`` scan, no psutil);
+  ``processes_with_env(key, value)``: live processes carrying an environment marker.
 """
 
 from __future__ import annotations
@@ -272,52 +273,21 @@ class RosProbe:
         return False
 
 
-# A minimal controller process over the core (used until/besides the real posture_controller):
-# answers every JointState with the core controller's torque, labelled with the state's stamp.
-# Started with `start_command([sys.executable, "-c", MINI_CONTROLLER_SOURCE, objective], ...)`.
-MINI_CONTROLLER_SOURCE = r'''
-import sys, signal
-import numpy as np
-import rclpy
-from rclpy.signals import SignalHandlerOptions
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
-from lwa4_posture_control.core.config import ControllerConfig
-from lwa4_posture_control.core.model import ArmModel
-from lwa4_posture_control.nodes import common
 
-objective = sys.argv[1] if len(sys.argv) > 1 else "minimize_force"
-model = ArmModel()
-cfg = ControllerConfig.from_parameters({}).with_changes(objective=objective)
-controller = cfg.make_controller(model)
-trajectory = None
-u = np.array([1.0, 0.0, 0.0])
-stop = []
-signal.signal(signal.SIGINT, lambda *a: stop.append(1))
-signal.signal(signal.SIGTERM, lambda *a: stop.append(1))
-rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-node = rclpy.create_node("mini_controller")
-pub = node.create_publisher(Float64MultiArray, common.COMMANDS_TOPIC, common.stream_qos())
-index = None
-
-def on_state(msg):
-    global trajectory, index
-    if index is None:
-        index = [list(msg.name).index(j) for j in model.joint_names]
-    q = np.array(msg.position)[index]
-    qd = np.array(msg.velocity)[index]
-    if trajectory is None:
-        trajectory = cfg.make_trajectory(model.tip_position(q))
-    t = common.stamp_to_seconds(msg.header.stamp)
-    x_d, xd_d, xdd_d = trajectory.sample(t)
-    out = controller.compute(q, qd, x_d, xd_d, xdd_d, u)
-    cmd = Float64MultiArray(data=out.tau.tolist())
-    common.label_command(cmd, msg.header.stamp)
-    pub.publish(cmd)
-
-node.create_subscription(JointState, common.JOINT_STATES_TOPIC, on_state, common.stream_qos())
-while not stop and rclpy.ok():
-    rclpy.spin_once(node, timeout_sec=0.1)
-node.destroy_node()
-rclpy.try_shutdown()
-'''
+def processes_with_env(key: str, value: str) -> list[int]:
+    """Live pids (not zombies) whose environment has ``key=value`` (a marker set for a test,
+    inherited by every descendant whatever its process group), from /proc."""
+    wanted = f"{key}={value}".encode()
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit() or int(entry.name) == os.getpid():
+            continue
+        try:
+            if wanted not in (entry / "environ").read_bytes().split(b"\0"):
+                continue
+            state = (entry / "stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if state != "Z":
+            pids.append(int(entry.name))
+    return pids

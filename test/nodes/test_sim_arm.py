@@ -1,0 +1,188 @@
+"""sim_arm as a real process over real DDS (isolated domain, bounded waits).
+
+Rates are checked loosely (± 10 %); precise timing figures are in benchmarks/bench_dds.py.
+"""
+
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from ros_helpers import RosProbe, domain_id, start_node, stop_process, wait_until  # noqa: E402
+
+from lwa4_posture_control.core.experiment import PAPER_Q0  # noqa: E402
+from lwa4_posture_control.nodes import common  # noqa: E402
+
+JOINTS = [f"arm_{i}_joint" for i in range(1, 8)]
+
+
+def _summary(proc) -> dict:
+    """The counters of sim_arm's exit summary line."""
+    for line in proc.stderr.splitlines():
+        if "summary:" in line:
+            body = line.split("summary:", 1)[1].split(";", 1)[0]
+            return {k: int(v) for k, v in (item.strip().rsplit(" ", 1) for item in body.split(","))}
+    raise AssertionError(f"no summary line\n{proc.output()}")
+
+
+@pytest.fixture
+def probe():
+    with RosProbe(domain_id()) as p:
+        yield p
+
+
+def test_realtime_rate_names_clock_and_latched_description(probe, tmp_path):
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+
+    sim = start_node("sim_arm", {"mode": "realtime", "rate": 1000.0}, log_dir=tmp_path)
+    try:
+        states = probe.subscribe(common.JOINT_STATES_TOPIC, JointState, common.stream_qos(1000))
+        clock = probe.subscribe(common.CLOCK_TOPIC, Clock, common.stream_qos(1000))
+        states.wait_for(50, timeout=30, what=f"joint states\n{sim.output()}")
+        time.sleep(0.3)  # let discovery and start-up settle
+        states.clear()
+        start = time.monotonic()
+        time.sleep(2.0)
+        count, elapsed = len(states), time.monotonic() - start
+        rate = count / elapsed
+        assert 900 <= rate <= 1100, f"{rate:.0f} Hz over {elapsed:.2f} s"
+        msg = states.messages[-1]
+        assert list(msg.name) == JOINTS
+        assert len(msg.position) == len(msg.velocity) == len(msg.effort) == 7
+        # at rest and braked: no command has been sent
+        np.testing.assert_allclose(msg.position, PAPER_Q0, atol=1e-12)
+        assert not any(msg.velocity) and not any(msg.effort)
+        stamps = [common.stamp_to_seconds(m.clock) for m in clock.messages]
+        assert len(stamps) > 100 and stamps[-1] > stamps[0] and np.all(np.diff(stamps) > 0)
+
+        # late subscriber, transient local: still gets the URDF
+        description = probe.subscribe(common.ROBOT_DESCRIPTION_TOPIC, String, common.latched_qos())
+        description.wait_for(1, timeout=10, what="/robot_description (transient local)")
+        assert "<robot" in description.messages[0].data and "arm_7_joint" in description.messages[0].data
+    finally:
+        assert stop_process(sim) == 0, sim.output()
+    assert "summary:" in sim.stderr
+
+
+def test_lockstep_rejects_malformed_and_stale_commands(probe, tmp_path):
+    """Commands with the wrong length or NaN never move the arm; stale labels are ignored;
+    the state is re-published while nobody answers; a valid answer advances one step."""
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    states = probe.subscribe(common.JOINT_STATES_TOPIC, JointState, common.stream_qos(1000))
+    commands = probe.publisher(common.COMMANDS_TOPIC, Float64MultiArray, common.stream_qos())
+    sim = start_node("sim_arm", {"mode": "lockstep", "command_timeout": 0.2}, log_dir=tmp_path)
+    try:
+        states.wait_for(1, timeout=30, what=f"state 0\n{sim.output()}")
+        probe.wait_for_subscribers(commands, 1, timeout=10)
+        stamp0 = states.messages[0].header.stamp
+
+        def send(data, stamp=stamp0):
+            msg = Float64MultiArray(data=[float(v) for v in data])
+            if stamp is not None:
+                common.label_command(msg, stamp)
+            commands.publish(msg)
+
+        send([0.0] * 6)                               # wrong length
+        send([0.0, 0.0, math.nan, 0.0, 0.0, 0.0, 0.0])  # NaN
+        send([1e3] * 7, stamp=common.nanoseconds_to_stamp(123_000_000))  # stale label
+        wait_until(lambda: len(states) >= 3, 10, "re-published state 0")
+        assert all(m.header.stamp == stamp0 for m in states.messages), "advanced on a bad command"
+        for m in states.messages:
+            np.testing.assert_array_equal(m.position, PAPER_Q0)
+            assert not any(m.velocity)
+        # an unlabeled valid command answers the latest state: exactly one step
+        gravity = _gravity_torque()
+        send(gravity, stamp=None)
+        wait_until(lambda: any(m.header.stamp != stamp0 for m in states.messages), 10, "state 1")
+        first = next(m for m in states.messages if m.header.stamp != stamp0)
+        assert common.stamp_to_nanoseconds(first.header.stamp) == 1_000_000
+        np.testing.assert_allclose(first.effort, gravity, rtol=0, atol=1e-12)
+    finally:
+        assert stop_process(sim) == 0, sim.output()
+    counters = _summary(sim)
+    assert counters["rejected"] == 2 and counters["stale"] == 1 and counters["accepted"] == 1, counters
+    assert counters["steps"] == 1
+    assert "rejected command" in sim.stderr
+
+
+def _gravity_torque():
+    from lwa4_posture_control.core.model import ArmModel
+    return ArmModel().gravity_torque(np.array(PAPER_Q0)).tolist()
+
+
+def test_realtime_brakes_when_controller_dies_and_resumes(probe, tmp_path):
+    from sensor_msgs.msg import JointState
+
+    states = probe.subscribe(common.JOINT_STATES_TOPIC, JointState, common.stream_qos(1000))
+    sim = start_node("sim_arm", {"mode": "realtime", "command_timeout": 0.1}, log_dir=tmp_path)
+    controller = start_node("posture_controller", log_dir=tmp_path)
+    second = None
+    try:
+        moving = lambda: states.messages and any(abs(v) > 1e-6 for v in states.messages[-1].velocity)
+        wait_until(moving, 40, f"the controller moving the arm\n{sim.output()}\n{controller.output()}")
+        time.sleep(0.3)
+        stop_process(controller, timeout=0.1)  # SIGINT, then SIGKILL: gone without warning
+        killed_at = len(states)
+        wait_until(lambda: "brakes engaged" in sim.stderr, 10, f"the brake warning\n{sim.output()}")
+        time.sleep(0.3)
+        after = states.messages[killed_at:]
+        times = np.array([common.stamp_to_seconds(m.header.stamp) for m in after])
+        braked = [i for i, m in enumerate(after) if not any(m.velocity)]
+        assert braked, "never braked"
+        first = braked[0]
+        # the command that was last received is held for at most command_timeout (simulated)
+        assert times[first] - times[0] <= 0.1 + 0.05, times[first] - times[0]
+        held = after[first:]
+        assert all(not any(m.velocity) and not any(m.effort) for m in held)
+        np.testing.assert_array_equal(np.array([m.position for m in held]),
+                                      np.tile(held[0].position, (len(held), 1)))
+        # a new controller takes over
+        second = start_node("posture_controller", log_dir=tmp_path / "second")
+        resumed_at = len(states)
+        wait_until(lambda: any(any(m.velocity) for m in states.messages[resumed_at:]), 40,
+                   f"control to resume\n{second.output()}")
+        wait_until(lambda: "commands resumed" in sim.stderr, 5, "the resume log line")
+    finally:
+        code = stop_process(sim)  # first, so that it sees no second loss of commands
+        for proc in (second, controller):
+            if proc is not None:
+                stop_process(proc)
+    assert code == 0, sim.output()
+    assert _summary(sim)["timeouts"] == 1, sim.output()
+
+
+@pytest.mark.parametrize("params, parameter, accepted", [
+    ({"rate": 0.0}, "rate", "> 0"),
+    ({"mode": "fast"}, "mode", "realtime, lockstep"),
+    ({"robot_description_file": "/nonexistent/arm.urdf"}, "robot_description_file", "URDF"),
+    ({"joints": ["arm_1_joint", "gripper_joint"]}, "joints", "arm_7_joint"),
+    ({"initial_positions": [0.0, 0.1]}, "initial_positions", "7 finite numbers"),
+])
+def test_bad_startup_parameter_exits_2_with_one_line(params, parameter, accepted, tmp_path):
+    sim = start_node("sim_arm", params, log_dir=tmp_path)
+    code = sim.wait(30)
+    lines = [line for line in sim.stderr.splitlines() if line.strip()]
+    assert code == 2, sim.output()
+    assert len(lines) == 1, sim.output()
+    assert lines[0].startswith(f"sim_arm: error: parameter {parameter}: "), lines[0]
+    assert "; accepted: " in lines[0] and accepted in lines[0], lines[0]
+
+
+def test_wrong_urdf_joints_are_refused(tmp_path):
+    urdf = tmp_path / "other.urdf"
+    urdf.write_text('<robot name="x"><link name="a"/><link name="b"/>'
+                    '<joint name="j" type="revolute"><parent link="a"/><child link="b"/>'
+                    '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>'
+                    '</joint></robot>')
+    sim = start_node("sim_arm", {"robot_description_file": str(urdf)}, log_dir=tmp_path)
+    assert sim.wait(30) == 2, sim.output()
+    assert sim.stderr.strip().startswith("sim_arm: error: parameter "), sim.output()
+    assert len(sim.stderr.strip().splitlines()) == 1, sim.output()
