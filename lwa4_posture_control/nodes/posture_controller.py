@@ -246,6 +246,11 @@ class PostureControllerNode(Node):
     # --- human ---------------------------------------------------------------------------
     def _on_human(self, msg: PointStamped) -> None:
         frame = msg.header.frame_id
+        if not frame:  # its own call site, so it is not throttled together with other frames
+            self.get_logger().warning(
+                f"/human/position with an empty frame_id ignored: it must be {FRAME!r} (no tf is "
+                "used); u keeps its last value", throttle_duration_sec=2.0)
+            return
         if frame != FRAME:
             self.get_logger().warning(
                 f"/human/position in frame {frame!r} ignored: it must be {FRAME!r} (no tf is used); "
@@ -314,6 +319,9 @@ class PostureControllerNode(Node):
             check = self.direction.offer_human(self._pending_human, t, state.x)
             if check.accepted:
                 self._human_point = self._pending_human
+            elif "finite" in check.reason:  # one call site (throttle) per reason
+                self.get_logger().warning(f"human position ignored: {check.reason}; u keeps its "
+                                          "last valid value", throttle_duration_sec=2.0)
             else:
                 self.get_logger().warning(f"human position ignored: {check.reason}; u keeps its "
                                           "last valid value", throttle_duration_sec=2.0)
@@ -332,10 +340,10 @@ class PostureControllerNode(Node):
         elif self._source == HUMAN:
             self.get_logger().warning(
                 f"no valid human position for {self.config.human_timeout} s: u falls back to "
-                f"default_direction {list(self.direction.default_direction)}")
+                f"default_direction {self.direction.default_direction.tolist()}")
         else:
             self.get_logger().info("no human position yet: u = default_direction "
-                                   f"{list(self.direction.default_direction)}")
+                                   f"{self.direction.default_direction.tolist()}")
         self._source = source
 
     def _publish(self, out, stamp, stamp_ns: int) -> None:
