@@ -1,0 +1,52 @@
+"""``lwa4 demo`` end to end (real processes, private domain) and the launch file's syntax."""
+
+import os
+import py_compile
+import subprocess
+import sys
+import uuid
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from ros_helpers import domain_id, executable, processes_with_env, ros_env, wait_until  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+MARKER = "LWA4_TEST_DEMO_MARKER"
+
+
+def _demo(args, tmp_path, timeout=240):
+    marker = uuid.uuid4().hex
+    env = ros_env(domain_id(), {MARKER: marker})
+    result = subprocess.run([executable("lwa4"), "demo", *args], env=env, capture_output=True,
+                            text=True, timeout=timeout, stdin=subprocess.DEVNULL, cwd=tmp_path)
+    # every descendant carries the marker, whatever its process group
+    wait_until(lambda: not processes_with_env(MARKER, marker), 5,
+               f"no processes left from lwa4 demo (left: {processes_with_env(MARKER, marker)})")
+    return result
+
+
+def test_demo_short_run_exits_0_with_summary_and_bags(tmp_path):
+    out = tmp_path / "demo"
+    result = _demo(["--duration", "1", "--out", str(out)], tmp_path)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "lwa4 demo summary" in result.stdout and f"output: {out}" in result.stdout
+    for objective in ("minimize_force", "maximize_force"):
+        assert f"{objective}: done" in result.stdout, result.stdout
+        assert "rejected 0" in result.stdout and "timeouts 0" in result.stdout, result.stdout
+        logs = out / objective / "logs"
+        assert (logs / "sim_arm.log").is_file() and (logs / "posture_controller.log").is_file()
+        if (logs / "recorder.log").exists():
+            assert (out / objective / "bag" / "metadata.yaml").is_file(), result.stdout
+
+
+def test_demo_node_failing_to_start_is_named_and_leaves_nothing(tmp_path):
+    result = _demo(["--duration", "1", "--objective", "no_such_objective",
+                    "--out", str(tmp_path / "bad")], tmp_path, timeout=120)
+    assert result.returncode != 0
+    assert "posture_controller" in result.stderr and "no_such_objective" in result.stderr, \
+        result.stderr
+
+
+def test_launch_file_compiles(tmp_path):
+    py_compile.compile(str(REPO / "launch" / "demo.launch.py"), cfile=str(tmp_path / "x.pyc"),
+                       doraise=True)
