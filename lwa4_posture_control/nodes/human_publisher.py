@@ -40,10 +40,10 @@ def default_parameters() -> dict:
 
 
 def path_from_parameters(params: dict):
-    """A ``FixedPosition`` or ``EllipseWalk`` from validated-type parameters (StartupError)."""
+    """A ``FixedPosition`` or ``EllipseWalk`` from the parameters (StartupError). Every
+    parameter is checked whatever the mode, so a typo never waits for a mode switch."""
     mode = common.choice(params, "mode", MODES)
-    if mode == "fixed":
-        return FixedPosition(common.vector(params, "position", 3, "m"))
+    position = common.vector(params, "position", 3, "m")
     center = common.vector(params, "center", 2, "m")
     radii = common.vector(params, "radii", 2, "m")
     if min(radii) <= 0:
@@ -56,6 +56,8 @@ def path_from_parameters(params: dict):
     distance = common.number(params, "approach_distance", minimum=0.0, exclusive_minimum=True,
                              unit="m")
     approach_phase = common.number(params, "approach_phase", unit="fraction of a lap")
+    if mode == "fixed":
+        return FixedPosition(position)
     try:
         return EllipseWalk(center, radii, height, period, phase, point if approach else None,
                            distance, approach_phase)

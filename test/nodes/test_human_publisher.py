@@ -1,0 +1,94 @@
+"""human_publisher as a real process: fixed point, walk on wall time, walk on /clock, bad params."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from ros_helpers import RosProbe, domain_id, start_node, stop_process, wait_until  # noqa: E402
+
+from lwa4_posture_control.core.human_path import EllipseWalk  # noqa: E402
+from lwa4_posture_control.nodes import common  # noqa: E402
+
+WAIT = 10.0
+
+
+def _points(messages):
+    return np.array([[m.point.x, m.point.y, m.point.z] for m in messages])
+
+
+def test_fixed_and_walk_on_wall_time(tmp_path):
+    from geometry_msgs.msg import PointStamped
+    domain = domain_id()
+    fixed = start_node("human_publisher", {"mode": "fixed", "position": [0.5, -1.0, 1.1],
+                                           "rate": 50.0}, domain=domain, log_dir=tmp_path / "f")
+    try:
+        with RosProbe(domain, name="human_publisher_test") as probe:
+            received = probe.subscribe(common.HUMAN_POSITION_TOPIC, PointStamped)
+            received.wait_for(10, WAIT, "fixed positions")
+            assert all(m.header.frame_id == "arm_base_link" for m in received.messages)
+            assert _points(received.messages) == pytest.approx(np.tile([0.5, -1.0, 1.1], (len(received), 1)))
+            stop_process(fixed)
+
+            received.clear()
+            walk = start_node("human_publisher", {"mode": "walk", "period": 2.0, "approach": False,
+                                                  "radii": [1.5, 0.7], "center": [0.1, 0.2],
+                                                  "height": 1.0, "rate": 100.0},
+                              domain=domain, log_dir=tmp_path / "w")
+            try:
+                received.wait_for(60, WAIT, "walk positions")
+            finally:
+                assert stop_process(walk) == 0, walk.output()
+            p = _points(received.messages)
+            on_ellipse = ((p[:, 0] - 0.1) / 1.5) ** 2 + ((p[:, 1] - 0.2) / 0.7) ** 2
+            assert on_ellipse == pytest.approx(np.ones(len(p)), abs=1e-9)
+            assert np.all(p[:, 2] == 1.0)
+            assert np.ptp(p[:, 0]) > 0.5          # it walks
+    finally:
+        stop_process(fixed)
+
+
+def test_walk_follows_clock_with_use_sim_time(tmp_path):
+    from geometry_msgs.msg import PointStamped
+    from rosgraph_msgs.msg import Clock
+    domain = domain_id()
+    params = {"mode": "walk", "period": 20.0, "use_sim_time": True, "rate": 100.0}
+    proc = start_node("human_publisher", params, domain=domain, log_dir=tmp_path)
+    path = EllipseWalk(approach_point=(-0.496, 0.0, 0.727), approach_distance=0.25)  # yaml defaults
+    try:
+        with RosProbe(domain, name="human_clock_test") as probe:
+            received = probe.subscribe(common.HUMAN_POSITION_TOPIC, PointStamped)
+            clock = probe.publisher("/clock", Clock)
+            probe.wait_for_subscribers(clock, 1, WAIT)
+            for t in (3.0, 10.0):                 # hold the clock; the node's timer follows it
+                msg = Clock(clock=common.nanoseconds_to_stamp(common.seconds_to_nanoseconds(t)))
+                received.clear()
+
+                def stamped_at_t():
+                    clock.publish(msg)
+                    return [m for m in received.messages
+                            if common.stamp_to_seconds(m.header.stamp) == t]
+                at_t = wait_until(stamped_at_t, WAIT, f"a position stamped {t} s\n{proc.output()}",
+                                  interval=0.02)
+                assert _points(at_t[:1])[0] == pytest.approx(path.at(t), abs=1e-12)
+    finally:
+        assert stop_process(proc) == 0, proc.output()
+
+
+def test_bad_parameters_exit_2_with_one_line(tmp_path):
+    cases = [({"rate": 0.0}, "parameter rate:"), ({"mode": "run"}, "parameter mode:"),
+             ({"position": [1.0, 2.0]}, "parameter position:"),
+             ({"radii": [1.0, -1.0]}, "parameter radii:")]
+    procs = [start_node("human_publisher", params, log_dir=tmp_path / str(i))
+             for i, (params, _) in enumerate(cases)]
+    try:
+        for proc, (params, text) in zip(procs, cases):
+            assert proc.wait(60.0) == 2, proc.output()
+            lines = proc.stderr.strip().splitlines()
+            assert len(lines) == 1 and lines[0].startswith(f"human_publisher: error: {text}"), lines
+            assert "accepted:" in lines[0]
+    finally:
+        for proc in procs:
+            stop_process(proc)
