@@ -285,6 +285,7 @@ def test_runtime_parameter_changes_are_validated(sim):
                ({"kp": -1.0}, "kp"),
                ({"kv": math.nan}, "kv"),
                ({"default_direction": [0.0, 0.0, 0.0]}, "non-zero"),
+               ({"compensation": "some"}, "compensation"),
                ({"kp": 500}, "type"),                          # an integer for a double
                ({"human_timeout": 1.0}, "read-only"),
                ({"joints": ["a"]}, "read-only")]
@@ -308,7 +309,9 @@ def test_runtime_parameter_changes_are_validated(sim):
     u, diag = _settled_u(sim)
     assert u == pytest.approx([0.0, 0.0, 1.0], abs=1e-3)
     assert diag["objective"] == pytest.approx(diag["force_measure"])
-    for values in ({"kp": 400.0}, {"default_direction": [1.0, 0.0, 0.0]}):
+    assert _set(probe, compensation="paper")[0].successful
+    assert _get(probe, "compensation") == ["paper"]
+    for values in ({"kp": 400.0}, {"default_direction": [1.0, 0.0, 0.0]}, {"compensation": "full"}):
         assert _set(probe, **values)[0].successful
 
 

@@ -1,0 +1,79 @@
+#!/usr/bin/env python3
+"""posture_controller callback benchmark (prints figures, asserts nothing).
+
+Runs the node in this process (isolated DDS domain, localhost only) and calls its joint-state
+callback directly on prepared JointState messages: the full cycle (name match, core call,
+command + 4 diagnostics messages filled and published). Baseline in the same run: the bare
+core call (``ArmModel.state`` + ``compute_from_state``) on the same states. Prints the median
+and p99 of both and their ratio; ``--profile`` adds a cProfile listing of the callback.
+
+Usage: python benchmarks/bench_posture_controller.py [--cycles N] [--profile]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cycles", type=int, default=3000)
+    parser.add_argument("--profile", action="store_true")
+    args = parser.parse_args()
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    import rclpy
+    from sensor_msgs.msg import JointState
+
+    from lwa4_posture_control.core.experiment import PAPER_Q0
+    from lwa4_posture_control.nodes import common
+    from lwa4_posture_control.nodes.posture_controller import PostureControllerNode
+
+    rclpy.init(args=["bench"], domain_id=1 + (os.getpid() + 50) % 101)
+    node = PostureControllerNode()
+    rng = np.random.default_rng(0)
+    messages = []
+    for k in range(args.cycles):
+        msg = JointState()
+        msg.header.stamp = common.nanoseconds_to_stamp(k * 1_000_000)
+        msg.name = list(node.joints)
+        msg.position = (np.array(PAPER_Q0) + rng.normal(0, 0.01, 7)).tolist()
+        msg.velocity = rng.normal(0, 0.05, 7).tolist()
+        messages.append(msg)
+    # baseline: the core alone on the same states
+    model, controller, trajectory = node.model, node.controller, node.config.make_trajectory(
+        node.model.tip_position(np.array(PAPER_Q0)))
+    u, u_rate = np.array([1.0, 0.0, 0.0]), np.zeros(3)
+    core = np.empty(args.cycles)
+    for k, msg in enumerate(messages):
+        t0 = time.perf_counter()
+        state = model.state(np.asarray(msg.position), np.asarray(msg.velocity))
+        controller.compute_from_state(state, *trajectory.sample(k * 1e-3), u, u_rate)
+        core[k] = time.perf_counter() - t0
+    full = np.empty(args.cycles)
+    if args.profile:
+        import cProfile
+        import pstats
+        profiler = cProfile.Profile()
+        profiler.enable()
+    for k, msg in enumerate(messages):
+        t0 = time.perf_counter()
+        node._on_joint_state(msg)
+        full[k] = time.perf_counter() - t0
+    if args.profile:
+        profiler.disable()
+        pstats.Stats(profiler).sort_stats("tottime").print_stats(25)
+    node.destroy_node()
+    rclpy.shutdown()
+    for name, samples in (("core call (baseline)", core), ("node callback", full)):
+        us = samples * 1e6
+        print(f"{name:22s} median {np.median(us):7.1f} us   p99 {np.percentile(us, 99):7.1f} us")
+    print(f"callback / core: median {np.median(full) / np.median(core):.2f}x, "
+          f"p99 {np.percentile(full, 99) / np.percentile(core, 99):.2f}x over {args.cycles} cycles")
+
+
+if __name__ == "__main__":
+    main()
