@@ -12,6 +12,9 @@ posture_controller:
     k: 2.0                            # objective gain k, g = ±k∇f
     damping_sigma_threshold: 0.04     # σ_min of J [m] below which J⁺ is damped
     damping_lambda_max: 0.04          # damping λ [m] at σ_min = 0
+    joint_limit_margin: 0.2           # rad; self-motion avoids URDF position limits inside this margin (0: off)
+    joint_limit_gain: 0.3             # rad/s; avoidance speed target at a limit
+    speed_limit_fraction: 0.9         # null-space motion scaled so |q̇| <= fraction x URDF speed limit (0: off)
     default_direction: [1.0, 0.0, 0.0]  # force direction u when no human is known (base frame)
     human_timeout: 0.5                # s without a valid human position -> default_direction
     min_human_distance: 0.05          # m; closer human positions are ignored (u undefined)

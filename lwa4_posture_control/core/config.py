@@ -16,6 +16,7 @@ import yaml
 from .. import resources
 from ..errors import InvalidInput
 from .controller import COMPENSATIONS, Gains, PostureController, unit_direction
+from .limits import LimitSettings
 from .model import ArmModel
 from .objectives import make_objective
 from .pseudo_inverse import DampingSettings
@@ -72,6 +73,7 @@ class ControllerConfig:
     compensation: str = "full"
     gains: Gains = field(default_factory=Gains)
     damping: DampingSettings = field(default_factory=DampingSettings)
+    limits: LimitSettings = field(default_factory=LimitSettings)
     default_direction: tuple = (1.0, 0.0, 0.0)
     human_timeout: float = 0.5
     min_human_distance: float = 0.05
@@ -96,8 +98,11 @@ class ControllerConfig:
             direction = tuple(unit_direction(merged["default_direction"]).tolist())
         except InvalidInput as exc:
             raise InvalidInput(f"parameter default_direction: {exc}") from None
+        limits = LimitSettings(_positive(merged, "joint_limit_margin", True),
+                               _positive(merged, "joint_limit_gain", True),
+                               _positive(merged, "speed_limit_fraction", True))
         trajectory = {k.split(".", 1)[1]: v for k, v in merged.items() if k.startswith("trajectory.")}
-        return cls(objective, compensation, gains, damping, direction,
+        return cls(objective, compensation, gains, damping, limits, direction,
                    _positive(merged, "human_timeout"), _positive(merged, "min_human_distance", True),
                    _positive(merged, "direction_time_constant", True), trajectory)
 
@@ -105,7 +110,8 @@ class ControllerConfig:
         return replace(self, **changes)
 
     def make_controller(self, model: ArmModel) -> PostureController:
-        return PostureController(model, self.objective, self.gains, self.compensation, self.damping)
+        return PostureController(model, self.objective, self.gains, self.compensation, self.damping,
+                                 self.limits)
 
     def make_trajectory(self, start) -> Trajectory:
         """The configured trajectory starting at tip position ``start`` [m]."""

@@ -28,6 +28,7 @@ import numpy as np
 
 from ..errors import InvalidInput
 from .model import ArmModel, ArmState, as_vector
+from .limits import LimitSettings, joint_limit_avoidance, null_space_speed_scale, speed_scale_rate
 from .objectives import Objective, make_objective
 from .pseudo_inverse import DampingSettings, damped_pseudo_inverse
 
@@ -90,6 +91,8 @@ class ControlOutput:
     effective_mass: float           # m_u = 1/(uᵀJM⁻¹Jᵀu) [kg]
     sigma_min: float                # smallest singular value of J [m]
     damping_squared: float          # λ² used in J⁺ [m²]
+    null_space_scale: float = 1.0   # s applied to N g for the speed limits (limits.py)
+    task_exceeds_speed_limit: bool = False  # the main task alone needs > f·q̇_max
 
     @property
     def tip_error_norm(self) -> float:
@@ -109,12 +112,14 @@ class PostureController:
         gains: ``Gains``.
         compensation: ``"full"`` (N_c = Cq̇ + g) or ``"paper"`` (N_c = g).
         damping: singularity damping of J⁺.
+        limits: joint-limit avoidance and speed scaling of the self-motion (limits.py).
         saturate: clip τ at the URDF effort limits.
     """
 
     def __init__(self, model: ArmModel, objective: Objective | str = "minimize_force",
                  gains: Gains = Gains(), compensation: str = "full",
-                 damping: DampingSettings = DampingSettings(), saturate: bool = True):
+                 damping: DampingSettings = DampingSettings(),
+                 limits: LimitSettings = LimitSettings(), saturate: bool = True):
         self.model = model
         self.objective = make_objective(objective) if isinstance(objective, str) else objective
         self.set_gains(gains)
@@ -122,6 +127,7 @@ class PostureController:
             raise InvalidInput(f"unknown compensation {compensation!r}; accepted: {', '.join(COMPENSATIONS)}")
         self.compensation = compensation
         self.damping = damping
+        self.limits = limits
         self.saturate = saturate
 
     def set_gains(self, gains: Gains) -> None:
@@ -149,8 +155,23 @@ class PostureController:
         pinv = damped_pseudo_inverse(J, self.damping)
         J_pinv, N = pinv.J_pinv, pinv.null_space_projector
 
-        # eq. (3): sub-task error
+        # sub-task vector g: objective + joint-limit avoidance, scaled for the speed limits
         objective_value, g, g_rate = self.objective.subtask(state, u, u_rate, self._k)
+        lim = self.model.limits
+        g_lim, g_lim_rate = joint_limit_avoidance(state.q, qd, lim.lower, lim.upper, self.limits)
+        g, g_rate = g + g_lim, g_rate + g_lim_rate
+        task_velocity, null_velocity = J_pinv @ xd_d, N @ g
+        scale, active, task_too_fast = null_space_speed_scale(
+            task_velocity, null_velocity, lim.velocity, self.limits.speed_limit_fraction)
+        if scale < 1.0:
+            scale_rate = 0.0
+            if active >= 0:
+                # ṫ = J̇⁺ẋ_d + J⁺ẍ_d and v̇ = Ṅg + Nġ with Ṅg = −J̇⁺Jg − J⁺J̇g
+                task_rate = pinv.rate_times(Jdot, xd_d) + J_pinv @ xdd_d
+                null_rate = N @ g_rate - pinv.rate_times(Jdot, J @ g) - J_pinv @ (Jdot @ g)
+                scale_rate = speed_scale_rate(scale, active, task_rate, null_velocity, null_rate)
+            g, g_rate = scale * g, scale * g_rate + scale_rate * g
+        # eq. (3): sub-task error
         e_N = N @ (g - qd)
         # eq. (4)
         Jg = J @ g
@@ -179,4 +200,5 @@ class PostureController:
             objective=objective_value, force_measure=force_measure,
             force_transmission_ratio=float(1.0 / np.sqrt(force_measure)) if force_measure > 0 else float("inf"),
             effective_mass=float(1.0 / (w @ lam)) if w @ lam > 0 else float("inf"),
-            sigma_min=pinv.sigma_min, damping_squared=pinv.damping_squared)
+            sigma_min=pinv.sigma_min, damping_squared=pinv.damping_squared,
+            null_space_scale=scale, task_exceeds_speed_limit=task_too_fast)

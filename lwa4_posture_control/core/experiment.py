@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import InvalidInput
 from .config import ControllerConfig
-from .controller import unit_direction
+from .controller import PostureController, unit_direction
 from .metrics import compare_force_runs, tracking_metrics
 from .model import ArmModel, as_vector
 from .simulator import ArmSimulator
@@ -66,10 +66,15 @@ def preset(name: str, **overrides) -> ExperimentConfig:
     return replace(cfg, **overrides)
 
 
-def run_experiment(config: ExperimentConfig, model: ArmModel | None = None) -> dict:
-    """Run the closed loop and return the log (DESIGN.md ``log.npz`` arrays plus extras)."""
+def run_experiment(config: ExperimentConfig, model: ArmModel | None = None, *,
+                   controller: PostureController | None = None) -> dict:
+    """Run the closed loop and return the log (DESIGN.md ``log.npz`` arrays plus extras).
+
+    ``controller`` replaces the one built from ``config.controller`` (e.g. with a custom
+    objective); the trajectory still comes from ``config.controller``.
+    """
     model = model or ArmModel()
-    controller = config.controller.make_controller(model)
+    controller = controller or config.controller.make_controller(model)
     q0 = as_vector(config.q0, model.n, "q0")
     u = unit_direction(config.u)
     sim = ArmSimulator(model, q0, dt=config.physics_dt, friction=config.friction)
@@ -79,8 +84,10 @@ def run_experiment(config: ExperimentConfig, model: ArmModel | None = None) -> d
     log = {name: np.empty((steps, n)) for name in ("q", "qd", "tau")}
     log.update({name: np.empty((steps, 3)) for name in ("x", "x_desired", "u")})
     log.update({name: np.empty(steps) for name in (
-        "t", "objective", "e_N", "force_measure", "phi", "effective_mass", "sigma_min")})
+        "t", "objective", "e_N", "force_measure", "phi", "effective_mass", "sigma_min",
+        "null_space_scale")})
     log["saturated"] = np.zeros(steps, dtype=np.int16)
+    log["task_exceeds_speed_limit"] = np.zeros(steps, dtype=bool)
     period = config.period
     for k in range(steps):
         t = k * period
@@ -93,6 +100,8 @@ def run_experiment(config: ExperimentConfig, model: ArmModel | None = None) -> d
         log["force_measure"][k], log["phi"][k] = out.force_measure, out.force_transmission_ratio
         log["effective_mass"][k], log["sigma_min"][k] = out.effective_mass, out.sigma_min
         log["saturated"][k] = int(out.saturated.sum())
+        log["null_space_scale"][k] = out.null_space_scale
+        log["task_exceeds_speed_limit"][k] = out.task_exceeds_speed_limit
         sim.step(out.tau, period)
     log["dt"] = np.float64(period)
     log["joint_names"] = np.array(model.joint_names)
@@ -109,6 +118,8 @@ def log_metrics(log: dict, model: ArmModel) -> dict:
     metrics["effective_mass_end_kg"] = float(log["effective_mass"][-1])
     metrics["min_sigma_min_m"] = float(log["sigma_min"].min())
     metrics["saturated_samples"] = int(np.count_nonzero(log["saturated"]))
+    metrics["speed_scaled_samples"] = int(np.count_nonzero(log["null_space_scale"] < 1.0))
+    metrics["task_over_speed_limit_samples"] = int(np.count_nonzero(log["task_exceeds_speed_limit"]))
     return metrics
 
 

@@ -2,7 +2,8 @@
 
 u = (p_human − x)/‖p_human − x‖, with these rules (the README's "Safety behaviour"):
 
-- a human position that is not finite, or closer than ``min_distance`` to the tip, is
+- a human position that is not finite (or absurd, a coordinate beyond 1 km), or closer
+  than ``min_distance`` to the tip, is
   ignored and the last valid target direction is kept (u is undefined at the tip);
 - when no valid human position has arrived for ``human_timeout`` seconds (or none ever did)
   the target falls back to ``default_direction``;
@@ -20,6 +21,8 @@ import numpy as np
 
 from ..errors import InvalidInput
 from .controller import unit_direction
+
+MAX_HUMAN_COORDINATE = 1e3   # m; larger coordinates are treated as broken measurements
 
 HUMAN = "human"          # u points at a recent valid human position
 DEFAULT = "default"      # no recent human position: default_direction
@@ -63,9 +66,10 @@ class ForceDirection:
     def offer_human(self, position, time: float, tip) -> HumanCheck:
         """Offer a human position measured at ``time`` [s] given the current tip position."""
         p = np.asarray(position, dtype=float).reshape(-1)
-        if p.shape != (3,) or not np.all(np.isfinite(p)):
+        if p.shape != (3,) or not np.all(np.isfinite(p)) or np.any(np.abs(p) > MAX_HUMAN_COORDINATE):
             self.rejected["not_finite"] += 1
-            return HumanCheck(False, "human position is not finite")
+            return HumanCheck(False, "human position is not finite (or beyond "
+                                     f"{MAX_HUMAN_COORDINATE:g} m)")
         distance = float(np.linalg.norm(p - np.asarray(tip, dtype=float)))
         if distance < max(self.min_distance, 1e-9):
             self.rejected["too_close"] += 1

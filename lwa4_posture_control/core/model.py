@@ -10,7 +10,6 @@ Frames: every Cartesian quantity is expressed in the arm's base frame ``arm_base
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -27,8 +26,7 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 def as_vector(value, size: int, name: str) -> np.ndarray:
     """``value`` as a finite float vector of length ``size``, else ``InvalidInput``."""
     if type(value) is np.ndarray and value.shape == (size,) and value.dtype == np.float64:
-        # fast path for the control loop: one dot product tests finiteness
-        if math.isfinite(value @ value):
+        if np.isfinite(value).all():   # fast path for the control loop
             return value
         raise InvalidInput(f"{name} must be finite, got {value.tolist()}")
     try:
@@ -37,8 +35,7 @@ def as_vector(value, size: int, name: str) -> np.ndarray:
         raise InvalidInput(f"{name} must be {size} numbers, got {value!r}") from exc
     if arr.shape != (size,):
         raise InvalidInput(f"{name} must have {size} elements, got {arr.size}")
-    # One dot product instead of isfinite().all(): NaN/inf (or absurd magnitudes > 1e150) fail.
-    if not math.isfinite(arr @ arr):
+    if not np.isfinite(arr).all():
         raise InvalidInput(f"{name} must be finite, got {arr.tolist()}")
     return arr
 
