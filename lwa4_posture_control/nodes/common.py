@@ -35,6 +35,7 @@ import math
 import signal
 import sys
 import threading
+import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -218,11 +219,13 @@ def run_node(node_factory: Callable[[], Any], node_name: str, args: Sequence[str
 
     - ``rclpy.init(args)`` with rclpy's own signal handlers disabled; SIGINT/SIGTERM set a
       ``threading.Event`` (a second signal raises KeyboardInterrupt).
+      The default spin serves subscriptions and timers through a reusable wait set (see
+      ``_spin``); services and other entities every ``SLOW_PATH_PERIOD_S``.
     - ``node_factory()`` builds the node; ``StartupError`` -> its one line, exit 2; any other
       ``Lwa4Error`` (or a malformed ``--ros-args``) -> ``<node>: error: <message>``, exit 2.
     - If the node has ``run(stop_event) -> int | None`` it is called (its own loop; it must
-      return soon after ``stop_event`` is set). Otherwise the node is spun with a
-      SingleThreadedExecutor until a signal or until it sets ``node.exit_code``.
+      return soon after ``stop_event`` is set). Otherwise the node is spun (``_spin``) until a
+      signal or until it sets ``node.exit_code``.
     - Finally ``node.on_shutdown()`` (if defined), ``destroy_node()``, ``rclpy.try_shutdown()``.
     Exit code: the one returned/set by the node, 0 after a signal.
     """
@@ -274,14 +277,59 @@ def run_node(node_factory: Callable[[], Any], node_name: str, args: Sequence[str
             signal.signal(sig, handler)
 
 
+SLOW_PATH_PERIOD_S = 0.05  # services (parameters), guard conditions, events: via the executor
+
+
 def _spin(node, stop: threading.Event) -> int:
+    """Spin ``node`` until ``stop`` or ``node.exit_code``.
+
+    Subscriptions and timers go through one reusable wait set with direct takes (rclpy's
+    executor rebuilds its wait set and a task per message, ~0.3 ms per cycle on this class of
+    machine: too much at 1 kHz). Everything else (parameter services, guard conditions, QoS
+    events) is served by a SingleThreadedExecutor every ``SLOW_PATH_PERIOD_S``. Callbacks run
+    in this thread, one at a time, as with the executor. Coroutine callbacks are not supported
+    on the fast path.
+    """
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-    executor = SingleThreadedExecutor()
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+    from rclpy.subscription import Subscription
+    executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
+    perf = time.perf_counter
+    entities = None
+    next_slow = 0.0
     try:
-        while not stop.is_set() and rclpy.ok() and getattr(node, "exit_code", None) is None:
-            executor.spin_once(timeout_sec=0.1)
+        while not stop.is_set() and rclpy.ok(context=node.context) \
+                and getattr(node, "exit_code", None) is None:
+            subs, timers = list(node.subscriptions), list(node.timers)
+            if entities != (subs, timers):
+                entities = (subs, timers)
+                wait_set = _rclpy.WaitSet(len(subs), 0, len(timers), 0, 0, 0, node.context.handle)
+                takes = [(sub.handle, sub.msg_type, sub.raw, sub.callback,
+                          sub._callback_type is Subscription.CallbackType.MessageOnly)
+                         for sub in subs]
+            now = perf()
+            if now >= next_slow:
+                next_slow = now + SLOW_PATH_PERIOD_S
+                executor.spin_once(timeout_sec=0.0)
+                continue
+            wait_set.clear_entities()
+            for handle, *_ in takes:
+                wait_set.add_subscription(handle)
+            for timer in timers:
+                wait_set.add_timer(timer.handle)
+            wait_set.wait(int(min(next_slow - now, 0.1) * 1e9))
+            for handle, msg_type, raw, callback, message_only in takes:
+                while (taken := handle.take_message(msg_type, raw)) is not None:
+                    if message_only:
+                        callback(taken[0])
+                    else:
+                        callback(*taken)
+            for timer in timers:
+                if timer.handle.is_timer_ready():
+                    timer.handle.call_timer()
+                    timer.callback()
     except ExternalShutdownException:
         pass
     finally:

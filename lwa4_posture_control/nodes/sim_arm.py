@@ -24,7 +24,8 @@ Valid commands release the brakes. Malformed commands (wrong length, non-finite)
 with a rate-limited warning and counted. ``duration`` > 0: exit 0 after that much simulated
 time; the node publishes states k = 0 .. duration·rate − 1 (as many as the offline log rows).
 ``state_log`` (non-empty path): write ``t``, ``q``, ``qd``, ``tau`` (applied over [t_k, t_k+1]),
-``joint_names`` to that .npz at exit, one row per control step (the offline log layout).
+``joint_names`` to that .npz at exit, one row per control step (the offline log layout); in
+realtime also ``publish_wall`` and ``command_latency`` per step (see ``_timing_arrays``).
 """
 
 from __future__ import annotations
@@ -345,30 +346,46 @@ def _make_node_class():
                 self.advance(answer)
 
         def _run_realtime(self, stop) -> None:
+            """Commands are taken as they arrive (wait set until the next deadline); the model
+            steps at each deadline with the latest valid one."""
             period, timeout = self.period, self.settings.command_timeout
-            perf, sleep = time.perf_counter, time.sleep
+            perf = time.perf_counter
             inbox, counters = self.inbox, self.counters
+            # timing log (with state_log): wall time state k was published; latency until the
+            # first command labelled k arrived
+            timing = self._log is not None
+            self._pub_wall, self._latency = [], {}
+            rate = self.settings.rate
             last_command_t = None     # simulated time of the latest valid command
             self.publish_state()
-            deadline = perf()
+            published = deadline = perf()
+            if timing:
+                self._pub_wall.append(published)
             while not stop.is_set() and not self.finished():
                 deadline += period
-                delay = deadline - perf()
-                if delay > 0:
-                    sleep(delay)
-                elif delay < -MAX_CATCH_UP_PERIODS * period:
-                    counters.overruns += 1
-                    deadline = perf()
                 state_stamp = self.stamp_ns(self.k)
                 now_t = self.k * period
-                while (msg := inbox.take()) is not None:
-                    tau = self.validate(msg)
-                    if tau is None:
+                while True:
+                    msg = inbox.take()
+                    if msg is not None:
+                        tau = self.validate(msg)
+                        if tau is not None:
+                            counters.accepted += 1
+                            self._tau, self._tau_stamp = tau, common.command_state_stamp(msg)
+                            last_command_t = now_t
+                            if timing and self._tau_stamp is not None:
+                                j = int(round(self._tau_stamp * rate / 1e9))
+                                if 0 <= j < len(self._pub_wall) and j not in self._latency:
+                                    self._latency[j] = perf() - self._pub_wall[j]
+                            self.commands_resumed()
                         continue
-                    counters.accepted += 1
-                    self._tau, self._tau_stamp = tau, common.command_state_stamp(msg)
-                    last_command_t = now_t
-                    self.commands_resumed()
+                    remaining = deadline - perf()
+                    if remaining <= 0:
+                        break
+                    inbox.wait(remaining)
+                if remaining < -MAX_CATCH_UP_PERIODS * period:
+                    counters.overruns += 1
+                    deadline = perf()
                 if last_command_t is None or now_t - last_command_t > timeout + 1e-12:
                     if last_command_t is not None:
                         self.commands_lost()
@@ -379,6 +396,8 @@ def _make_node_class():
                     self.advance(self._tau)
                 if not self.finished():
                     self.publish_state()
+                    if timing:
+                        self._pub_wall.append(perf())
 
         def on_shutdown(self) -> None:
             v = self.sim.violations
@@ -388,6 +407,17 @@ def _make_node_class():
                 f"effort clamped {v.effort_clamped}")
             if self._log is not None:
                 self.write_state_log()
+
+        def _timing_arrays(self) -> dict:
+            """Realtime only: wall time [s, perf_counter] each state was published and the
+            latency [s] until the first command answering it arrived (NaN: none arrived)."""
+            wall = getattr(self, "_pub_wall", None)
+            if not wall:
+                return {}
+            latency = np.full(len(wall), np.nan)
+            for j, value in self._latency.items():
+                latency[j] = value
+            return {"publish_wall": np.array(wall), "command_latency": latency}
 
         def write_state_log(self) -> None:
             path = Path(self.settings.state_log)
@@ -401,7 +431,8 @@ def _make_node_class():
                      tau=np.array([r[3] for r in rows]).reshape(-1, n),
                      joint_names=np.array(self.model.joint_names),
                      counters=np.array([getattr(self.counters, f) for f in Counters.__slots__]),
-                     counter_names=np.array(Counters.__slots__))
+                     counter_names=np.array(Counters.__slots__),
+                     **self._timing_arrays())
             self.get_logger().info(f"state log ({len(rows)} rows) written to {path}")
 
     return SimArm

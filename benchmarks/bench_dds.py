@@ -1,0 +1,208 @@
+"""DDS figures of the sim_arm <-> posture_controller loop (prints a table, asserts nothing).
+
+    python benchmarks/bench_dds.py [--seconds 60] [--lockstep-seconds 5] [--pingpong-seconds 5]
+
+1. Baseline, measured in the same run: a bare rclpy ping-pong of the same message types
+   between two Python processes (JointState -> Float64MultiArray, plain rclpy idiom: a
+   subscription callback that publishes; the pinger spins until the answer arrives).
+2. Lockstep: sim_arm (mode lockstep) + posture_controller processes; cycles per wall second
+   between sim_arm's "commands received" and "duration reached" log lines; ratio to (1).
+3. Realtime at 1 kHz for --seconds: sim_arm's own timing log (state_log: wall time of each
+   published state, latency until the command answering it arrived) -> control period and
+   state->command latency (p50, p99, max) and the fraction of cycles whose command came late
+   (the applied command did not answer the current state).
+
+Every process runs in its own group on a private ROS_DOMAIN_ID on localhost.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
+from ros_helpers import start_command, start_node, stop_process  # noqa: E402
+
+DOMAIN = 1 + (12345 + __import__("os").getpid()) % 101
+
+PONG = r'''
+import rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+rclpy.init()
+node = rclpy.create_node("pong")
+qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+pub = node.create_publisher(Float64MultiArray, "/bench/commands", qos)
+def answer(msg):
+    pub.publish(Float64MultiArray(data=list(msg.effort)))
+node.create_subscription(JointState, "/bench/joint_states", answer, qos)
+try:
+    rclpy.spin(node)
+except BaseException:
+    pass
+'''
+
+PING = r'''
+import sys, time
+import rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+seconds = float(sys.argv[1])
+rclpy.init()
+node = rclpy.create_node("ping")
+qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+pub = node.create_publisher(JointState, "/bench/joint_states", qos)
+got = []
+node.create_subscription(Float64MultiArray, "/bench/commands", lambda m: got.append(1), qos)
+while pub.get_subscription_count() < 1 or node.count_publishers("/bench/commands") < 1:
+    rclpy.spin_once(node, timeout_sec=0.05)
+time.sleep(0.5)
+msg = JointState(name=[f"arm_{i}_joint" for i in range(1, 8)], position=[0.1] * 7,
+                 velocity=[0.0] * 7, effort=[0.0] * 7)
+def round_trip():
+    got.clear()
+    pub.publish(msg)
+    while not got:
+        rclpy.spin_once(node, timeout_sec=1.0)
+for _ in range(200):
+    round_trip()
+n, start = 0, time.perf_counter()
+while time.perf_counter() - start < seconds:
+    round_trip()
+    n += 1
+print(f"ROUNDTRIPS {n} {time.perf_counter() - start}")
+'''
+
+_STAMP = re.compile(r"\[(\d+\.\d+)\] \[sim_arm\]: (.*)")
+
+
+def pingpong(seconds: float, log_dir: Path) -> float:
+    pong = start_command([sys.executable, "-c", PONG], "pong", domain=DOMAIN, log_dir=log_dir)
+    ping = start_command([sys.executable, "-c", PING, str(seconds)], "ping", domain=DOMAIN,
+                         log_dir=log_dir)
+    try:
+        ping.wait(seconds + 60)
+    finally:
+        stop_process(ping)
+        stop_process(pong)
+    match = re.search(r"ROUNDTRIPS (\d+) ([\d.]+)", ping.stdout)
+    if not match:
+        raise RuntimeError(ping.output())
+    return int(match.group(1)) / float(match.group(2))
+
+
+def _sim_log_times(text: str) -> dict:
+    times = {}
+    for line in text.splitlines():
+        m = _STAMP.search(line)
+        if m:
+            text_ = m.group(2)
+            key = "duration" if text_.startswith("duration") and "reached" in text_ else text_
+            times.setdefault(key, float(m.group(1)))
+    return times
+
+
+def _summary(text: str) -> str:
+    for line in text.splitlines():
+        if "summary:" in line:
+            return line.split("summary:", 1)[1].strip()
+    return ""
+
+
+def _counter(summary: str, name: str) -> int:
+    m = re.search(rf"\b{name} (\d+)", summary)
+    return int(m.group(1)) if m else -1
+
+
+def closed_loop(mode: str, seconds: float, log_dir: Path):
+    state_log = log_dir / f"{mode}.npz"
+    params = {"mode": mode, "duration": float(seconds), "state_log": str(state_log),
+              "wait_for_subscribers": 1}
+    if mode == "lockstep":
+        params["command_timeout"] = 5.0
+    sim = start_node("sim_arm", params, domain=DOMAIN, log_dir=log_dir / mode)
+    controller = start_node("posture_controller", domain=DOMAIN, log_dir=log_dir / mode)
+    try:
+        sim.wait(seconds * (40 if mode == "lockstep" else 3) + 90)
+    finally:
+        stop_process(sim)
+        stop_process(controller)
+    return sim.stderr, np.load(state_log), controller.stderr
+
+
+def _pct(values, unit=1e3):
+    values = np.asarray(values)
+    if values.size == 0:
+        return "n/a"
+    p50, p99, pmax = np.percentile(values, [50, 99, 100]) * unit
+    return f"p50 {p50:7.3f}  p99 {p99:7.3f}  max {pmax:8.3f}"
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--seconds", type=float, default=60.0, help="realtime run [s] (default 60)")
+    parser.add_argument("--lockstep-seconds", type=float, default=5.0,
+                        help="simulated seconds of the lockstep run (default 5)")
+    parser.add_argument("--pingpong-seconds", type=float, default=5.0)
+    args = parser.parse_args(argv)
+    log_dir = Path(tempfile.mkdtemp(prefix="lwa4-bench-dds-"))
+    print(f"ROS_DOMAIN_ID {DOMAIN}; logs in {log_dir}", flush=True)
+
+    baseline = pingpong(args.pingpong_seconds, log_dir)
+    print(f"bare rclpy ping-pong: {baseline:.0f} round trips/s", flush=True)
+
+    text, _, ctl_text = closed_loop("lockstep", args.lockstep_seconds, log_dir)
+    times = _sim_log_times(text)
+    summary = _summary(text)
+    steps = _counter(summary, "steps")
+    wall = times.get("duration", np.nan) - times.get("commands received", np.nan)
+    lockstep_rate = steps / wall if wall > 0 else float("nan")
+    print(f"lockstep: {steps} cycles in {wall:.2f} s -> {lockstep_rate:.0f} cycles/s; {summary}",
+          flush=True)
+    ctl_timing = [line.split("]: ", 1)[1] for line in ctl_text.splitlines() if "callback" in line]
+
+    text, log, ctl_text_rt = closed_loop("realtime", args.seconds, log_dir)
+    summary_rt = _summary(text)
+    wall = log["publish_wall"]
+    latency = log["command_latency"]
+    period = np.diff(wall)
+    answered = latency[np.isfinite(latency)]
+    steps_rt = _counter(summary_rt, "steps")
+    late = _counter(summary_rt, "late")
+    timeouts = _counter(summary_rt, "timeouts")
+    # on time: the command answering state k arrived before state k+1 was due
+    on_time = np.count_nonzero(np.nan_to_num(latency, nan=np.inf) < 1e-3) / max(1, latency.size)
+    ctl_timing_rt = [line.split("]: ", 1)[1] for line in ctl_text_rt.splitlines() if "callback" in line]
+
+    print()
+    print("=" * 78)
+    print(f"{'figure':<44} {'value':>32}")
+    print("-" * 78)
+    print(f"{'bare rclpy ping-pong (round trips/s)':<44} {baseline:>32.0f}")
+    print(f"{'lockstep sim_arm<->posture_controller (/s)':<44} {lockstep_rate:>32.0f}")
+    print(f"{'lockstep / ping-pong (target >= 75 %)':<44} {100 * lockstep_rate / baseline:>31.1f}%")
+    print(f"{'realtime run: cycles, rate (Hz)':<44} "
+          f"{f'{steps_rt}, {(len(wall) - 1) / (wall[-1] - wall[0]):.1f}':>32}")
+    print(f"{'realtime control period (ms)':<44} {_pct(period):>32}")
+    print(f"{'state->command latency (ms, all answers)':<44} {_pct(answered):>32}")
+    print(f"{'commands within one period (target >= 99 %)':<44} {100 * on_time:>31.2f}%")
+    print(f"{'cycles applying an older command (late)':<44} "
+          f"{f'{late} ({100 * late / max(1, steps_rt):.2f} %)':>32}")
+    print(f"{'command timeouts (brakes)':<44} {timeouts:>32}")
+    print("=" * 78)
+    for label, lines in (("lockstep", ctl_timing), ("realtime", ctl_timing_rt)):
+        for line in lines:
+            print(f"posture_controller ({label}): {line}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
