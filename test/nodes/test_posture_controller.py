@@ -373,8 +373,10 @@ def test_closed_loop_with_sim_arm_in_lockstep_matches_the_offline_run(tmp_path):
     duration = 0.3
     log = tmp_path / "states.npz"
     controller = start_node("posture_controller", domain=domain, log_dir=tmp_path / "c")
+    # a generous wall-clock command timeout: on a loaded machine the brakes must not engage
     simulator = start_node("sim_arm", {"mode": "lockstep", "duration": duration,
-                                       "state_log": str(log), "wait_for_subscribers": 1},
+                                       "state_log": str(log), "wait_for_subscribers": 1,
+                                       "command_timeout": 5.0},
                            domain=domain, log_dir=tmp_path / "s")
     try:
         assert simulator.wait(60.0) == 0, simulator.output() + controller.output()
@@ -382,6 +384,7 @@ def test_closed_loop_with_sim_arm_in_lockstep_matches_the_offline_run(tmp_path):
         stop_process(simulator)
         assert stop_process(controller) == 0, controller.output()
     assert "control callback over the last" in controller.stderr + controller.stdout
+    assert "timeouts 0" in simulator.stderr, simulator.output()
     states = np.load(log)
     offline = run_experiment(ExperimentConfig(duration=duration))
     assert states["q"].shape == offline["q"].shape
