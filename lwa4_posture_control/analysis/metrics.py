@@ -151,7 +151,7 @@ def configuration_changes(t, qd, limits_velocity, window_s: float = 1.0, after: 
     """Peaks of the joint speed (a posture change: paper Fig. 3a/4a, "after second 14").
 
     A peak is a sample where S = max_j |q̇_j|/q̇_max,j is the largest within ±``window_s``,
-    after ``after`` s, and above both 0.2 and three times the median of S. Returns up to
+    after ``after`` s, and above both 0.25 and twice the median of S over the run. Returns up to
     ``max_peaks`` highest peaks in time order: time [s], S, ‖q̇‖ and the three fastest joints.
     """
     if len(t) < 3:
@@ -160,7 +160,7 @@ def configuration_changes(t, qd, limits_velocity, window_s: float = 1.0, after: 
     s = fraction.max(axis=1)
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
     half = max(1, int(round(window_s / dt))) if dt > 0 else 1
-    threshold = max(0.2, 3.0 * float(np.median(s)))
+    threshold = max(0.25, 2.0 * float(np.median(s)))
     # Running maximum over ±half samples (a strided max over a padded array).
     padded = np.pad(s, half, mode="constant", constant_values=-np.inf)
     windows = np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1)

@@ -1,0 +1,247 @@
+"""``lwa4 analyze BAG [BAG ...] [--out DIR]``: metrics, comparison and figures from bags.
+
+For each bag: the run is rebuilt (``analysis.bag``), its metrics recomputed from the joint
+states with the arm model and checked against the diagnostics topics (``analysis.metrics``).
+Prints a table, writes ``DIR/metrics.json`` ({run: metrics, "comparison": ...}, NaN as null)
+and the figures (``analysis.figures``): ``fig2_trajectory.png``, ``fig3_error_objective.png``,
+``joints_<run>.png``, ``fig4_postures_<run>.png``, ``posture_<run>.gif``.
+
+Runs are named after their bag directory, or its parent when that is ambiguous (``lwa4 demo``
+writes ``<out>/<objective>/bag``). A bag that cannot be read is reported in one line and
+skipped (exit 1; exit 2 if no bag can be read); missing topics give a partial analysis with
+warnings.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from ..errors import BagError, Lwa4Error, ModelError
+
+ROWS = (
+    ("samples", "samples", 1, "{:d}"),
+    ("duration [s]", "duration_s", 1.0, "{:.3f}"),
+    ("max tip error [mm]", "max_tip_error_m", 1e3, "{:.4f}"),
+    ("RMS tip error [mm]", "rms_tip_error_m", 1e3, "{:.4f}"),
+    ("max tip error after 2 s [mm]", "max_tip_error_after_2s_m", 1e3, "{:.4f}"),
+    ("max ‖ė_N‖ after 2 s [rad/s]", "max_subtask_error_after_2s", 1.0, "{:.4f}"),
+    ("objective start", "objective_start", 1.0, "{:.4f}"),
+    ("objective end", "objective_end", 1.0, "{:.4f}"),
+    ("uᵀJJᵀu start [m²]", "force_measure_start", 1.0, "{:.4f}"),
+    ("uᵀJJᵀu end [m²]", "force_measure_end", 1.0, "{:.4f}"),
+    ("φ start [1/m]", "phi_start", 1.0, "{:.4f}"),
+    ("φ end [1/m]", "phi_end", 1.0, "{:.4f}"),
+    ("effective mass start [kg]", "effective_mass_start_kg", 1.0, "{:.3f}"),
+    ("effective mass end [kg]", "effective_mass_end_kg", 1.0, "{:.3f}"),
+    ("max joint speed / limit", "max_speed_fraction", 1.0, "{:.3f}"),
+    ("min joint-limit margin [rad]", "min_position_limit_margin_rad", 1.0, "{:.3f}"),
+    ("min σ_min(J) [m]", "min_sigma_min_m", 1.0, "{:.4f}"),
+    ("saturated samples", "saturated_samples", 1, "{:d}"),
+)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("bags", nargs="+", type=Path, metavar="BAG",
+                        help="rosbag2 bag directories (or .mcap files) written by the recorder")
+    parser.add_argument("--out", type=Path, default=Path("out/analysis"),
+                        help="directory for metrics.json and the figures (default: %(default)s)")
+    parser.add_argument("--no-figures", action="store_true", help="metrics only")
+    parser.add_argument("--no-gif", action="store_true", help="skip the posture animations")
+
+
+def run_labels(paths) -> list[str]:
+    """Unique short names: the bag's directory name, else its parent's, else numbered."""
+    names = [p.stem if p.is_file() else p.name for p in paths]
+    if len(set(names)) == len(names):
+        return names
+    parents = [p.parent.name or p.name for p in paths]
+    if len(set(parents)) == len(parents):
+        return parents
+    return [f"{n}_{k + 1}" for k, n in enumerate(names)]
+
+
+def _clean(value):
+    """NaN/inf -> None (strict JSON), recursively."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    return value
+
+
+def _model_for(run, default_model, warnings):
+    """The model of the recorded /robot_description if it differs from the packaged URDF."""
+    from ..core.model import ArmModel
+    if not run.robot_description:
+        return default_model
+    try:
+        packaged = Path(default_model.urdf_path).read_text()
+    except OSError:
+        packaged = None
+    if run.robot_description.strip() == (packaged or "").strip():
+        return default_model
+    with tempfile.NamedTemporaryFile("w", suffix=".urdf", delete=False) as fh:
+        fh.write(run.robot_description)
+    try:
+        model = ArmModel(fh.name)
+        warnings.append("recorded /robot_description differs from the packaged URDF: metrics use "
+                        "the recorded one")
+        return model
+    except ModelError as exc:
+        warnings.append(f"recorded /robot_description unusable ({' '.join(str(exc).split())}); "
+                        "metrics use the packaged URDF")
+        return default_model
+    finally:
+        Path(fh.name).unlink(missing_ok=True)
+
+
+def format_table(metrics: dict, names) -> str:
+    width = max(len(label) for label, *_ in ROWS)
+    col = max(16, *(len(n) + 2 for n in names))
+    lines = [" " * width + "".join(f" {name:>{col}}" for name in names)]
+    for label, key, scale, fmt in ROWS:
+        cells = []
+        for name in names:
+            value = metrics[name].get(key)
+            if value is None or (isinstance(value, float) and not math.isfinite(value)):
+                text = "-"
+            else:
+                text = fmt.format(value * scale if scale != 1 else value)
+            cells.append(f" {text:>{col}}")
+        lines.append(label.ljust(width) + "".join(cells))
+    return "\n".join(lines)
+
+
+def describe_run(name: str, m: dict) -> list[str]:
+    """Lines beyond the table: sources, configuration changes, disagreements, topics."""
+    lines = [f"{name}: desired from {m.get('desired_source', '-')}; u from {m.get('u_source', '-')}"]
+    changes = m.get("configuration_changes") or []
+    if changes:
+        lines.append("  configuration changes (joint-speed peaks): " + "; ".join(
+            f"t={c['t_s']:.2f} s, {c['speed_fraction']:.2f}× limit, joints "
+            f"{','.join(map(str, c['fastest_joints']))}" for c in changes))
+    else:
+        lines.append("  configuration changes: none detected after 2 s")
+    agreement = m.get("agreement_with_diagnostics") or {}
+    if agreement:
+        lines.append("  recomputed vs diagnostics: " + ", ".join(
+            f"{k} {'agree' if v['agree'] else 'DIFFER'} (max |Δ| {v['max_abs_diff']:.2g})"
+            for k, v in agreement.items()))
+    cmd = m.get("commands")
+    if cmd:
+        lines.append(f"  commands: {cmd['count']} ({cmd['invalid']} invalid, {cmd['labelled']} "
+                     f"labelled, {cmd['answering_recorded_state']} answer a recorded state); "
+                     f"sim_arm warnings on /rosout: {cmd['sim_arm_warnings_on_rosout']} "
+                     f"({cmd['sim_arm_rejections_on_rosout']} about rejections)")
+    for topic, s in (m.get("topics") or {}).items():
+        rate = f"{s['rate_hz']:.1f} Hz" if "rate_hz" in s else "-"
+        gap = f", max gap {s['max_gap_s'] * 1e3:.1f} ms" if "max_gap_s" in s else ""
+        stamp = (f", stamps {s['stamp_rate_hz']:.1f} Hz, max stamp gap "
+                 f"{s['max_stamp_gap_s'] * 1e3:.1f} ms, {s['duplicate_stamps']} duplicate, "
+                 f"{s['backward_stamps']} backward") if "stamp_rate_hz" in s else ""
+        lines.append(f"  {topic}: {s['count']} msgs, {rate}{gap}{stamp}")
+    return lines
+
+
+def describe_comparison(c: dict) -> str:
+    if "error" in c:
+        return f"comparison {c['runs'][0]} vs {c['runs'][1]}: {c['error']}"
+    a, b = c["runs"]
+    intervals = ", ".join(f"{s:.1f}–{e:.1f} s" for s, e in c["a_higher_intervals_s"][:6]) or "none"
+    return (f"uᵀJJᵀu {a} vs {b} over {c['common_span_s'][0]:.1f}–{c['common_span_s'][1]:.1f} s: "
+            f"{a} higher {100 * c['fraction_of_time_a_higher']:.0f}% of the time (intervals: "
+            f"{intervals}); mean ratio {a}/{b} {c['mean_ratio_a_over_b']:.3f}, after "
+            f"{c['mean_ratio_after_s']:g} s {c['mean_ratio_a_over_b_after']:.3f}; end ratio "
+            f"{c['end_ratio_a_over_b']:.3f}; higher at the end: {c['higher_at_end']}")
+
+
+def analyze(bags, out: Path, figures: bool = True, gif: bool = True, stream=sys.stdout) -> dict:
+    """Analyse ``bags`` into ``out``; returns {"metrics", "skipped", "figures", "warnings"}."""
+    from ..core.model import ArmModel
+    from . import figures as fig
+    from .bag import load_run
+    from .metrics import compare_runs, run_metrics
+    default_model = ArmModel()
+    labels = run_labels([Path(b) for b in bags])
+    results, recs, skipped, written, general = {}, {}, [], [], []
+    for bag, label in zip(bags, labels):
+        try:
+            run = load_run(bag, default_model.joint_names, name=label)
+        except BagError as exc:
+            skipped.append(f"{label}: {exc}")
+            print(f"lwa4 analyze: error: {exc}", file=sys.stderr)
+            continue
+        model = _model_for(run, default_model, run.warnings)
+        metrics, rec = run_metrics(run, model)
+        results[label] = metrics
+        if rec is not None:
+            recs[label] = (rec, model)
+    if not results:
+        raise BagError("no bag could be read: " + "; ".join(skipped))
+    names = list(results)
+    analysed = [n for n in names if n in recs]
+    print(format_table(results, analysed) if analysed else "no run with joint states", file=stream)
+    for name in names:
+        for line in (describe_run(name, results[name]) if name in recs else []):
+            print(line, file=stream)
+        for warning in results[name].get("warnings", []):
+            print(f"warning: {name}: {warning}", file=stream)
+    if len(analysed) >= 2:
+        a, b = analysed[0], analysed[1]
+        if "maximize_force" in a and "minimize_force" in b:   # minimisation run first
+            a, b = b, a
+        comparison = compare_runs(a, recs[a][0], b, recs[b][0])
+        results["comparison"] = comparison
+        print(describe_comparison(comparison), file=stream)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "metrics.json").write_text(json.dumps(_clean(results), indent=2) + "\n")
+    except OSError as exc:
+        raise BagError(f"cannot write to {out}: {exc.strerror or exc}") from None
+    written.append(out / "metrics.json")
+    if figures and analysed:
+        jobs = [("fig2_trajectory.png",
+                 lambda p: fig.trajectory_figure(recs[analysed[0]][0], p, analysed[0])),
+                ("fig3_error_objective.png",
+                 lambda p: fig.error_objective_figure([(n, recs[n][0]) for n in analysed], p))]
+        for name in analysed:
+            rec, model = recs[name]
+            jobs.append((f"joints_{name}.png",
+                         lambda p, rec=rec, model=model, name=name:
+                         fig.joints_figure(rec, model.limits, p, name)))
+            jobs.append((f"fig4_postures_{name}.png",
+                         lambda p, rec=rec, model=model, name=name:
+                         fig.postures_figure(rec, model, p, name)))
+            if gif:
+                jobs.append((f"posture_{name}.gif",
+                             lambda p, rec=rec, model=model, name=name:
+                             fig.posture_animation(rec, model, p, name)))
+        for filename, job in jobs:
+            try:
+                written.append(job(out / filename))
+            except Exception as exc:  # a figure must not hide the metrics already written
+                general.append(f"figure {filename} not written: {type(exc).__name__}: "
+                               f"{' '.join(str(exc).split())}")
+    for warning in general:
+        print(f"warning: {warning}", file=stream)
+    print("wrote " + ", ".join(str(p) for p in written), file=stream)
+    return {"metrics": results, "skipped": skipped, "figures": written, "warnings": general}
+
+
+def run(args) -> int:
+    start = time.perf_counter()
+    try:
+        result = analyze(args.bags, args.out, figures=not args.no_figures, gif=not args.no_gif)
+    except Lwa4Error:
+        raise
+    print(f"lwa4 analyze: {len(result['metrics']) - ('comparison' in result['metrics'])} run(s) "
+          f"in {time.perf_counter() - start:.1f} s")
+    return 1 if result["skipped"] else 0
