@@ -185,13 +185,17 @@ class PostureControllerNode(Node):
         for name, default in default_controller_parameters().items():
             kind = _parameter_type(default)
             descriptor = ParameterDescriptor(read_only=name not in RUNTIME_PARAMETERS)
+            # an empty list has no element type for rclpy: declare it as an unset double array
+            initial = (Parameter.Type.DOUBLE_ARRAY if isinstance(default, (list, tuple)) and not default
+                       else _typed_default(default, kind))
             try:
-                param = self.declare_parameter(name, _typed_default(default, kind), descriptor)
+                param = self.declare_parameter(name, initial, descriptor)
             except Exception as exc:  # InvalidParameterTypeException, malformed override
                 raise common.StartupError(
                     name, f"wrong type ({' '.join(str(exc).split())})",
                     f"a value of type {kind.name.lower()} (e.g. {default!r})") from None
-            values[name] = param.value if not isinstance(param.value, tuple) else list(param.value)
+            value = default if param.value is None else param.value
+            values[name] = value if not isinstance(value, tuple) else list(value)
         for name in OPTIONAL_PARAMETERS:
             try:
                 param = self.declare_parameter(name, Parameter.Type.DOUBLE_ARRAY,

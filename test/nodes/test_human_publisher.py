@@ -62,17 +62,18 @@ def test_walk_follows_clock_with_use_sim_time(tmp_path):
             received = probe.subscribe(common.HUMAN_POSITION_TOPIC, PointStamped)
             clock = probe.publisher("/clock", Clock)
             probe.wait_for_subscribers(clock, 1, WAIT)
-            for t in (3.0, 10.0):                 # hold the clock; the node's timer follows it
-                msg = Clock(clock=common.nanoseconds_to_stamp(common.seconds_to_nanoseconds(t)))
-                received.clear()
+            # advance the simulated clock from 3 s; every position must be path.at(its stamp)
+            ticks = iter(range(100000))
 
-                def stamped_at_t():
-                    clock.publish(msg)
-                    return [m for m in received.messages
-                            if common.stamp_to_seconds(m.header.stamp) == t]
-                at_t = wait_until(stamped_at_t, WAIT, f"a position stamped {t} s\n{proc.output()}",
-                                  interval=0.02)
-                assert _points(at_t[:1])[0] == pytest.approx(path.at(t), abs=1e-12)
+            def enough():
+                t = 3.0 + 0.01 * next(ticks)
+                clock.publish(Clock(clock=common.nanoseconds_to_stamp(common.seconds_to_nanoseconds(t))))
+                return len(received.messages) >= 5
+            wait_until(enough, WAIT, f"positions on /clock time\n{proc.output()}", interval=0.01)
+            for msg in received.messages:
+                t = common.stamp_to_seconds(msg.header.stamp)
+                assert t >= 3.0
+                assert _points([msg])[0] == pytest.approx(path.at(t), abs=1e-12)
     finally:
         assert stop_process(proc) == 0, proc.output()
 
