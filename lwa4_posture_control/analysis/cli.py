@@ -22,7 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from ..errors import BagError, Lwa4Error, ModelError
+from ..errors import BagError, ModelError
 
 ROWS = (
     ("samples", "samples", 1, "{:d}"),
@@ -163,8 +163,10 @@ def describe_comparison(c: dict) -> str:
             f"{c['end_ratio_a_over_b']:.3f}; higher at the end: {c['higher_at_end']}")
 
 
-def analyze(bags, out: Path, figures: bool = True, gif: bool = True, stream=sys.stdout) -> dict:
-    """Analyse ``bags`` into ``out``; returns {"metrics", "skipped", "figures", "warnings"}."""
+def analyze(bags, out: Path, figures: bool = True, gif: bool = True, stream=None) -> dict:
+    """Analyse ``bags`` into ``out``; returns {"metrics", "skipped", "figures", "warnings"}.
+    Prints to ``stream`` (default: sys.stdout at call time)."""
+    stream = stream or sys.stdout
     from ..core.model import ArmModel
     from . import figures as fig
     from .bag import load_run
@@ -238,10 +240,7 @@ def analyze(bags, out: Path, figures: bool = True, gif: bool = True, stream=sys.
 
 def run(args) -> int:
     start = time.perf_counter()
-    try:
-        result = analyze(args.bags, args.out, figures=not args.no_figures, gif=not args.no_gif)
-    except Lwa4Error:
-        raise
+    result = analyze(args.bags, args.out, figures=not args.no_figures, gif=not args.no_gif)
     print(f"lwa4 analyze: {len(result['metrics']) - ('comparison' in result['metrics'])} run(s) "
           f"in {time.perf_counter() - start:.1f} s")
     return 1 if result["skipped"] else 0

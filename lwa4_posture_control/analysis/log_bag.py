@@ -22,8 +22,12 @@ DIAGNOSTIC_NAMES = ["objective", "force_measure", "force_transmission_ratio", "e
 
 
 def write_log_bag(log: dict, path: str | Path, human_position=None, robot_description: str = "",
-                  wall_start_ns: int = 1_700_000_000 * _NS, skip_topics=()) -> dict:
-    """Write ``log`` as a bag at ``path``; returns {topic: messages written}."""
+                  wall_start_ns: int = 1_700_000_000 * _NS, skip_topics=(),
+                  flush_period: float | None = None) -> dict:
+    """Write ``log`` as a bag at ``path``; returns {topic: messages written}.
+
+    ``flush_period`` [s of log time]: flush the MCAP chunk that often, as the recorder does
+    (small chunks, so a truncated copy still holds complete ones)."""
     store = typestore()
     T = store.types
     Time, Header = T["builtin_interfaces/msg/Time"], T["std_msgs/msg/Header"]
@@ -58,7 +62,11 @@ def write_log_bag(log: dict, path: str | Path, human_position=None, robot_descri
 
         put("/robot_description", 0, String(data=robot_description))
         next_human = 0
+        next_flush = flush_period
         for k, t in enumerate(log["t"]):
+            if next_flush is not None and t >= next_flush:
+                writer.flush()
+                next_flush += flush_period
             ns = int(round(float(t) * 1e9))
             stamp = Time(sec=ns // _NS, nanosec=ns % _NS)
             header = Header(stamp=stamp, frame_id="arm_base_link")

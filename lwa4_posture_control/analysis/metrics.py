@@ -279,6 +279,12 @@ def run_metrics(run: RunData, model, controller_config=None) -> tuple[dict, Reco
     metrics["min_sigma_min_m"] = float(np.nanmin(sigma)) if np.isfinite(sigma).any() else float("nan")
     saturated = rec.diagnostic("saturated_joints")[mask]
     metrics["saturated_samples"] = int(np.count_nonzero(np.nan_to_num(saturated) > 0))
+    # Beyond the contract's diagnostics names: used when a controller publishes them.
+    if "null_space_scale" in rec.diag:
+        metrics["speed_scaled_samples"] = int(np.count_nonzero(rec.diag["null_space_scale"][mask] < 1.0))
+    if "task_exceeds_speed_limit" in rec.diag:
+        metrics["task_over_speed_limit_samples"] = int(np.count_nonzero(
+            np.nan_to_num(rec.diag["task_exceeds_speed_limit"][mask]) > 0))
     margin = np.minimum(rec.q - model.limits.lower, model.limits.upper - rec.q)
     metrics["min_position_limit_margin_per_joint_rad"] = margin.min(axis=0).tolist()
     metrics["configuration_changes"] = configuration_changes(rec.t, rec.qd, model.limits.velocity)

@@ -1,0 +1,87 @@
+"""analysis.metrics: metrics recomputed from a bag equal the offline runner's for the same run."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from lwa4_posture_control.analysis.bag import load_run
+from lwa4_posture_control.analysis.log_bag import write_log_bag
+from lwa4_posture_control.analysis.metrics import compare_runs, configuration_changes, run_metrics
+from lwa4_posture_control.core.experiment import log_metrics
+
+
+# Offline-log metrics of quantities the contract's diagnostics topic does not carry.
+NOT_IN_DIAGNOSTICS = {"speed_scaled_samples", "task_over_speed_limit_samples"}
+
+
+def _assert_same(reference: dict, metrics: dict):
+    for key, value in reference.items():
+        if key in NOT_IN_DIAGNOSTICS:
+            continue
+        np.testing.assert_allclose(metrics[key], value, rtol=1e-12, atol=1e-15, equal_nan=True,
+                                   err_msg=key)
+
+
+@pytest.mark.parametrize("objective", ["minimize_force", "maximize_force"])
+def test_bag_metrics_equal_offline_metrics(bags, offline_logs, model, objective):
+    run = load_run(bags[objective], model.joint_names)
+    metrics, rec = run_metrics(run, model)
+    _assert_same(log_metrics(offline_logs[objective], model), metrics)
+    assert metrics["warnings"] == []
+    assert all(v["agree"] for v in metrics["agreement_with_diagnostics"].values())
+    assert metrics["commands"]["invalid"] == 0
+    assert metrics["commands"]["answering_recorded_state"] == len(offline_logs[objective]["t"])
+    assert metrics["topics"]["/joint_states"]["duplicate_stamps"] == 0
+    np.testing.assert_allclose(metrics["topics"]["/joint_states"]["stamp_rate_hz"], 1000.0)
+
+
+def test_desired_trajectory_rebuilt_from_config_when_absent(offline_logs, model, tmp_path):
+    log = offline_logs["minimize_force"]
+    write_log_bag(log, tmp_path / "bag", skip_topics=("/posture_controller/tip_position_desired",
+                                                     "/posture_controller/force_direction"))
+    metrics, _ = run_metrics(load_run(tmp_path / "bag", model.joint_names), model)
+    assert metrics["desired_source"].startswith("rebuilt")
+    assert metrics["u_source"].startswith("default_direction")
+    _assert_same(log_metrics(log, model), metrics)
+    assert any("tip_position_desired not in the bag" in w for w in metrics["warnings"])
+
+
+def test_bag_without_joint_states_gives_partial_analysis(offline_logs, model, tmp_path):
+    write_log_bag(offline_logs["minimize_force"], tmp_path / "bag",
+                  skip_topics=("/joint_states",))
+    metrics, rec = run_metrics(load_run(tmp_path / "bag", model.joint_names), model)
+    assert rec is None
+    assert any("/joint_states absent" in w for w in metrics["warnings"])
+    assert metrics["topics"]["/clock"]["count"] == 1000
+
+
+def test_disagreement_with_diagnostics_is_reported(offline_logs, model, tmp_path):
+    log = dict(offline_logs["minimize_force"])
+    log["force_measure"] = log["force_measure"] * 1.01
+    write_log_bag(log, tmp_path / "bag")
+    metrics, _ = run_metrics(load_run(tmp_path / "bag", model.joint_names), model)
+    assert not metrics["agreement_with_diagnostics"]["force_measure"]["agree"]
+    assert any("force_measure disagrees" in w for w in metrics["warnings"])
+
+
+def test_comparison_of_two_runs(bags, model):
+    recs = {name: run_metrics(load_run(path, model.joint_names), model)[1]
+            for name, path in bags.items()}
+    result = compare_runs("minimize_force", recs["minimize_force"],
+                          "maximize_force", recs["maximize_force"], after=0.5)
+    assert result["common_span_s"] == [0.0, 0.999]
+    assert 0.0 <= result["fraction_of_time_a_higher"] <= 1.0
+    assert result["force_runs"]["compared_after_s"] == 0.5
+
+
+def test_configuration_change_is_a_joint_speed_peak():
+    t = np.arange(0, 20, 0.01)
+    limit = np.full(7, 0.5)
+    qd = np.zeros((t.size, 7))
+    qd[:, 1] = 0.05 + 0.4 * np.exp(-((t - 14.2) / 0.3) ** 2)
+    qd[:, 3] = -0.3 * np.exp(-((t - 14.3) / 0.3) ** 2)
+    peaks = configuration_changes(t, qd, limit)
+    assert len(peaks) == 1
+    assert abs(peaks[0]["t_s"] - 14.2) < 0.02 and peaks[0]["fastest_joints"][:2] == [2, 4]
+    assert configuration_changes(t, np.full((t.size, 7), 0.05), limit) == []
