@@ -1,0 +1,151 @@
+"""recorder node over DDS (isolated domain): a ~1 kHz burst on two topics is recorded
+completely, the latched /robot_description and a best-effort topic too; the bag is readable by
+rosbags and by the mcap library; an existing output is refused; SIGTERM closes the bag cleanly;
+after SIGKILL the analysis gives a partial result with a warning, no traceback."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from ros_helpers import RosProbe, domain_id, start_node, stop_process, wait_until  # noqa: E402
+
+pytest.importorskip("rclpy")
+
+BURST = 1000
+TOPICS = ["/joint_states", "/effort_controller/commands", "/robot_description", "/human/position"]
+NAMES = [f"arm_{i}_joint" for i in range(1, 8)]
+
+
+def _recorder(output, log_dir, topics=TOPICS):
+    return start_node("recorder", {"output": str(output), "topics": topics, "poll_period": 0.1,
+                                   "flush_period": 0.2}, domain=domain_id(), log_dir=log_dir)
+
+
+def _publish_burst(probe, count, rate=1000.0, with_extras=True):
+    """Publish ``count`` JointStates and commands at ``rate`` (and a best-effort
+    /human/position every 20th step if ``with_extras``), once the recorder subscribed."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from geometry_msgs.msg import PointStamped
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+    states = probe.publisher("/joint_states", JointState)
+    commands = probe.publisher("/effort_controller/commands", Float64MultiArray)
+    publishers = [states, commands]
+    if with_extras:
+        human = probe.publisher("/human/position", PointStamped,
+                                QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+        publishers.append(human)
+    for pub in publishers:
+        probe.wait_for_subscribers(pub, timeout=15.0)
+    msg = JointState(name=NAMES, position=[0.0] * 7, velocity=[0.0] * 7, effort=[0.0] * 7)
+    start = time.perf_counter()
+    for k in range(count):
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * 1_000_000, 1_000_000_000)
+        msg.position[0] = float(k)
+        states.publish(msg)
+        commands.publish(Float64MultiArray(data=[float(k)] * 7))
+        if with_extras and k % 20 == 0:
+            human.publish(PointStamped())
+        while time.perf_counter() < start + (k + 1) / rate:
+            time.sleep(0.0002)
+
+
+@pytest.fixture
+def latched_description():
+    """/robot_description published (transient-local) BEFORE the recorder starts."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    from std_msgs.msg import String
+    with RosProbe(name="description_probe") as probe:
+        pub = probe.publisher("/robot_description", String,
+                              QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        pub.publish(String(data="<robot name='x'/>"))
+        yield probe
+
+
+def test_burst_recorded_completely_and_sigterm_closes(latched_description, tmp_path):
+    bag = tmp_path / "bag"
+    rec = _recorder(bag, tmp_path / "logs")
+    try:
+        _publish_burst(latched_description, BURST)
+        time.sleep(0.3)
+        os.killpg(rec.pgid, signal.SIGTERM)
+        assert rec.wait(20.0) == 0, rec.output()
+    finally:
+        stop_process(rec)
+    assert "Traceback" not in rec.stderr
+    counts = json.loads((bag / "recorder_counts.json").read_text())["topics"]
+    assert counts["/joint_states"]["received"] == BURST, rec.output()
+    assert counts["/effort_controller/commands"]["received"] == BURST
+    assert counts["/robot_description"]["durability"] == "transient_local"
+    assert counts["/human/position"]["reliability"] == "best_effort"
+
+    from rosbags.rosbag2 import Reader
+    from lwa4_posture_control.analysis.bag import typestore
+    store = typestore()
+    with Reader(bag) as reader:
+        per_topic = {}
+        for conn, timestamp, data in reader.messages():
+            per_topic.setdefault(conn.topic, []).append((timestamp, data, conn.msgtype))
+    assert len(per_topic["/joint_states"]) == BURST
+    assert len(per_topic["/effort_controller/commands"]) == BURST
+    assert len(per_topic["/robot_description"]) == 1
+    assert 0 < len(per_topic["/human/position"]) <= BURST // 20
+    for topic, items in per_topic.items():
+        times = np.array([t for t, _, _ in items])
+        assert np.all(np.diff(times) >= 0), f"bag times of {topic} not monotonic"
+    positions = [store.deserialize_cdr(d, ty).position[0] for _, d, ty in per_topic["/joint_states"]]
+    assert positions == [float(k) for k in range(BURST)]
+
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    with next(bag.glob("*.mcap")).open("rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        assert {s.encoding for s in reader.get_summary().schemas.values()} == {"ros2msg"}
+        decoded = [m.data[0] for _, _, _, m in
+                   reader.iter_decoded_messages(["/effort_controller/commands"])]
+    assert decoded == [float(k) for k in range(BURST)]
+
+
+def test_existing_output_refused(tmp_path):
+    existing = tmp_path / "existing"
+    existing.mkdir()
+    rec = _recorder(existing, tmp_path / "logs")
+    code = rec.wait(30.0)
+    assert code == 2, rec.output()
+    lines = rec.stderr.strip().splitlines()
+    assert lines and lines[-1].startswith("recorder: error: parameter output:"), rec.output()
+    assert "Traceback" not in rec.stderr
+    assert list(existing.iterdir()) == []
+
+
+def test_sigkilled_recorder_gives_partial_analysis(tmp_path):
+    bag = tmp_path / "bag"
+    rec = _recorder(bag, tmp_path / "logs", topics=TOPICS[:2])
+    try:
+        with RosProbe(name="burst_probe") as probe:
+            _publish_burst(probe, 600, with_extras=False)
+            # Past two flush periods, so the burst is on disk; then kill without warning.
+            wait_until(lambda: next(bag.glob("*.mcap")).stat().st_size > 100_000, 10.0,
+                       "flushed MCAP data")
+            time.sleep(0.5)
+            os.killpg(rec.pgid, signal.SIGKILL)
+            rec.popen.wait(10.0)
+    finally:
+        stop_process(rec)
+    assert not (bag / "metadata.yaml").exists()
+    proc = subprocess.run([sys.executable, "-m", "lwa4_posture_control.cli", "analyze", str(bag),
+                           "--out", str(tmp_path / "out"), "--no-figures"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "Traceback" not in proc.stderr + proc.stdout
+    assert "metadata.yaml missing" in proc.stdout
+    metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    assert 0 < metrics["bag"]["topics"]["/joint_states"]["count"] <= 600
