@@ -90,7 +90,7 @@ def run_experiment(config: ExperimentConfig, model: ArmModel | None = None, *,
     log["task_exceeds_speed_limit"] = np.zeros(steps, dtype=bool)
     period = config.period
     for k in range(steps):
-        t = k * period
+        t = k / config.rate   # exactly the stamp seconds of state k (k·1e9/rate ns)
         x_d, xd_d, xdd_d = trajectory.sample(t)
         out = controller.compute(sim.q, sim.qd, x_d, xd_d, xdd_d, u)
         log["t"][k] = t

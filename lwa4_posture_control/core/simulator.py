@@ -47,6 +47,10 @@ class ArmSimulator:
         if not (np.isfinite(dt) and dt > 0):
             raise InvalidInput(f"physics step dt must be > 0 s, got {dt}")
         self.dt = float(dt)
+        # t = steps / (steps per second): exactly k/rate for the usual steps (1 ms → 0.009, not
+        # 9·0.001 = 0.009000000000000001), so it matches integer-nanosecond ROS stamps.
+        per_second = 1.0 / self.dt
+        self._steps_per_second = float(round(per_second)) if abs(per_second - round(per_second)) < 1e-9 else per_second
         fr = np.asarray(friction, dtype=float).reshape(-1)
         self.friction = np.full(n, float(fr[0])) if fr.size == 1 else as_vector(fr, n, "friction")
         if np.any(self.friction < 0):
@@ -127,7 +131,7 @@ class ArmSimulator:
 
     def _advance_time(self, n_steps):
         self.steps += n_steps
-        self.t = self.steps * self.dt
+        self.t = self.steps / self._steps_per_second
 
     def brake(self) -> None:
         """Engage the brakes: hold q, zero q̇ until ``release()``."""

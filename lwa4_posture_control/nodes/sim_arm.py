@@ -279,7 +279,7 @@ def _make_node_class():
             q, qd = self.sim.q, self.sim.qd   # the simulator rebinds, never mutates, them
             self.sim.step(tau, self.period)
             if self._log is not None:
-                self._log.append((self.k * self.period, q, qd,
+                self._log.append((self.stamp_ns(self.k) / 1e9, q, qd,
                                   self._zeros if self.sim.braked else self.sim.tau_applied))
             self.k += 1
             self.counters.steps += 1
