@@ -1,6 +1,5 @@
 """analysis.metrics: metrics recomputed from a bag equal the offline runner's for the same run."""
 
-from dataclasses import replace
 
 import numpy as np
 import pytest
