@@ -310,6 +310,7 @@ class Series:
 
     stamp_ns: np.ndarray
     values: np.ndarray
+    log_ns: np.ndarray | None = None   # bag (receive) times of the same samples, when known
 
     @property
     def t(self) -> np.ndarray:
@@ -349,23 +350,34 @@ class RunData:
         return self.contents.path
 
 
-def _point_series(messages, attr: str) -> Series:
+def _point_series(messages, attr: str, log_times=None) -> Series:
     if not messages:
         return _empty(3)
     stamps = np.fromiter((stamp_ns(m.header.stamp) for m in messages), dtype=np.int64,
                          count=len(messages))
     values = np.array([(getattr(m, attr).x, getattr(m, attr).y, getattr(m, attr).z)
                        for m in messages], dtype=float)
-    return Series(stamps, values)
+    logs = None if log_times is None else np.asarray(log_times, dtype=np.int64)
+    return Series(stamps, values, logs)
 
 
-def _joint_series(messages, joint_names, warnings: list, topic: str):
+def _sorted_with_log_times(contents: BagContents, topic: str):
+    """(messages, bag times) of ``topic`` sorted by header stamp."""
+    record = contents.topics.get(topic)
+    if record is None or not record.messages:
+        return [], []
+    pairs = sorted(zip(record.messages, record.log_times), key=lambda p: stamp_ns(p[0].header.stamp))
+    return [p[0] for p in pairs], [p[1] for p in pairs]
+
+
+def _joint_series(messages, joint_names, warnings: list, topic: str, log_times=()):
     """q, q̇, effort as (N, n) in ``joint_names`` order, matched by NAME in each message."""
     n = len(joint_names)
-    rows_q, rows_qd, rows_e, stamps = [], [], [], []
+    rows_q, rows_qd, rows_e, stamps, logs = [], [], [], [], []
     skipped = 0
     index_cache: dict[tuple, list | None] = {}
-    for m in messages:
+    log_times = list(log_times) or [0] * len(messages)
+    for m, log_time in zip(messages, log_times):
         names = tuple(m.name)
         idx = index_cache.get(names, ())
         if idx == ():
@@ -379,6 +391,7 @@ def _joint_series(messages, joint_names, warnings: list, topic: str):
         vel = np.asarray(m.velocity, dtype=float)
         eff = np.asarray(m.effort, dtype=float)
         stamps.append(stamp_ns(m.header.stamp))
+        logs.append(log_time)
         rows_q.append(pos[idx])
         rows_qd.append(vel[idx] if vel.size == len(names) else np.full(n, np.nan))
         rows_e.append(eff[idx] if eff.size == len(names) else np.full(n, np.nan))
@@ -387,8 +400,9 @@ def _joint_series(messages, joint_names, warnings: list, topic: str):
                         "(or with mismatched lengths) skipped")
     if not stamps:
         return _empty(n), _empty(n), _empty(n)
-    s = np.asarray(stamps, dtype=np.int64)
-    return Series(s, np.array(rows_q)), Series(s, np.array(rows_qd)), Series(s, np.array(rows_e))
+    s, lg = np.asarray(stamps, dtype=np.int64), np.asarray(logs, dtype=np.int64)
+    return (Series(s, np.array(rows_q), lg), Series(s, np.array(rows_qd), lg),
+            Series(s, np.array(rows_e), lg))
 
 
 def _diagnostics(messages, warnings: list):
@@ -411,8 +425,9 @@ def _diagnostics(messages, warnings: list):
 def build_run(contents: BagContents, joint_names, name: str | None = None) -> RunData:
     """Arrays of one run from a read bag (messages sorted by header stamp per topic)."""
     warnings = list(contents.warnings)
-    joint_msgs = sorted(contents.messages("/joint_states"), key=lambda m: stamp_ns(m.header.stamp))
-    q, qd, effort = _joint_series(joint_msgs, list(joint_names), warnings, "/joint_states")
+    joint_msgs, joint_logs = _sorted_with_log_times(contents, "/joint_states")
+    q, qd, effort = _joint_series(joint_msgs, list(joint_names), warnings, "/joint_states",
+                                  joint_logs)
     record = contents.topics.get("/effort_controller/commands")
     commands = []
     if record is not None and record.messages is not None:
@@ -431,7 +446,8 @@ def build_run(contents: BagContents, joint_names, name: str | None = None) -> Ru
     return RunData(
         name=name or contents.path.name, contents=contents, joint_names=list(joint_names),
         q=q, qd=qd, effort=effort, commands=commands,
-        human=points("/human/position", "point"),
+        human=_point_series(*_sorted_with_log_times(contents, "/human/position")[:1], "point",
+                            _sorted_with_log_times(contents, "/human/position")[1]),
         tip=points("/posture_controller/tip_position", "point"),
         tip_desired=points("/posture_controller/tip_position_desired", "point"),
         force_direction=points("/posture_controller/force_direction", "vector"),

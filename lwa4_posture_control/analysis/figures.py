@@ -34,12 +34,13 @@ def _every(size: int, limit: int = MAX_LINE_POINTS) -> slice:
     return slice(None, None, max(1, -(-size // limit)))
 
 
-def _human_points(rec):
-    """The distinct recorded human positions (held per sample in ``rec.human``)."""
+def _human_points(rec, limit: int = 1000):
+    """The recorded human positions in time order (held per sample in ``rec.human``),
+    at most about ``limit`` of them."""
     if rec.human is None:
         return None
     h = rec.human[np.isfinite(rec.human).all(axis=1)]
-    return np.unique(h, axis=0) if h.size else None
+    return h[_every(len(h), limit)] if h.size else None
 
 
 def _save(fig, path: Path) -> Path:
@@ -189,9 +190,14 @@ def postures_figure(rec, model, path: Path, label: str = "", count: int = 6,
             ax.annotate("", xy=(pts[-1, i0] + length * u[i0], pts[-1, i1] + length * u[i1]),
                         xytext=(pts[-1, i0], pts[-1, i1]),
                         arrowprops=dict(arrowstyle="->", color=color, lw=1.0))
-        if human is not None:
-            ax.plot(human[:, i0], human[:, i1], "*", color="tab:red", ms=10,
-                    label="human position")
+        if human is not None:   # its path, and where it was at each snapshot
+            ax.plot(human[:, i0], human[:, i1], color="tab:red", lw=0.8, alpha=0.5,
+                    label="human path")
+            for k, i in enumerate(idx):
+                if np.isfinite(rec.human[i]).all():
+                    ax.plot(rec.human[i, i0], rec.human[i, i1], "*", ms=11, mec="tab:red",
+                            color=cmap(k / max(1, len(idx) - 1)),
+                            label="human position" if k == 0 else None)
         ax.plot(0, 0, "s", color="gray", ms=8)
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_title(title)
@@ -216,7 +222,7 @@ def posture_animation(rec, model, path: Path, label: str = "", frames: int = 60,
     idx = _snapshot_indices(rec.t, min(frames, 60))
     placements = np.array([model.joint_placements(rec.q[i]) for i in idx])
     fig, axes = plt.subplots(1, 2, figsize=(7, 3.5), dpi=dpi)
-    lines, arrows = [], []
+    lines, arrows, stars = [], [], []
     allpts = placements.reshape(-1, 3)
     length = _arrow_length(placements[0])
     path_points = rec.x_desired[np.isfinite(rec.x_desired).all(axis=1)]
@@ -227,7 +233,7 @@ def posture_animation(rec, model, path: Path, label: str = "", frames: int = 60,
     for ax, (title, i0, i1) in zip(axes, VIEWS):
         ax.plot(path_points[:, i0], path_points[:, i1], color="k", ls="--", lw=0.6)
         if human is not None:
-            ax.plot(human[:, i0], human[:, i1], "*", color="tab:red", ms=8)
+            ax.plot(human[:, i0], human[:, i1], color="tab:red", lw=0.6, alpha=0.5)
         pad = length + 0.05
         ax.set_xlim(allpts[:, i0].min() - pad, allpts[:, i0].max() + pad)
         ax.set_ylim(allpts[:, i1].min() - pad, allpts[:, i1].max() + pad)
@@ -236,6 +242,7 @@ def posture_animation(rec, model, path: Path, label: str = "", frames: int = 60,
         ax.tick_params(labelsize=6)
         lines.append(ax.plot([], [], "-o", color=COLORS[0], lw=2, ms=3, animated=True)[0])
         arrows.append(ax.plot([], [], color="tab:red", lw=1.2, animated=True)[0])
+        stars.append(ax.plot([], [], "*", color="tab:red", ms=8, animated=True)[0])
     caption = fig.text(0.5, 0.97, "", ha="center", va="top", fontsize=8, animated=True)
     fig.tight_layout(rect=(0, 0, 1, 0.93))
     canvas = fig.canvas
@@ -245,7 +252,10 @@ def posture_animation(rec, model, path: Path, label: str = "", frames: int = 60,
     for frame, i in enumerate(idx):
         canvas.restore_region(background)
         pts, u = placements[frame], rec.u[i]
-        for line, arrow, ax, (_, i0, i1) in zip(lines, arrows, axes, VIEWS):
+        for line, arrow, star, ax, (_, i0, i1) in zip(lines, arrows, stars, axes, VIEWS):
+            if rec.human is not None and np.isfinite(rec.human[i]).all():
+                star.set_data([rec.human[i, i0]], [rec.human[i, i1]])
+                ax.draw_artist(star)
             line.set_data(pts[:, i0], pts[:, i1])
             arrow.set_data([pts[-1, i0], pts[-1, i0] + length * u[i0]],
                            [pts[-1, i1], pts[-1, i1] + length * u[i1]])

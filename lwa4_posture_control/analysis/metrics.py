@@ -126,7 +126,23 @@ class Recomputed:
         self.diag = {name: align(Series(run.diagnostics.stamp_ns, run.diagnostics.values[:, [i]]),
                                  stamps)[:, 0]
                      for i, name in enumerate(run.diagnostic_names)} if len(run.diagnostics) else {}
-        self.human = hold(run.human, stamps) if len(run.human) else None
+        self.human = self._human(run, stamps)
+
+    def _human(self, run: RunData, stamps):
+        """The human position held on the joint-state samples: by header stamp when both use
+        the same clock, else (e.g. wall-clock stamps against simulated time) by bag time."""
+        if not len(run.human):
+            return None
+        lo, hi = run.human.stamp_ns.min(), run.human.stamp_ns.max()
+        if hi >= stamps[0] and lo <= stamps[-1]:
+            return hold(run.human, stamps)
+        if run.human.log_ns is None or run.q.log_ns is None:
+            return None
+        self.notes.append("/human/position stamps are on another clock than /joint_states: "
+                          "matched by bag (receive) time")
+        order = np.argsort(run.human.log_ns, kind="stable")
+        by_log = Series(run.human.log_ns[order], run.human.values[order])
+        return hold(by_log, run.q.log_ns)
 
     def diagnostic(self, name: str) -> np.ndarray:
         """Diagnostics value ``name`` per sample (NaN where not recorded)."""
@@ -311,6 +327,7 @@ def run_metrics(run: RunData, model, controller_config=None) -> tuple[dict, Reco
                   "/effort_controller/commands"):
         if topic not in run.contents.topics:
             warnings.append(f"{topic} not in the bag")
+    metrics["notes"] = rec.notes
     metrics["warnings"] = warnings
     return metrics, rec
 
