@@ -1,5 +1,5 @@
-# Quick start: `make demo` (sets up .venv if needed, then runs the main experiment)
-# and `make test` (the whole suite; .ci/run calls it).
+# Quick start: `make demo` (sets up .venv if needed, then runs the whole system: nodes over
+# DDS, recorded and analysed) and `make test` (the whole suite; .ci/run calls it).
 
 PYTHON ?= python3
 VENV   := .venv
@@ -7,7 +7,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 BENCHMARKS := $(wildcard benchmarks/*.py)
 
-.PHONY: venv demo test bench clean distclean
+.PHONY: venv demo experiment test test-py312 bench clean distclean
 
 venv: $(STAMP)
 
@@ -20,10 +20,24 @@ $(STAMP): setup.py
 	touch $@
 
 demo: venv
+	$(BIN)/lwa4 demo
+
+experiment: venv
 	$(BIN)/lwa4 experiment --out out/experiment
 
 test: venv
 	$(BIN)/python -m pytest -q test
+
+# The core suite once more under Python 3.12 (Ubuntu 24.04's, Jazzy's), when one is found.
+PY312 ?= $(shell for c in python3.12 $$HOME/.pyenv/versions/3.12*/bin/python3.12; do \
+	  $$c -c "" 2>/dev/null && { command -v $$c || echo $$c; } && break; done)
+VENV312 := .venv312
+test-py312:
+	@if [ -z "$(PY312)" ]; then echo "test-py312: no python3.12 found, skipped"; exit 0; fi; \
+	set -e; test -x $(VENV312)/bin/python || $(PY312) -m venv $(VENV312); \
+	$(VENV312)/bin/python -m pip install -q --upgrade pip 'setuptools>=70.1,<80'; \
+	$(VENV312)/bin/python -m pip install -q -e '.[test]'; \
+	$(VENV312)/bin/python -m pytest -q -p no:cacheprovider test/core test/test_urdf.py test/test_resources.py
 
 bench: venv
 	@if [ -z "$(BENCHMARKS)" ]; then echo "no benchmarks/*.py yet"; fi
@@ -36,4 +50,4 @@ clean:
 	find . -path ./$(VENV) -prune -o -name __pycache__ -type d -exec rm -rf {} +
 
 distclean: clean
-	rm -rf $(VENV)
+	rm -rf $(VENV) $(VENV312)

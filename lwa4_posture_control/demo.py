@@ -179,7 +179,8 @@ def run_once(objective: str, args, env: dict, out: Path, record: bool) -> RunRes
             group.start("recorder", {"output": str(bag)})
             readers += 1
         if not args.no_human:
-            group.start("human_publisher", {})
+            # the person walks on simulated time, so lockstep runs are reproducible
+            group.start("human_publisher", {"use_sim_time": True})
         group.start("posture_controller", {"objective": objective})
         sim_overrides = {"mode": args.mode, "duration": float(args.duration),
                          "wait_for_subscribers": readers}
