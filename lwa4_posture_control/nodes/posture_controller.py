@@ -12,6 +12,23 @@ Topics
          (PointStamped), /posture_controller/force_direction (Vector3Stamped, unit u),
          /posture_controller/diagnostics (JointState used as a named vector, CONTRACT.md),
          /posture_controller/markers (visualization_msgs/MarkerArray, ~30 Hz wall clock).
+    diagnostics names: the CONTRACT.md list, then ``null_space_scale`` (s of the speed-limit
+    scaling, 1 = unscaled) and ``task_exceeds_speed_limit`` (1.0/0.0) appended (issue #5;
+    readers match by name).
+
+QoS and timing
+    - /joint_states is subscribed reliable, keep-last depth 1 (the publishers keep depth 100).
+      The controller thus always answers the NEWEST state: if it falls behind (a loaded
+      machine), older queued states are replaced, not answered late one by one (a depth-100
+      queue turned a short stall into a standing backlog of up to 100 ms). In lockstep only
+      one state is in flight at a time, so nothing is lost; in realtime a replaced state would
+      have been answered too late to be applied anyway. Consequence: a burst of states gets
+      fewer answers than states, the newest always among them.
+    - Each cycle publishes the command FIRST (sim_arm waits for it), then the four
+      diagnostics messages. All five are fixed-layout messages patched in serialized form
+      and published as bytes (``SerializedMessage``; ~1.5 µs each instead of ~5–12 µs).
+    - Nothing is logged on the hot path unless a warning fires; the per-cycle condition
+      warnings are gated on a monotonic clock before the (costly) rclpy logger is called.
 
 Behaviour (README "Safety behaviour" copies this list)
     - Time: the controller's time is the joint-state stamp (simulated time from sim_arm). The
@@ -33,8 +50,12 @@ Behaviour (README "Safety behaviour" copies this list)
     - A joint-state stamp earlier than the previous one means sim_arm restarted: the
       trajectory restarts at the current tip and the direction filter is reset (one warning),
       so there is no torque spike.
+    - Near-singular posture (σ_min of J below ``damping_sigma_threshold``, so J⁺ is damped)
+      and a main task that alone exceeds the joint speed limits (``task_exceeds_speed_limit``:
+      self-motion scaled to 0) each give a warning with the figures, at most every 2 s.
     - Runtime changes (``ros2 param set``): ``objective``, ``compensation``, ``kp``, ``kv``,
-      ``kn``, ``k``, ``default_direction``. They are validated by the core exactly as at
+      ``kn``, ``k``, ``default_direction``, ``joint_limit_margin``, ``joint_limit_gain``,
+      ``speed_limit_fraction`` (the latter three: issue #5 limits, ``LimitSettings``). They are validated by the core exactly as at
       start-up; an invalid value is refused with a reason and nothing changes. All other
       parameters are read-only. Types are fixed (kp is a double: write 500.0, not 500).
     - Bad start-up parameter → one line ``posture_controller: error: parameter ...`` on stderr,
@@ -52,6 +73,8 @@ On exit the node logs the control callback's duration (median, p99, max over the
 
 from __future__ import annotations
 
+import math
+import struct
 import sys
 import time
 
@@ -63,6 +86,7 @@ from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA, Float64MultiArray, MultiArrayDimension
 from visualization_msgs.msg import Marker, MarkerArray
@@ -80,8 +104,13 @@ NODE_NAME = "posture_controller"
 FRAME = "arm_base_link"
 DIAGNOSTIC_NAMES = ["objective", "force_measure", "force_transmission_ratio", "effective_mass",
                     "tip_error_norm", "subtask_error_norm", "sigma_min", "damping_squared",
-                    "saturated_joints", "direction_from_human"]
-RUNTIME_PARAMETERS = ("objective", "compensation", "kp", "kv", "kn", "k", "default_direction")
+                    "saturated_joints", "direction_from_human",
+                    # issue #5 (appended: readers match by name)
+                    "null_space_scale", "task_exceeds_speed_limit"]
+RUNTIME_PARAMETERS = ("objective", "compensation", "kp", "kv", "kn", "k", "default_direction",
+                      "joint_limit_margin", "joint_limit_gain", "speed_limit_fraction")
+JOINT_STATE_DEPTH = 1   # keep-last 1: always answer the newest state (module docstring)
+WARNING_PERIOD = 2.0    # s (wall), rate limit of the per-cycle condition warnings
 # Optional trajectory keys (commented out in config/posture_controller.yaml): declared unset.
 OPTIONAL_PARAMETERS = ("trajectory.setpoint", "trajectory.waypoints", "trajectory.waypoint_times")
 ACCEPTED = {
@@ -90,6 +119,8 @@ ACCEPTED = {
     "damping_lambda_max": "a number >= 0 (m)", "default_direction": "3 finite numbers, not all 0",
     "human_timeout": "a number > 0 (s)", "min_human_distance": "a number >= 0 (m)",
     "direction_time_constant": "a number >= 0 (s)",
+    "joint_limit_margin": "a number >= 0 (rad; 0: off)", "joint_limit_gain": "a number >= 0 (rad/s)",
+    "speed_limit_fraction": "a number in [0, 1] (0: off)",
     "trajectory": "trajectory.type closed_curve (amplitudes, duration), setpoint (setpoint) or "
                   "waypoints (waypoints, waypoint_times)",
 }
@@ -122,6 +153,126 @@ def _rgba(r, g, b, a=1.0) -> ColorRGBA:
     return ColorRGBA(r=float(r), g=float(g), b=float(b), a=float(a))
 
 
+class SerializedMessage:
+    """A fixed-layout message kept serialized (CDR), its changing fields patched in place.
+
+    ``Publisher.publish(bytes)`` skips rclpy's Python→C conversion and the rmw serialization
+    (~1.5 µs instead of ~4–12 µs per message on this machine). Only messages whose strings and
+    sequence lengths never change qualify; what changes per cycle is ``header.stamp``, one run
+    of ``count`` float64 (``values``, a numpy view into the buffer: write into it) and, for
+    the command, one string of fixed length (``set_text``).
+
+    ``fill(msg, values)`` writes the doubles into a message object and ``text(msg, s)`` the
+    string. The byte offsets are found once by serializing sentinel values, and the patched
+    buffer is checked byte for byte against ``serialize_message`` of the same content. If
+    anything does not check out (another rmw, big-endian CDR, a sentinel found twice) the
+    object silently works on the message instead: ``payload()`` then fills and returns the
+    message, so callers need no second code path.
+    """
+
+    _SEC, _NANOSEC = 0x2468ACE1, 0x13579BDF
+
+    def __init__(self, msg, fill, count: int, stamped: bool = True, text=None,
+                 text_length: int = 0):
+        self._msg, self._fill, self._text = msg, fill, text
+        self._stamped = stamped
+        self._stamp = (0, 0)
+        self._text_value = b""
+        self.raw = False
+        try:
+            self._locate(count, text_length)
+        except (ValueError, TypeError, struct.error):
+            self.raw = False
+        if not self.raw:
+            self.values = np.zeros(count)
+
+    def _sentinel_message(self, values, sec, nanosec, label: bytes):
+        if self._stamped:
+            self._msg.header.stamp.sec, self._msg.header.stamp.nanosec = sec, nanosec
+        if self._text is not None:
+            self._text(self._msg, label.decode())
+        self._fill(self._msg, values)
+        return serialize_message(self._msg)
+
+    def _locate(self, count: int, text_length: int) -> None:
+        sentinels = [-1.234567891234e-250 * (i + 3) for i in range(count)]
+        label = bytes(ord("A") + i % 26 for i in range(text_length))
+        data = self._sentinel_message(sentinels, self._SEC, self._NANOSEC, label)
+        if data[:2] != b"\x00\x01":          # CDR little endian
+            return
+
+        def unique(pattern: bytes) -> int:
+            at = data.find(pattern)
+            if at < 0 or data.find(pattern, at + 1) >= 0:
+                raise ValueError("sentinel not unique")
+            return at
+
+        self._stamp_at = unique(struct.pack("<iI", self._SEC, self._NANOSEC)) if self._stamped else -1
+        values_at = unique(struct.pack(f"<{count}d", *sentinels))
+        self._text_at = unique(label) if self._text is not None else -1
+        self._buffer = bytearray(data)
+        self.values = np.frombuffer(self._buffer, dtype="<f8", count=count, offset=values_at)
+        # check: patched bytes == the normal serialization of the same content
+        probe = [0.5 + i for i in range(count)]
+        probe_label = bytes(ord("a") + (i * 7) % 26 for i in range(text_length))
+        expected = self._sentinel_message(probe, 7, 123456789, probe_label)
+        self.raw = True
+        self.values[:] = probe
+        if self._stamped:
+            self.set_stamp(7, 123456789)
+        if self._text is not None:
+            self.set_text(probe_label)
+        if bytes(self._buffer) != expected:
+            self.raw = False
+            return
+        deserialize_message(expected, type(self._msg))   # a well-formed message
+
+    def set_stamp(self, sec: int, nanosec: int) -> None:
+        if self.raw:
+            struct.pack_into("<iI", self._buffer, self._stamp_at, sec, nanosec)
+        else:
+            self._stamp = (sec, nanosec)
+
+    def set_text(self, text: bytes) -> None:
+        """The string field (same length as at construction)."""
+        if self.raw:
+            self._buffer[self._text_at:self._text_at + len(text)] = text
+        else:
+            self._text_value = text
+
+    def payload(self):
+        """What to publish: the serialized bytes, or the filled message (fallback)."""
+        if self.raw:
+            return bytes(self._buffer)
+        msg = self._msg
+        if self._stamped:
+            msg.header.stamp.sec, msg.header.stamp.nanosec = self._stamp
+        if self._text is not None:
+            self._text(msg, self._text_value.decode())
+        self._fill(msg, self.values)
+        return msg
+
+
+def _fill_point(msg, v) -> None:
+    msg.point.x, msg.point.y, msg.point.z = float(v[0]), float(v[1]), float(v[2])
+
+
+def _fill_vector(msg, v) -> None:
+    msg.vector.x, msg.vector.y, msg.vector.z = float(v[0]), float(v[1]), float(v[2])
+
+
+def _fill_position(msg, v) -> None:
+    msg.position = [float(x) for x in v]
+
+
+def _fill_data(msg, v) -> None:
+    msg.data = [float(x) for x in v]
+
+
+def _set_label(msg, label: str) -> None:
+    msg.layout.dim[0].label = label
+
+
 class PostureControllerNode(Node):
     """See the module docstring."""
 
@@ -138,6 +289,7 @@ class PostureControllerNode(Node):
         self.joints = joints
         # command order (joints parameter) -> model order
         self._model_to_command = np.array([self.model.joint_names.index(j) for j in joints])
+        self._identity_order = bool(np.array_equal(self._model_to_command, np.arange(self.model.n)))
         try:  # validate the trajectory settings now, not at the first joint state
             self.config.make_trajectory(self.model.tip_position(np.zeros(self.model.n)))
         except InvalidInput as exc:
@@ -159,6 +311,8 @@ class PostureControllerNode(Node):
         self._latest = None             # (ArmState, ControlOutput, stamp) for the markers
         self._timings = np.zeros(TIMING_SAMPLES)
         self._cycles = 0
+        self._next_singular_warning = 0.0   # time.monotonic() gates of the per-cycle warnings
+        self._next_speed_warning = 0.0
 
         qos = common.stream_qos()
         self._command_pub = self.create_publisher(Float64MultiArray, common.COMMANDS_TOPIC, qos)
@@ -169,7 +323,8 @@ class PostureControllerNode(Node):
         self._marker_pub = self.create_publisher(MarkerArray, f"/{NODE_NAME}/markers", 10)
         self._preallocate_messages()
 
-        self.create_subscription(JointState, common.JOINT_STATES_TOPIC, self._on_joint_state, qos)
+        self.create_subscription(JointState, common.JOINT_STATES_TOPIC, self._on_joint_state,
+                                 common.stream_qos(depth=JOINT_STATE_DEPTH))
         self.create_subscription(PointStamped, common.HUMAN_POSITION_TOPIC, self._on_human, 10)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._marker_timer = self.create_timer(MARKER_PERIOD, self._publish_markers,
@@ -233,19 +388,30 @@ class PostureControllerNode(Node):
                               c.direction_time_constant)
 
     def _preallocate_messages(self) -> None:
+        """Serialized templates of the five per-cycle messages (``SerializedMessage``)."""
         n = self.model.n
         self._command = Float64MultiArray()
-        self._command_dim = MultiArrayDimension(label="", size=n, stride=n)
-        self._command.layout.dim = [self._command_dim]
+        self._command.layout.dim = [MultiArrayDimension(label="", size=n, stride=n)]
         self._command.layout.data_offset = 0
-        self._tip_msg = PointStamped()
-        self._desired_msg = PointStamped()
-        self._direction_msg = Vector3Stamped()
-        self._diagnostics = JointState()
-        self._diagnostics.name = list(DIAGNOSTIC_NAMES)
-        for msg in (self._tip_msg, self._desired_msg, self._direction_msg, self._diagnostics):
+        self._commands = {}       # label length -> SerializedMessage (the length grows with sec)
+        tip, desired, direction, diagnostics = (PointStamped(), PointStamped(), Vector3Stamped(),
+                                                JointState())
+        diagnostics.name = list(DIAGNOSTIC_NAMES)
+        for msg in (tip, desired, direction, diagnostics):
             msg.header.frame_id = FRAME
-        self._diagnostic_values = np.zeros(len(DIAGNOSTIC_NAMES))
+        self._tip_msg = SerializedMessage(tip, _fill_point, 3)
+        self._desired_msg = SerializedMessage(desired, _fill_point, 3)
+        self._direction_msg = SerializedMessage(direction, _fill_vector, 3)
+        self._diagnostics = SerializedMessage(diagnostics, _fill_position, len(DIAGNOSTIC_NAMES))
+
+    def _command_message(self, label: bytes) -> SerializedMessage:
+        command = self._commands.get(len(label))
+        if command is None:
+            command = self._commands[len(label)] = SerializedMessage(
+                self._command, _fill_data, self.model.n, stamped=False, text=_set_label,
+                text_length=len(label))
+        command.set_text(label)
+        return command
 
     # --- human ---------------------------------------------------------------------------
     def _on_human(self, msg: PointStamped) -> None:
@@ -290,7 +456,7 @@ class PostureControllerNode(Node):
         q = np.asarray(msg.position)[index]
         qd = np.asarray(msg.velocity)[index]
         stamp = msg.header.stamp
-        stamp_ns = common.stamp_to_nanoseconds(stamp)
+        stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec   # common.stamp_to_nanoseconds
         try:
             if self._last_stamp_ns is None or stamp_ns < self._last_stamp_ns:
                 self._start_episode(q, stamp_ns)
@@ -299,9 +465,11 @@ class PostureControllerNode(Node):
         except InvalidInput as exc:
             self.get_logger().warning(f"state refused ({exc}): no command", throttle_duration_sec=2.0)
             return
-        self._publish(out, stamp, stamp_ns)
+        self._publish(out, stamp_ns)
         self._timings[self._cycles % TIMING_SAMPLES] = time.perf_counter() - started
         self._cycles += 1
+        if out.sigma_min < self.controller.damping.sigma_threshold or out.task_exceeds_speed_limit:
+            self._warn_conditions(out)
 
     def _start_episode(self, q, stamp_ns: int) -> None:
         start = self.model.tip_position(q)   # as the offline runner: tip of the first state
@@ -350,33 +518,56 @@ class PostureControllerNode(Node):
                                    f"{self.direction.default_direction.tolist()}")
         self._source = source
 
-    def _publish(self, out, stamp, stamp_ns: int) -> None:
-        command = self._command
-        command.data = out.tau[self._model_to_command]
-        self._command_dim.label = common.state_stamp_label(stamp_ns)
-        self._command_pub.publish(command)
+    def _publish(self, out, stamp_ns: int) -> None:
+        """The command first (it is what the simulator waits for), then the diagnostics."""
+        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+        command = self._command_message(f"{common.STATE_STAMP_PREFIX}{sec}.{nanosec:09d}".encode())
+        command.values[:] = out.tau if self._identity_order else out.tau[self._model_to_command]
+        self._command_pub.publish(command.payload())
 
-        tip, desired, direction = self._tip_msg, self._desired_msg, self._direction_msg
-        tip.header.stamp = desired.header.stamp = direction.header.stamp = stamp
-        x, x_d, u = out.x, out.x_desired, out.u
-        tip.point.x, tip.point.y, tip.point.z = float(x[0]), float(x[1]), float(x[2])
-        desired.point.x, desired.point.y, desired.point.z = float(x_d[0]), float(x_d[1]), float(x_d[2])
-        direction.vector.x, direction.vector.y, direction.vector.z = float(u[0]), float(u[1]), float(u[2])
-        self._tip_pub.publish(tip)
-        self._desired_pub.publish(desired)
-        self._direction_pub.publish(direction)
+        for message, publisher, value in ((self._tip_msg, self._tip_pub, out.x),
+                                          (self._desired_msg, self._desired_pub, out.x_desired),
+                                          (self._direction_msg, self._direction_pub, out.u)):
+            message.set_stamp(sec, nanosec)
+            message.values[:] = value
+            publisher.publish(message.payload())
 
-        values = self._diagnostic_values
+        diagnostics = self._diagnostics
+        values = diagnostics.values
+        e, e_n = out.tip_error, out.subtask_error
         values[0], values[1] = out.objective, out.force_measure
         values[2], values[3] = out.force_transmission_ratio, out.effective_mass
-        values[4], values[5] = out.tip_error_norm, out.subtask_error_norm
+        # = out.tip_error_norm / subtask_error_norm: np.linalg.norm of a 1-d float vector is
+        # sqrt(x·x), bit for bit; this spares its generic dispatch (~4 µs each)
+        values[4], values[5] = math.sqrt(e @ e), math.sqrt(e_n @ e_n)
         values[6], values[7] = out.sigma_min, out.damping_squared
         values[8] = np.count_nonzero(out.saturated)
         values[9] = 1.0 if self.direction.source == HUMAN else 0.0
-        diagnostics = self._diagnostics
-        diagnostics.header.stamp = stamp
-        diagnostics.position = values
-        self._diagnostics_pub.publish(diagnostics)
+        values[10] = out.null_space_scale
+        values[11] = 1.0 if out.task_exceeds_speed_limit else 0.0
+        diagnostics.set_stamp(sec, nanosec)
+        self._diagnostics_pub.publish(diagnostics.payload())
+
+    def _warn_conditions(self, out) -> None:
+        """Rate-limited warnings of the issue #5 conditions. Gated here on a monotonic clock
+        before the logger is called: a throttled rclpy log call still inspects its caller
+        (~0.4 ms here), far too much to pay every cycle of a long near-singular stretch."""
+        now = time.monotonic()
+        threshold = self.controller.damping.sigma_threshold
+        if out.sigma_min < threshold and now >= self._next_singular_warning:
+            self._next_singular_warning = now + WARNING_PERIOD
+            self.get_logger().warning(
+                f"near-singular posture: sigma_min of J {out.sigma_min:.4g} m is below the "
+                f"damping threshold {threshold:.4g} m (damping_sigma_threshold): J+ is damped, "
+                f"lambda^2 {out.damping_squared:.3g} m^2; tip tracking degrades",
+                throttle_duration_sec=WARNING_PERIOD)
+        if out.task_exceeds_speed_limit and now >= self._next_speed_warning:
+            self._next_speed_warning = now + WARNING_PERIOD
+            fraction = self.controller.limits.speed_limit_fraction
+            self.get_logger().warning(
+                "the main task alone exceeds the joint speed limits (speed_limit_fraction "
+                f"{fraction:g} x URDF velocity): self-motion scaled to {out.null_space_scale:.3g}; "
+                "slow the trajectory down", throttle_duration_sec=WARNING_PERIOD)
 
     # --- runtime parameters --------------------------------------------------------------
     def _on_set_parameters(self, parameters) -> SetParametersResult:
@@ -402,6 +593,7 @@ class PostureControllerNode(Node):
             self.controller.objective = make_objective(config.objective)
         self.controller.set_gains(config.gains)
         self.controller.compensation = config.compensation
+        self.controller.limits = config.limits      # LimitSettings, validated above
         self.direction.set_default_direction(config.default_direction)
         self.config = config
         self._params.update(changes)

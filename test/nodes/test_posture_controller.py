@@ -146,7 +146,13 @@ def test_first_command_matches_the_offline_controller_bit_for_bit(sim, model):
     assert diag["force_measure"] == pytest.approx(out.force_measure)
     assert set(diag) == set(["objective", "force_measure", "force_transmission_ratio",
                              "effective_mass", "tip_error_norm", "subtask_error_norm", "sigma_min",
-                             "damping_squared", "saturated_joints", "direction_from_human"])
+                             "damping_squared", "saturated_joints", "direction_from_human",
+                             "null_space_scale", "task_exceeds_speed_limit"])
+    assert diag["null_space_scale"] == out.null_space_scale
+    assert diag["task_exceeds_speed_limit"] == float(out.task_exceeds_speed_limit)
+    assert diag["sigma_min"] == out.sigma_min
+    assert diag["tip_error_norm"] == out.tip_error_norm          # bit for bit
+    assert diag["subtask_error_norm"] == out.subtask_error_norm
 
 
 def test_command_carries_the_state_stamp_label(sim):
@@ -158,11 +164,12 @@ def test_command_carries_the_state_stamp_label(sim):
 
 
 def test_missing_joint_gets_no_command_and_extra_joints_are_ignored(sim):
+    # the controller keeps only the newest state: let it take the bad one before the next
     ns_missing = sim.send(q=Q0[:6], names=JOINTS[:6])
+    sim.log_contains("joint state lacks joints ['arm_7_joint']")
     ns_ok = sim.send()
     reference, _, _ = sim.answer(ns_ok)
     assert sim.no_answer(ns_missing)
-    sim.log_contains("joint state lacks joints ['arm_7_joint']")
     # same stamp, shuffled names plus an unknown joint: the same command
     order = [3, 0, 6, 2, 5, 1, 4]
     names = [JOINTS[i] for i in order] + ["gripper_joint"]
@@ -175,10 +182,10 @@ def test_non_finite_state_gets_no_command(sim):
     q = Q0.copy()
     q[2] = math.nan
     ns_bad = sim.send(q=q)
+    sim.log_contains("state refused")   # taken before the next state replaces it (depth 1)
     tau, _, _ = sim.step()
     assert np.all(np.isfinite(tau))
     assert sim.no_answer(ns_bad)
-    sim.log_contains("state refused")
 
 
 def test_moving_human_turns_u_toward_the_human(sim, model):
