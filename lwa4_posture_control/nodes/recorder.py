@@ -15,11 +15,23 @@ Messages are stored serialized as they arrive (raw subscriptions, no deserialisa
 bag time of each message is its DDS receive time (wall clock, ns), as rosbag2 does; the header
 stamps inside the messages (simulated time) are what the analysis uses.
 
-QoS: a topic is subscribed once it has a publisher, matching what its publishers offer:
-reliable unless some publisher is best-effort (a reliable subscription would not match it),
-transient-local if every publisher is (/robot_description: the latched message is received
-even if published before the recorder started), else volatile. The offered QoS is stored in the
-bag (``offered_qos_profiles``) so ``ros2 bag play`` can reproduce it.
+QoS. The system's topics (``analysis.bag.SYSTEM_TOPICS``: type known in advance) are subscribed
+at start-up, before any publisher exists, with the QoS the contract gives their publishers:
+reliable, keep-last ``depth``, volatile; /robot_description and /rosout transient-local (what
+sim_arm and rcl's rosout publishers offer: the latched message arrives even if it was published
+before the recorder started). So nothing is lost while discovery runs: a publisher that starts
+later is matched before, or as soon as, its first subscriber-gated message (sim_arm's
+``wait_for_subscribers``) goes out. /joint_states is subscribed last, so a publisher gated on its
+subscriber count finds every other subscription of the recorder announced already.
+A subscription is re-created (like rosbag2's QoS adaptation) only when a discovered publisher is
+incompatible with it: a best-effort publisher -> best-effort subscription, a volatile one ->
+volatile subscription (messages queued on the old subscription are written first). Publisher
+counts are checked every ``QOS_CHECK_PERIOD`` s. Other configured topics (type unknown until a
+publisher appears) are subscribed on discovery (``poll_period``), matching what their
+publishers offer: reliable unless some publisher is best-effort, transient-local if every one
+is. A topic enters the bag with its first message; the QoS its publishers offer then is stored
+(``offered_qos_profiles``; the contract's profile if none is in the graph any more) so
+``ros2 bag play`` can reproduce it.
 
 On SIGINT/SIGTERM the queues are drained, the bag is closed (MCAP summary, metadata.yaml) and
 the per-topic counts are logged and written to ``<bag>/recorder_counts.json``::
@@ -45,7 +57,11 @@ from ..errors import BagError
 
 NODE_NAME = "recorder"
 COUNTS_FILE = "recorder_counts.json"
-BATCH_PERIOD = 0.005   # s between batches of takes (the history depth covers far longer)
+BATCH_PERIOD = 0.005      # s between batches of takes (the history depth covers far longer)
+QOS_CHECK_PERIOD = 0.05   # s between publisher-count checks of the subscribed topics
+# Topics whose contract publishers are transient-local (sim_arm's latched URDF; rcl's rosout).
+LATCHED_TOPICS = frozenset({"/robot_description", "/rosout"})
+LAST_SUBSCRIBED = "/joint_states"   # sim_arm gates state 0 on its subscriber count
 DEFAULTS = {
     "output": "",
     "topics": list(SYSTEM_TOPICS),
@@ -59,18 +75,37 @@ def default_output() -> str:
     return time.strftime("lwa4_%Y%m%d_%H%M%S")
 
 
-def _offered_qos(infos):
-    """The publishers' QoS as ``rosbags`` Qos records (times left at 0 = unspecified)."""
+def _qos_records(profiles):
+    """(history, depth, reliability, durability, liveliness) tuples as ``rosbags`` Qos records
+    (times left at 0 = unspecified)."""
     try:
         from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
                                         QosReliability, QosTime)
         zero = QosTime(0, 0)
-        return [Qos(QosHistory(int(i.qos_profile.history)), int(i.qos_profile.depth),
-                    QosReliability(int(i.qos_profile.reliability)),
-                    QosDurability(int(i.qos_profile.durability)), zero, zero,
-                    QosLiveliness(int(i.qos_profile.liveliness)), zero, False) for i in infos]
+        return [Qos(QosHistory(h), d, QosReliability(r), QosDurability(du), zero, zero,
+                    QosLiveliness(lv), zero, False) for h, d, r, du, lv in profiles]
     except Exception:  # QoS metadata is informative only
         return []
+
+
+def _offered(infos) -> tuple:
+    """The publishers' QoS as sorted (history, depth, reliability, durability, liveliness)."""
+    return tuple(sorted((int(i.qos_profile.history), int(i.qos_profile.depth),
+                         int(i.qos_profile.reliability), int(i.qos_profile.durability),
+                         int(i.qos_profile.liveliness)) for i in infos))
+
+
+def contract_qos(topic: str) -> tuple:
+    """(reliable, latched, offered profile) the contract gives the publishers of ``topic``."""
+    from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy,
+                           ReliabilityPolicy)
+    latched = topic in LATCHED_TOPICS
+    durability = DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE
+    profile = (int(HistoryPolicy.KEEP_LAST),
+               1 if topic == "/robot_description" else common.STREAM_DEPTH,
+               int(ReliabilityPolicy.RELIABLE), int(durability),
+               int(LivelinessPolicy.AUTOMATIC))
+    return True, latched, profile
 
 
 def _unused_callback(_msg):
@@ -83,6 +118,27 @@ def message_class(msgtype: str):
     return getattr(importlib.import_module(f"{package}.msg"), name)
 
 
+class _Recording:
+    """One recorded topic: its subscription, bag connection and QoS state."""
+
+    __slots__ = ("topic", "msgtype", "msg_class", "connection", "sub", "reliable", "latched",
+                 "publishers", "offered", "type_warned", "adapted")
+
+    def __init__(self, topic, msgtype, msg_class):
+        self.topic, self.msgtype, self.msg_class = topic, msgtype, msg_class
+        self.connection = None    # the bag connection, added with the first message
+        self.sub = None
+        self.reliable = self.latched = True
+        self.publishers = -1      # publisher count at the last check
+        self.offered = ()         # the publishers' QoS seen last
+        self.type_warned = False
+        self.adapted = []         # what was re-created, for the log and the counts file
+
+    def description(self) -> dict:
+        return {"reliability": "reliable" if self.reliable else "best_effort",
+                "durability": "transient_local" if self.latched else "volatile"}
+
+
 class Recorder:
     """The recorder node (a thin layer over ``BagWriter``); built by ``run_node``."""
 
@@ -91,7 +147,6 @@ class Recorder:
         self.node = Node(NODE_NAME)
         # Subscriptions live on a second, hidden node that no executor waits on (see take_all).
         self.data_node = Node(f"_{NODE_NAME}_data", start_parameter_services=False)
-        self.active = []
         params = common.declare_parameters(self.node, DEFAULTS)
         topics = common.string_list(params, "topics")
         bad = [t for t in topics if not t.startswith("/")]
@@ -112,15 +167,21 @@ class Recorder:
             self.writer = BagWriter(self.output, typestore())
         except BagError as exc:
             raise StartupError("output", str(exc), "a new directory path") from None
-        self.topics = topics
-        self.subscriptions = {}   # topic -> (subscription, qos description)
-        self.connections = {}
-        self.received = {t: 0 for t in topics}
-        self.types = {}
+        self.topics = list(dict.fromkeys(topics))
+        self.recordings: dict[str, _Recording] = {}
+        self.unsupported: dict[str, str] = {}   # topic -> why it is not recorded
+        self.received = {t: 0 for t in self.topics}
+        self.seen = set()                       # topics that had a publisher at some check
         self.wall_start_ns = time.time_ns()
         self.cpu_start = self._cpu()
         self.closed = False
-        self.node.get_logger().info(f"recording {len(topics)} topics to {self.output}")
+        self.node.get_logger().info(f"recording {len(self.topics)} topics to {self.output}")
+        # The system's topics at once, with the contract QoS (/joint_states last, see above).
+        known = [t for t in self.topics if t in SYSTEM_TOPICS]
+        known.sort(key=lambda t: t == LAST_SUBSCRIBED)
+        for topic in known:
+            reliable, latched, _ = contract_qos(topic)
+            self._add(topic, SYSTEM_TOPICS[topic], reliable, latched)
         self.discover()
 
     @staticmethod
@@ -128,10 +189,87 @@ class Recorder:
         usage = resource.getrusage(resource.RUSAGE_SELF)
         return usage.ru_utime + usage.ru_stime
 
-    # -- discovery ---------------------------------------------------------------------------
+    # -- subscriptions -----------------------------------------------------------------------
+    def _add(self, topic: str, msgtype: str, reliable: bool, latched: bool) -> None:
+        """Subscribe to ``topic`` with the given QoS (its type must be in the typestore)."""
+        store_type = msgtype if "/msg/" in msgtype else msgtype.replace("/", "/msg/", 1)
+        try:
+            if store_type not in self.writer.store.fielddefs:
+                raise BagError(f"message type {store_type} is not in the ROS 2 Jazzy typestore")
+            msg_class = message_class(store_type)
+        except (BagError, AttributeError, ModuleNotFoundError, ValueError) as exc:
+            self.node.get_logger().warning(f"not recording {topic}: {exc}",
+                                           throttle_duration_sec=2.0)
+            self.unsupported[topic] = str(exc)
+            return
+        rec = _Recording(topic, store_type, msg_class)
+        self.recordings[topic] = rec
+        self._subscribe(rec, reliable, latched)
+        self.node.get_logger().info(f"recording {topic} ({store_type}, "
+                                    f"{rec.description()['reliability']}, "
+                                    f"{rec.description()['durability']})")
+
+    def _subscribe(self, rec: _Recording, reliable: bool, latched: bool) -> None:
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+        rec.reliable, rec.latched = reliable, latched
+        qos = QoSProfile(
+            depth=self.depth, history=HistoryPolicy.KEEP_LAST,
+            reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+        # On the data node, never spun: ``take_all`` takes its messages (the callback is unused).
+        rec.sub = self.data_node.create_subscription(rec.msg_class, rec.topic, _unused_callback,
+                                                     qos, raw=True)
+
+    def _check_publishers(self, rec: _Recording, infos=None) -> None:
+        """Adapt ``rec``'s subscription to its publishers if one is incompatible with it."""
+        from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+        if infos is None:
+            infos = self.node.get_publishers_info_by_topic(rec.topic)
+        rec.publishers = len(infos)
+        if not infos:
+            return
+        self.seen.add(rec.topic)
+        types = {i.topic_type for i in infos}
+        if not rec.type_warned and any(t.replace("/msg/", "/") != rec.msgtype.replace("/msg/", "/")
+                                       for t in types):
+            rec.type_warned = True
+            self.node.get_logger().warning(
+                f"{rec.topic}: publisher(s) of type {sorted(types)}; recording {rec.msgtype} only")
+        offered = self._offered_by(rec, infos)
+        if not offered or offered == rec.offered:
+            return
+        rec.offered = offered
+        reliable = rec.reliable and all(p[2] == int(ReliabilityPolicy.RELIABLE) for p in offered)
+        latched = rec.latched and all(p[3] == int(DurabilityPolicy.TRANSIENT_LOCAL)
+                                      for p in offered)
+        if (reliable, latched) == (rec.reliable, rec.latched):
+            return
+        # An incompatible publisher (it never matches the current subscription): re-create it.
+        # What the old one holds is written first; a compatible publisher may lose the few
+        # messages sent between the destruction and the new match.
+        self._take(rec)
+        old = rec.sub
+        self._subscribe(rec, reliable, latched)
+        self._take_from(rec, old)
+        self.data_node.destroy_subscription(old)
+        what = rec.description()
+        rec.adapted.append(f"{what['reliability']}, {what['durability']}")
+        self.node.get_logger().info(f"{rec.topic}: publisher QoS incompatible with the "
+                                    f"subscription; re-subscribed {what['reliability']}, "
+                                    f"{what['durability']}")
+
+    def check_qos(self) -> None:
+        """Cheap check (publisher counts) of every subscribed topic; adapt where they changed."""
+        for rec in self.recordings.values():
+            if self.node.count_publishers(rec.topic) != rec.publishers:
+                self._check_publishers(rec)
+
     def discover(self) -> None:
-        """Subscribe to every configured topic that now has a publisher and a known type."""
-        pending = [t for t in self.topics if t not in self.subscriptions]
+        """Re-check the subscribed topics' publishers; subscribe to every configured topic of
+        unknown type that now has a publisher."""
+        for rec in self.recordings.values():
+            self._check_publishers(rec)
+        pending = [t for t in self.topics if t not in self.recordings and t not in self.unsupported]
         if not pending:
             return
         known = dict(self.node.get_topic_names_and_types())
@@ -146,65 +284,61 @@ class Recorder:
                 self.node.get_logger().warning(
                     f"{topic} has several types {types}; recording {types[0]}",
                     throttle_duration_sec=2.0)
-            self._subscribe(topic, types[0], infos)
+            from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+            reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+            latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                          for i in infos)
+            self._add(topic, types[0], reliable, latched)
+            if topic in self.recordings:
+                self._check_publishers(self.recordings[topic], infos)
 
-    def _subscribe(self, topic: str, msgtype: str, infos) -> None:
-        from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
-        store_type = msgtype if "/msg/" in msgtype else msgtype.replace("/", "/msg/", 1)
-        try:
-            msg_class = message_class(store_type)
-            connection = self.writer.add_topic(topic, store_type, _offered_qos(infos))
-        except (BagError, AttributeError, ModuleNotFoundError, ValueError) as exc:
-            self.node.get_logger().warning(f"not recording {topic}: {exc}",
-                                           throttle_duration_sec=2.0)
-            self.subscriptions[topic] = (None, "unsupported type")
-            return
-        reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
-        latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
-        qos = QoSProfile(
-            depth=self.depth, history=HistoryPolicy.KEEP_LAST,
-            reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
-        # On the data node, never spun: ``take_all`` takes its messages (the callback is unused).
-        sub = self.data_node.create_subscription(msg_class, topic, _unused_callback, qos, raw=True)
-        self.active.append((topic, sub, connection))
-        description = {"reliability": "reliable" if reliable else "best_effort",
-                       "durability": "transient_local" if latched else "volatile"}
-        self.subscriptions[topic] = (sub, description)
-        self.types[topic] = store_type
-        self.node.get_logger().info(f"recording {topic} ({store_type}, "
-                                    f"{description['reliability']}, {description['durability']})")
+    @staticmethod
+    def _offered_by(rec: _Recording, infos) -> tuple:
+        same = rec.msgtype.replace("/msg/", "/")
+        return _offered(i for i in infos if i.topic_type.replace("/msg/", "/") == same)
+
+    def _connect(self, rec: _Recording) -> None:
+        """Add ``rec``'s topic to the bag with the QoS its publishers offer now."""
+        offered = self._offered_by(rec, self.node.get_publishers_info_by_topic(rec.topic))
+        if not offered and rec.topic in SYSTEM_TOPICS:
+            offered = (contract_qos(rec.topic)[2],)
+        rec.connection = self.writer.add_topic(rec.topic, rec.msgtype, _qos_records(offered))
 
     # -- main loop ---------------------------------------------------------------------------
+    def _take_from(self, rec: _Recording, sub) -> int:
+        count = 0
+        write = self.writer.write
+        with sub.handle:
+            while True:
+                item = sub.handle.take_message(sub.msg_type, True)
+                if item is None:
+                    break
+                if rec.connection is None:
+                    self._connect(rec)
+                data, info = item
+                write(rec.connection, info.get("received_timestamp") or time.time_ns(), data)
+                count += 1
+        if count:
+            self.received[rec.topic] += count
+        return count
+
+    def _take(self, rec: _Recording) -> int:
+        return self._take_from(rec, rec.sub)
+
     def take_all(self) -> int:
         """Take every queued message of every subscription and write it; returns how many.
 
         Messages are taken directly from the subscriptions (``handle.take_message``, what
         rclpy's executors call) in batches: an executor would wake, rebuild its wait set and
         dispatch a Python callback for every message, several times the cost at 1 kHz."""
-        taken = 0
-        for topic, sub, connection in self.active:
-            count = 0
-            with sub.handle:
-                while True:
-                    item = sub.handle.take_message(sub.msg_type, True)
-                    if item is None:
-                        break
-                    data, info = item
-                    self.writer.write(connection, info.get("received_timestamp") or time.time_ns(),
-                                      data)
-                    count += 1
-            if count:
-                self.received[topic] += count
-                taken += count
-        return taken
+        return sum(self._take_from(rec, rec.sub) for rec in self.recordings.values())
 
     def run(self, stop) -> int:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         executor = SingleThreadedExecutor()   # only the parameter services of self.node
         executor.add_node(self.node)
-        next_poll = next_flush = next_spin = time.monotonic()
+        next_poll = next_flush = next_spin = next_check = time.monotonic()
         try:
             while not stop.is_set() and rclpy.ok():
                 self.take_all()
@@ -212,6 +346,10 @@ class Recorder:
                 if now >= next_poll:
                     self.discover()
                     next_poll = now + self.poll_period
+                    next_check = now + QOS_CHECK_PERIOD
+                elif now >= next_check:
+                    self.check_qos()
+                    next_check = now + QOS_CHECK_PERIOD
                 if now >= next_flush:
                     self.writer.flush()
                     next_flush = now + self.flush_period
@@ -233,19 +371,24 @@ class Recorder:
         return 0
 
     def close(self) -> None:
-        """Close the bag, log and write the per-topic counts. Idempotent."""
+        """Close the bag, log and write the per-topic counts. Idempotent.
+
+        ``topics`` lists every topic that had a publisher or a message; ``not_seen`` the
+        others (subscribed, but nobody published)."""
         if self.closed:
             return
         self.closed = True
         self.writer.close()
+        recorded = {t: r for t, r in self.recordings.items()
+                    if t in self.seen or self.received[t]}
         summary = {
             "bag": str(self.output),
-            "topics": {topic: {"type": self.types.get(topic), "received": self.received[topic],
-                               **(self.subscriptions[topic][1]
-                                  if isinstance(self.subscriptions.get(topic, (0, ""))[1], dict)
-                                  else {})}
-                       for topic in self.topics if topic in self.types},
-            "not_seen": [t for t in self.topics if t not in self.types],
+            "topics": {topic: {"type": rec.msgtype, "received": self.received[topic],
+                               **rec.description(),
+                               **({"resubscribed": rec.adapted} if rec.adapted else {})}
+                       for topic, rec in recorded.items()},
+            "not_seen": [t for t in self.topics if t not in recorded],
+            "unsupported": dict(self.unsupported),
             "wall_start_ns": self.wall_start_ns,
             "wall_stop_ns": time.time_ns(),
             "cpu_s": round(self._cpu() - self.cpu_start, 3),

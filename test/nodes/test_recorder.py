@@ -1,7 +1,9 @@
 """recorder node over DDS (isolated domain): a ~1 kHz burst on two topics is recorded
 completely, the latched /robot_description and a best-effort topic too; the bag is readable by
-rosbags and by the mcap library; an existing output is refused; SIGTERM closes the bag cleanly;
-after SIGKILL the analysis gives a partial result with a warning, no traceback."""
+rosbags and by the mcap library; a recorder started before its publishers records every message
+from the first one on (system topics subscribed at start-up, best-effort adapted, user topics
+discovered); an existing output is refused; SIGTERM closes the bag cleanly; after SIGKILL the
+analysis gives a partial result with a warning, no traceback."""
 
 import json
 import os
@@ -112,6 +114,77 @@ def test_burst_recorded_completely_and_sigterm_closes(latched_description, tmp_p
         decoded = [m.data[0] for _, _, _, m in
                    reader.iter_decoded_messages(["/effort_controller/commands"])]
     assert decoded == [float(k) for k in range(BURST)]
+
+
+def test_recorder_started_first_records_from_the_first_message(tmp_path):
+    """As in `lwa4 demo`: the publishers start after the recorder; /joint_states is sent once
+    it has its subscriber (sim_arm's wait_for_subscribers); /clock and the diagnostics are
+    created just then and used at once, never waited for. The latched topic is published at
+    once, the best-effort one (and a user topic, subscribed on discovery) once they have a
+    subscriber."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from geometry_msgs.msg import PointStamped
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+    bag = tmp_path / "bag"
+    topics = ["/joint_states", "/clock", "/posture_controller/diagnostics", "/robot_description",
+              "/human/position", "/user/extra"]
+    count = 500
+    rec = _recorder(bag, tmp_path / "logs", topics=topics)
+    try:
+        wait_until(lambda: "recording /joint_states" in rec.stderr + rec.stdout, 30.0,
+                   "the recorder's start-up subscriptions")
+        with RosProbe(name="first_probe") as probe:
+            description = probe.publisher("/robot_description", String, QoSProfile(
+                depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+            description.publish(String(data="<robot name='first'/>"))
+            human = probe.publisher("/human/position", PointStamped, QoSProfile(
+                depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+            extra = probe.publisher("/user/extra", String, QoSProfile(depth=10))
+            states = probe.publisher("/joint_states", JointState, QoSProfile(depth=100))
+            for pub in (human, extra, states):
+                probe.wait_for_subscribers(pub, timeout=15.0)
+            # Created now and used at once, never waited for (the recorder is known already,
+            # so they match its start-up subscriptions on creation).
+            clock = probe.publisher("/clock", Clock, QoSProfile(depth=100))
+            diagnostics = probe.publisher("/posture_controller/diagnostics", JointState,
+                                          QoSProfile(depth=100))
+            msg = JointState(name=NAMES, position=[0.0] * 7, velocity=[0.0] * 7,
+                             effort=[0.0] * 7)
+            diag = JointState(name=["objective"], position=[0.0])
+            start = time.perf_counter()
+            for k in range(count):
+                msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * 1_000_000, 10 ** 9)
+                diag.header.stamp = msg.header.stamp
+                msg.position[0] = diag.position[0] = float(k)
+                clock.publish(Clock(clock=msg.header.stamp))
+                states.publish(msg)
+                diagnostics.publish(diag)
+                if k % 10 == 0:
+                    human.publish(PointStamped())
+                    extra.publish(String(data=str(k)))
+                while time.perf_counter() < start + (k + 1) / 1000.0:
+                    time.sleep(0.0002)
+            time.sleep(0.3)
+            os.killpg(rec.pgid, signal.SIGINT)
+            assert rec.wait(20.0) == 0, rec.output()
+    finally:
+        stop_process(rec)
+    summary = json.loads((bag / "recorder_counts.json").read_text())
+    received = {t: v["received"] for t, v in summary["topics"].items()}
+    assert received == {"/joint_states": count, "/clock": count,
+                        "/posture_controller/diagnostics": count, "/robot_description": 1,
+                        "/human/position": count // 10, "/user/extra": count // 10}, rec.output()
+    assert summary["topics"]["/human/position"]["reliability"] == "best_effort"
+    assert summary["topics"]["/robot_description"]["durability"] == "transient_local"
+    assert summary["topics"]["/joint_states"]["reliability"] == "reliable"
+    from lwa4_posture_control.analysis.bag import read_bag
+    contents = read_bag(bag)
+    assert {t: r.count for t, r in contents.topics.items()} == received
+    first = [m.position[0] for m in contents.messages("/posture_controller/diagnostics")][:3]
+    assert first == [0.0, 1.0, 2.0]
+    assert contents.messages("/clock")[0].clock.nanosec == 0
 
 
 def test_existing_output_refused(tmp_path):
