@@ -198,9 +198,27 @@ def read_bag(path: str | Path, decode=tuple(SYSTEM_TOPICS)) -> BagContents:
         return _read_stream(path, files, set(decode), [note])
 
 
+def deserialize(store, data, msgtype: str):
+    """``store.deserialize_cdr``, tolerating trailing bytes after the last field.
+
+    rclpy/Fast CDR serialize e.g. a JointState with empty ``velocity``/``effort`` (the
+    controller's diagnostics) with 8 bytes beyond the last field, which the strict size check
+    of ``rosbags`` rejects although every field reads correctly (as DDS readers do)."""
+    from rosbags.serde import SerdeError
+    try:
+        return store.deserialize_cdr(data, msgtype)
+    except SerdeError as exc:
+        if "size mismatch" not in str(exc):
+            raise
+    msgdef = store.get_msgdef(msgtype)
+    func = msgdef.deserialize_cdr_le if data[1] else msgdef.deserialize_cdr_be
+    message, _ = func(bytes(data[4:]), 0, msgdef.cls, store)
+    return message
+
+
 def _decode(store, data, msgtype, record: TopicRecord):
     try:
-        record.messages.append(store.deserialize_cdr(data, msgtype))
+        record.messages.append(deserialize(store, data, msgtype))
         return True
     except Exception:  # a damaged payload is counted, not fatal
         record.undecodable += 1
