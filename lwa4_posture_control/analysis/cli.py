@@ -43,7 +43,11 @@ ROWS = (
     ("min joint-limit margin [rad]", "min_position_limit_margin_rad", 1.0, "{:.3f}"),
     ("min σ_min(J) [m]", "min_sigma_min_m", 1.0, "{:.4f}"),
     ("saturated samples", "saturated_samples", 1, "{:d}"),
+    # Only from controllers that append them to the diagnostics (rows omitted otherwise).
+    ("speed-scaled samples (s < 1)", "speed_scaled_samples", 1, "{:d}"),
+    ("task over speed limit samples", "task_over_speed_limit_samples", 1, "{:d}"),
 )
+OPTIONAL_KEYS = {"speed_scaled_samples", "task_over_speed_limit_samples"}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -104,10 +108,13 @@ def _model_for(run, default_model, warnings):
 
 
 def format_table(metrics: dict, names) -> str:
-    width = max(len(label) for label, *_ in ROWS)
+    """One column per run; the ``OPTIONAL_KEYS`` rows only if some run has the key."""
+    rows = [row for row in ROWS if row[1] not in OPTIONAL_KEYS
+            or any(row[1] in metrics[name] for name in names)]
+    width = max(len(label) for label, *_ in rows)
     col = max(16, *(len(n) + 2 for n in names))
     lines = [" " * width + "".join(f" {name:>{col}}" for name in names)]
-    for label, key, scale, fmt in ROWS:
+    for label, key, scale, fmt in rows:
         cells = []
         for name in names:
             value = metrics[name].get(key)

@@ -5,6 +5,11 @@ Used by the analysis tests (metrics from the bag must equal ``log_metrics`` of t
 and the bag benchmark. Per control step k: /joint_states (q_k, q̇_k, τ_k), the command
 labelled with the state's stamp, /clock, the controller's diagnostics topics; /robot_description
 once; optionally a fixed human position at ~30 Hz. Bag time = ``wall_start_ns`` + t_k.
+
+The diagnostics carry the contract's names, then ``null_space_scale`` and
+``task_exceeds_speed_limit`` (1.0/0.0) as the controller appends them, when the log has those
+arrays (``core.experiment`` logs them) and ``speed_limit_diagnostics`` is true; false writes a
+bag as older controllers did (the contract's names only).
 """
 
 from __future__ import annotations
@@ -19,11 +24,12 @@ _NS = 1_000_000_000
 DIAGNOSTIC_NAMES = ["objective", "force_measure", "force_transmission_ratio", "effective_mass",
                     "tip_error_norm", "subtask_error_norm", "sigma_min", "damping_squared",
                     "saturated_joints", "direction_from_human"]
+SPEED_LIMIT_NAMES = ["null_space_scale", "task_exceeds_speed_limit"]
 
 
 def write_log_bag(log: dict, path: str | Path, human_position=None, robot_description: str = "",
                   wall_start_ns: int = 1_700_000_000 * _NS, skip_topics=(),
-                  flush_period: float | None = None) -> dict:
+                  flush_period: float | None = None, speed_limit_diagnostics: bool = True) -> dict:
     """Write ``log`` as a bag at ``path``; returns {topic: messages written}.
 
     ``flush_period`` [s of log time]: flush the MCAP chunk that often, as the recorder does
@@ -53,6 +59,8 @@ def write_log_bag(log: dict, path: str | Path, human_position=None, robot_descri
     if human_position is not None:
         topics["/human/position"] = "geometry_msgs/msg/PointStamped"
     tip_error = np.linalg.norm(log["x_desired"] - log["x"], axis=1)
+    speed = speed_limit_diagnostics and all(name in log for name in SPEED_LIMIT_NAMES)
+    diagnostic_names = DIAGNOSTIC_NAMES + (SPEED_LIMIT_NAMES if speed else [])
     with BagWriter(path, store) as writer:
         conns = {t: writer.add_topic(t, ty) for t, ty in topics.items() if t not in skip_topics}
 
@@ -89,9 +97,11 @@ def write_log_bag(log: dict, path: str | Path, human_position=None, robot_descri
             values = np.array([log["objective"][k], log["force_measure"][k], log["phi"][k],
                                log["effective_mass"][k], tip_error[k], log["e_N"][k],
                                log["sigma_min"][k], 0.0, float(log["saturated"][k]),
-                               0.0 if human_position is None else 1.0])
+                               0.0 if human_position is None else 1.0]
+                              + ([float(log["null_space_scale"][k]),
+                                  float(bool(log["task_exceeds_speed_limit"][k]))] if speed else []))
             put("/posture_controller/diagnostics", ns + 1000, JointState(
-                header=header, name=DIAGNOSTIC_NAMES, position=values, velocity=empty, effort=empty))
+                header=header, name=diagnostic_names, position=values, velocity=empty, effort=empty))
             if human_position is not None and t >= next_human:
                 p = human_position
                 put("/human/position", ns, PointStamped(header=header, point=Point(x=p[0], y=p[1], z=p[2])))

@@ -12,7 +12,11 @@ effective mass along u. The desired tip position is the recorded
 ``/posture_controller/tip_position_desired``; if absent, it is rebuilt from the packaged
 controller config, started at the tip position of the first joint state (``desired_source``
 says which). ‖ė_N‖, the objective value, σ_min and saturation come from the diagnostics topic.
-``core.metrics.tracking_metrics`` then gives the same keys as ``lwa4 experiment``.
+``core.metrics.tracking_metrics`` then gives the same keys as ``lwa4 experiment``. When the
+diagnostics carry the controller's appended ``null_space_scale`` and ``task_exceeds_speed_limit``
+(bags of older controllers do not), ``speed_scaled_samples`` and
+``task_over_speed_limit_samples`` are reported too, as ``core.experiment.log_metrics`` does;
+otherwise those keys are absent.
 """
 
 from __future__ import annotations

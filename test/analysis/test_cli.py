@@ -22,6 +22,7 @@ def test_analyze_two_bags(bags, tmp_path, capsys):
     metrics = json.loads((out / "metrics.json").read_text(), parse_constant=lambda c: 1 / 0)
     assert set(metrics) == {"minimize_force", "maximize_force", "comparison"}
     assert metrics["comparison"]["runs"] == ["minimize_force", "maximize_force"]
+    assert "speed-scaled samples (s < 1)" in printed   # the bags carry the appended names
     assert "max tip error [mm]" in printed and "uᵀJJᵀu minimize_force vs maximize_force" in printed
     names = FIGURES + [f"{kind}_{run}.{ext}" for run in ("minimize_force", "maximize_force")
                        for kind, ext in (("joints", "png"), ("fig4_postures", "png"),
@@ -51,3 +52,14 @@ def test_truncated_bag_without_metadata_gives_partial_analysis(bags, tmp_path, c
     printed = capsys.readouterr().out
     assert code == 0
     assert "warning: killed: killed: metadata.yaml missing" in printed
+
+
+def test_table_shows_speed_limit_rows_only_when_recorded():
+    from lwa4_posture_control.analysis.cli import format_table
+    new = {"samples": 10, "speed_scaled_samples": 3, "task_over_speed_limit_samples": 0}
+    old = {"samples": 10}
+    table = format_table({"new": new, "old": old}, ["new", "old"])
+    row = next(line for line in table.splitlines() if line.startswith("speed-scaled samples"))
+    assert row.split()[-2:] == ["3", "-"]
+    assert "task over speed limit samples" in table
+    assert "speed-scaled" not in format_table({"old": old}, ["old"])

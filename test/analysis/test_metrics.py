@@ -10,13 +10,13 @@ from lwa4_posture_control.analysis.metrics import compare_runs, configuration_ch
 from lwa4_posture_control.core.experiment import log_metrics
 
 
-# Offline-log metrics of quantities the contract's diagnostics topic does not carry.
-NOT_IN_DIAGNOSTICS = {"speed_scaled_samples", "task_over_speed_limit_samples"}
+# Offline-log metrics from the diagnostics names a controller appends (older bags lack them).
+SPEED_LIMIT_KEYS = {"speed_scaled_samples", "task_over_speed_limit_samples"}
 
 
-def _assert_same(reference: dict, metrics: dict):
+def _assert_same(reference: dict, metrics: dict, skip=()):
     for key, value in reference.items():
-        if key in NOT_IN_DIAGNOSTICS:
+        if key in skip:
             continue
         np.testing.assert_allclose(metrics[key], value, rtol=1e-12, atol=1e-15, equal_nan=True,
                                    err_msg=key)
@@ -33,6 +33,30 @@ def test_bag_metrics_equal_offline_metrics(bags, offline_logs, model, objective)
     assert metrics["commands"]["answering_recorded_state"] == len(offline_logs[objective]["t"])
     assert metrics["topics"]["/joint_states"]["duplicate_stamps"] == 0
     np.testing.assert_allclose(metrics["topics"]["/joint_states"]["stamp_rate_hz"], 1000.0)
+
+
+def test_speed_limit_counts_from_appended_diagnostics(offline_logs, model, tmp_path):
+    """A run whose speed limit scales the self-motion: the bag's counts equal the offline ones;
+    a bag of an older controller (contract names only) omits them without failing."""
+    log = dict(offline_logs["maximize_force"])
+    scale = np.ones(len(log["t"]))
+    scale[100:250] = 0.5
+    over = np.zeros(len(log["t"]), dtype=bool)
+    over[200:230] = True
+    log["null_space_scale"], log["task_exceeds_speed_limit"] = scale, over
+    write_log_bag(log, tmp_path / "new")
+    write_log_bag(log, tmp_path / "old", speed_limit_diagnostics=False)
+    new, _ = run_metrics(load_run(tmp_path / "new", model.joint_names), model)
+    reference = log_metrics(log, model)
+    assert reference["speed_scaled_samples"] == 150
+    assert reference["task_over_speed_limit_samples"] == 30
+    _assert_same(reference, new)
+    old_run = load_run(tmp_path / "old", model.joint_names)
+    assert old_run.diagnostic_names[-1] == "direction_from_human"
+    old, _ = run_metrics(old_run, model)
+    assert not SPEED_LIMIT_KEYS & set(old)
+    _assert_same(reference, old, skip=SPEED_LIMIT_KEYS)
+    assert old["warnings"] == []
 
 
 def test_desired_trajectory_rebuilt_from_config_when_absent(offline_logs, model, tmp_path):
