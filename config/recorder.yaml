@@ -3,7 +3,8 @@
 recorder:
   ros__parameters:
     output: ""            # bag directory to create; "" = lwa4_<YYYYmmdd_HHMMSS>; never overwritten
-    topics:               # recorded as they appear (topics that start later are picked up)
+    topics:               # system topics subscribed at start-up (contract QoS, adapted to an
+                          # incompatible publisher); other topics once a publisher appears
       - /joint_states
       - /effort_controller/commands
       - /clock
@@ -15,6 +16,6 @@ recorder:
       - /posture_controller/diagnostics
       - /posture_controller/markers
       - /rosout
-    poll_period: 0.5      # s between polls of the ROS graph for configured topics
+    poll_period: 0.5      # s between polls of the ROS graph for topics of unknown type
     flush_period: 0.5     # s between MCAP chunk flushes (a SIGKILL loses at most about this)
     depth: 1000           # keep-last history depth of each subscription (1 s at 1 kHz)

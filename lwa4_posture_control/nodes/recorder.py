@@ -4,9 +4,10 @@ Parameters (config/recorder.yaml):
     output (string): bag directory to create; "" = ``lwa4_<YYYYmmdd_HHMMSS>`` in the working
         directory. An existing path is refused (one-line error, exit 2): bags are never
         overwritten.
-    topics (string[]): topics to record; every topic of the system by default. Topics that
-        appear later are picked up (discovery poll).
-    poll_period (s): how often the ROS graph is polled for configured topics (default 0.5).
+    topics (string[]): topics to record; every topic of the system by default. The system's
+        topics are subscribed at start-up; others when a publisher appears (discovery poll).
+    poll_period (s): how often the ROS graph is polled for configured topics of unknown type
+        and the subscribed topics' publishers re-checked (default 0.5).
     flush_period (s): how often the pending MCAP chunk is written out (default 0.5), so a
         recorder killed with SIGKILL loses at most about this much.
     depth (int): keep-last history depth of every subscription (default 1000: 1 s at 1 kHz).

@@ -93,3 +93,24 @@ def test_undecodable_payload_is_counted_not_fatal(tmp_path):
     contents = read_bag(tmp_path / "bad")
     assert contents.topics["/joint_states"].undecodable == 1
     assert any("could not be decoded" in w for w in contents.warnings)
+
+
+def test_trailing_bytes_after_the_last_field_are_tolerated(tmp_path):
+    """rclpy/Fast CDR end a JointState with empty velocity/effort 8 bytes beyond its last field
+    (the controller's diagnostics); rosbags alone rejects that, the reader does not."""
+    store = typestore()
+    T = store.types
+    msg = T["sensor_msgs/msg/JointState"](
+        header=T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=1, nanosec=2),
+                                        frame_id="arm_base_link"),
+        name=["objective", "null_space_scale"], position=np.array([0.5, 1.0]),
+        velocity=np.empty(0), effort=np.empty(0))
+    data = bytes(store.serialize_cdr(msg, "sensor_msgs/msg/JointState")) + b"\x00\x00\x00\x00\xf8\x9a\x55\x47"
+    with BagWriter(tmp_path / "padded", store) as writer:
+        conn = writer.add_topic("/posture_controller/diagnostics", "sensor_msgs/msg/JointState")
+        writer.write(conn, 1, data)
+    contents = read_bag(tmp_path / "padded")
+    assert contents.warnings == []
+    [decoded] = contents.messages("/posture_controller/diagnostics")
+    assert list(decoded.name) == ["objective", "null_space_scale"]
+    assert decoded.position.tolist() == [0.5, 1.0] and decoded.header.stamp.nanosec == 2
