@@ -129,7 +129,8 @@ def format_table(metrics: dict, names) -> str:
 
 def describe_run(name: str, m: dict) -> list[str]:
     """Lines beyond the table: sources, configuration changes, disagreements, topics."""
-    lines = [f"{name}: desired from {m.get('desired_source', '-')}; u from {m.get('u_source', '-')}"]
+    lines = [f"{name}: desired from {m.get('desired_source', '-')}; u from {m.get('u_source', '-')}"
+             + (f"; human matched by {m['human_matched_by']}" if m.get("human_matched_by") else "")]
     changes = m.get("configuration_changes") or []
     if changes:
         lines.append("  configuration changes (joint-speed peaks): " + "; ".join(

@@ -193,11 +193,13 @@ def postures_figure(rec, model, path: Path, label: str = "", count: int = 6,
         if human is not None:   # its path, and where it was at each snapshot
             ax.plot(human[:, i0], human[:, i1], color="tab:red", lw=0.8, alpha=0.5,
                     label="human path")
+            labelled = False   # the first star drawn (none before the first human message)
             for k, i in enumerate(idx):
                 if np.isfinite(rec.human[i]).all():
                     ax.plot(rec.human[i, i0], rec.human[i, i1], "*", ms=11, mec="tab:red",
                             color=cmap(k / max(1, len(idx) - 1)),
-                            label="human position" if k == 0 else None)
+                            label=None if labelled else "human at each snapshot")
+                    labelled = True
         ax.plot(0, 0, "s", color="gray", ms=8)
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_title(title)

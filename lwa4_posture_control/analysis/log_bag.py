@@ -4,7 +4,9 @@ package's topics, as the ROS system would have recorded it (no ROS needed).
 Used by the analysis tests (metrics from the bag must equal ``log_metrics`` of the same run)
 and the bag benchmark. Per control step k: /joint_states (q_k, q̇_k, τ_k), the command
 labelled with the state's stamp, /clock, the controller's diagnostics topics; /robot_description
-once; optionally a fixed human position at ~30 Hz. Bag time = ``wall_start_ns`` + t_k.
+once; optionally a human position at ~30 Hz (fixed, or a function of t), stamped with the
+simulated time (``human_clock="sim"``: human_publisher with use_sim_time, as ``lwa4 demo``
+starts it) or with the wall clock (``"wall"``: = its bag time). Bag time = ``wall_start_ns`` + t_k.
 
 The diagnostics carry the contract's names, then ``null_space_scale`` and
 ``task_exceeds_speed_limit`` (1.0/0.0) as the controller appends them, when the log has those
@@ -29,11 +31,14 @@ SPEED_LIMIT_NAMES = ["null_space_scale", "task_exceeds_speed_limit"]
 
 def write_log_bag(log: dict, path: str | Path, human_position=None, robot_description: str = "",
                   wall_start_ns: int = 1_700_000_000 * _NS, skip_topics=(),
-                  flush_period: float | None = None, speed_limit_diagnostics: bool = True) -> dict:
+                  flush_period: float | None = None, speed_limit_diagnostics: bool = True,
+                  human_clock: str = "sim") -> dict:
     """Write ``log`` as a bag at ``path``; returns {topic: messages written}.
 
     ``flush_period`` [s of log time]: flush the MCAP chunk that often, as the recorder does
     (small chunks, so a truncated copy still holds complete ones)."""
+    if human_clock not in ("sim", "wall"):
+        raise ValueError(f"human_clock must be 'sim' or 'wall', got {human_clock!r}")
     store = typestore()
     T = store.types
     Time, Header = T["builtin_interfaces/msg/Time"], T["std_msgs/msg/Header"]
@@ -103,7 +108,11 @@ def write_log_bag(log: dict, path: str | Path, human_position=None, robot_descri
             put("/posture_controller/diagnostics", ns + 1000, JointState(
                 header=header, name=diagnostic_names, position=values, velocity=empty, effort=empty))
             if human_position is not None and t >= next_human:
-                p = human_position
-                put("/human/position", ns, PointStamped(header=header, point=Point(x=p[0], y=p[1], z=p[2])))
+                p = human_position(float(t)) if callable(human_position) else human_position
+                human_ns = ns if human_clock == "sim" else wall_start_ns + ns
+                human_header = Header(stamp=Time(sec=human_ns // _NS, nanosec=human_ns % _NS),
+                                      frame_id="arm_base_link")
+                put("/human/position", ns, PointStamped(header=human_header,
+                                                        point=Point(x=p[0], y=p[1], z=p[2])))
                 next_human += 1.0 / 30.0
         return dict(writer.counts)

@@ -40,6 +40,21 @@ def time_origin_ns(run: RunData) -> int:
     return 0 if first < SIM_TIME_LIMIT_S * 1e9 else first
 
 
+CLOCK_MARGIN_NS = 1_000_000_000
+
+
+def human_on_state_clock(human_stamps: np.ndarray, state_stamps: np.ndarray) -> bool:
+    """Whether the human stamps use the joint states' clock: most of them (≥ half) lie within
+    the joint-state stamp range widened by ``CLOCK_MARGIN_NS`` (a person published from before
+    the first or after the last state still counts). Wall-clock stamps (~1.7e18 ns) against
+    simulated time from 0 are never within it."""
+    if not human_stamps.size or not state_stamps.size:
+        return False
+    lo, hi = state_stamps.min() - CLOCK_MARGIN_NS, state_stamps.max() + CLOCK_MARGIN_NS
+    inside = np.count_nonzero((human_stamps >= lo) & (human_stamps <= hi))
+    return 2 * inside >= human_stamps.size
+
+
 def align(series: Series, stamps: np.ndarray) -> np.ndarray:
     """Values of ``series`` at exactly ``stamps`` (N, k); NaN rows where it has no sample."""
     width = series.values.shape[1] if series.values.ndim == 2 else 0
@@ -130,18 +145,21 @@ class Recomputed:
         self.diag = {name: align(Series(run.diagnostics.stamp_ns, run.diagnostics.values[:, [i]]),
                                  stamps)[:, 0]
                      for i, name in enumerate(run.diagnostic_names)} if len(run.diagnostics) else {}
+        self.human_matched_by = None
         self.human = self._human(run, stamps)
 
     def _human(self, run: RunData, stamps):
         """The human position held on the joint-state samples: by header stamp when both use
-        the same clock, else (e.g. wall-clock stamps against simulated time) by bag time."""
-        if not len(run.human):
+        the same clock (``human_on_state_clock``: human_publisher with use_sim_time, as
+        ``lwa4 demo`` starts it), else (wall-clock stamps against simulated time) by bag time."""
+        if not len(run.human) or not len(stamps):
             return None
-        lo, hi = run.human.stamp_ns.min(), run.human.stamp_ns.max()
-        if hi >= stamps[0] and lo <= stamps[-1]:
+        if human_on_state_clock(run.human.stamp_ns, stamps):
+            self.human_matched_by = "header stamp"
             return hold(run.human, stamps)
         if run.human.log_ns is None or run.q.log_ns is None:
             return None
+        self.human_matched_by = "bag time"
         self.notes.append("/human/position stamps are on another clock than /joint_states: "
                           "matched by bag (receive) time")
         order = np.argsort(run.human.log_ns, kind="stable")
@@ -310,6 +328,7 @@ def run_metrics(run: RunData, model, controller_config=None) -> tuple[dict, Reco
     metrics["configuration_changes"] = configuration_changes(rec.t, rec.qd, model.limits.velocity)
     metrics["desired_source"] = rec.desired_source
     metrics["u_source"] = rec.u_source
+    metrics["human_matched_by"] = rec.human_matched_by
     metrics["t_start_s"], metrics["t_end_s"] = float(rec.t[0]), float(rec.t[-1])
     metrics["agreement_with_diagnostics"] = {
         key: value for key, value in {

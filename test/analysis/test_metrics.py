@@ -108,3 +108,28 @@ def test_configuration_change_is_a_joint_speed_peak():
     assert len(peaks) == 1
     assert abs(peaks[0]["t_s"] - 14.2) < 0.02 and peaks[0]["fastest_joints"][:2] == [2, 4]
     assert configuration_changes(t, np.full((t.size, 7), 0.05), limit) == []
+
+
+def _walking(t):
+    return (-0.2 + 0.1 * t, 0.3, 0.6)
+
+
+@pytest.mark.parametrize("clock, matched_by", [("sim", "header stamp"), ("wall", "bag time")])
+def test_human_matched_on_its_clock(offline_logs, model, tmp_path, clock, matched_by):
+    """A walking human stamped with simulated time (human_publisher with use_sim_time) is held
+    by header stamp; one stamped with the wall clock by bag time; the same positions result."""
+    log = offline_logs["minimize_force"]
+    write_log_bag(log, tmp_path / "bag", human_position=_walking, human_clock=clock)
+    run = load_run(tmp_path / "bag", model.joint_names)
+    metrics, rec = run_metrics(run, model)
+    assert metrics["human_matched_by"] == matched_by
+    assert any("another clock" in n for n in metrics["notes"]) == (clock == "wall")
+    # Expected: the position published at the last 1/30 s tick at or before each state.
+    ticks, next_tick = [], 0.0
+    for t in log["t"]:
+        if t >= next_tick:
+            ticks.append(t)
+            next_tick += 1.0 / 30.0
+    last = np.searchsorted(np.array(ticks), log["t"], side="right") - 1
+    expected = np.array([_walking(ticks[i]) for i in last])
+    np.testing.assert_allclose(rec.human, expected, rtol=0, atol=1e-12)
