@@ -7,7 +7,11 @@ command + 4 diagnostics messages filled and published). Baseline in the same run
 core call (``ArmModel.state`` + ``compute_from_state``) on the same states. Prints the median
 and p99 of both and their ratio; ``--profile`` adds a cProfile listing of the callback.
 
-Usage: python benchmarks/bench_posture_controller.py [--cycles N] [--profile]
+``--gap-us G`` sleeps G µs between calls (both loops), as a real process waits for the next
+state: a tight loop keeps caches and the CPU warm and under-states the real per-cycle cost
+(here ~3x: a callback of ~170 µs back to back takes ~500 µs of CPU after a 0.5 ms idle gap).
+
+Usage: python benchmarks/bench_posture_controller.py [--cycles N] [--gap-us G] [--profile]
 """
 
 from __future__ import annotations
@@ -23,6 +27,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cycles", type=int, default=3000)
     parser.add_argument("--profile", action="store_true")
+    parser.add_argument("--gap-us", type=float, default=0.0,
+                        help="idle time between calls [µs] (default 0: back to back)")
     args = parser.parse_args()
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     import rclpy
@@ -47,8 +53,15 @@ def main() -> None:
     model, controller, trajectory = node.model, node.controller, node.config.make_trajectory(
         node.model.tip_position(np.array(PAPER_Q0)))
     u, u_rate = np.array([1.0, 0.0, 0.0]), np.zeros(3)
+    gap = args.gap_us * 1e-6
+
+    def pause():
+        if gap:
+            time.sleep(gap)
+
     core = np.empty(args.cycles)
     for k, msg in enumerate(messages):
+        pause()
         t0 = time.perf_counter()
         state = model.state(np.asarray(msg.position), np.asarray(msg.velocity))
         controller.compute_from_state(state, *trajectory.sample(k * 1e-3), u, u_rate)
@@ -60,19 +73,23 @@ def main() -> None:
         profiler = cProfile.Profile()
         profiler.enable()
     for k, msg in enumerate(messages):
+        pause()
         t0 = time.perf_counter()
         node._on_joint_state(msg)
         full[k] = time.perf_counter() - t0
     if args.profile:
         profiler.disable()
         pstats.Stats(profiler).sort_stats("tottime").print_stats(25)
+    cpu_us = node.timing_summary()["cpu_median_us"]
     node.destroy_node()
     rclpy.shutdown()
     for name, samples in (("core call (baseline)", core), ("node callback", full)):
         us = samples * 1e6
         print(f"{name:22s} median {np.median(us):7.1f} us   p99 {np.percentile(us, 99):7.1f} us")
     print(f"callback / core: median {np.median(full) / np.median(core):.2f}x, "
-          f"p99 {np.percentile(full, 99) / np.percentile(core, 99):.2f}x over {args.cycles} cycles")
+          f"p99 {np.percentile(full, 99) / np.percentile(core, 99):.2f}x over {args.cycles} cycles"
+          f"{f', {args.gap_us:g} us apart' if gap else ', back to back'}")
+    print(f"node callback thread CPU time median {cpu_us:7.1f} us")
 
 
 if __name__ == "__main__":

@@ -68,7 +68,11 @@ trajectory sampled once; ``force_ellipsoid``: SPHERE at the tip with axes along 
 eigenvectors of JJᵀ and diameters 2·0.02 m²·λ^(−1/2), clipped to [0.01, 0.6] m
 (core/visual.py). All in frame ``arm_base_link``.
 
-On exit the node logs the control callback's duration (median, p99, max over the cycles seen).
+``/posture_controller/markers`` is only built and published while it has a subscriber (a
+MarkerArray costs ~1–3 ms in the control thread: 30 Hz of it would delay ~3 % of the cycles).
+
+On exit the node logs the control callback's duration (median, p99, max over the cycles seen;
+wall clock) and its median thread CPU time (wall ≫ CPU: the process waited for a core).
 """
 
 from __future__ import annotations
@@ -310,6 +314,7 @@ class PostureControllerNode(Node):
         self._index = None              # positions in msg arrays of the model's joints
         self._latest = None             # (ArmState, ControlOutput, stamp) for the markers
         self._timings = np.zeros(TIMING_SAMPLES)
+        self._cpu_timings = np.zeros(TIMING_SAMPLES)   # thread CPU time of the same cycles
         self._cycles = 0
         self._next_singular_warning = 0.0   # time.monotonic() gates of the per-cycle warnings
         self._next_speed_warning = 0.0
@@ -437,7 +442,7 @@ class PostureControllerNode(Node):
             return None
 
     def _on_joint_state(self, msg: JointState) -> None:
-        started = time.perf_counter()
+        started, cpu_started = time.perf_counter(), time.thread_time()
         names = msg.name
         if names != self._names:
             self._names = list(names)
@@ -466,7 +471,9 @@ class PostureControllerNode(Node):
             self.get_logger().warning(f"state refused ({exc}): no command", throttle_duration_sec=2.0)
             return
         self._publish(out, stamp_ns)
-        self._timings[self._cycles % TIMING_SAMPLES] = time.perf_counter() - started
+        slot = self._cycles % TIMING_SAMPLES
+        self._timings[slot] = time.perf_counter() - started
+        self._cpu_timings[slot] = time.thread_time() - cpu_started
         self._cycles += 1
         if out.sigma_min < self.controller.damping.sigma_threshold or out.task_exceeds_speed_limit:
             self._warn_conditions(out)
@@ -604,7 +611,9 @@ class PostureControllerNode(Node):
     # --- markers (wall-clock timer, off the control path) ---------------------------------
     def _publish_markers(self) -> None:
         latest = self._latest
-        if latest is None:
+        # building and publishing a MarkerArray takes ~1–3 ms on this class of machine, in the
+        # control thread: only when someone (RViz) listens
+        if latest is None or self._marker_pub.get_subscription_count() == 0:
             return
         state, out, stamp_ns = latest
         stamp = common.nanoseconds_to_stamp(stamp_ns, Time())
@@ -679,7 +688,8 @@ class PostureControllerNode(Node):
             return {"cycles": 0}
         samples = self._timings[:count] * 1e6
         return {"cycles": self._cycles, "median_us": float(np.median(samples)),
-                "p99_us": float(np.percentile(samples, 99)), "max_us": float(samples.max())}
+                "p99_us": float(np.percentile(samples, 99)), "max_us": float(samples.max()),
+                "cpu_median_us": float(np.median(self._cpu_timings[:count] * 1e6))}
 
     def on_shutdown(self) -> None:
         s = self.timing_summary()
@@ -687,7 +697,8 @@ class PostureControllerNode(Node):
             self.get_logger().info(
                 f"control callback over the last {min(s['cycles'], TIMING_SAMPLES)} of "
                 f"{s['cycles']} cycles: median {s['median_us']:.0f} us, p99 {s['p99_us']:.0f} us, "
-                f"max {s['max_us']:.0f} us")
+                f"max {s['max_us']:.0f} us (wall); thread CPU time median {s['cpu_median_us']:.0f} us "
+                "(wall >> CPU: the process waited for a core)")
 
 
 def main(args=None) -> int:

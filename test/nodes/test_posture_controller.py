@@ -163,6 +163,30 @@ def test_command_carries_the_state_stamp_label(sim):
     assert cmd.layout.dim[0].label == common.state_stamp_label(ns)
 
 
+def test_a_burst_of_states_is_answered_newest_first_without_a_backlog(sim):
+    """States arriving faster than the controller answers: it answers the newest (keep-last
+    1), not every queued one. The burst is published pre-serialized (~2 µs per state, far
+    faster than a control cycle), so even a loaded machine cannot pace it to the controller."""
+    from rclpy.serialization import serialize_message
+    burst, dt = 1000, 0.001
+    times = [sim.t + (i + 1) * dt for i in range(burst)]
+    payloads = [serialize_message(sim.state_msg(t)) for t in times]
+    stamps = [common.seconds_to_nanoseconds(t) for t in times]
+    first = len(sim.commands.messages)
+    for payload in payloads:
+        sim.states.publish(payload)
+    sim.t = times[-1]
+    sim.answer(stamps[-1])                 # the newest state of the burst is answered
+    time.sleep(0.3)                        # anything still coming would be an old state
+    wanted = set(stamps)
+    answered = [ns for ns in map(common.command_state_stamp, sim.commands.messages[first:])
+                if ns in wanted]
+    assert answered[-1] == stamps[-1], "an older state was answered after the newest one"
+    assert answered == sorted(set(answered)), "answers went back in time or repeated"
+    # a depth-100 queue would answer (at least) the last 100 states one after the other
+    assert len(answered) < burst // 10, (len(answered), answered[:20])
+
+
 def test_missing_joint_gets_no_command_and_extra_joints_are_ignored(sim):
     # the controller keeps only the newest state: let it take the bad one before the next
     ns_missing = sim.send(q=Q0[:6], names=JOINTS[:6])
@@ -295,6 +319,9 @@ def test_runtime_parameter_changes_are_validated(sim):
                ({"compensation": "some"}, "compensation"),
                ({"kp": 500}, "type"),                          # an integer for a double
                ({"human_timeout": 1.0}, "read-only"),
+               ({"speed_limit_fraction": 1.5}, "speed_limit_fraction"),
+               ({"joint_limit_margin": -0.1}, "joint_limit_margin"),
+               ({"damping_sigma_threshold": 0.1}, "read-only"),
                ({"joints": ["a"]}, "read-only")]
     for values, reason in refused:
         (result,) = _set(probe, **values)
@@ -318,6 +345,14 @@ def test_runtime_parameter_changes_are_validated(sim):
     assert diag["objective"] == pytest.approx(diag["force_measure"])
     assert _set(probe, compensation="paper")[0].successful
     assert _get(probe, "compensation") == ["paper"]
+    # issue #5 limits are runtime parameters: a tiny speed fraction stops the self-motion
+    assert _set(probe, speed_limit_fraction=1e-6, joint_limit_gain=0.5)[0].successful
+    assert _get(probe, "speed_limit_fraction", "joint_limit_gain") == [1e-6, 0.5]
+    _, _, diag = sim.step()
+    assert diag["task_exceeds_speed_limit"] == 1.0 and diag["null_space_scale"] == 0.0
+    assert _set(probe, speed_limit_fraction=0.9, joint_limit_gain=0.3)[0].successful
+    _, _, diag = sim.step()
+    assert diag["task_exceeds_speed_limit"] == 0.0
     for values in ({"kp": 400.0}, {"default_direction": [1.0, 0.0, 0.0]}, {"compensation": "full"}):
         assert _set(probe, **values)[0].successful
 
@@ -357,6 +392,31 @@ def test_sim_restart_resets_the_episode_without_a_torque_spike(sim):
     assert np.abs(tau2 - tau).max() < 1.0
 
 
+def test_near_singular_and_too_fast_task_warn_rate_limited(tmp_path):
+    """σ_min below the damping threshold and a main task beyond the speed limits: one
+    warning each (with the figures) per 2 s, not one per cycle; diagnostics flag them."""
+    domain = 1 + (domain_id() + 50) % 101       # not the module fixture's controller
+    params = {**PARAMS, "damping_sigma_threshold": 5.0, "damping_lambda_max": 0.01,
+              "speed_limit_fraction": 1e-6}
+    proc = start_node("posture_controller", params, domain=domain, log_dir=tmp_path)
+    try:
+        with RosProbe(domain, name="posture_controller_warnings") as probe:
+            fake = FakeSim(probe, proc)
+            for i in range(30):
+                _, _, diag = fake.answer(fake.send(t=i * 0.002))
+            assert diag["sigma_min"] < 5.0 and diag["damping_squared"] > 0.0
+            assert diag["task_exceeds_speed_limit"] == 1.0
+            assert diag["null_space_scale"] == 0.0
+            fake.log_contains("near-singular posture: sigma_min of J")
+            fake.log_contains("the main task alone exceeds the joint speed limits")
+            log = proc.stderr
+            assert "damping threshold 5 m" in log
+            assert log.count("near-singular posture") <= 2, log
+            assert log.count("exceeds the joint speed limits") <= 2, log
+    finally:
+        assert stop_process(proc) == 0, proc.output()
+
+
 def test_bad_startup_parameters_exit_2_with_one_line(tmp_path):
     cases = [({"kp": -1.0}, "parameter kp:"), ({"objective": "fastest"}, "parameter objective:"),
              ({"kv": 40}, "parameter kv:"), ({"joints": ["a", "b"]}, "parameter joints:")]
@@ -376,7 +436,9 @@ def test_bad_startup_parameters_exit_2_with_one_line(tmp_path):
 
 def test_closed_loop_with_sim_arm_in_lockstep_matches_the_offline_run(tmp_path):
     """Real sim_arm in lockstep, 0.3 s: the states equal run_experiment's bit for bit."""
-    domain = domain_id()
+    # not the module fixture's domain: its controller (still running) would answer too, and
+    # from another trajectory start if it first saw a later state than the first
+    domain = 1 + (domain_id() + 25) % 101
     duration = 0.3
     log = tmp_path / "states.npz"
     controller = start_node("posture_controller", domain=domain, log_dir=tmp_path / "c")
@@ -403,3 +465,58 @@ def test_closed_loop_with_sim_arm_in_lockstep_matches_the_offline_run(tmp_path):
         pytest.xfail("core.experiment samples the trajectory at k*(1/rate), not k/rate")
     assert np.array_equal(states["q"], offline["q"])
     assert np.array_equal(states["tau"], offline["tau"])
+
+
+def test_serialized_messages_equal_the_normal_serialization():
+    """SerializedMessage (in-process, no DDS): the patched bytes deserialize to the message
+    the normal path would publish, for the five per-cycle messages; fallback without a
+    usable layout publishes the message object itself."""
+    from geometry_msgs.msg import PointStamped, Vector3Stamped
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+    from lwa4_posture_control.nodes import posture_controller as pc
+
+    rng = np.random.default_rng(5)
+    point, vector, diag = PointStamped(), Vector3Stamped(), JointState()
+    diag.name = list(pc.DIAGNOSTIC_NAMES)
+    for msg in (point, vector, diag):
+        msg.header.frame_id = pc.FRAME
+    cases = [(point, pc._fill_point, 3, lambda m: [m.point.x, m.point.y, m.point.z]),
+             (vector, pc._fill_vector, 3, lambda m: [m.vector.x, m.vector.y, m.vector.z]),
+             (diag, pc._fill_position, len(pc.DIAGNOSTIC_NAMES), lambda m: list(m.position))]
+    for msg, fill, count, read in cases:
+        raw = pc.SerializedMessage(msg, fill, count)
+        assert raw.raw, type(msg)
+        for sec in (0, 7, 2_000_000_000):
+            values = rng.normal(size=count) * 1e3
+            raw.values[:] = values
+            raw.set_stamp(sec, 999_999_999)
+            out = deserialize_message(raw.payload(), type(msg))
+            assert (out.header.stamp.sec, out.header.stamp.nanosec) == (sec, 999_999_999)
+            assert out.header.frame_id == pc.FRAME
+            assert read(out) == values.tolist()
+    assert list(deserialize_message(raw.payload(), JointState).name) == pc.DIAGNOSTIC_NAMES
+
+    command = Float64MultiArray()
+    command.layout.dim = [MultiArrayDimension(label="", size=7, stride=7)]
+    for ns in (0, 999_000_000, 12_345_000_000, 1_234_567_891_000_000_000):
+        label = common.state_stamp_label(ns)
+        raw = pc.SerializedMessage(command, pc._fill_data, 7, stamped=False, text=pc._set_label,
+                                   text_length=len(label))
+        assert raw.raw
+        raw.set_text(label.encode())
+        tau = rng.normal(size=7)
+        raw.values[:] = tau
+        out = deserialize_message(raw.payload(), Float64MultiArray)
+        assert common.command_state_stamp(out) == ns
+        assert (out.layout.dim[0].size, out.layout.dim[0].stride, out.layout.data_offset) == (7, 7, 0)
+        assert list(out.data) == tau.tolist()
+
+    # a fill that ignores its values: no sentinel found -> the message path
+    fallback = pc.SerializedMessage(PointStamped(), lambda m, v: None, 3)
+    assert not fallback.raw
+    fallback.values[:] = [1.0, 2.0, 3.0]
+    fallback.set_stamp(3, 4)
+    msg = fallback.payload()
+    assert isinstance(msg, PointStamped) and msg.header.stamp.sec == 3
