@@ -2,8 +2,9 @@
 """posture_controller callback benchmark (prints figures, asserts nothing).
 
 Runs the node in this process (isolated DDS domain, localhost only) and calls its joint-state
-callback directly on prepared JointState messages: the full cycle (name match, core call,
-command + 4 diagnostics messages filled and published). Baseline in the same run: the bare
+callback directly on prepared JointState messages, serialized as the raw subscription
+delivers them: the full cycle (reading the message, name match, core call, command + 4
+diagnostics messages filled and published). Baseline in the same run: the bare
 core call (``ArmModel.state`` + ``compute_from_state``) on the same states. Prints the median
 and p99 of both and their ratio; ``--profile`` adds a cProfile listing of the callback.
 
@@ -32,6 +33,7 @@ def main() -> None:
     args = parser.parse_args()
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     import rclpy
+    from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
 
     from lwa4_posture_control.core.experiment import PAPER_Q0
@@ -67,12 +69,13 @@ def main() -> None:
         controller.compute_from_state(state, *trajectory.sample(k * 1e-3), u, u_rate)
         core[k] = time.perf_counter() - t0
     full = np.empty(args.cycles)
+    payloads = [serialize_message(msg) for msg in messages]
     if args.profile:
         import cProfile
         import pstats
         profiler = cProfile.Profile()
         profiler.enable()
-    for k, msg in enumerate(messages):
+    for k, msg in enumerate(payloads):
         pause()
         t0 = time.perf_counter()
         node._on_joint_state(msg)

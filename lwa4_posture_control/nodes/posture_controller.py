@@ -24,6 +24,9 @@ QoS and timing
       one state is in flight at a time, so nothing is lost; in realtime a replaced state would
       have been answered too late to be applied anyway. Consequence: a burst of states gets
       fewer answers than states, the newest always among them.
+    - /joint_states is taken serialized and read by ``parse_joint_state`` (stamp, names,
+      position, velocity; the names decoded once per distinct set); anything unusual falls
+      back to rclpy's deserialization, so the checks below see the same message either way.
     - Each cycle publishes the command FIRST (sim_arm waits for it), then the four
       diagnostics messages. All five are fixed-layout messages patched in serialized form
       and published as bytes (``SerializedMessage``; ~1.5 µs each instead of ~5–12 µs).
@@ -55,9 +58,10 @@ Behaviour (README "Safety behaviour" copies this list)
       self-motion scaled to 0) each give a warning with the figures, at most every 2 s.
     - Runtime changes (``ros2 param set``): ``objective``, ``compensation``, ``kp``, ``kv``,
       ``kn``, ``k``, ``default_direction``, ``joint_limit_margin``, ``joint_limit_gain``,
-      ``speed_limit_fraction`` (the latter three: issue #5 limits, ``LimitSettings``). They are validated by the core exactly as at
-      start-up; an invalid value is refused with a reason and nothing changes. All other
-      parameters are read-only. Types are fixed (kp is a double: write 500.0, not 500).
+      ``speed_limit_fraction`` (the latter three: issue #5 limits, ``LimitSettings``). They
+      are validated by the core exactly as at start-up; an invalid value is refused with a
+      reason and nothing changes. All other parameters are read-only. Types are fixed (kp is
+      a double: write 500.0, not 500).
     - Bad start-up parameter → one line ``posture_controller: error: parameter ...`` on stderr,
       exit code 2.
 
@@ -123,7 +127,8 @@ ACCEPTED = {
     "damping_lambda_max": "a number >= 0 (m)", "default_direction": "3 finite numbers, not all 0",
     "human_timeout": "a number > 0 (s)", "min_human_distance": "a number >= 0 (m)",
     "direction_time_constant": "a number >= 0 (s)",
-    "joint_limit_margin": "a number >= 0 (rad; 0: off)", "joint_limit_gain": "a number >= 0 (rad/s)",
+    "joint_limit_margin": "a number >= 0 (rad; 0: off)",
+    "joint_limit_gain": "a number >= 0 (rad/s)",
     "speed_limit_fraction": "a number in [0, 1] (0: off)",
     "trajectory": "trajectory.type closed_curve (amplitudes, duration), setpoint (setpoint) or "
                   "waypoints (waypoints, waypoint_times)",
@@ -211,7 +216,8 @@ class SerializedMessage:
                 raise ValueError("sentinel not unique")
             return at
 
-        self._stamp_at = unique(struct.pack("<iI", self._SEC, self._NANOSEC)) if self._stamped else -1
+        stamp = struct.pack("<iI", self._SEC, self._NANOSEC)
+        self._stamp_at = unique(stamp) if self._stamped else -1
         values_at = unique(struct.pack(f"<{count}d", *sentinels))
         self._text_at = unique(label) if self._text is not None else -1
         self._buffer = bytearray(data)
@@ -277,6 +283,70 @@ def _set_label(msg, label: str) -> None:
     msg.layout.dim[0].label = label
 
 
+_U32 = struct.Struct("<I")
+_STAMP = struct.Struct("<iI")
+NAMES_CACHE_SIZE = 8
+
+
+def parse_joint_state(data: bytes, names_cache: dict):
+    """(sec, nanosec, names, position, velocity) of a serialized sensor_msgs/JointState, or
+    None if it is not plain little-endian CDR with ``len(names)`` positions and velocities
+    (the caller then deserializes it the normal way, which also covers malformed messages).
+
+    Taking the message raw and reading it here costs ~15–30 µs less per cycle than rclpy's
+    deserialization into Python objects (names, three arrays). The names are decoded once per
+    distinct byte pattern (``names_cache``: bytes -> list, the same list object each time);
+    position and velocity are read-only numpy views into ``data``.
+    """
+    try:
+        return _parse_joint_state(data, names_cache)
+    except (struct.error, ValueError):   # truncated lengths, names that are not UTF-8
+        return None
+
+
+def _parse_joint_state(data: bytes, names_cache: dict):
+    end = len(data)
+    if end < 20 or data[0] != 0 or data[1] != 1:
+        return None
+    sec, nanosec = _STAMP.unpack_from(data, 4)
+    names_start = pos = (16 + _U32.unpack_from(data, 12)[0] + 3) & ~3   # after frame_id
+    count = _U32.unpack_from(data, pos)[0]
+    pos += 4
+    for _ in range(count):
+        pos = (pos + 3) & ~3
+        if pos + 4 > end:
+            return None
+        pos += 4 + _U32.unpack_from(data, pos)[0]
+    if pos > end:
+        return None
+    key = data[names_start:pos]
+    names = names_cache.get(key)
+    if names is None:
+        names, at = [], names_start + 4
+        for _ in range(count):
+            at = (at + 3) & ~3
+            length = _U32.unpack_from(data, at)[0]
+            names.append(data[at + 4:at + 3 + length].decode())   # length counts the NUL
+            at += 4 + length
+        if len(names_cache) >= NAMES_CACHE_SIZE:
+            names_cache.clear()
+        names_cache[key] = names
+    arrays = []
+    for _ in range(2):                                # position, velocity
+        pos = (pos + 3) & ~3
+        if pos + 4 > end:
+            return None
+        size = _U32.unpack_from(data, pos)[0]
+        if size != count or count == 0:
+            return None
+        pos = ((pos + 4 - 4 + 7) & ~7) + 4            # 8-aligned relative to the CDR body
+        if pos + 8 * size > end:
+            return None
+        arrays.append(np.frombuffer(data, dtype="<f8", count=size, offset=pos))
+        pos += 8 * size
+    return sec, nanosec, names, arrays[0], arrays[1]
+
+
 class PostureControllerNode(Node):
     """See the module docstring."""
 
@@ -311,6 +381,7 @@ class PostureControllerNode(Node):
         self._human_point = None        # latest accepted point, for the marker
         self._source = None
         self._names = None              # names of the last joint state (match cache)
+        self._names_cache = {}          # raw name bytes -> names (parse_joint_state)
         self._index = None              # positions in msg arrays of the model's joints
         self._latest = None             # (ArmState, ControlOutput, stamp) for the markers
         self._timings = np.zeros(TIMING_SAMPLES)
@@ -329,7 +400,7 @@ class PostureControllerNode(Node):
         self._preallocate_messages()
 
         self.create_subscription(JointState, common.JOINT_STATES_TOPIC, self._on_joint_state,
-                                 common.stream_qos(depth=JOINT_STATE_DEPTH))
+                                 common.stream_qos(depth=JOINT_STATE_DEPTH), raw=True)
         self.create_subscription(PointStamped, common.HUMAN_POSITION_TOPIC, self._on_human, 10)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._marker_timer = self.create_timer(MARKER_PERIOD, self._publish_markers,
@@ -441,9 +512,22 @@ class PostureControllerNode(Node):
         except KeyError:
             return None
 
-    def _on_joint_state(self, msg: JointState) -> None:
+    def _on_joint_state(self, msg) -> None:
+        """One control cycle for a JointState: serialized bytes (the subscription is raw) or
+        a message object."""
         started, cpu_started = time.perf_counter(), time.thread_time()
-        names = msg.name
+        parsed = parse_joint_state(msg, self._names_cache) if isinstance(msg, bytes) else None
+        if parsed is None:
+            if isinstance(msg, bytes):
+                try:
+                    msg = deserialize_message(msg, JointState)
+                except Exception as exc:   # not a JointState at all
+                    self.get_logger().warning(f"undecodable joint state ({exc}): no command",
+                                              throttle_duration_sec=2.0)
+                    return
+            stamp = msg.header.stamp
+            parsed = stamp.sec, stamp.nanosec, msg.name, msg.position, msg.velocity
+        sec, nanosec, names, position, velocity = parsed
         if names != self._names:
             self._names = list(names)
             self._index = self._match(names)
@@ -453,15 +537,14 @@ class PostureControllerNode(Node):
             self.get_logger().warning(f"joint state lacks joints {missing}: no command",
                                       throttle_duration_sec=2.0)
             return
-        if len(msg.position) != len(names) or len(msg.velocity) != len(names):
+        if len(position) != len(names) or len(velocity) != len(names):
             self.get_logger().warning(
-                f"joint state has {len(names)} names but {len(msg.position)} positions and "
-                f"{len(msg.velocity)} velocities: no command", throttle_duration_sec=2.0)
+                f"joint state has {len(names)} names but {len(position)} positions and "
+                f"{len(velocity)} velocities: no command", throttle_duration_sec=2.0)
             return
-        q = np.asarray(msg.position)[index]
-        qd = np.asarray(msg.velocity)[index]
-        stamp = msg.header.stamp
-        stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec   # common.stamp_to_nanoseconds
+        q = np.asarray(position)[index]
+        qd = np.asarray(velocity)[index]
+        stamp_ns = sec * 1_000_000_000 + nanosec   # common.stamp_to_nanoseconds
         try:
             if self._last_stamp_ns is None or stamp_ns < self._last_stamp_ns:
                 self._start_episode(q, stamp_ns)
@@ -697,7 +780,8 @@ class PostureControllerNode(Node):
             self.get_logger().info(
                 f"control callback over the last {min(s['cycles'], TIMING_SAMPLES)} of "
                 f"{s['cycles']} cycles: median {s['median_us']:.0f} us, p99 {s['p99_us']:.0f} us, "
-                f"max {s['max_us']:.0f} us (wall); thread CPU time median {s['cpu_median_us']:.0f} us "
+                f"max {s['max_us']:.0f} us (wall); thread CPU time median "
+                f"{s['cpu_median_us']:.0f} us "
                 "(wall >> CPU: the process waited for a core)")
 
 

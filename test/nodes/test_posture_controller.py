@@ -520,3 +520,41 @@ def test_serialized_messages_equal_the_normal_serialization():
     fallback.set_stamp(3, 4)
     msg = fallback.payload()
     assert isinstance(msg, PointStamped) and msg.header.stamp.sec == 3
+
+
+def test_parse_joint_state_equals_rclpy_deserialization():
+    """parse_joint_state (in-process): the same stamp, names, position and velocity as
+    rclpy's deserialization, or None (-> the node deserializes) for whatever it cannot read."""
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+    from lwa4_posture_control.nodes.posture_controller import parse_joint_state
+
+    rng = np.random.default_rng(11)
+    cache = {}
+    for trial in range(200):
+        n = int(rng.integers(1, 10))
+        msg = JointState()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = int(rng.integers(0, 2**31)), int(rng.integers(0, 10**9))
+        msg.header.frame_id = "f" * int(rng.integers(0, 6))
+        msg.name = ["j" * int(rng.integers(1, 9)) + str(i) for i in range(n)]
+        msg.position = rng.normal(size=n).tolist()
+        msg.velocity = rng.normal(size=n).tolist()
+        msg.effort = rng.normal(size=int(rng.integers(0, 2)) * n).tolist()
+        parsed = parse_joint_state(serialize_message(msg), cache)
+        assert parsed is not None, msg
+        sec, nanosec, names, position, velocity = parsed
+        assert (sec, nanosec) == (msg.header.stamp.sec, msg.header.stamp.nanosec)
+        assert names == list(msg.name)
+        assert position.tolist() == list(msg.position) and velocity.tolist() == list(msg.velocity)
+    assert len(cache) <= 8
+    again = parse_joint_state(serialize_message(msg), cache)
+    assert again[2] is names                       # decoded once per set of names
+    # not readable here: the node falls back to deserialize_message
+    odd = [JointState(name=["a", "b"], position=[1.0, 2.0], velocity=[]),
+           JointState(name=["a"], position=[], velocity=[]), JointState()]
+    for msg in odd:
+        assert parse_joint_state(serialize_message(msg), cache) is None
+    data = serialize_message(JointState(name=JOINTS, position=list(Q0), velocity=[0.0] * 7))
+    for cut in (0, 3, 17, 40, len(data) - 9):
+        assert parse_joint_state(data[:cut], cache) is None
+    assert parse_joint_state(b"\x00\x01\x00\x00" + b"\xff" * 60, cache) is None
