@@ -20,6 +20,9 @@ Import from a test under ``test/`` (no packages there, so put this directory on 
   ``publisher(topic, type, qos)``, ``wait_until(predicate, timeout, what)``.
 - ``group_alive(pgid)``: whether any process of a group is left (``ps`` scan, no psutil);
   ``processes_with_env(key, value)``: live processes carrying an environment marker.
+- ``signal_group(proc, sig)``: e.g. SIGKILL/SIGSTOP/SIGCONT to a node's whole group;
+  ``log_records(text)``: the ``(level, logger, message)`` of each rclpy log line;
+  ``sim_summary(text)``: sim_arm's exit counters; ``rss_kib(pid)``: VmRSS from /proc.
 """
 
 from __future__ import annotations
@@ -291,3 +294,45 @@ def processes_with_env(key: str, value: str) -> list[int]:
         if state != "Z":
             pids.append(int(entry.name))
     return pids
+
+
+def signal_group(proc: NodeProcess, sig) -> None:
+    """Send ``sig`` to the process group of ``proc`` (no error if it is gone)."""
+    _signal_group(proc.pgid, sig)
+
+
+def log_records(text: str) -> list[tuple[str, str, str]]:
+    """``(level, logger, message)`` of each rclpy console line ``[LEVEL] [time] [logger]: msg``."""
+    records = []
+    for line in text.splitlines():
+        if not line.startswith("["):
+            continue
+        parts = line.split("] ", 3)
+        if len(parts) < 3 or not parts[2].startswith("["):
+            continue
+        level = parts[0].lstrip("[")
+        logger, _, message = parts[2].partition("]: ")
+        if len(parts) == 4:
+            message = message + "] " + parts[3] if message else parts[3]
+        records.append((level, logger.lstrip("["), message))
+    return records
+
+
+def sim_summary(text: str) -> dict:
+    """The counters of sim_arm's exit line ``summary: accepted N, rejected N, ...;`` ({} if none)."""
+    for line in text.splitlines():
+        if "summary:" in line:
+            body = line.split("summary:", 1)[1].split(";", 1)[0]
+            return {k: int(v) for k, v in (item.strip().rsplit(" ", 1) for item in body.split(","))}
+    return {}
+
+
+def rss_kib(pid: int) -> int | None:
+    """Resident set size (VmRSS, KiB) of ``pid`` from /proc/<pid>/status; None if gone."""
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+    except OSError:
+        return None
+    return None

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from ros_helpers import RosProbe, domain_id, start_node, stop_process, wait_until  # noqa: E402
+from ros_helpers import (RosProbe, domain_id, sim_summary, start_node, stop_process,  # noqa: E402
+                         wait_until)
 
 from lwa4_posture_control.core.experiment import PAPER_Q0  # noqa: E402
 from lwa4_posture_control.nodes import common  # noqa: E402
@@ -22,11 +23,9 @@ JOINTS = [f"arm_{i}_joint" for i in range(1, 8)]
 
 def _summary(proc) -> dict:
     """The counters of sim_arm's exit summary line."""
-    for line in proc.stderr.splitlines():
-        if "summary:" in line:
-            body = line.split("summary:", 1)[1].split(";", 1)[0]
-            return {k: int(v) for k, v in (item.strip().rsplit(" ", 1) for item in body.split(","))}
-    raise AssertionError(f"no summary line\n{proc.output()}")
+    counters = sim_summary(proc.stderr)
+    assert counters, f"no summary line\n{proc.output()}"
+    return counters
 
 
 @pytest.fixture
@@ -118,71 +117,4 @@ def _gravity_torque():
     return ArmModel().gravity_torque(np.array(PAPER_Q0)).tolist()
 
 
-def test_realtime_brakes_when_controller_dies_and_resumes(probe, tmp_path):
-    from sensor_msgs.msg import JointState
-
-    states = probe.subscribe(common.JOINT_STATES_TOPIC, JointState, common.stream_qos(1000))
-    sim = start_node("sim_arm", {"mode": "realtime", "command_timeout": 0.1}, log_dir=tmp_path)
-    controller = start_node("posture_controller", log_dir=tmp_path)
-    second = None
-    try:
-        moving = lambda: states.messages and any(abs(v) > 1e-6 for v in states.messages[-1].velocity)
-        wait_until(moving, 40, f"the controller moving the arm\n{sim.output()}\n{controller.output()}")
-        time.sleep(0.3)
-        stop_process(controller, timeout=0.1)  # SIGINT, then SIGKILL: gone without warning
-        killed_at = len(states)
-        wait_until(lambda: "brakes engaged" in sim.stderr, 10, f"the brake warning\n{sim.output()}")
-        time.sleep(0.3)
-        after = states.messages[killed_at:]
-        times = np.array([common.stamp_to_seconds(m.header.stamp) for m in after])
-        braked = [i for i, m in enumerate(after) if not any(m.velocity)]
-        assert braked, "never braked"
-        first = braked[0]
-        # the command that was last received is held for at most command_timeout (simulated)
-        assert times[first] - times[0] <= 0.1 + 0.05, times[first] - times[0]
-        held = after[first:]
-        assert all(not any(m.velocity) and not any(m.effort) for m in held)
-        np.testing.assert_array_equal(np.array([m.position for m in held]),
-                                      np.tile(held[0].position, (len(held), 1)))
-        # a new controller takes over
-        second = start_node("posture_controller", log_dir=tmp_path / "second")
-        resumed_at = len(states)
-        wait_until(lambda: any(any(m.velocity) for m in states.messages[resumed_at:]), 40,
-                   f"control to resume\n{second.output()}")
-        wait_until(lambda: "commands resumed" in sim.stderr, 5, "the resume log line")
-    finally:
-        code = stop_process(sim)  # first, so that it sees no second loss of commands
-        for proc in (second, controller):
-            if proc is not None:
-                stop_process(proc)
-    assert code == 0, sim.output()
-    assert _summary(sim)["timeouts"] == 1, sim.output()
-
-
-@pytest.mark.parametrize("params, parameter, accepted", [
-    ({"rate": 0.0}, "rate", "> 0"),
-    ({"mode": "fast"}, "mode", "realtime, lockstep"),
-    ({"robot_description_file": "/nonexistent/arm.urdf"}, "robot_description_file", "URDF"),
-    ({"joints": ["arm_1_joint", "gripper_joint"]}, "joints", "arm_7_joint"),
-    ({"initial_positions": [0.0, 0.1]}, "initial_positions", "7 finite numbers"),
-])
-def test_bad_startup_parameter_exits_2_with_one_line(params, parameter, accepted, tmp_path):
-    sim = start_node("sim_arm", params, log_dir=tmp_path)
-    code = sim.wait(30)
-    lines = [line for line in sim.stderr.splitlines() if line.strip()]
-    assert code == 2, sim.output()
-    assert len(lines) == 1, sim.output()
-    assert lines[0].startswith(f"sim_arm: error: parameter {parameter}: "), lines[0]
-    assert "; accepted: " in lines[0] and accepted in lines[0], lines[0]
-
-
-def test_wrong_urdf_joints_are_refused(tmp_path):
-    urdf = tmp_path / "other.urdf"
-    urdf.write_text('<robot name="x"><link name="a"/><link name="b"/>'
-                    '<joint name="j" type="revolute"><parent link="a"/><child link="b"/>'
-                    '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>'
-                    '</joint></robot>')
-    sim = start_node("sim_arm", {"robot_description_file": str(urdf)}, log_dir=tmp_path)
-    assert sim.wait(30) == 2, sim.output()
-    assert sim.stderr.strip().startswith("sim_arm: error: parameter "), sim.output()
-    assert len(sim.stderr.strip().splitlines()) == 1, sim.output()
+# Controller killed (brake and resume) and bad start-up parameters: test_faults.py.

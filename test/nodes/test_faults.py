@@ -1,0 +1,533 @@
+"""Faults and bad inputs with real processes (issue #5, "In the system").
+
+Each test starts the nodes it needs as real processes in their own process groups on this
+run's private ROS_DOMAIN_ID (localhost only), waits with bounds and stops everything it
+started (SIGINT, then SIGKILL), also on failure. Lockstep where only the sequence matters
+(sim_arm restart, command burst, the demo); realtime where the fault is about wall time
+(controller killed, human stalled, recorder killed). Times asserted are simulated times (the
+joint-state stamps), never wall-clock performance.
+"""
+
+import math
+import signal
+import subprocess
+import sys
+import time
+import uuid
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from ros_helpers import (RosProbe, domain_id, executable, group_alive, log_records,  # noqa: E402
+                         processes_with_env, ros_env, signal_group, sim_summary, start_node,
+                         stop_process, wait_until)
+
+from lwa4_posture_control.core.experiment import PAPER_Q0, preset, run_experiment  # noqa: E402
+from lwa4_posture_control.core.model import ArmModel  # noqa: E402
+from lwa4_posture_control.nodes import common  # noqa: E402
+
+JOINTS = [f"arm_{i}_joint" for i in range(1, 8)]
+WAIT = 30.0                 # s: bound of every wait for a process to come up / react
+COMMAND_TIMEOUT = 0.1       # s (simulated, realtime): sim_arm's default
+# The first command of a new episode (after a restart, or from a new controller) is the
+# gravity torque of the posture it starts from, up to this fraction of each effort limit.
+GRAVITY_CONTINUITY = 0.01
+
+
+@pytest.fixture(scope="module")
+def model():
+    return ArmModel()
+
+
+@pytest.fixture
+def probe():
+    with RosProbe(domain_id(), name="lwa4_faults_probe") as p:
+        yield p
+
+
+class Processes:
+    """Processes started by one test; ``stop_all`` ends them in reverse order of start."""
+
+    def __init__(self, tmp_path):
+        self.tmp_path, self.started = tmp_path, []
+
+    def start(self, name, params=None, log="", **kw):
+        proc = start_node(name, params, domain=domain_id(),
+                          log_dir=self.tmp_path / (log or f"{name}{len(self.started)}"), **kw)
+        self.started.append(proc)
+        return proc
+
+    def stop_all(self):
+        for proc in reversed(self.started):
+            stop_process(proc)
+        left = [p.name for p in self.started if group_alive(p.pgid)]
+        assert not left, f"process groups left running: {left}"
+
+
+@pytest.fixture
+def procs(tmp_path):
+    p = Processes(tmp_path)
+    try:
+        yield p
+    finally:
+        p.stop_all()
+
+
+def _ns(msg) -> int:
+    return common.stamp_to_nanoseconds(msg.header.stamp)
+
+
+def _warnings(proc) -> list[str]:
+    return [m for level, _, m in log_records(proc.stderr + proc.stdout) if level in ("WARN", "ERROR")]
+
+
+def _infos(proc) -> list[str]:
+    return [m for level, _, m in log_records(proc.stderr + proc.stdout) if level == "INFO"]
+
+
+def _diag(msg) -> dict:
+    return dict(zip(msg.name, msg.position))
+
+
+def _assert_gravity_continuous(tau, q, model, what):
+    tau = np.asarray(tau)
+    effort = model.limits.effort
+    assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= effort), (what, tau)
+    jump = np.abs(tau - model.gravity_torque(np.asarray(q))) / effort
+    assert jump.max() <= GRAVITY_CONTINUITY, (what, jump)
+
+
+def _moving(states):
+    return bool(states.messages) and any(abs(v) > 1e-6 for v in states.messages[-1].velocity)
+
+
+# --------------------------------------------------------------------- controller killed
+
+def test_controller_killed_arm_brakes_within_timeout_then_new_controller_resumes(probe, procs, model):
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+    qos = common.stream_qos(1000)
+    states = probe.subscribe(common.JOINT_STATES_TOPIC, JointState, qos)
+    commands = probe.subscribe(common.COMMANDS_TOPIC, Float64MultiArray, qos)
+    diagnostics = probe.subscribe("/posture_controller/diagnostics", JointState, qos)
+    sim = procs.start("sim_arm", {"mode": "realtime", "command_timeout": COMMAND_TIMEOUT})
+    first = procs.start("posture_controller", log="first")
+    wait_until(lambda: _moving(states), WAIT, f"the controller moving the arm\n{sim.output()}\n"
+               f"{first.output()}")
+    time.sleep(0.5)
+    brakes = sim.stderr.count("brakes engaged")   # a loaded machine may have braked before
+    signal_group(first, signal.SIGKILL)          # kill -9: no goodbye, no last message
+    assert first.popen.wait(5) == -signal.SIGKILL
+    wait_until(lambda: sim.stderr.count("brakes engaged") > brakes, 10,
+               f"the brake warning\n{sim.output()}")
+    time.sleep(0.3)
+    last_label = max(common.command_state_stamp(c) for c in commands.messages)
+    by_stamp = {_ns(m): m for m in states.messages}
+    after = [by_stamp[k] for k in sorted(by_stamp) if k > last_label]
+    braked = [m for m in after if not any(m.velocity) and not any(m.effort)]
+    assert braked, "never braked"
+    # the last command is held for command_timeout (simulated time), then the brakes hold q
+    held_for = (_ns(braked[0]) - last_label) / 1e9
+    assert COMMAND_TIMEOUT - 0.002 <= held_for <= COMMAND_TIMEOUT + 0.05, held_for
+    held = [m for m in after if _ns(m) >= _ns(braked[0])]
+    assert all(not any(m.velocity) and not any(m.effort) for m in held)
+    np.testing.assert_array_equal(np.array([m.position for m in held]),
+                                  np.tile(held[0].position, (len(held), 1)))
+
+    # a new controller takes over from the held posture: its first command is g(q_held)
+    commands.clear()
+    diagnostics.clear()
+    resumes = sim.stderr.count("commands resumed")
+    second = procs.start("posture_controller", log="second")
+    wait_until(lambda: sim.stderr.count("commands resumed") > resumes, WAIT,
+               f"control to resume\n{second.output()}\n{sim.output()}")
+    wait_until(lambda: _moving(states), 10, "the arm moving again")
+    time.sleep(1.0)
+    firsts = sorted(commands.messages, key=common.command_state_stamp)
+    resumed = firsts[0]
+    q = by_stamp.get(common.command_state_stamp(resumed), held[-1]).position
+    _assert_gravity_continuous(resumed.data, q, model, "first command of the new controller")
+    tip_errors = [_diag(m)["tip_error_norm"] for m in diagnostics.messages]
+    assert max(tip_errors) < 0.005, max(tip_errors)   # its trajectory starts at the held tip
+
+    code = stop_process(sim)  # first, so that it sees no second loss of commands
+    assert code == 0, sim.output()
+    counters = sim_summary(sim.stderr)
+    assert counters["timeouts"] >= 1 and counters["rejected"] == 0, counters
+    assert sum("brakes engaged" in w for w in _warnings(sim)) == counters["timeouts"]
+    assert stop_process(second) == 0, second.output()
+
+
+# --------------------------------------------------------------------- sim_arm restarted
+
+def test_sim_arm_restart_controller_waits_warns_once_and_resumes_without_torque_spike(
+        probe, procs, model, tmp_path):
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+    qos = common.stream_qos(1000)
+    states = probe.subscribe(common.JOINT_STATES_TOPIC, JointState, qos)
+    commands = probe.subscribe(common.COMMANDS_TOPIC, Float64MultiArray, qos)
+    controller = procs.start("posture_controller")
+    lockstep = {"mode": "lockstep", "command_timeout": 5.0, "wait_for_subscribers": 2}
+    sim = procs.start("sim_arm", {**lockstep, "duration": 0.5}, log="sim_a")
+    assert sim.wait(60) == 0, sim.output() + controller.output()
+    before = len(commands)
+    assert before == 500 and np.any(np.array(states.messages[-1].position) != PAPER_Q0)
+
+    time.sleep(1.0)                               # no simulator: the controller waits
+    assert controller.poll() is None, controller.output()
+    assert len(commands) == before, "commands without joint states"
+
+    q_restart = np.array(PAPER_Q0) + [0.3, 0.2, -0.2, -0.3, 0.2, 0.3, 0.1]
+    log = tmp_path / "restart.npz"
+    sim = procs.start("sim_arm", {**lockstep, "duration": 0.3, "initial_positions": q_restart.tolist(),
+                                  "state_log": str(log)}, log="sim_b")
+    assert sim.wait(60) == 0, sim.output() + controller.output()
+    assert len(commands) == before + 300
+    counters = sim_summary(sim.stderr)
+    assert counters["accepted"] == 300 and counters["timeouts"] == 0 and counters["rejected"] == 0
+    after = commands.messages[before:]
+    assert common.command_state_stamp(after[0]) == 0
+    _assert_gravity_continuous(after[0].data, q_restart, model, "first command after the restart")
+    # and the following ones stay close: no spike while the new episode starts
+    taus = np.array([c.data for c in after[:50]])
+    assert np.all(np.abs(taus) <= model.limits.effort)
+    assert (np.abs(np.diff(taus, axis=0)) / model.limits.effort).max() < 0.01
+    applied = np.load(log)["tau"]
+    np.testing.assert_array_equal(applied[0], after[0].data)   # applied as sent: no clamping
+
+    assert controller.poll() is None, controller.output()
+    warnings = _warnings(controller)
+    assert sum("time went back" in w for w in warnings) == 1, warnings
+    assert len(warnings) == 1, warnings
+    assert stop_process(controller) == 0, controller.output()
+
+
+# --------------------------------------------------------------------- human stalls
+
+def test_human_topic_stalls_and_returns_across_a_real_sim_arm(probe, procs, model):
+    """human_publisher is frozen with SIGSTOP (its participant stays, nothing is published)
+    and thawed with SIGCONT; sim_arm runs in realtime so that the stall lasts in simulated
+    time."""
+    from geometry_msgs.msg import PointStamped, Vector3Stamped
+    from sensor_msgs.msg import JointState
+    qos = common.stream_qos(1000)
+    diagnostics = probe.subscribe("/posture_controller/diagnostics", JointState, qos)
+    directions = probe.subscribe("/posture_controller/force_direction", Vector3Stamped, qos)
+    tips = probe.subscribe("/posture_controller/tip_position", PointStamped, qos)
+    human_at = np.array([0.0, 1.0, 0.9])
+    timeout = 0.5
+    human = procs.start("human_publisher", {"mode": "fixed", "position": human_at.tolist(),
+                                            "rate": 50.0})
+    controller = procs.start("posture_controller", {"human_timeout": timeout,
+                                                    "direction_time_constant": 0.1})
+    sim = procs.start("sim_arm", {"mode": "realtime"})
+
+    def latest():
+        if not (diagnostics.messages and directions.messages and tips.messages):
+            return None
+        d, u, x = diagnostics.messages[-1], directions.messages[-1], tips.messages[-1]
+        u = np.array([u.vector.x, u.vector.y, u.vector.z])
+        x = np.array([x.point.x, x.point.y, x.point.z])
+        return _ns(d) / 1e9, _diag(d)["direction_from_human"], u, x
+
+    def following():
+        s = latest()
+        if s is None or s[1] != 1.0:
+            return False
+        want = (human_at - s[3]) / np.linalg.norm(human_at - s[3])
+        return float(s[2] @ want) > 0.999
+
+    wait_until(following, WAIT, f"u toward the human\n{controller.output()}\n{sim.output()}")
+    signal_group(human, signal.SIGSTOP)
+    t_stop = latest()[0]
+    wait_until(lambda: latest()[1] == 0.0, 10, "the fallback to default_direction")
+    t_fallback = next(_ns(m) / 1e9 for m in diagnostics.messages
+                      if _ns(m) / 1e9 > t_stop and _diag(m)["direction_from_human"] == 0.0)
+    # not before human_timeout of silence (the last message may be 1/50 s before the stop)
+    assert timeout - 0.05 <= t_fallback - t_stop <= timeout + 1.0, t_fallback - t_stop
+    wait_until(lambda: float(latest()[2] @ [1.0, 0.0, 0.0]) > 0.999, 10, "u = default_direction")
+    signal_group(human, signal.SIGCONT)
+    wait_until(following, 10, f"u toward the human again\n{controller.output()}")
+    time.sleep(0.3)
+
+    errors = [_diag(m)["tip_error_norm"] for m in diagnostics.messages if _ns(m) / 1e9 > 1.0]
+    assert errors and max(errors) < 0.005, max(errors)   # u steers the self-motion only
+    assert human.poll() is None and controller.poll() is None and sim.poll() is None
+    warnings = _warnings(controller)
+    assert sum("falls back to default_direction" in w for w in warnings) == 1, warnings
+    assert all("falls back to default_direction" in w for w in warnings), warnings
+    assert sum("human position received" in i for i in _infos(controller)) == 2, controller.output()
+
+
+# --------------------------------------------------------------------- malformed commands
+
+def _malformed(i: int, stamp_ns: int | None):
+    from std_msgs.msg import Float64MultiArray
+    kind = i % 6
+    data = [[], [0.0] * 6, [0.0] * 8, [math.nan] * 7, [0.0, 0.0, math.inf, 0.0, 0.0, 0.0, 0.0],
+            [-math.inf, 1e300, 0.0, 0.0, 0.0, 0.0, math.nan]][kind]
+    msg = Float64MultiArray(data=data)
+    if stamp_ns is not None and i % 2:
+        common.label_command(msg, stamp_ns, 7)   # labelled as an answer to the current state
+    return msg
+
+
+def test_burst_of_malformed_commands_is_rejected_and_does_not_change_the_motion(probe, procs,
+                                                                               tmp_path):
+    """Lockstep, so that 'unaffected' is exact: the states equal the offline run's."""
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    duration, total, batch = 1.0, 1200, 20
+    states = probe.subscribe(common.JOINT_STATES_TOPIC, JointState, common.stream_qos(1000))
+    bad = probe.publisher(common.COMMANDS_TOPIC, Float64MultiArray,
+                          QoSProfile(depth=total, reliability=ReliabilityPolicy.RELIABLE))
+    log = tmp_path / "burst.npz"
+    controller = procs.start("posture_controller")
+    sim = procs.start("sim_arm", {"mode": "lockstep", "duration": duration, "state_log": str(log),
+                                  "command_timeout": 5.0, "wait_for_subscribers": 2})
+    probe.wait_for_subscribers(bad, 1, WAIT)      # sim_arm
+    states.wait_for(10, WAIT, f"the run to start\n{sim.output()}")
+    sent = 0
+    while sent < total:                           # bursts of 20 back to back, ~2 kHz on average
+        stamp = _ns(states.messages[-1])
+        for _ in range(batch):
+            bad.publish(_malformed(sent, stamp))
+            sent += 1
+        time.sleep(0.01)
+        assert sim.poll() is None, "the run ended before the burst did: make it longer"
+    assert sim.wait(90) == 0, sim.output() + controller.output()
+    counters = sim_summary(sim.stderr)
+    assert counters["rejected"] == total, counters
+    assert counters["accepted"] == counters["steps"] == 1000, counters
+    assert counters["stale"] == 0 and counters["timeouts"] == 0, counters
+    warned = [w for w in _warnings(sim) if "rejected command" in w]
+    assert 1 <= len(warned) <= 10, warned             # rate-limited (one per 2 s)
+    assert set(_warnings(sim)) <= set(warned), _warnings(sim)
+    offline = run_experiment(preset("default", duration=duration))
+    q = np.load(log)["q"]
+    assert q.shape == offline["q"].shape
+    assert np.abs(q - offline["q"]).max() <= 1e-9
+    assert np.abs(q[-1] - q[0]).max() > 1e-4          # it did move
+
+
+# --------------------------------------------------------------------- recorder killed
+
+def test_recorder_killed_then_restarted_first_bag_readable_up_to_the_kill(probe, procs, tmp_path):
+    from lwa4_posture_control.analysis.bag import read_bag
+    from sensor_msgs.msg import JointState
+    import json
+    states = probe.subscribe(common.JOINT_STATES_TOPIC, JointState, common.stream_qos(1000))
+    first_bag, second_bag = tmp_path / "first", tmp_path / "second"
+    topics = ["/joint_states", "/effort_controller/commands", "/posture_controller/diagnostics"]
+    sim = procs.start("sim_arm", {"mode": "realtime"})
+    procs.start("posture_controller")
+    first = procs.start("recorder", {"output": str(first_bag), "topics": topics}, log="rec1")
+    wait_until(lambda: _moving(states), WAIT, f"the arm moving\n{sim.output()}")
+    wait_until(lambda: all(f"recording {t}" in first.stderr for t in topics), WAIT,
+               f"the recorder subscribed\n{first.output()}")
+    time.sleep(2.0)
+    signal_group(first, signal.SIGKILL)
+    killed_at = _ns(states.messages[-1])
+    assert first.popen.wait(5) == -signal.SIGKILL
+    second = procs.start("recorder", {"output": str(second_bag), "topics": topics}, log="rec2")
+    wait_until(lambda: all(f"recording {t}" in second.stderr for t in topics), WAIT,
+               f"the second recorder subscribed\n{second.output()}")
+    time.sleep(1.5)
+    assert stop_process(second) == 0, second.output()
+
+    def contiguous_states(contents):
+        stamps = np.array(sorted(_ns(m) for m in contents.messages("/joint_states")))
+        assert stamps.size > 500, ({t: r.count for t, r in contents.topics.items()},
+                                   contents.warnings)
+        # DDS may skip a few samples while the subscription is being matched: count from
+        # 0.1 s into the bag on
+        steady = stamps[stamps >= stamps[0] + 100_000_000]
+        gaps = np.diff(steady) // 1_000_000 - 1
+        assert not gaps.any(), f"{gaps.sum()} joint states missing inside the bag"
+        return stamps
+
+    killed = read_bag(first_bag, decode=("/joint_states",))
+    assert killed.reader == "mcap-stream" and killed.warnings, killed.warnings
+    stamps = contiguous_states(killed)
+    # everything up to about one flush period (0.5 s) before the kill is in the bag
+    assert (killed_at - stamps[-1]) / 1e9 <= 0.5 + 0.5, (killed_at - stamps[-1]) / 1e9
+    assert killed.topics["/effort_controller/commands"].count > 100
+
+    closed = read_bag(second_bag, decode=("/joint_states",))
+    assert closed.reader == "rosbags" and not closed.warnings, closed.warnings
+    contiguous_states(closed)
+    counts = json.loads((second_bag / "recorder_counts.json").read_text())
+    for topic in topics:
+        assert counts["topics"][topic]["received"] == closed.topics[topic].count, topic
+    assert sim.poll() is None, "sim_arm must not notice the recorders"
+
+
+# --------------------------------------------------------------------- bad start-up parameters
+
+def _urdf_without_arm_joints(tmp_path) -> Path:
+    """A loadable URDF with the arm's base and tip frames but none of its joints."""
+    urdf = tmp_path / "other.urdf"
+    urdf.write_text(
+        '<robot name="other"><link name="arm_base_link"/><link name="l1"><inertial>'
+        '<mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/>'
+        '</inertial></link><link name="arm_ee_link"/>'
+        '<joint name="gripper_joint" type="revolute"><parent link="arm_base_link"/>'
+        '<child link="l1"/><axis xyz="0 0 1"/>'
+        '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+        '<joint name="tip" type="fixed"><parent link="l1"/><child link="arm_ee_link"/>'
+        '<origin xyz="0 0 0.3"/></joint></robot>')
+    return urdf
+
+
+# (node, parameters, parameter named, text of the accepted values). Cases already covered by
+# another node's own test file are not repeated here: test_posture_controller.py (kp < 0,
+# unknown objective, kv of the wrong type, joints) and test_human_publisher.py (rate 0, mode,
+# position, radii).
+BAD_PARAMETERS = {
+    "sim_rate_0": ("sim_arm", {"rate": 0.0}, "rate", "> 0"),
+    "sim_mode": ("sim_arm", {"mode": "fast"}, "mode", "realtime, lockstep"),
+    "sim_urdf_missing": ("sim_arm", {"robot_description_file": "/nonexistent/arm.urdf"},
+                         "robot_description_file", "URDF"),
+    "sim_urdf_without_joints": ("sim_arm", {"robot_description_file": "{other_urdf}"},
+                                "joints", "gripper_joint"),
+    "sim_joints": ("sim_arm", {"joints": ["arm_1_joint", "gripper_joint"]}, "joints", "arm_7_joint"),
+    "sim_initial_positions": ("sim_arm", {"initial_positions": [0.0, 0.1]}, "initial_positions",
+                              "7 finite numbers"),
+    "sim_physics_dt": ("sim_arm", {"physics_dt": 0.0003}, "physics_dt", "divisor of 1/rate"),
+    "controller_kn_negative": ("posture_controller", {"kn": -1.0}, "kn", ">= 0"),
+    "controller_urdf_missing": ("posture_controller",
+                                {"robot_description_file": "/nonexistent/arm.urdf"},
+                                "robot_description_file", "URDF"),
+    "controller_urdf_without_joints": ("posture_controller",
+                                       {"robot_description_file": "{other_urdf}"},
+                                       "joints", "gripper_joint"),
+    "human_period_0": ("human_publisher", {"period": 0.0}, "period", "> 0"),
+    "recorder_flush_period_0": ("recorder", {"flush_period": 0.0, "output": "{bag}"},
+                                "flush_period", "> 0"),
+    "recorder_topics_relative": ("recorder", {"topics": ["joint_states"], "output": "{bag}"},
+                                 "topics", "absolute names"),
+}
+
+
+@pytest.fixture(scope="module")
+def bad_startups(tmp_path_factory):
+    """Every case of BAD_PARAMETERS started at once (they only parse and exit)."""
+    root = tmp_path_factory.mktemp("bad_parameters")
+    other = _urdf_without_arm_joints(root)
+    started = {}
+    try:
+        for case, (node, params, _, _) in BAD_PARAMETERS.items():
+            values = {k: (v.format(other_urdf=other, bag=root / case / "bag")
+                          if isinstance(v, str) else v) for k, v in params.items()}
+            started[case] = start_node(node, values, domain=domain_id(), log_dir=root / case)
+        results = {}
+        for case, proc in started.items():
+            results[case] = (proc.wait(120), proc)
+        yield root, results
+    finally:
+        for proc in started.values():
+            stop_process(proc)
+
+
+@pytest.mark.parametrize("case", list(BAD_PARAMETERS))
+def test_bad_startup_parameter_exits_2_with_one_line_and_nothing_started(bad_startups, case):
+    root, results = bad_startups
+    node, _, parameter, accepted = BAD_PARAMETERS[case]
+    code, proc = results[case]
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert code == 2, proc.output()
+    assert len(lines) == 1 and not proc.stdout.strip(), proc.output()   # no start-up log line
+    line = lines[0]
+    assert line.startswith(f"{node}: error: parameter {parameter}: "), line
+    assert "; accepted: " in line and accepted in line.split("; accepted: ", 1)[1], line
+    assert "Traceback" not in proc.stderr
+    assert not group_alive(proc.pgid)
+    assert not (root / case / "bag").exists(), "the recorder created its bag anyway"
+
+
+# --------------------------------------------------------------------- person close to the arm
+
+# Warnings a demo run may log (node -> substrings); anything else fails the test. A person
+# walking past the tip at 0.25 m triggers none of the controller's documented warnings
+# (too-close positions are below min_human_distance = 0.05 m; the walk never stops, so u
+# never falls back). Empty sets: the list is explicit, not a blanket filter.
+ALLOWED_DEMO_WARNINGS = {
+    "sim_arm": (),
+    "posture_controller": (),
+    "human_publisher": (),
+    "recorder": (),
+}
+APPROACH = {"period": 10.0, "phase": 0.44, "approach_phase": 0.5}   # closest at t = 0.6 s
+DEMO_DURATION = 1.5
+
+
+def test_demo_with_a_person_walking_close_to_the_arm(tmp_path, model):
+    from lwa4_posture_control.analysis.bag import load_run
+    out = tmp_path / "demo"
+    marker = uuid.uuid4().hex
+    argv = [executable("lwa4"), "demo", "--duration", str(DEMO_DURATION), "--out", str(out),
+            "--no-analysis",
+            *(f"--set=human_publisher.{k}={v!r}" for k, v in APPROACH.items())]
+    result = subprocess.run(argv, env=ros_env(domain_id(), {"LWA4_TEST_FAULTS_MARKER": marker}),
+                            capture_output=True, text=True, timeout=240, stdin=subprocess.DEVNULL,
+                            cwd=tmp_path)
+    wait_until(lambda: not processes_with_env("LWA4_TEST_FAULTS_MARKER", marker), 5,
+               "no processes left from lwa4 demo")
+    assert result.returncode == 0, result.stdout + result.stderr
+
+    runs = {}
+    for objective in ("minimize_force", "maximize_force"):
+        logs = out / objective / "logs"
+        for node, allowed in ALLOWED_DEMO_WARNINGS.items():
+            text = (logs / f"{node}.log").read_text(errors="replace")
+            unexpected = [m for level, _, m in log_records(text) if level in ("WARN", "ERROR")
+                          and not any(a in m for a in allowed)]
+            assert not unexpected, (objective, node, unexpected)
+            assert "Traceback" not in text, (objective, node)
+        run = load_run(out / objective / "bag", model.joint_names)
+        runs[objective] = run
+        steps = int(DEMO_DURATION * 1000)
+        for series in (run.q, run.tip, run.force_direction, run.diagnostics):
+            assert len(series) == steps, (objective, len(series))   # nothing lost by the recorder
+        tip_at = dict(zip(run.tip.stamp_ns.tolist(), run.tip.values))
+        u_at = dict(zip(run.force_direction.stamp_ns.tolist(), run.force_direction.values))
+        # the person's positions are stamped in simulated time (use_sim_time): pair each with
+        # the controller's tip and u of the same cycle
+        pairs = [(s, h, tip_at[s], u_at[s]) for s, h in zip(run.human.stamp_ns.tolist(),
+                                                             run.human.values)
+                 if s in tip_at and s in u_at]
+        assert len(pairs) > 20, len(pairs)
+        distance = np.array([np.linalg.norm(h - x) for _, h, x, _ in pairs])
+        assert distance.min() < 0.3, distance.min()           # the person passed close
+        first = int(run.human.stamp_ns[0])   # u starts at default_direction, then turns
+        assert first < 0.4e9, first
+        toward = np.array([float(u @ ((h - x) / np.linalg.norm(h - x))) for s, h, x, u in pairs
+                           if s > first + 0.4e9])
+        # u keeps following, within the lag of its 0.1 s filter while the person walks past
+        assert toward.min() > math.cos(math.radians(30)), toward.min()
+        assert np.median(toward) > math.cos(math.radians(10)), np.median(toward)
+        names = run.diagnostic_names
+        diag = run.diagnostics.values
+        assert np.all(diag[run.diagnostics.stamp_ns > first + 0.1e9,
+                           names.index("direction_from_human")] == 1.0)
+        assert np.all(np.isfinite(diag))
+    # The objective keeps working. f = u'JJ'u is the inverse squared force transmission ratio
+    # (core/objectives.py): minimize_force ASCENDS it, maximize_force descends it. u changes
+    # with the walking person, so the self-motion's effect is measured at frozen u: the change
+    # of f(q, u(t)) over the next 20 ms of the run's own motion.
+    def rates(run):
+        q, u = run.q.values, run.force_direction.values
+        assert np.array_equal(run.q.stamp_ns, run.force_direction.stamp_ns)
+
+        def f(k, at):
+            J = model.state(q[k], np.zeros(7)).J
+            return float(u[at] @ J @ J.T @ u[at])
+        begin = int(np.searchsorted(run.q.stamp_ns, int(run.human.stamp_ns[0]) + 400_000_000))
+        return np.array([(f(k + 20, k) - f(k, k)) / 0.02 for k in range(begin, len(q) - 20, 20)])
+    up, down = rates(runs["minimize_force"]), rates(runs["maximize_force"])
+    assert up.mean() > 0 > down.mean(), (up, down)
+    assert np.mean(up > 0) >= 0.8 and np.mean(down < 0) >= 0.8, (up, down)
