@@ -13,3 +13,4 @@ sim_arm:
     duration: 0.0                     # s of simulated time after which the node exits (0 = run forever)
     state_log: ""                     # .npz path: t, q, qd, tau per control step written at exit ("" = off)
     wait_for_subscribers: 0           # hold state 0 until this many /joint_states subscribers matched
+    wait_for_clock_subscribers: 0     # ... and this many /clock subscribers (nodes on use_sim_time, a recorder)

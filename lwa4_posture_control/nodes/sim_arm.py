@@ -23,6 +23,8 @@ re-publishes the held state every ``command_timeout`` so that a new controller c
 Valid commands release the brakes. Malformed commands (wrong length, non-finite) are rejected
 with a rate-limited warning and counted. ``duration`` > 0: exit 0 after that much simulated
 time; the node publishes states k = 0 .. duration·rate − 1 (as many as the offline log rows).
+Before exiting (duration reached or a signal) it lingers up to ``EXIT_FLUSH_TIMEOUT_S`` for the
+reliable subscribers (e.g. the recorder) to acknowledge the last states and clocks.
 ``state_log`` (non-empty path): write ``t``, ``q``, ``qd``, ``tau`` (applied over [t_k, t_k+1]),
 ``joint_names`` to that .npz at exit, one row per control step (the offline log layout); in
 realtime also ``publish_wall`` and ``command_latency`` per step (see ``_timing_arrays``).
@@ -46,6 +48,8 @@ MODES = ("realtime", "lockstep")
 
 # A realtime loop this far behind its deadlines skips ahead instead of catching up in a burst.
 MAX_CATCH_UP_PERIODS = 20
+# At exit, how long to wait for the subscribers to acknowledge the last states (s, wall).
+EXIT_FLUSH_TIMEOUT_S = 0.5
 
 
 def default_parameters() -> dict:
@@ -63,6 +67,7 @@ def default_parameters() -> dict:
         "duration": 0.0,
         "state_log": "",
         "wait_for_subscribers": 0,
+        "wait_for_clock_subscribers": 0,
     }
 
 
@@ -80,6 +85,7 @@ class Settings:
     duration: float
     state_log: str
     wait_for_subscribers: int
+    wait_for_clock_subscribers: int = 0
 
     @property
     def steps(self) -> int:
@@ -103,6 +109,8 @@ def read_settings(params: dict):
     state_log = common.text(params, "state_log")
     wait_for = common.number(params, "wait_for_subscribers", minimum=0, integer=True,
                              unit="subscriptions of /joint_states to wait for before state 0")
+    wait_for_clock = common.number(params, "wait_for_clock_subscribers", minimum=0, integer=True,
+                                   unit="subscriptions of /clock to wait for before state 0")
 
     urdf = common.text(params, "robot_description_file")
     urdf_path = Path(urdf) if urdf else resources.urdf_path()
@@ -138,7 +146,7 @@ def read_settings(params: dict):
     if bad:
         raise common.StartupError("friction", "must be >= 0", "numbers >= 0 (N·m·s/rad)")
     settings = Settings(mode, rate, physics_dt, urdf_path, q0[to_model], timeout, joints, to_model,
-                        friction, duration, state_log, wait_for)
+                        friction, duration, state_log, wait_for, wait_for_clock)
     return settings, model
 
 
@@ -298,15 +306,37 @@ def _make_node_class():
                 self._run_realtime(stop)
             if self.finished():
                 self.get_logger().info(f"duration {self.settings.duration:g} s reached")
+            self.flush_publishers()
             return 0
 
+        def flush_publishers(self) -> None:
+            """Before exit: give reliable readers, e.g. a slower recorder, a bounded moment to
+            receive the last states; destroying the writers at once drops the samples still
+            in flight. (Fast DDS acknowledges only on its next heartbeat, so all-acked is
+            rarely reached within the bound: it is a linger, not a guarantee.)"""
+            from rclpy.duration import Duration
+            deadline = time.monotonic() + EXIT_FLUSH_TIMEOUT_S
+            for pub in (self.state_pub, self.clock_pub):
+                remaining = max(0.0, deadline - time.monotonic())
+                if not pub.wait_for_all_acked(Duration(seconds=remaining)):
+                    self.get_logger().debug(f"{pub.topic_name}: not all acknowledged at exit")
+                    return
+
         def _wait_for_subscribers(self, stop) -> bool:
-            """Hold state 0 until ``wait_for_subscribers`` readers (e.g. a recorder) matched."""
+            """Hold state 0 until ``wait_for_subscribers`` readers of /joint_states (e.g. a
+            recorder, a controller) and ``wait_for_clock_subscribers`` readers of /clock (e.g.
+            a node on use_sim_time) matched."""
             wanted = self.settings.wait_for_subscribers
-            if wanted and self.state_pub.get_subscription_count() < wanted:
+            wanted_clock = self.settings.wait_for_clock_subscribers
+
+            def ready():
+                return self.state_pub.get_subscription_count() >= wanted and \
+                    self.clock_pub.get_subscription_count() >= wanted_clock
+            if not ready():
                 self.get_logger().info(f"waiting for {wanted} subscriber(s) of "
-                                       f"{common.JOINT_STATES_TOPIC}")
-                while self.state_pub.get_subscription_count() < wanted:
+                                       f"{common.JOINT_STATES_TOPIC} and {wanted_clock} of "
+                                       f"{common.CLOCK_TOPIC}")
+                while not ready():
                     if stop.wait(0.01):
                         return False
             return True
