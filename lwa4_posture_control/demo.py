@@ -3,7 +3,9 @@
 Where ``ros2 launch`` is unavailable (the PyPI install), this starts the same console scripts
 as ``launch/demo.launch.py`` does: for each objective, ``recorder`` (if installed),
 ``human_publisher``, ``posture_controller`` and ``sim_arm`` (with ``duration``), each in its own
-process group, with ``--ros-args --params-file <package config> -p ...`` overrides. It waits
+process group, with ``--ros-args --params-file <package config> -p ...`` overrides (``--set
+NODE.PARAM=VALUE`` adds your own; the demo's settings — recorder output, objective, sim_arm
+mode, duration and wait_for_subscribers, human_publisher use_sim_time — take precedence). It waits
 until ``sim_arm`` has simulated ``--duration`` seconds, stops the others (SIGINT to each group,
 SIGKILL after a timeout), then analyses the bags (``lwa4 analyze``) into ``--out``.
 
@@ -31,6 +33,11 @@ from . import resources
 from .errors import Lwa4Error
 
 NODES = ("recorder", "human_publisher", "posture_controller", "sim_arm")
+CONTROLLER_TOPICS = ("/effort_controller/commands", "/posture_controller/tip_position",
+                     "/posture_controller/tip_position_desired",
+                     "/posture_controller/force_direction", "/posture_controller/diagnostics",
+                     "/posture_controller/markers")
+HUMAN_TOPIC = "/human/position"
 DEFAULT_OBJECTIVES = ("minimize_force", "maximize_force")
 STOP_TIMEOUT_S = 10.0            # SIGINT -> SIGKILL
 STARTUP_GRACE_S = 60.0           # sim_arm must report simulated progress within this
@@ -55,6 +62,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="do not start human_publisher (u = default_direction)")
     parser.add_argument("--timeout", type=float, default=None,
                         help="wall-clock limit per run [s] (default: generous, from --duration)")
+    parser.add_argument("--no-analysis", action="store_true",
+                        help="record the bags but do not run lwa4 analyze on them")
+    parser.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
+                        dest="overrides",
+                        help="override one node parameter (repeatable), e.g. "
+                             "human_publisher.period=10.0 or posture_controller.kp=500.0; VALUE "
+                             "is YAML as in -p NAME:=VALUE; the node validates it")
 
 
 @dataclass
@@ -109,11 +123,30 @@ def demo_environment() -> dict:
 
 
 def _param(value) -> str:
+    if isinstance(value, _Raw):
+        return str(value)
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, float):
         return repr(value)
     return str(value)
+
+
+def parse_overrides(items) -> dict:
+    """``["node.param=value", ...]`` -> ``{node: {param: value_text}}`` (DemoError if malformed)."""
+    result = {name: {} for name in NODES}
+    for item in items or ():
+        target, eq, value = item.partition("=")
+        node, dot, param = target.partition(".")
+        if not eq or not dot or not param or node not in NODES:
+            raise DemoError(f"--set {item!r}: expected NODE.PARAM=VALUE with NODE one of "
+                            f"{', '.join(NODES)}")
+        result[node][param] = _Raw(value)
+    return result
+
+
+class _Raw(str):
+    """A parameter value given as YAML text (passed through unchanged)."""
 
 
 def node_command(name: str, overrides: dict) -> list[str]:
@@ -126,11 +159,13 @@ def node_command(name: str, overrides: dict) -> list[str]:
 class Group:
     """The processes of one run; ``stop()`` ends every one of them (idempotent)."""
 
-    def __init__(self, env: dict, log_dir: Path):
+    def __init__(self, env: dict, log_dir: Path, user_overrides: dict | None = None):
         self.env, self.log_dir, self.processes = env, log_dir, []
+        self.user_overrides = user_overrides or {}
 
     def start(self, name: str, overrides: dict) -> Process:
-        argv = node_command(name, overrides)
+        # the demo's own settings (output, objective, mode, duration, ...) take precedence
+        argv = node_command(name, {**self.user_overrides.get(name, {}), **overrides})
         log = self.log_dir / f"{name}.log"
         with open(log, "wb") as fh:
             popen = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=fh, stderr=subprocess.STDOUT,
@@ -162,6 +197,24 @@ def _killpg(pgid: int, sig) -> None:
         pass
 
 
+def wait_for_recorder(group: Group, topics, timeout: float) -> None:
+    """Wait until the recorder logs ``recording <topic>`` for each of ``topics`` (bounded;
+    a node that exits meanwhile is reported by the caller's loop, a slow one by a warning)."""
+    recorder = next(p for p in group.processes if p.name == "recorder")
+    deadline = time.monotonic() + timeout
+    missing = list(topics)
+    while missing and time.monotonic() < deadline:
+        if any(p.popen.poll() is not None for p in group.processes):
+            return
+        text = recorder.log.read_text(errors="replace")
+        missing = [t for t in missing if f"recording {t} " not in text]
+        if missing:
+            time.sleep(0.05)
+    if missing:
+        print(f"lwa4 demo: warning: the recorder has not subscribed to {', '.join(missing)} after "
+              f"{timeout:g} s; the bag may miss the start of these topics", file=sys.stderr)
+
+
 def run_once(objective: str, args, env: dict, out: Path, record: bool) -> RunResult:
     run_dir = out / objective
     log_dir = run_dir / "logs"
@@ -169,7 +222,7 @@ def run_once(objective: str, args, env: dict, out: Path, record: bool) -> RunRes
     bag = run_dir / "bag"
     if bag.exists():
         raise DemoError(f"{bag} exists already; choose another --out")
-    group = Group(env, log_dir)
+    group = Group(env, log_dir, parse_overrides(getattr(args, "overrides", [])))
     result = RunResult(objective, 0.0, bag=bag if record else None)
     started = time.monotonic()
     lockstep = args.mode == "lockstep"
@@ -182,8 +235,16 @@ def run_once(objective: str, args, env: dict, out: Path, record: bool) -> RunRes
             # the person walks on simulated time, so lockstep runs are reproducible
             group.start("human_publisher", {"use_sim_time": True})
         group.start("posture_controller", {"objective": objective})
+        if record:
+            # sim_arm waits for the recorder's /joint_states subscription only; the topics of
+            # the nodes started before it must be subscribed too, or their start is not recorded
+            wait_for_recorder(group, CONTROLLER_TOPICS
+                              + (() if args.no_human else (HUMAN_TOPIC,)), STARTUP_GRACE_S)
+        # /clock readers: the recorder and the person walking on simulated time
+        clock_readers = int(record) + int(not args.no_human)
         sim_overrides = {"mode": args.mode, "duration": float(args.duration),
-                         "wait_for_subscribers": readers}
+                         "wait_for_subscribers": readers,
+                         "wait_for_clock_subscribers": clock_readers}
         if lockstep:
             sim_overrides["command_timeout"] = LOCKSTEP_COMMAND_TIMEOUT_S
         sim = group.start("sim_arm", sim_overrides)
@@ -231,6 +292,7 @@ def run_analysis(bags: list[Path], out: Path) -> int | None:
 def run(args) -> int:
     if not (args.duration > 0):
         raise DemoError(f"--duration must be > 0 s, got {args.duration}")
+    parse_overrides(getattr(args, "overrides", []))   # malformed --set: fail before starting
     out = args.out or Path("out") / f"demo-{datetime.now():%Y%m%d-%H%M%S}"
     out.mkdir(parents=True, exist_ok=True)
     for name in NODES:
@@ -249,10 +311,11 @@ def run(args) -> int:
             results.append(result)
             print(f"  {objective}: done in {result.wall_s:.1f} s wall; sim_arm: {result.sim_summary}",
                   flush=True)
-        analysis = run_analysis([r.bag for r in results], out) if record else None
+        analyse = record and not getattr(args, "no_analysis", False)
+        analysis = run_analysis([r.bag for r in results], out) if analyse else None
     finally:
         signal.signal(signal.SIGTERM, previous)
-    print_summary(results, out, record, analysis)
+    print_summary(results, out, record, analysis, getattr(args, "no_analysis", False))
     return 0 if analysis in (None, 0) else int(analysis)
 
 
@@ -260,7 +323,7 @@ def _terminate(signum, frame):
     raise KeyboardInterrupt
 
 
-def print_summary(results, out: Path, record: bool, analysis) -> None:
+def print_summary(results, out: Path, record: bool, analysis, skipped: bool = False) -> None:
     print("lwa4 demo summary")
     print(f"  {'objective':<26} {'wall [s]':>9}  exit codes")
     for r in results:
@@ -272,7 +335,8 @@ def print_summary(results, out: Path, record: bool, analysis) -> None:
     else:
         print("  recorder not installed: no bags")
     if analysis is None:
-        print("  analysis: not available" if record else "  analysis: skipped (no bags)")
+        print("  analysis: skipped (--no-analysis)" if record and skipped else
+              "  analysis: not available" if record else "  analysis: skipped (no bags)")
     else:
         print(f"  analysis: exit {analysis}; metrics and figures in {out}")
     print(f"output: {out}")
