@@ -65,7 +65,7 @@ class Gains:
 def unit_direction(u) -> np.ndarray:
     """u normalised to unit length; ``InvalidInput`` for a zero or non-finite vector."""
     u = as_vector(u, 3, "force direction u")
-    norm = float(np.linalg.norm(u))
+    norm = math.sqrt(float(u @ u))
     if norm < 1e-9:
         raise InvalidInput(f"force direction u must be non-zero, got {u.tolist()}")
     return u / norm

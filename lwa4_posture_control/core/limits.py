@@ -68,11 +68,12 @@ def joint_limit_avoidance(q, qd, lower, upper, settings: LimitSettings):
     if m <= 0.0 or k <= 0.0:
         zero = np.zeros_like(q)
         return zero, zero
-    a_lower = np.maximum(m - (q - lower), 0.0) / m
-    a_upper = np.maximum(m - (upper - q), 0.0) / m
-    if not (a_lower.any() or a_upper.any()):
+    from_lower, from_upper = q - lower, upper - q
+    if from_lower.min() >= m and from_upper.min() >= m:   # every joint outside its margins
         zero = np.zeros_like(q)
         return zero, zero
+    a_lower = np.maximum(m - from_lower, 0.0) / m
+    a_upper = np.maximum(m - from_upper, 0.0) / m
     p_lower, dp_lower = _push(a_lower)
     p_upper, dp_upper = _push(a_upper)
     g = k * (p_lower - p_upper)
@@ -90,7 +91,10 @@ def null_space_speed_scale(task_velocity, null_velocity, velocity_limit, fractio
     if fraction <= 0.0:
         return 1.0, -1, False
     bound = fraction * velocity_limit
-    exceeds = bool(np.any(np.abs(task_velocity) > bound))
+    abs_task = np.abs(task_velocity)
+    if (abs_task + np.abs(null_velocity) <= bound).all():   # s = 1 is feasible
+        return 1.0, -1, False
+    exceeds = bool((abs_task > bound).any())
     with np.errstate(divide="ignore", invalid="ignore"):
         target = np.where(null_velocity > 0, bound, -bound)
         limit = np.where(null_velocity != 0, (target - task_velocity) / null_velocity, np.inf)
