@@ -17,7 +17,8 @@ Import from a test under ``test/`` (no packages there, so put this directory on 
   ``timeout``; ``NodeProcess.wait(timeout)`` fails the test with the output on timeout.
 - ``RosProbe(domain)``: an in-test rclpy participant in its own context, spun in a background
   thread: ``subscribe(topic, type, qos) -> Collector`` (``.messages``, ``.wait_for(n, timeout)``),
-  ``publisher(topic, type, qos)``, ``wait_until(predicate, timeout, what)``.
+  ``publisher(topic, type, qos)``, ``wait_for_subscribers(publisher, n)``,
+  ``wait_for_publishers(collector, n)`` (matched endpoints, not just the graph).
 - ``group_alive(pgid)``: whether any process of a group is left (``ps`` scan, no psutil);
   ``processes_with_env(key, value)``: live processes carrying an environment marker.
 - ``signal_group(proc, sig)``: e.g. SIGKILL/SIGSTOP/SIGCONT to a node's whole group;
@@ -255,8 +256,14 @@ class RosProbe:
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         collector = Collector()
         qos = qos or QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
-        self.node.create_subscription(msg_type, topic, collector, qos)
+        collector.subscription = self.node.create_subscription(msg_type, topic, collector, qos)
         return collector
+
+    def wait_for_publishers(self, collector, count: int = 1, timeout: float = 10.0):
+        """Wait until ``count`` publishers are matched with ``collector``'s subscription."""
+        sub = collector.subscription
+        wait_until(lambda: sub.get_publisher_count() >= count, timeout,
+                   f"{count} publisher(s) matched on {sub.topic_name}")
 
     def publisher(self, topic: str, msg_type, qos=None):
         from rclpy.qos import QoSProfile, ReliabilityPolicy

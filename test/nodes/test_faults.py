@@ -116,7 +116,7 @@ def test_controller_killed_arm_brakes_within_timeout_then_new_controller_resumes
     first = procs.start("posture_controller", log="first")
     wait_until(lambda: _moving(states), WAIT, f"the controller moving the arm\n{sim.output()}\n"
                f"{first.output()}")
-    time.sleep(0.5)
+    commands.wait_for(300, WAIT, "the probe receiving the controller's commands")
     brakes = sim.stderr.count("brakes engaged")   # a loaded machine may have braked before
     signal_group(first, signal.SIGKILL)          # kill -9: no goodbye, no last message
     assert first.popen.wait(5) == -signal.SIGKILL
@@ -144,7 +144,7 @@ def test_controller_killed_arm_brakes_within_timeout_then_new_controller_resumes
     wait_until(lambda: sim.stderr.count("commands resumed") > resumes, WAIT,
                f"control to resume\n{second.output()}\n{sim.output()}")
     wait_until(lambda: _moving(states), 10, "the arm moving again")
-    time.sleep(1.0)
+    diagnostics.wait_for(500, WAIT, f"diagnostics of the new controller\n{second.output()}")
     firsts = sorted(commands.messages, key=common.command_state_stamp)
     resumed = firsts[0]
     q = by_stamp.get(common.command_state_stamp(resumed), held[-1]).position
@@ -170,6 +170,7 @@ def test_sim_arm_restart_controller_waits_warns_once_and_resumes_without_torque_
     states = probe.subscribe(common.JOINT_STATES_TOPIC, JointState, qos)
     commands = probe.subscribe(common.COMMANDS_TOPIC, Float64MultiArray, qos)
     controller = procs.start("posture_controller")
+    probe.wait_for_publishers(commands, 1, WAIT)   # so that none of the 500 commands is missed
     lockstep = {"mode": "lockstep", "command_timeout": 5.0, "wait_for_subscribers": 2}
     sim = procs.start("sim_arm", {**lockstep, "duration": 0.5}, log="sim_a")
     assert sim.wait(60) == 0, sim.output() + controller.output()
