@@ -4,7 +4,7 @@ Contents
 --------
 Topic names and QoS (CONTRACT.md "ROS interface"):
     ``JOINT_STATES_TOPIC``, ``COMMANDS_TOPIC``, ``CLOCK_TOPIC``, ``ROBOT_DESCRIPTION_TOPIC``,
-    ``HUMAN_POSITION_TOPIC``; ``stream_qos()`` (reliable, keep-last 100) and ``latched_qos()``
+    ``HUMAN_POSITION_TOPIC``; ``stream_qos()`` (reliable, keep-last 1000) and ``latched_qos()``
     (reliable, transient-local, depth 1).
 
 Parameters and the start-up error rule:
@@ -48,7 +48,7 @@ ROBOT_DESCRIPTION_TOPIC = "/robot_description"
 HUMAN_POSITION_TOPIC = "/human/position"
 
 STATE_STAMP_PREFIX = "state_stamp:"
-STREAM_DEPTH = 100
+STREAM_DEPTH = 1000   # 1 s at 1 kHz: a starved reliable reader (the recorder) can still catch up
 _NS = 1_000_000_000
 
 
