@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from .errors import Lwa4Error
@@ -52,6 +53,9 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print(f"lwa4 {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:   # e.g. `lwa4 experiment | head`: stop quietly
+        sys.stdout = open(os.devnull, "w")
+        return 141
 
 
 if __name__ == "__main__":

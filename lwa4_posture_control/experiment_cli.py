@@ -7,29 +7,11 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+from . import metrics_table
 from .core.config import ControllerConfig, load_ros_parameters, CONTROLLER_NODE
 from .core.experiment import PAPER_OBJECTIVES, preset, run_objectives
 from .core.model import ArmModel
 from .core.objectives import OBJECTIVES
-
-ROWS = (
-    ("max tip error [mm]", "max_tip_error_m", 1e3, "{:.4f}"),
-    ("RMS tip error [mm]", "rms_tip_error_m", 1e3, "{:.4f}"),
-    ("max tip error after 2 s [mm]", "max_tip_error_after_2s_m", 1e3, "{:.4f}"),
-    ("max ‖ė_N‖ after 2 s [rad/s]", "max_subtask_error_after_2s", 1.0, "{:.4f}"),
-    ("objective start", "objective_start", 1.0, "{:.4f}"),
-    ("objective end", "objective_end", 1.0, "{:.4f}"),
-    ("uᵀJJᵀu start [m²]", "force_measure_start", 1.0, "{:.4f}"),
-    ("uᵀJJᵀu end [m²]", "force_measure_end", 1.0, "{:.4f}"),
-    ("φ start [1/m]", "phi_start", 1.0, "{:.4f}"),
-    ("φ end [1/m]", "phi_end", 1.0, "{:.4f}"),
-    ("effective mass end [kg]", "effective_mass_end_kg", 1.0, "{:.3f}"),
-    ("max joint speed / limit", "max_speed_fraction", 1.0, "{:.3f}"),
-    ("min joint-limit margin [rad]", "min_position_limit_margin_rad", 1.0, "{:.3f}"),
-    ("min σ_min(J) [m]", "min_sigma_min_m", 1.0, "{:.4f}"),
-    ("saturated samples", "saturated_samples", 1, "{:d}"),
-)
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=Path("out/experiment"),
@@ -48,15 +30,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def format_table(metrics: dict, objectives) -> str:
-    width = max(len(label) for label, *_ in ROWS)
-    head = " " * width + "".join(f" {name:>24}" for name in objectives)
-    lines = [head]
-    for label, key, scale, fmt in ROWS:
-        cells = []
-        for name in objectives:
-            value = metrics[name].get(key)
-            cells.append(f" {'-' if value is None else fmt.format(value * scale if scale != 1 else value):>24}")
-        lines.append(label.ljust(width) + "".join(cells))
+    """The metrics table and, for a minimise/maximise pair, the comparison line."""
+    lines = [metrics_table.format_table(metrics, objectives)]
     comparison = metrics.get("comparison")
     if comparison:
         lines.append("")
