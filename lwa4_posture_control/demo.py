@@ -122,13 +122,18 @@ def demo_environment() -> dict:
     return env
 
 
-def _param(value) -> str:
+def parameter_text(value) -> str:
+    """A value as the YAML text of ``-p name:=<text>`` (lists, quoted strings, raw text)."""
     if isinstance(value, _Raw):
         return str(value)
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, float):
         return repr(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ",".join(parameter_text(v) for v in value) + "]"
+    if isinstance(value, str) and (value == "" or ":" in value or " " in value):
+        return "'" + value.replace("'", "''") + "'"
     return str(value)
 
 
@@ -152,7 +157,7 @@ class _Raw(str):
 def node_command(name: str, overrides: dict) -> list[str]:
     argv = [find_executable(name), "--ros-args", "--params-file", str(resources.config_path(f"{name}.yaml"))]
     for key, value in overrides.items():
-        argv += ["-p", f"{key}:={_param(value)}"]
+        argv += ["-p", f"{key}:={parameter_text(value)}"]
     return argv
 
 

@@ -29,7 +29,6 @@ Import from a test under ``test/`` (no packages there, so put this directory on 
 from __future__ import annotations
 
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -37,6 +36,8 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+
+from lwa4_posture_control.demo import find_executable, parameter_text
 
 DEFAULT_STOP_TIMEOUT = 5.0
 
@@ -62,28 +63,10 @@ def ros_env(domain: int | None = None, extra: dict | None = None) -> dict:
 
 def executable(name: str) -> str:
     """Path of console script ``name``: next to sys.executable first, then PATH."""
-    beside = Path(sys.executable).parent / name
-    if beside.is_file() and os.access(beside, os.X_OK):
-        return str(beside)
-    found = shutil.which(name)
-    if found is None:
-        raise FileNotFoundError(f"console script {name!r} not found next to {sys.executable} "
-                                "nor on PATH (is the package installed?)")
-    return found
+    return find_executable(name)
 
 
-def format_parameter(value) -> str:
-    """A value as the YAML text of ``-p name:=<text>``."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return repr(value)
-    if isinstance(value, (list, tuple)):
-        return "[" + ",".join(format_parameter(v) for v in value) + "]"
-    if isinstance(value, str):
-        return "'" + value.replace("'", "''") + "'" if value == "" or ":" in value or " " in value \
-            else value
-    return str(value)
+format_parameter = parameter_text   # the YAML text of ``-p name:=<text>``
 
 
 def ros_args(params: dict | None = None, params_file: str | os.PathLike | None = None) -> list[str]:
