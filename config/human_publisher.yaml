@@ -10,7 +10,7 @@ human_publisher:
     center: [0.0, 0.0]                # ellipse centre (x, y) [m]
     radii: [1.2, 1.0]                 # semi-axes (r_x, r_y) [m]
     height: 0.9                       # z of the person's position [m]
-    period: 20.0                      # one lap [s]
+    period: 60.0                      # one lap [s] (a slow stroll, ~0.12 m/s: the posture can keep up)
     phase: 0.0                        # start point on the lap (fraction 0..1; 0 = +x side)
     approach: true                    # once per lap, step toward approach_point
     approach_point: [-0.496, 0.0, 0.727]  # the tip at the rest posture q0 [m]
