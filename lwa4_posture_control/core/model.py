@@ -103,13 +103,10 @@ class ArmState:
         P = (_skew(u) @ self.axes).T @ self.J
         return np.where(_upper_mask(P.shape[0]), P, P.T)
 
-    def hessian_contraction_rate(self, u: np.ndarray, u_rate: np.ndarray) -> np.ndarray:
-        """dS/dt = u̇ᵀH + uᵀḢ along q̇, with Ḣ[i, k] = ż_i × J_k + z_i × J̇_k (i ≤ k) from
-        Pinocchio's J̇ of the tip frame (its angular rows are the axis rates ż)."""
-        return self.hessian_contraction_with_rate(u, u_rate)[1]
-
     def hessian_contraction_with_rate(self, u: np.ndarray, u_rate: np.ndarray):
-        """(S, dS/dt) in one pass (they share u × z_i)."""
+        """(S, dS/dt) in one pass (they share u × z_i): dS/dt = u̇ᵀH + uᵀḢ along q̇, with
+        Ḣ[i, k] = ż_i × J_k + z_i × J̇_k (i ≤ k) from Pinocchio's J̇ of the tip frame (its
+        angular rows are the axis rates ż)."""
         su = _skew(u)
         A = (su @ self.axes).T
         P = A @ self.J

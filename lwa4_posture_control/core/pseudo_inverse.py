@@ -42,12 +42,6 @@ class DampingSettings:
         return (1.0 - ratio * ratio) * self.lambda_max * self.lambda_max
 
 
-def smallest_singular_value(J: np.ndarray) -> float:
-    """σ_min of an m×n matrix (m ≤ n), from the eigenvalues of JJᵀ."""
-    eig = np.linalg.eigvalsh(J @ J.T)
-    return float(np.sqrt(max(eig[0], 0.0)))
-
-
 class PseudoInverse:
     """J⁺, A⁻¹ = (JJᵀ + λ²I)⁻¹ and the projector N = I − J⁺J for one Jacobian."""
 

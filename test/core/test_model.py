@@ -49,7 +49,9 @@ def test_hessian_contraction_and_its_rate(model):
         assert np.allclose(S, S.T)
         Sp = model.state(q + H * qd, qd).hessian_contraction(u + H * u_rate)
         Sm = model.state(q - H * qd, qd).hessian_contraction(u - H * u_rate)
-        assert relative_error(state.hessian_contraction_rate(u, u_rate), (Sp - Sm) / (2 * H)) <= 1e-6
+        S_again, S_rate = state.hessian_contraction_with_rate(u, u_rate)
+        assert np.array_equal(S_again, S)
+        assert relative_error(S_rate, (Sp - Sm) / (2 * H)) <= 1e-6
 
 
 def test_dynamics_terms_match_pinocchio(model):
