@@ -1,8 +1,9 @@
 """Offline closed loop controller ↔ simulator in one process (no ROS).
 
-At control step k (t_k = k/rate): the controller reads the simulated state (q_k, q̇_k) and
-x_d(t_k), returns τ_k, and the simulator integrates one control period holding τ_k. Row k of
-the log holds t_k, the state, τ_k and the controller's diagnostics.
+At control step k (t_k = k/rate): the control session (``session.py``, the same sequence as
+the posture_controller node) reads the simulated state (q_k, q̇_k) and returns τ_k, and the
+simulator integrates one control period holding τ_k. Row k of the log holds t_k, the state,
+τ_k and the controller's diagnostics.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from .config import ControllerConfig
 from .controller import PostureController, unit_direction
 from .metrics import compare_force_runs, tracking_metrics
 from .model import ArmModel, as_vector
+from .session import ControlSession
 from .simulator import ArmSimulator
 
 PAPER_Q0_DEG = (0.0, -25.0, 0.0, -35.0, 0.0, -10.0, 0.0)
@@ -74,11 +76,11 @@ def run_experiment(config: ExperimentConfig, model: ArmModel | None = None, *,
     objective); the trajectory still comes from ``config.controller``.
     """
     model = model or ArmModel()
-    controller = controller or config.controller.make_controller(model)
     q0 = as_vector(config.q0, model.n, "q0")
-    u = unit_direction(config.u)
+    # u fixed: the session's direction filter stays on its default, the experiment's u
+    controller_config = config.controller.with_changes(default_direction=tuple(unit_direction(config.u)))
+    session = ControlSession(model, controller_config, controller)
     sim = ArmSimulator(model, q0, dt=config.physics_dt, friction=config.friction)
-    trajectory = config.controller.make_trajectory(model.tip_position(q0))
     steps = int(round(config.duration * config.rate))
     n = model.n
     log = {name: np.empty((steps, n)) for name in ("q", "qd", "tau")}
@@ -91,11 +93,10 @@ def run_experiment(config: ExperimentConfig, model: ArmModel | None = None, *,
     period = config.period
     for k in range(steps):
         t = k / config.rate   # exactly the stamp seconds of state k (k·1e9/rate ns)
-        x_d, xd_d, xdd_d = trajectory.sample(t)
-        out = controller.compute(sim.q, sim.qd, x_d, xd_d, xdd_d, u)
+        out = session.step(sim.q, sim.qd, t).output
         log["t"][k] = t
         log["q"][k], log["qd"][k], log["tau"][k] = sim.q, sim.qd, out.tau
-        log["x"][k], log["x_desired"][k], log["u"][k] = out.x, x_d, out.u
+        log["x"][k], log["x_desired"][k], log["u"][k] = out.x, out.x_desired, out.u
         log["objective"][k], log["e_N"][k] = out.objective, out.subtask_error_norm
         log["force_measure"][k], log["phi"][k] = out.force_measure, out.force_transmission_ratio
         log["effective_mass"][k], log["sigma_min"][k] = out.effective_mass, out.sigma_min

@@ -101,7 +101,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from ..core.config import ControllerConfig, default_controller_parameters
 from ..core.controller import COMPENSATIONS
-from ..core.force_direction import HUMAN, ForceDirection
+from ..core.force_direction import HUMAN
+from ..core.session import ControlSession
 from ..core.model import ArmModel
 from ..core.objectives import OBJECTIVES, make_objective
 from ..core import visual
@@ -369,14 +370,11 @@ class PostureControllerNode(Node):
         except InvalidInput as exc:
             raise common.startup_error_from(exc, parameter="trajectory",
                                             accepted=ACCEPTED["trajectory"]) from None
-        self.controller = self.config.make_controller(self.model)
-        self.direction = self._new_direction()
+        self.session = ControlSession(self.model, self.config)
+        self.controller = self.session.controller
 
-        # episode state
-        self.trajectory = None
-        self._t_start_ns = None
+        # episode state (the trajectory, u filter and restarts live in the core session)
         self._last_stamp_ns = None
-        self._trajectory_epoch = 0
         self._pending_human = None      # latest frame-valid human point, offered next cycle
         self._human_point = None        # latest accepted point, for the marker
         self._source = None
@@ -457,11 +455,6 @@ class PostureControllerNode(Node):
         except (ModelError, Lwa4Error) as exc:
             raise common.StartupError("robot_description_file", " ".join(str(exc).split()),
                                       "empty (the package URDF) or a readable URDF file") from None
-
-    def _new_direction(self) -> ForceDirection:
-        c = self.config
-        return ForceDirection(c.default_direction, c.human_timeout, c.min_human_distance,
-                              c.direction_time_constant)
 
     def _preallocate_messages(self) -> None:
         """Serialized templates of the five per-cycle messages (``SerializedMessage``)."""
@@ -546,9 +539,6 @@ class PostureControllerNode(Node):
         qd = np.asarray(velocity)[index]
         stamp_ns = sec * 1_000_000_000 + nanosec   # common.stamp_to_nanoseconds
         try:
-            if self._last_stamp_ns is None or stamp_ns < self._last_stamp_ns:
-                self._start_episode(q, stamp_ns)
-            self._last_stamp_ns = stamp_ns
             out = self._compute(q, qd, stamp_ns)
         except InvalidInput as exc:
             self.get_logger().warning(f"state refused ({exc}): no command", throttle_duration_sec=2.0)
@@ -561,40 +551,32 @@ class PostureControllerNode(Node):
         if out.sigma_min < self.controller.damping.sigma_threshold or out.task_exceeds_speed_limit:
             self._warn_conditions(out)
 
-    def _start_episode(self, q, stamp_ns: int) -> None:
-        start = self.model.tip_position(q)   # as the offline runner: tip of the first state
-        trajectory = self.config.make_trajectory(start)
-        if self._last_stamp_ns is not None:
-            self.get_logger().warning(
-                f"joint-state time went back from {self._last_stamp_ns / 1e9:.3f} s to "
-                f"{stamp_ns / 1e9:.3f} s (sim_arm restarted?): trajectory and force direction "
-                "restart at the current tip")
-        self.trajectory, self._t_start_ns = trajectory, stamp_ns
-        self.direction = self._new_direction()
-        self._source = None
-        self._trajectory_epoch += 1
-
     def _compute(self, q, qd, stamp_ns: int):
-        state = self.model.state(q, qd)
-        t = stamp_ns / 1e9
-        if self._pending_human is not None:
-            check = self.direction.offer_human(self._pending_human, t, state.x)
+        """One core step (``core.session``); the node only logs what happened."""
+        human, self._pending_human = self._pending_human, None
+        step = self.session.step(q, qd, stamp_ns / 1e9, human)
+        if step.restarted:
+            if self._last_stamp_ns is not None:
+                self.get_logger().warning(
+                    f"joint-state time went back from {self._last_stamp_ns / 1e9:.3f} s to "
+                    f"{stamp_ns / 1e9:.3f} s (sim_arm restarted?): trajectory and force direction "
+                    "restart at the current tip")
+            self._source = None
+        self._last_stamp_ns = stamp_ns
+        check = step.human
+        if check is not None:
             if check.accepted:
-                self._human_point = self._pending_human
+                self._human_point = human
             elif "finite" in check.reason:  # one call site (throttle) per reason
                 self.get_logger().warning(f"human position ignored: {check.reason}; u keeps its "
                                           "last valid value", throttle_duration_sec=2.0)
             else:
                 self.get_logger().warning(f"human position ignored: {check.reason}; u keeps its "
                                           "last valid value", throttle_duration_sec=2.0)
-            self._pending_human = None
-        u, u_rate = self.direction.update(state.x, t)
-        if self.direction.source != self._source:
-            self._log_source_change(self.direction.source)
-        x_d, xd_d, xdd_d = self.trajectory.sample((stamp_ns - self._t_start_ns) / 1e9)
-        out = self.controller.compute_from_state(state, x_d, xd_d, xdd_d, u, u_rate)
-        self._latest = (state, out, stamp_ns)
-        return out
+        if self.session.direction.source != self._source:
+            self._log_source_change(self.session.direction.source)
+        self._latest = (step.state, step.output, stamp_ns)
+        return step.output
 
     def _log_source_change(self, source: str) -> None:
         if source == HUMAN:
@@ -602,10 +584,10 @@ class PostureControllerNode(Node):
         elif self._source == HUMAN:
             self.get_logger().warning(
                 f"no valid human position for {self.config.human_timeout} s: u falls back to "
-                f"default_direction {self.direction.default_direction.tolist()}")
+                f"default_direction {self.session.direction.default_direction.tolist()}")
         else:
             self.get_logger().info("no human position yet: u = default_direction "
-                                   f"{self.direction.default_direction.tolist()}")
+                                   f"{self.session.direction.default_direction.tolist()}")
         self._source = source
 
     def _publish(self, out, stamp_ns: int) -> None:
@@ -632,7 +614,7 @@ class PostureControllerNode(Node):
         values[4], values[5] = math.sqrt(e @ e), math.sqrt(e_n @ e_n)
         values[6], values[7] = out.sigma_min, out.damping_squared
         values[8] = np.count_nonzero(out.saturated)
-        values[9] = 1.0 if self.direction.source == HUMAN else 0.0
+        values[9] = 1.0 if self.session.direction.source == HUMAN else 0.0
         values[10] = out.null_space_scale
         values[11] = 1.0 if out.task_exceeds_speed_limit else 0.0
         diagnostics.set_stamp(sec, nanosec)
@@ -684,8 +666,8 @@ class PostureControllerNode(Node):
         self.controller.set_gains(config.gains)
         self.controller.compensation = config.compensation
         self.controller.limits = config.limits      # LimitSettings, validated above
-        self.direction.set_default_direction(config.default_direction)
-        self.config = config
+        self.session.direction.set_default_direction(config.default_direction)
+        self.config = self.session.config = config
         self._params.update(changes)
         self.get_logger().info("parameters changed: " + ", ".join(
             f"{name}={value}" for name, value in changes.items()))
@@ -755,12 +737,12 @@ class PostureControllerNode(Node):
 
     def _path_marker(self, stamp) -> Marker:
         cached = getattr(self, "_path_cache", None)
-        if cached is None or cached[0] != self._trajectory_epoch:
+        if cached is None or cached[0] != self.session.episode:
             marker = self._marker("desired_path", 0, Marker.LINE_STRIP, stamp, _rgba(0.6, 0.6, 0.6))
             marker.scale.x = 0.005
             marker.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2]))
-                             for p in visual.sample_path(self.trajectory)]
-            self._path_cache = cached = (self._trajectory_epoch, marker)
+                             for p in visual.sample_path(self.session.trajectory)]
+            self._path_cache = cached = (self.session.episode, marker)
         cached[1].header.stamp = stamp
         return cached[1]
 
