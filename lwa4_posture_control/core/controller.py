@@ -96,11 +96,13 @@ class ControlOutput:
 
     @property
     def tip_error_norm(self) -> float:
-        return float(np.linalg.norm(self.tip_error))
+        """‖e‖ [m]."""
+        return math.sqrt(self.tip_error @ self.tip_error)
 
     @property
     def subtask_error_norm(self) -> float:
-        return float(np.linalg.norm(self.subtask_error))
+        """‖ė_N‖ [rad/s]."""
+        return math.sqrt(self.subtask_error @ self.subtask_error)
 
 
 class PostureController:

@@ -71,9 +71,9 @@ class ArmState:
     """
 
     __slots__ = ("model", "q", "qd", "x", "J", "Jdot", "axes", "axes_rate", "M", "M_inv",
-                 "nonlinear", "gravity")
+                 "nonlinear", "_gravity")
 
-    def __init__(self, model, q, qd, x, J6, J6dot, M, M_inv, nonlinear, gravity):
+    def __init__(self, model, q, qd, x, J6, J6dot, M, M_inv, nonlinear):
         self.model = model
         self.q = q
         self.qd = qd
@@ -85,7 +85,14 @@ class ArmState:
         self.M = M
         self.M_inv = M_inv
         self.nonlinear = nonlinear
-        self.gravity = gravity
+        self._gravity = None
+
+    @property
+    def gravity(self) -> np.ndarray:
+        """g(q) [N·m], evaluated on first use (only the ``paper`` compensation needs it)."""
+        if self._gravity is None:
+            self._gravity = self.model.gravity_torque(self.q)
+        return self._gravity
 
     def position_hessian(self) -> np.ndarray:
         """H[i, k] = ∂²x/∂q_i∂q_k (n×n×3) [m/rad²].
@@ -168,10 +175,10 @@ class ArmModel:
     # --- one state ---------------------------------------------------------------------
     def state(self, q, qd, *, dynamics: bool = True) -> ArmState:
         """Snapshot of (q [rad], q̇ [rad/s]): one pass of forward kinematics with Jacobians and
-        their time variation, CRBA (M), nonlinear effects (Cq̇ + g) and gravity.
+        their time variation, CRBA (M), M⁻¹ and nonlinear effects (Cq̇ + g); g(q) on demand.
 
-        With ``dynamics=False`` only the kinematic quantities are filled (M, M_inv,
-        nonlinear, gravity are None).
+        With ``dynamics=False`` only the kinematic quantities are filled (M, M_inv and
+        nonlinear are None).
         """
         q = as_vector(q, self.n, "q")
         qd = as_vector(qd, self.n, "qdot")
@@ -188,7 +195,7 @@ class ArmModel:
             x = Rt @ (x - self._p_base)
         else:
             x = x - self._p_base
-        M = M_inv = nonlinear = gravity = None
+        M = M_inv = nonlinear = None
         if dynamics:
             upper = _upper_mask(self.n)
             M = pin.crba(model, data, q)
@@ -196,8 +203,7 @@ class ArmModel:
             M_inv = pin.computeMinverse(model, data, q)
             M_inv = np.where(upper, M_inv, M_inv.T)
             nonlinear = pin.nonLinearEffects(model, data, q, qd).copy()
-            gravity = pin.computeGeneralizedGravity(model, data, q).copy()
-        return ArmState(self, q, qd, x, J6, J6dot, M, M_inv, nonlinear, gravity)
+        return ArmState(self, q, qd, x, J6, J6dot, M, M_inv, nonlinear)
 
     def tip_position(self, q) -> np.ndarray:
         """Tip position [m] in the base frame for joint positions q [rad]."""

@@ -606,12 +606,9 @@ class PostureControllerNode(Node):
 
         diagnostics = self._diagnostics
         values = diagnostics.values
-        e, e_n = out.tip_error, out.subtask_error
         values[0], values[1] = out.objective, out.force_measure
         values[2], values[3] = out.force_transmission_ratio, out.effective_mass
-        # = out.tip_error_norm / subtask_error_norm: np.linalg.norm of a 1-d float vector is
-        # sqrt(x·x), bit for bit; this spares its generic dispatch (~4 µs each)
-        values[4], values[5] = math.sqrt(e @ e), math.sqrt(e_n @ e_n)
+        values[4], values[5] = out.tip_error_norm, out.subtask_error_norm
         values[6], values[7] = out.sigma_min, out.damping_squared
         values[8] = np.count_nonzero(out.saturated)
         values[9] = 1.0 if self.session.direction.source == HUMAN else 0.0

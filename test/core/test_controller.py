@@ -8,7 +8,7 @@ from lwa4_posture_control.core.controller import Gains, PostureController
 from lwa4_posture_control.core.objectives import OBJECTIVES
 from lwa4_posture_control.core.pseudo_inverse import damped_pseudo_inverse
 from lwa4_posture_control.errors import InvalidInput, UnknownObjective
-from conftest import random_states, random_unit, relative_error
+from core_sampling import random_states, random_unit, relative_error
 
 
 def _desired(model, q, rng):

@@ -6,7 +6,7 @@ import pytest
 
 from lwa4_posture_control.core.model import ArmModel
 from lwa4_posture_control.errors import InvalidInput, ModelError
-from conftest import random_states, random_unit, relative_error
+from core_sampling import random_states, random_unit, relative_error
 
 H = 1e-6  # central-difference step [rad] / [s]
 

@@ -5,7 +5,7 @@ import pytest
 
 from lwa4_posture_control.core.objectives import OBJECTIVES, make_objective
 from lwa4_posture_control.errors import UnknownObjective
-from conftest import random_states, random_unit, relative_error
+from core_sampling import random_states, random_unit, relative_error
 
 H = 1e-6
 NAMES = sorted(OBJECTIVES)

@@ -3,7 +3,7 @@
 import numpy as np
 
 from lwa4_posture_control.core.pseudo_inverse import DampingSettings, damped_pseudo_inverse
-from conftest import random_states, relative_error
+from core_sampling import random_states, relative_error
 
 H = 1e-6
 
