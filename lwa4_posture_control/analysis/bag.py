@@ -299,11 +299,6 @@ def _undecodable_warnings(contents: BagContents) -> None:
 
 # --------------------------------------------------------------------------- run arrays
 
-def stamp_seconds(stamp) -> float:
-    """builtin_interfaces/Time -> s, as ns / 1e9 (one rounding, like ``nodes.common``)."""
-    return (stamp.sec * _NS + stamp.nanosec) / 1e9
-
-
 def stamp_ns(stamp) -> int:
     return stamp.sec * _NS + stamp.nanosec
 
@@ -461,11 +456,11 @@ def build_run(contents: BagContents, joint_names, name: str | None = None) -> Ru
     diagnostics, diagnostic_names = _diagnostics(diag_msgs, warnings)
     descriptions = contents.messages("/robot_description")
     rosout = [(stamp_ns(m.stamp), m.name, int(m.level), m.msg) for m in contents.messages("/rosout")]
+    human_messages, human_log_times = _sorted_with_log_times(contents, "/human/position")
     return RunData(
         name=name or contents.path.name, contents=contents, joint_names=list(joint_names),
         q=q, qd=qd, effort=effort, commands=commands,
-        human=_point_series(*_sorted_with_log_times(contents, "/human/position")[:1], "point",
-                            _sorted_with_log_times(contents, "/human/position")[1]),
+        human=_point_series(human_messages, "point", human_log_times),
         tip=points("/posture_controller/tip_position", "point"),
         tip_desired=points("/posture_controller/tip_position_desired", "point"),
         force_direction=points("/posture_controller/force_direction", "vector"),

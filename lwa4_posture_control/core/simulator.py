@@ -103,8 +103,7 @@ class ArmSimulator:
             raise InvalidInput(f"duration {duration} s is not a whole number of {self.dt} s steps")
         tau = self.applied_torque(tau)
         self.tau_applied = tau
-        if self.braked:
-            self.qd[:] = 0.0
+        if self.braked:   # brake() zeroed q̇; the held state does not change
             self._advance_time(n_steps)
             return
         q, qd, h = self.q, self.qd, self.dt
