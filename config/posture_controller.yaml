@@ -19,6 +19,7 @@ posture_controller:
     human_timeout: 0.5                # s without a valid human position -> default_direction
     min_human_distance: 0.05          # m; closer human positions are ignored (u undefined)
     direction_time_constant: 0.1      # s; low-pass of u so that ġ stays bounded
+    trajectory_hold_error: 0.0        # m; > 0: trajectory time waits while the tip error exceeds this (e.g. 0.005)
     trajectory:
       type: closed_curve              # closed_curve | setpoint | waypoints
       amplitudes: [0.08, 0.08, -0.04] # closed curve a_x, a_y, a_z [m]

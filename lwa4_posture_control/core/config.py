@@ -78,6 +78,7 @@ class ControllerConfig:
     human_timeout: float = 0.5
     min_human_distance: float = 0.05
     direction_time_constant: float = 0.1
+    trajectory_hold_error: float = 0.0
     trajectory: dict = field(default_factory=lambda: {"type": "closed_curve"})
 
     @classmethod
@@ -104,7 +105,8 @@ class ControllerConfig:
         trajectory = {k.split(".", 1)[1]: v for k, v in merged.items() if k.startswith("trajectory.")}
         return cls(objective, compensation, gains, damping, limits, direction,
                    _positive(merged, "human_timeout"), _positive(merged, "min_human_distance", True),
-                   _positive(merged, "direction_time_constant", True), trajectory)
+                   _positive(merged, "direction_time_constant", True),
+                   _positive(merged, "trajectory_hold_error", True), trajectory)
 
     def with_changes(self, **changes) -> "ControllerConfig":
         return replace(self, **changes)

@@ -6,16 +6,30 @@ the current tip (trajectory time t − t_start) and the force direction filter r
 human position offered with the state updates u (``force_direction.py``); then eq. (2)–(4)
 (``controller.py``). Running the same sequence in both places is what makes lockstep runs
 over DDS equal the offline experiment bit for bit.
+
+Optionally (``trajectory_hold_error`` > 0; off by default) the trajectory waits for the
+arm: while the tip error exceeds it (e.g. after the brakes held the arm, or while torques
+saturate), trajectory time stops and x_d is held at rest (ẋ_d = ẍ_d = 0); it runs on once
+the error is below half that value. A resumed arm then catches up at most that distance
+instead of the whole way the trajectory moved on meanwhile. It is off by default because a
+trajectory that leaves the workspace would wait at its edge for ever. In normal tracking
+(errors of µm) it never engages.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from .config import ControllerConfig
 from .controller import ControlOutput, PostureController
 from .force_direction import ForceDirection, HumanCheck
 from .model import ArmModel, ArmState
+
+
+_ZERO3 = np.zeros(3)
+_ZERO3.flags.writeable = False
 
 
 @dataclass
@@ -48,6 +62,8 @@ class ControlSession:
         self.t_start = None
         self.last_time = None
         self.episode = 0                # incremented whenever the trajectory is (re-)anchored
+        self.held_time = 0.0            # s of trajectory time skipped while holding
+        self.holding = False
 
     def _new_direction(self) -> ForceDirection:
         c = self.config
@@ -64,9 +80,18 @@ class ControlSession:
             self.t_start = t
             self.direction = self._new_direction()
             self.episode += 1
+            self.held_time, self.holding = 0.0, False
+        elif self.holding:
+            self.held_time += t - self.last_time
         self.last_time = t
         check = None if human is None else self.direction.offer_human(human, t, state.x)
         u, u_rate = self.direction.update(state.x, t)
-        x_d, xd_d, xdd_d = self.trajectory.sample(t - self.t_start)
+        x_d, xd_d, xdd_d = self.trajectory.sample(t - self.t_start - self.held_time)
+        hold = self.config.trajectory_hold_error
+        if hold > 0.0:
+            error = float(np.linalg.norm(x_d - state.x))
+            self.holding = error > hold or (self.holding and error > 0.5 * hold)
+            if self.holding:
+                xd_d, xdd_d = _ZERO3, _ZERO3
         out = self.controller.compute_from_state(state, x_d, xd_d, xdd_d, u, u_rate)
         return Step(state, out, restarted, check)
