@@ -4,6 +4,7 @@ Rates are checked loosely (± 10 %); precise timing figures are in benchmarks/be
 """
 
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -50,7 +51,13 @@ def test_realtime_rate_names_clock_and_latched_description(probe, tmp_path):
         time.sleep(2.0)
         count, elapsed = len(states), time.monotonic() - start
         rate = count / elapsed
-        assert 900 <= rate <= 1100, f"{rate:.0f} Hz over {elapsed:.2f} s"
+        # The one wall-clock check of the suite (issue #3 asks for it). A realtime loop cannot
+        # hold its rate on a machine whose cores are all busy with other work: say so, skip.
+        load, cores = os.getloadavg()[0], os.cpu_count() or 1
+        if not 900 <= rate <= 1100 and load >= cores:
+            pytest.skip(f"machine overloaded (load {load:.1f} on {cores} cores): "
+                        f"{rate:.0f} Hz over {elapsed:.2f} s says nothing about sim_arm")
+        assert 900 <= rate <= 1100, f"{rate:.0f} Hz over {elapsed:.2f} s (load {load:.1f})"
         msg = states.messages[-1]
         assert list(msg.name) == JOINTS
         assert len(msg.position) == len(msg.velocity) == len(msg.effort) == 7
