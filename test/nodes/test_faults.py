@@ -122,12 +122,17 @@ def test_controller_killed_arm_brakes_within_timeout_then_new_controller_resumes
     assert first.popen.wait(5) == -signal.SIGKILL
     wait_until(lambda: sim.stderr.count("brakes engaged") > brakes, 10,
                f"the brake warning\n{sim.output()}")
-    time.sleep(0.3)
     last_label = max(common.command_state_stamp(c) for c in commands.messages)
-    by_stamp = {_ns(m): m for m in states.messages}
-    after = [by_stamp[k] for k in sorted(by_stamp) if k > last_label]
-    braked = [m for m in after if not any(m.velocity) and not any(m.effort)]
-    assert braked, "never braked"
+
+    def states_after_the_last_command():
+        by_stamp = {_ns(m): m for m in states.messages}
+        after = [by_stamp[k] for k in sorted(by_stamp) if k > last_label]
+        braked = [m for m in after if not any(m.velocity) and not any(m.effort)]
+        # the probe may lag sim_arm on a loaded machine: wait for some braked states to arrive
+        return (after, braked) if len(braked) >= 50 else None
+
+    after, braked = wait_until(states_after_the_last_command, 10, "braked states at the probe "
+                               f"(never braked?)\n{sim.output()}")
     # the last command is held for command_timeout (simulated time), then the brakes hold q
     held_for = (_ns(braked[0]) - last_label) / 1e9
     assert COMMAND_TIMEOUT - 0.002 <= held_for <= COMMAND_TIMEOUT + 0.05, held_for
@@ -147,6 +152,7 @@ def test_controller_killed_arm_brakes_within_timeout_then_new_controller_resumes
     diagnostics.wait_for(500, WAIT, f"diagnostics of the new controller\n{second.output()}")
     firsts = sorted(commands.messages, key=common.command_state_stamp)
     resumed = firsts[0]
+    by_stamp = {_ns(m): m for m in states.messages}
     q = by_stamp.get(common.command_state_stamp(resumed), held[-1]).position
     _assert_gravity_continuous(resumed.data, q, model, "first command of the new controller")
     tip_errors = [_diag(m)["tip_error_norm"] for m in diagnostics.messages]
@@ -331,6 +337,9 @@ def test_recorder_killed_then_restarted_first_bag_readable_up_to_the_kill(probe,
     wait_until(lambda: all(f"recording {t}" in first.stderr for t in topics), WAIT,
                f"the recorder subscribed\n{first.output()}")
     time.sleep(2.0)
+    # subscribed is not yet receiving on a loaded machine: wait for flushed data on disk
+    wait_until(lambda: sum(f.stat().st_size for f in first_bag.glob("*.mcap")) > 100_000, WAIT,
+               f"the first recorder flushing data\n{first.output()}")
     signal_group(first, signal.SIGKILL)
     killed_at = _ns(states.messages[-1])
     assert first.popen.wait(5) == -signal.SIGKILL
@@ -338,6 +347,8 @@ def test_recorder_killed_then_restarted_first_bag_readable_up_to_the_kill(probe,
     wait_until(lambda: all(f"recording {t}" in second.stderr for t in topics), WAIT,
                f"the second recorder subscribed\n{second.output()}")
     time.sleep(1.5)
+    wait_until(lambda: sum(f.stat().st_size for f in second_bag.glob("*.mcap")) > 100_000, WAIT,
+               f"the second recorder flushing data\n{second.output()}")
     assert stop_process(second) == 0, second.output()
 
     def contiguous_states(contents):
