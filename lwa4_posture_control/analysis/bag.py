@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import BagError
+from ..nodes.common import command_state_stamp
 
 _NS = 1_000_000_000
 
@@ -303,20 +304,6 @@ def stamp_ns(stamp) -> int:
     return stamp.sec * _NS + stamp.nanosec
 
 
-STATE_STAMP_PREFIX = "state_stamp:"
-
-
-def command_state_stamp_ns(msg) -> int | None:
-    """Nanoseconds of the JointState a command answers (its ``state_stamp:`` label), else None."""
-    for dim in msg.layout.dim:
-        label = dim.label
-        if label.startswith(STATE_STAMP_PREFIX):
-            sec, dot, nsec = label[len(STATE_STAMP_PREFIX):].partition(".")
-            if dot and sec.isdigit() and nsec.isdigit() and len(nsec) == 9:
-                return int(sec) * _NS + int(nsec)
-    return None
-
-
 @dataclass
 class Series:
     """Stamped samples: ``stamp_ns`` (header stamps, int64), ``t`` [s] and ``values`` (N, k)."""
@@ -444,7 +431,7 @@ def build_run(contents: BagContents, joint_names, name: str | None = None) -> Ru
     record = contents.topics.get("/effort_controller/commands")
     commands = []
     if record is not None and record.messages is not None:
-        commands = [(command_state_stamp_ns(m), ts, tuple(np.asarray(m.data, dtype=float)))
+        commands = [(command_state_stamp(m), ts, tuple(np.asarray(m.data, dtype=float)))
                     for m, ts in zip(record.messages, record.log_times)]
 
     def points(topic, attr):

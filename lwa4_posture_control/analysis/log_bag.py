@@ -20,13 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ..nodes.common import DIAGNOSTIC_NAMES as ALL_DIAGNOSTIC_NAMES, SPEED_LIMIT_DIAGNOSTICS
 from .bag import BagWriter, typestore
 
 _NS = 1_000_000_000
-DIAGNOSTIC_NAMES = ["objective", "force_measure", "force_transmission_ratio", "effective_mass",
-                    "tip_error_norm", "subtask_error_norm", "sigma_min", "damping_squared",
-                    "saturated_joints", "direction_from_human"]
-SPEED_LIMIT_NAMES = ["null_space_scale", "task_exceeds_speed_limit"]
+SPEED_LIMIT_NAMES = list(SPEED_LIMIT_DIAGNOSTICS)
+DIAGNOSTIC_NAMES = [n for n in ALL_DIAGNOSTIC_NAMES if n not in SPEED_LIMIT_DIAGNOSTICS]
 
 
 def write_log_bag(log: dict, path: str | Path, human_position=None, robot_description: str = "",

@@ -48,6 +48,12 @@ ROBOT_DESCRIPTION_TOPIC = "/robot_description"
 HUMAN_POSITION_TOPIC = "/human/position"
 
 STATE_STAMP_PREFIX = "state_stamp:"
+# /posture_controller/diagnostics: a JointState used as a stamped named vector (README).
+# Readers match by name; names are only ever appended.
+SPEED_LIMIT_DIAGNOSTICS = ("null_space_scale", "task_exceeds_speed_limit")   # issue #5
+DIAGNOSTIC_NAMES = ("objective", "force_measure", "force_transmission_ratio", "effective_mass",
+                    "tip_error_norm", "subtask_error_norm", "sigma_min", "damping_squared",
+                    "saturated_joints", "direction_from_human") + SPEED_LIMIT_DIAGNOSTICS
 STREAM_DEPTH = 1000   # 1 s at 1 kHz: a starved reliable reader (the recorder) can still catch up
 _NS = 1_000_000_000
 

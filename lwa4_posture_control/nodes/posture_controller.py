@@ -111,11 +111,7 @@ from . import common
 
 NODE_NAME = "posture_controller"
 FRAME = "arm_base_link"
-DIAGNOSTIC_NAMES = ["objective", "force_measure", "force_transmission_ratio", "effective_mass",
-                    "tip_error_norm", "subtask_error_norm", "sigma_min", "damping_squared",
-                    "saturated_joints", "direction_from_human",
-                    # issue #5 (appended: readers match by name)
-                    "null_space_scale", "task_exceeds_speed_limit"]
+DIAGNOSTIC_NAMES = list(common.DIAGNOSTIC_NAMES)
 RUNTIME_PARAMETERS = ("objective", "compensation", "kp", "kv", "kn", "k", "default_direction",
                       "joint_limit_margin", "joint_limit_gain", "speed_limit_fraction")
 JOINT_STATE_DEPTH = 1   # keep-last 1: always answer the newest state (module docstring)
