@@ -646,11 +646,8 @@ class PostureControllerNode(Node):
                            f"{', '.join(RUNTIME_PARAMETERS)}")
             value = param.value
             changes[param.name] = list(value) if not isinstance(value, (str, float, int)) else value
-        try:
-            if "objective" in changes:
-                make_objective(changes["objective"])
+        try:   # the same validation as at start-up (objective, gains, limits, direction)
             config = ControllerConfig.from_parameters({**self._params, **changes})
-            config.gains.vectors(3, self.model.n)
         except (InvalidInput, UnknownObjective) as exc:
             return SetParametersResult(successful=False, reason=" ".join(str(exc).split()))
         # everything validated: apply
