@@ -37,6 +37,7 @@ setup(
         'ros-jazzy-common-interfaces',
         'pin',
         'numpy',
+        'numba',
         'mcap',
         'mcap-ros2-support',
         'rosbags',

@@ -16,6 +16,9 @@ with |t + s v| ≤ f·q̇_max per joint, t = J⁺ẋ_d the main task's joint vel
 f = ``speed_limit_fraction``. g ← s g and, so that eq. (4) stays consistent,
 ġ ← s ġ + ṡ g with ṡ = −(ṫ_j + s v̇_j)/v_j of the active joint j. When the main task alone
 needs more than f·q̇_max, ``task_exceeds_speed_limit`` is reported (s is then 0 at most).
+
+``add_joint_limit_avoidance``, ``speed_scale`` and ``speed_scale_rate`` are kernels (jit.py)
+of the controller's cycle; the other two functions wrap them for Python callers.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InvalidInput
+from .jit import jit
 
 BARRIER_DELTA = 0.05
 
@@ -53,33 +57,70 @@ class LimitSettings:
                                f"{self.speed_limit_fraction}")
 
 
+@jit
 def _push(a):
-    """p(a) and dp/da for the barrier of the module docstring (elementwise)."""
-    inside = a < 1.0
-    den = np.where(inside, 1.0 - a, 0.0) + BARRIER_DELTA
-    p = a * a / den
-    dp = np.where(inside, (2.0 * a * den + a * a) / (den * den), 2.0 * a / den)
-    return p, dp
+    """p(a) and dp/da for the barrier of the module docstring."""
+    if a < 1.0:
+        den = 1.0 - a + BARRIER_DELTA
+        return a * a / den, (2.0 * a * den + a * a) / (den * den)
+    return a * a / BARRIER_DELTA, 2.0 * a / BARRIER_DELTA
+
+
+@jit
+def add_joint_limit_avoidance(q, qd, lower, upper, margin, gain, g, g_rate):
+    """g += g_lim [rad/s] and g_rate += ġ_lim [rad/s²] of the position-limit avoidance term."""
+    if margin <= 0.0 or gain <= 0.0:
+        return
+    for i in range(q.shape[0]):
+        a_lower = max(margin - (q[i] - lower[i]), 0.0) / margin
+        a_upper = max(margin - (upper[i] - q[i]), 0.0) / margin
+        if a_lower == 0.0 and a_upper == 0.0:   # outside both margins (the common case)
+            continue
+        p_lower, dp_lower = _push(a_lower)
+        p_upper, dp_upper = _push(a_upper)
+        g[i] += gain * (p_lower - p_upper)
+        # ȧ_lower = −q̇/m and ȧ_upper = +q̇/m where active (dp = 0 where a = 0)
+        g_rate[i] += -gain * qd[i] * (dp_lower + dp_upper) / margin
 
 
 def joint_limit_avoidance(q, qd, lower, upper, settings: LimitSettings):
     """(g_lim [rad/s], ġ_lim [rad/s²]) of the position-limit avoidance term."""
-    m, k = settings.joint_limit_margin, settings.joint_limit_gain
-    if m <= 0.0 or k <= 0.0:
-        zero = np.zeros_like(q)
-        return zero, zero
-    from_lower, from_upper = q - lower, upper - q
-    if from_lower.min() >= m and from_upper.min() >= m:   # every joint outside its margins
-        zero = np.zeros_like(q)
-        return zero, zero
-    a_lower = np.maximum(m - from_lower, 0.0) / m
-    a_upper = np.maximum(m - from_upper, 0.0) / m
-    p_lower, dp_lower = _push(a_lower)
-    p_upper, dp_upper = _push(a_upper)
-    g = k * (p_lower - p_upper)
-    # ȧ_lower = −q̇/m and ȧ_upper = +q̇/m where active (dp = 0 where a = 0)
-    g_rate = -k * qd * (dp_lower + dp_upper) / m
+    q, qd, lower, upper = (np.array(v, dtype=float) for v in (q, qd, lower, upper))
+    g, g_rate = np.zeros_like(q), np.zeros_like(q)
+    add_joint_limit_avoidance(q, qd, lower, upper, float(settings.joint_limit_margin),
+                              float(settings.joint_limit_gain), g, g_rate)
     return g, g_rate
+
+
+@jit
+def speed_scale(task_velocity, null_velocity, velocity_limit, fraction):
+    """(s, active joint j or -1, task_exceeds_limit) of ``null_space_speed_scale``."""
+    n = task_velocity.shape[0]
+    if fraction <= 0.0:
+        return 1.0, -1, False
+    feasible, exceeds = True, False
+    for i in range(n):
+        bound = fraction * velocity_limit[i]
+        if abs(task_velocity[i]) + abs(null_velocity[i]) > bound:
+            feasible = False
+        if abs(task_velocity[i]) > bound:
+            exceeds = True
+    if feasible:   # s = 1 is feasible
+        return 1.0, -1, False
+    s, j = math.inf, -1
+    for i in range(n):
+        v = null_velocity[i]
+        if v == 0.0:
+            continue
+        bound = fraction * velocity_limit[i]
+        limit = ((bound if v > 0.0 else -bound) - task_velocity[i]) / v
+        if limit < s:
+            s, j = limit, i
+    if s >= 1.0:
+        return 1.0, -1, exceeds
+    if s <= 0.0:
+        return 0.0, -1, exceeds
+    return s, j, exceeds
 
 
 def null_space_speed_scale(task_velocity, null_velocity, velocity_limit, fraction: float):
@@ -88,27 +129,14 @@ def null_space_speed_scale(task_velocity, null_velocity, velocity_limit, fractio
     Returns (s, active joint index or -1 when s is not set by a joint's bound,
     task_exceeds_limit). With ``fraction`` 0 scaling is off (1.0, -1, False).
     """
-    if fraction <= 0.0:
-        return 1.0, -1, False
-    bound = fraction * velocity_limit
-    abs_task = np.abs(task_velocity)
-    if (abs_task + np.abs(null_velocity) <= bound).all():   # s = 1 is feasible
-        return 1.0, -1, False
-    exceeds = bool((abs_task > bound).any())
-    with np.errstate(divide="ignore", invalid="ignore"):
-        target = np.where(null_velocity > 0, bound, -bound)
-        limit = np.where(null_velocity != 0, (target - task_velocity) / null_velocity, np.inf)
-    j = int(np.argmin(limit))
-    s = float(limit[j])
-    if s >= 1.0:
-        return 1.0, -1, exceeds
-    if s <= 0.0:
-        return 0.0, -1, exceeds
-    return s, j, exceeds
+    s, j, exceeds = speed_scale(*(np.array(v, dtype=float) for v in (task_velocity, null_velocity,
+                                                                     velocity_limit)), float(fraction))
+    return float(s), int(j), bool(exceeds)
 
 
-def speed_scale_rate(s, j, task_velocity_rate, null_velocity, null_velocity_rate) -> float:
+@jit
+def speed_scale_rate(s, j, task_velocity_rate, null_velocity, null_velocity_rate):
     """ṡ of the active bound j (0 when s is at 0 or 1): −(ṫ_j + s v̇_j)/v_j."""
     if j < 0:
         return 0.0
-    return float(-(task_velocity_rate[j] + s * null_velocity_rate[j]) / null_velocity[j])
+    return -(task_velocity_rate[j] + s * null_velocity_rate[j]) / null_velocity[j]

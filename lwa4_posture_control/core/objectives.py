@@ -6,7 +6,10 @@ vector is g = k∇f (ascend f) or g = −k∇f (descend f), eq. (3)–(4): ``sub
 ``subtask_vector_rate``.
 
 Adding an objective is one subclass with ``name``, ``ascend``, ``value``, ``gradient`` and
-(optionally) ``gradient_rate``; ``OBJECTIVES`` registers it by name.
+(optionally) ``gradient_rate``; ``OBJECTIVES`` registers it by name. The controller calls
+``subtask`` (numpy) for it. The force objectives also have a compiled form: the controller's
+kernel evaluates ``force_measure_terms`` itself (``kernel_objective`` = ``FORCE_MEASURE``),
+the same function their Python methods call.
 """
 
 from __future__ import annotations
@@ -16,7 +19,11 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from ..errors import UnknownObjective
-from .model import ArmState
+from .jit import jit
+from .model import ArmState, hessian_contraction_into
+
+#: ``Objective.kernel_objective`` values: what the controller's kernel evaluates itself
+EXTERNAL, FORCE_MEASURE = 0, 1
 
 
 class Objective(ABC):
@@ -26,6 +33,16 @@ class Objective(ABC):
     ascend: bool = True
     #: unit of f, for documentation and plots
     unit: str = ""
+    #: EXTERNAL: the controller takes (f, g, ġ) from ``subtask``; else the compiled form
+    #: the controller's kernel evaluates. A subclass that overrides any of the methods
+    #: below falls back to EXTERNAL, so its own mathematics is what runs.
+    kernel_objective: int = EXTERNAL
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if "kernel_objective" not in vars(cls) and any(
+                name in vars(cls) for name in ("value", "gradient", "gradient_rate", "evaluate", "subtask")):
+            cls.kernel_objective = EXTERNAL
 
     @abstractmethod
     def value(self, state: ArmState, u: np.ndarray) -> float:
@@ -60,6 +77,31 @@ class Objective(ABC):
         return value, signed_gain * grad, signed_gain * grad_rate
 
 
+@jit
+def force_measure_terms(J, Jdot, axes, axes_rate, u, u_rate, grad, grad_rate):
+    """f = uᵀJJᵀu; fills ∇f and d(∇f)/dt (see ``_ForceMeasure``) and returns f."""
+    n = J.shape[1]
+    w, w_rate = np.empty(n), np.empty(n)
+    for k in range(n):
+        wk, wk_rate = 0.0, 0.0
+        for c in range(3):
+            wk += J[c, k] * u[c]
+            wk_rate += Jdot[c, k] * u[c] + J[c, k] * u_rate[c]
+        w[k], w_rate[k] = wk, wk_rate
+    S, S_rate = np.empty((n, n)), np.empty((n, n))
+    hessian_contraction_into(J, Jdot, axes, axes_rate, u, u_rate, S, S_rate)
+    value = 0.0
+    for i in range(n):
+        value += w[i] * w[i]
+        total, total_rate = 0.0, 0.0
+        for k in range(n):
+            total += S[i, k] * w[k]
+            total_rate += S_rate[i, k] * w[k] + S[i, k] * w_rate[k]
+        grad[i] = 2.0 * total
+        grad_rate[i] = 2.0 * total_rate
+    return value
+
+
 class _ForceMeasure(Objective):
     """f = uᵀJJᵀu (paper eq. 8) = φ⁻², the inverse squared force transmission ratio along u.
 
@@ -68,24 +110,25 @@ class _ForceMeasure(Objective):
     """
 
     unit = "m²"
+    kernel_objective = FORCE_MEASURE
 
     def value(self, state, u):
         w = state.J.T @ u
         return float(w @ w)
 
     def gradient(self, state, u):
-        return 2.0 * state.hessian_contraction(u) @ (state.J.T @ u)
+        return self.evaluate(state, u, np.zeros(3))[1]
 
     def gradient_rate(self, state, u, u_rate):
         return self.evaluate(state, u, u_rate)[2]
 
     def evaluate(self, state, u, u_rate):
-        J = state.J
-        w = J.T @ u
-        w_rate = state.Jdot.T @ u + J.T @ u_rate
-        S, S_rate = state.hessian_contraction_with_rate(u, u_rate)
-        Sw = S @ w
-        return float(w @ w), 2.0 * Sw, 2.0 * (S_rate @ w + S @ w_rate)
+        n = state.J.shape[1]
+        grad, grad_rate = np.empty(n), np.empty(n)
+        value = force_measure_terms(state.J, state.Jdot, state.axes, state.axes_rate,
+                                    np.array(u, dtype=float), np.array(u_rate, dtype=float),
+                                    grad, grad_rate)
+        return float(value), grad, grad_rate
 
 
 class MinimizeForce(_ForceMeasure):

@@ -3,15 +3,29 @@
 J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹ (λ = 0 away from singularities: the paper's J⁺ = Jᵀ(JJᵀ)⁻¹),
 N = I − J⁺J, and J̇⁺ from DESIGN.md:
 J̇⁺ = J̇ᵀA⁻¹ − JᵀA⁻¹(J̇Jᵀ + JJ̇ᵀ)A⁻¹ with A = JJᵀ + λ²I (λ held constant over a step).
+
+``pseudo_inverse_into`` and ``pseudo_inverse_rate_times`` are the kernels (jit.py) the
+controller's cycle calls; ``damped_pseudo_inverse`` wraps them for Python callers.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
+
+from .jit import jit
+from .small_linalg import mat_t_vec, mat_vec, symmetric_eigen
+
+
+@jit
+def damping_squared(sigma_min, sigma_threshold, lambda_max):
+    """λ² [m²] = (1 − (σ_min/σ_threshold)²)·λ_max² below the threshold, else 0."""
+    if sigma_threshold <= 0.0 or sigma_min >= sigma_threshold:
+        return 0.0
+    ratio = sigma_min / sigma_threshold
+    return (1.0 - ratio * ratio) * lambda_max * lambda_max
 
 
 @dataclass(frozen=True)
@@ -36,10 +50,76 @@ class DampingSettings:
 
     def damping_squared(self, sigma_min: float) -> float:
         """λ² [m²] for the smallest singular value σ_min [m] of J."""
-        if self.sigma_threshold <= 0.0 or sigma_min >= self.sigma_threshold:
-            return 0.0
-        ratio = sigma_min / self.sigma_threshold
-        return (1.0 - ratio * ratio) * self.lambda_max * self.lambda_max
+        return damping_squared(float(sigma_min), float(self.sigma_threshold), float(self.lambda_max))
+
+
+@jit
+def pseudo_inverse_into(J, sigma_threshold, lambda_max, J_pinv, A_inv, N):
+    """Fill J⁺ (n×m), A⁻¹ = (JJᵀ + λ²I)⁻¹ (m×m) and N = I − J⁺J (n×n); return (λ², σ_min).
+
+    One symmetric eigen-decomposition JJᵀ = VΛVᵀ gives both σ_min = √λ_min and
+    A⁻¹ = V(Λ + λ²I)⁻¹Vᵀ; directions with Λ + λ² ≈ 0 (rank loss without damping) are
+    dropped, as the SVD pseudo-inverse does, so the result stays bounded.
+    """
+    m, n = J.shape
+    A = np.empty((m, m))
+    for i in range(m):
+        for j in range(i, m):
+            total = 0.0
+            for k in range(n):
+                total += J[i, k] * J[j, k]
+            A[i, j] = total
+            A[j, i] = total
+    eig = np.empty(m)
+    V = np.empty((m, m))
+    symmetric_eigen(A, eig, V)
+    sigma_min = math.sqrt(max(eig[0], 0.0))
+    lam2 = damping_squared(sigma_min, sigma_threshold, lambda_max)
+    tol = 1e-12 * max(eig[m - 1] + lam2, 1.0)
+    inv_diag = np.empty(m)
+    for i in range(m):
+        d = eig[i] + lam2
+        inv_diag[i] = 1.0 / d if d > tol else 0.0
+    for i in range(m):
+        for j in range(m):
+            total = 0.0
+            for k in range(m):
+                total += V[i, k] * inv_diag[k] * V[j, k]
+            A_inv[i, j] = total
+    for i in range(n):
+        for j in range(m):
+            total = 0.0
+            for k in range(m):
+                total += J[k, i] * A_inv[k, j]
+            J_pinv[i, j] = total
+    for i in range(n):
+        for j in range(n):
+            total = 0.0
+            for k in range(m):
+                total += J_pinv[i, k] * J[k, j]
+            N[i, j] = (1.0 if i == j else 0.0) - total
+    return lam2, sigma_min
+
+
+@jit
+def pseudo_inverse_rate_times(J, Jdot, J_pinv, A_inv, v, out):
+    """out = J̇⁺v without forming J̇⁺: with y = A⁻¹v, J̇ᵀy − J⁺(J̇Jᵀy + JJ̇ᵀy)."""
+    m, n = J.shape
+    y = np.empty(m)
+    mat_vec(A_inv, v, y)
+    Jdot_t_y = np.empty(n)
+    mat_t_vec(Jdot, y, Jdot_t_y)
+    J_t_y = np.empty(n)
+    mat_t_vec(J, y, J_t_y)
+    Adot_y = np.empty(m)
+    for i in range(m):
+        total = 0.0
+        for k in range(n):
+            total += Jdot[i, k] * J_t_y[k] + J[i, k] * Jdot_t_y[k]
+        Adot_y[i] = total
+    mat_vec(J_pinv, Adot_y, out)
+    for k in range(n):
+        out[k] = Jdot_t_y[k] - out[k]
 
 
 class PseudoInverse:
@@ -56,40 +136,29 @@ class PseudoInverse:
         self.sigma_min = sigma_min
 
     def rate(self, Jdot: np.ndarray) -> np.ndarray:
-        """J̇⁺ (n×m) for the time derivative J̇ of J (DESIGN.md; λ treated as constant)."""
-        J, A_inv = self.J, self.A_inv
-        Adot = Jdot @ J.T + J @ Jdot.T
-        return Jdot.T @ A_inv - J.T @ A_inv @ Adot @ A_inv
+        """J̇⁺ (n×m) for the time derivative J̇ of J (DESIGN.md; λ treated as constant),
+        column by column from ``rate_times``."""
+        return np.column_stack([self.rate_times(Jdot, unit) for unit in np.eye(self.J.shape[0])])
 
     def rate_times(self, Jdot: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """J̇⁺v without forming J̇⁺: with y = A⁻¹v, J̇ᵀy − J⁺(J̇Jᵀy + JJ̇ᵀy)."""
-        y = self.A_inv @ v
-        Jdot_t_y = Jdot.T @ y
-        return Jdot_t_y - self.J_pinv @ (Jdot @ (self.J.T @ y) + self.J @ Jdot_t_y)
+        """J̇⁺v [for v in the task space]."""
+        out = np.empty(self.J.shape[1])
+        pseudo_inverse_rate_times(self.J, _float_array(Jdot), self.J_pinv, self.A_inv,
+                                  _float_array(v), out)
+        return out
+
+
+def _float_array(value) -> np.ndarray:
+    """A writeable C-contiguous float64 copy (the array type the kernels are compiled for)."""
+    return np.array(value, dtype=float)
 
 
 def damped_pseudo_inverse(J: np.ndarray, damping: DampingSettings = DampingSettings()) -> PseudoInverse:
-    """Damped pseudo-inverse of J (m×n, m ≤ n) and its null-space projector.
-
-    One symmetric eigen-decomposition JJᵀ = VΛVᵀ gives both σ_min = √λ_min and
-    A⁻¹ = V(Λ + λ²I)⁻¹Vᵀ; directions with Λ + λ² ≈ 0 (rank loss without damping) are
-    dropped, as the SVD pseudo-inverse does, so the result stays bounded.
-    """
+    """Damped pseudo-inverse of J (m×n, m ≤ n) and its null-space projector (see
+    ``pseudo_inverse_into``)."""
+    J = _float_array(J)
     m, n = J.shape
-    eig, V = np.linalg.eigh(J @ J.T)
-    sigma_min = math.sqrt(max(eig[0], 0.0))
-    lam2 = damping.damping_squared(sigma_min)
-    diag = eig + lam2
-    tol = 1e-12 * max(diag[-1], 1.0)
-    inv_diag = np.divide(1.0, diag, out=np.zeros(m), where=diag > tol)
-    A_inv = (V * inv_diag) @ V.T
-    J_pinv = J.T @ A_inv
-    N = _identity(n) - J_pinv @ J
-    return PseudoInverse(J, J_pinv, A_inv, N, lam2, sigma_min)
-
-
-@lru_cache(maxsize=4)
-def _identity(n: int) -> np.ndarray:
-    eye = np.eye(n)
-    eye.flags.writeable = False
-    return eye
+    J_pinv, A_inv, N = np.empty((n, m)), np.empty((m, m)), np.empty((n, n))
+    lam2, sigma_min = pseudo_inverse_into(J, float(damping.sigma_threshold), float(damping.lambda_max),
+                                          J_pinv, A_inv, N)
+    return PseudoInverse(J, J_pinv, A_inv, N, float(lam2), float(sigma_min))
