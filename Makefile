@@ -12,11 +12,13 @@ BENCHMARKS := $(wildcard benchmarks/*.py)
 venv: $(STAMP)
 
 # Re-install only when the install script changes. setuptools >= 70.1 builds wheels
-# without the separate `wheel` package; colcon-core requires setuptools < 80.
+# without the separate `wheel` package; colcon-core requires setuptools < 80. The warm-up
+# compiles the numba kernels once (tens of seconds), so later processes load them.
 $(STAMP): setup.py
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --upgrade pip 'setuptools>=70.1,<80'
 	$(BIN)/python -m pip install -e '.[test]'
+	$(BIN)/python -m lwa4_posture_control.core.warmup
 	touch $@
 
 demo: venv
@@ -37,6 +39,7 @@ test-py312:
 	set -e; test -x $(VENV312)/bin/python || $(PY312) -m venv $(VENV312); \
 	$(VENV312)/bin/python -m pip install -q --upgrade pip 'setuptools>=70.1,<80'; \
 	$(VENV312)/bin/python -m pip install -q -e '.[test]'; \
+	$(VENV312)/bin/python -m lwa4_posture_control.core.warmup; \
 	$(VENV312)/bin/python -m pytest -q -p no:cacheprovider test/core test/test_urdf.py test/test_resources.py
 
 bench: venv

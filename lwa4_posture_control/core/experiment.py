@@ -3,7 +3,7 @@
 At control step k (t_k = k/rate): the control session (``session.py``, the same sequence as
 the posture_controller node) reads the simulated state (q_k, q̇_k) and returns τ_k, and the
 simulator integrates one control period holding τ_k. Row k of the log holds t_k, the state,
-τ_k and the controller's diagnostics.
+τ_k and the controller's diagnostics (copied as one ``ControlOutput.values`` row per step).
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import InvalidInput
 from .config import ControllerConfig
-from .controller import PostureController, unit_direction
+from .controller import PostureController, output_layout, unit_direction
 from .metrics import compare_force_runs, tracking_metrics
 from .model import ArmModel, as_vector
 from .session import ControlSession
@@ -82,28 +82,23 @@ def run_experiment(config: ExperimentConfig, model: ArmModel | None = None, *,
     session = ControlSession(model, controller_config, controller)
     sim = ArmSimulator(model, q0, dt=config.physics_dt, friction=config.friction)
     steps = int(round(config.duration * config.rate))
-    n = model.n
-    log = {name: np.empty((steps, n)) for name in ("q", "qd", "tau")}
-    log.update({name: np.empty((steps, 3)) for name in ("x", "x_desired", "u")})
-    log.update({name: np.empty(steps) for name in (
-        "t", "objective", "e_N", "force_measure", "phi", "effective_mass", "sigma_min",
-        "null_space_scale")})
-    log["saturated"] = np.zeros(steps, dtype=np.int16)
-    log["task_exceeds_speed_limit"] = np.zeros(steps, dtype=bool)
+    layout = output_layout(model.n)
+    rows = np.empty((steps, layout["size"]))   # ControlOutput.values of every step
     period = config.period
     for k in range(steps):
         t = k / config.rate   # exactly the stamp seconds of state k (k·1e9/rate ns)
         out = session.step(sim.q, sim.qd, t).output
-        log["t"][k] = t
-        log["q"][k], log["qd"][k], log["tau"][k] = sim.q, sim.qd, out.tau
-        log["x"][k], log["x_desired"][k], log["u"][k] = out.x, out.x_desired, out.u
-        log["objective"][k], log["e_N"][k] = out.objective, out.subtask_error_norm
-        log["force_measure"][k], log["phi"][k] = out.force_measure, out.force_transmission_ratio
-        log["effective_mass"][k], log["sigma_min"][k] = out.effective_mass, out.sigma_min
-        log["saturated"][k] = int(out.saturated.sum())
-        log["null_space_scale"][k] = out.null_space_scale
-        log["task_exceeds_speed_limit"][k] = out.task_exceeds_speed_limit
+        rows[k] = out.values
         sim.step(out.tau, period)
+    log = {"t": np.arange(steps) / config.rate}
+    for name, column in (("q", "q"), ("qd", "qd"), ("tau", "tau"), ("x", "x"),
+                         ("x_desired", "x_desired"), ("u", "u"), ("objective", "objective"),
+                         ("e_N", "subtask_error_norm"), ("force_measure", "force_measure"),
+                         ("phi", "force_transmission_ratio"), ("effective_mass", "effective_mass"),
+                         ("sigma_min", "sigma_min"), ("null_space_scale", "null_space_scale")):
+        log[name] = rows[:, layout[column]].copy()
+    log["saturated"] = rows[:, layout["saturated_count"]].astype(np.int16)
+    log["task_exceeds_speed_limit"] = rows[:, layout["task_exceeds_speed_limit"]] != 0.0
     log["dt"] = np.float64(period)
     log["joint_names"] = np.array(model.joint_names)
     log["limit_violations"] = np.array([sim.violations.position, sim.violations.velocity,

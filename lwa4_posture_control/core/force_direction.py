@@ -21,6 +21,7 @@ import numpy as np
 
 from ..errors import InvalidInput
 from .controller import unit_direction
+from .jit import jit
 
 MAX_HUMAN_COORDINATE = 1e3   # m; larger coordinates are treated as broken measurements
 
@@ -80,9 +81,8 @@ class ForceDirection:
 
     def update(self, tip, time: float):
         """Advance the filter to ``time`` [s] for tip position ``tip`` [m]: returns (u, u̇)."""
-        tip = np.asarray(tip, dtype=float)
         if self._human is not None and time - self._human_time <= self.human_timeout:
-            delta = self._human - tip
+            delta = self._human - np.asarray(tip, dtype=float)
             distance = float(np.linalg.norm(delta))
             if distance >= max(self.min_distance, 1e-9):
                 self._target = delta / distance   # else: keep the last valid target
@@ -96,13 +96,28 @@ class ForceDirection:
             self.u, self.u_rate = self._target.copy(), np.zeros(3)
             return self.u, self.u_rate
         alpha = 1.0 - math.exp(-dt / self.time_constant)
-        blended = self.u + alpha * (self._target - self.u)
-        norm = float(np.linalg.norm(blended))
-        if norm > 1e-9:
-            self.u = blended / norm
-        else:  # exactly opposite target: turn through any perpendicular direction
-            self.u = np.cross(self.u, [0.0, 0.0, 1.0] if abs(self.u[2]) < 0.9 else [1.0, 0.0, 0.0])
-            self.u /= np.linalg.norm(self.u)
-        u = self.u
-        self.u_rate = (self._target - u - u * (u @ (self._target - u))) / self.time_constant
+        filtered = np.empty((2, 3))
+        filter_direction(self.u, self._target, alpha, self.time_constant, filtered)
+        self.u, self.u_rate = filtered[0], filtered[1]
         return self.u, self.u_rate
+
+
+@jit
+def filter_direction(u, target, alpha, time_constant, out):
+    """One step of the first-order filter on the unit sphere: out[0] = the new u, the
+    normalised blend u + α(u_target − u) (through a perpendicular direction when the target
+    is exactly opposite), out[1] = u̇ = (I − uuᵀ)(u_target − u)/T at the new u."""
+    blended = u + alpha * (target - u)
+    norm = math.sqrt(blended[0] ** 2 + blended[1] ** 2 + blended[2] ** 2)
+    if norm > 1e-9:
+        new = blended / norm
+    else:  # exactly opposite target: turn through any perpendicular direction
+        axis = np.array((0.0, 0.0, 1.0)) if abs(u[2]) < 0.9 else np.array((1.0, 0.0, 0.0))
+        new = np.array((u[1] * axis[2] - u[2] * axis[1], u[2] * axis[0] - u[0] * axis[2],
+                        u[0] * axis[1] - u[1] * axis[0]))
+        new = new / math.sqrt(new[0] ** 2 + new[1] ** 2 + new[2] ** 2)
+    error = target - new
+    along = new[0] * error[0] + new[1] * error[1] + new[2] * error[2]
+    for c in range(3):
+        out[0, c] = new[c]
+        out[1, c] = (error[c] - new[c] * along) / time_constant

@@ -5,17 +5,97 @@ q̈ = ABA(q, q̇, τ − b q̇), with optional viscous friction b [N·m·s/rad].
 is clamped at the URDF effort limits. ``brake()`` holds every joint (q̇ = 0, q fixed), as the
 LWA4D's module brakes do on communication loss. Deterministic: the same inputs give the
 same trajectory bit for bit.
+
+A physics step is four Pinocchio ``aba`` calls with the RK4 stage arithmetic between them in
+kernels (jit.py): ``rk4_start``, ``rk4_stage``, ``rk4_finish``.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
 from ..errors import InvalidInput
-from .model import ArmModel, as_vector
+from .jit import jit
+from .model import ArmModel, as_vector, kernel_vector
+
+# rows of the RK4 work array: step start (q, q̇), the next ABA's input (q, v, τ − b v), and
+# the stage results the final combination needs
+_Q, _QD, _STAGE_Q, _STAGE_V, _STAGE_TAU, _V2, _V3, _A1, _A2, _A3 = range(10)
+POSITION_VIOLATION, VELOCITY_VIOLATION = 1, 2   # rk4_finish's flags
+
+
+@jit
+def clamp_torque(tau, limit, clamp, out):
+    """out = τ clamped at ±limit (when ``clamp``); returns -1 if τ is not finite, else 1 when
+    a joint was clamped, 0 when none was."""
+    clamped = 0
+    for i in range(tau.shape[0]):
+        value = tau[i]
+        if not math.isfinite(value):
+            return -1
+        if clamp and (value > limit[i] or value < -limit[i]):
+            value = min(max(value, -limit[i]), limit[i])
+            clamped = 1
+        out[i] = value
+    return clamped
+
+
+@jit
+def rk4_start(q, qd, tau, friction, work):
+    """Step start (q, q̇) and the first stage's ABA input (q, q̇, τ − b q̇)."""
+    for i in range(q.shape[0]):
+        work[_Q, i] = q[i]
+        work[_QD, i] = qd[i]
+        work[_STAGE_Q, i] = q[i]
+        work[_STAGE_V, i] = qd[i]
+        work[_STAGE_TAU, i] = tau[i] - friction[i] * qd[i]
+
+
+@jit
+def rk4_stage(stage, h, a, tau, friction, work):
+    """After stage 1, 2 or 3's ABA gave q̈ = a: the next stage's input. With k_1 = (q̇, a_1):
+    stage 2 at (q + h/2 q̇, q̇ + h/2 a_1), stage 3 at (q + h/2 v_2, q̇ + h/2 a_2), stage 4 at
+    (q + h v_3, q̇ + h a_3)."""
+    half = 0.5 * h
+    for i in range(a.shape[0]):
+        q, qd = work[_Q, i], work[_QD, i]
+        if stage == 1:
+            work[_A1, i] = a[i]
+            work[_STAGE_Q, i] = q + half * qd
+            v = qd + half * a[i]
+            work[_V2, i] = v
+        elif stage == 2:
+            work[_A2, i] = a[i]
+            work[_STAGE_Q, i] = q + half * work[_V2, i]
+            v = qd + half * a[i]
+            work[_V3, i] = v
+        else:
+            work[_A3, i] = a[i]
+            work[_STAGE_Q, i] = q + h * work[_V3, i]
+            v = qd + h * a[i]
+        work[_STAGE_V, i] = v
+        work[_STAGE_TAU, i] = tau[i] - friction[i] * v
+
+
+@jit
+def rk4_finish(h, a4, work, lower, upper, velocity, q_new, qd_new):
+    """q ← q + h/6 (q̇ + 2(v_2 + v_3) + v_4), q̇ ← q̇ + h/6 (a_1 + 2(a_2 + a_3) + a_4), also
+    into work's step start; returns the limit-violation flags of the new state."""
+    sixth = h / 6.0
+    flags = 0
+    for i in range(a4.shape[0]):
+        q = work[_Q, i] + sixth * (work[_QD, i] + 2.0 * (work[_V2, i] + work[_V3, i]) + work[_STAGE_V, i])
+        qd = work[_QD, i] + sixth * (work[_A1, i] + 2.0 * (work[_A2, i] + work[_A3, i]) + a4[i])
+        q_new[i], qd_new[i] = q, qd
+        if q < lower[i] or q > upper[i]:
+            flags |= POSITION_VIOLATION
+        if abs(qd) > velocity[i]:
+            flags |= VELOCITY_VIOLATION
+    return flags
 
 
 @dataclass
@@ -52,12 +132,13 @@ class ArmSimulator:
         per_second = 1.0 / self.dt
         self._steps_per_second = float(round(per_second)) if abs(per_second - round(per_second)) < 1e-9 else per_second
         fr = np.asarray(friction, dtype=float).reshape(-1)
-        self.friction = np.full(n, float(fr[0])) if fr.size == 1 else as_vector(fr, n, "friction")
+        self.friction = np.full(n, float(fr[0])) if fr.size == 1 else np.array(as_vector(fr, n, "friction"))
         if np.any(self.friction < 0):
             raise InvalidInput("friction must be >= 0")
         self._check_friction_stability(as_vector(q0, n, "initial positions"))
-        self._frictionless = not np.any(self.friction)
-        self.clamp_effort = clamp_effort
+        self._work = np.empty((10, n))
+        self._stage = (self._work[_STAGE_Q], self._work[_STAGE_V], self._work[_STAGE_TAU])
+        self.clamp_effort = bool(clamp_effort)
         self.q = as_vector(q0, n, "initial positions").copy()
         self.qd = np.zeros(n) if qd0 is None else as_vector(qd0, n, "initial velocities").copy()
         self.t = 0.0
@@ -77,21 +158,16 @@ class ArmSimulator:
             raise InvalidInput(f"viscous friction too high for a stable {self.dt:g} s step ({names} "
                                "N·m·s/rad); lower it or the physics step")
 
-    def _acceleration(self, q, qd, tau):
-        if self._frictionless:
-            return pin.aba(self.model, self.data, q, qd, tau)
-        return pin.aba(self.model, self.data, q, qd, tau - self.friction * qd)
-
     def applied_torque(self, tau) -> np.ndarray:
         """τ as the drives apply it: validated, clamped at the effort limits."""
-        tau = as_vector(tau, self.arm.n, "torque")
-        if self.clamp_effort:
-            limit = self.arm.limits.effort
-            clamped = np.minimum(np.maximum(tau, -limit), limit)
-            if np.any(clamped != tau):
-                self.violations.effort_clamped += 1
-            return clamped
-        return tau
+        n = self.arm.n
+        tau = kernel_vector(tau, n, "torque")
+        applied = np.empty(n)
+        status = clamp_torque(tau, self.arm.limits.effort, self.clamp_effort, applied)
+        if status < 0:
+            as_vector(tau, n, "torque")   # raises InvalidInput
+        self.violations.effort_clamped += status
+        return applied
 
     def step(self, tau, duration: float | None = None) -> None:
         """Advance by ``duration`` [s] (default one physics step) holding torque τ [N·m].
@@ -106,24 +182,21 @@ class ArmSimulator:
         if self.braked:   # brake() zeroed q̇; the held state does not change
             self._advance_time(n_steps)
             return
-        q, qd, h = self.q, self.qd, self.dt
-        half, sixth = 0.5 * h, h / 6.0
-        accel = self._acceleration
-        lower, upper, vmax = self.arm.limits.lower, self.arm.limits.upper, self.arm.limits.velocity
+        model, data, h, friction, work = self.model, self.data, self.dt, self.friction, self._work
+        stage_q, stage_v, stage_tau = self._stage
+        limits = self.arm.limits
+        q, qd = self.q, self.qd
         for _ in range(n_steps):
-            a1 = accel(q, qd, tau)
-            v2 = qd + half * a1
-            a2 = accel(q + half * qd, v2, tau)
-            v3 = qd + half * a2
-            a3 = accel(q + half * v2, v3, tau)
-            v4 = qd + h * a3
-            a4 = accel(q + h * v3, v4, tau)
-            q = q + sixth * (qd + 2.0 * (v2 + v3) + v4)
-            qd = qd + sixth * (a1 + 2.0 * (a2 + a3) + a4)
-            # counted per physics step; min/max of the stacked margins is one pass each
-            if min((q - lower).min(), (upper - q).min()) < 0.0:
+            rk4_start(q, qd, tau, friction, work)
+            for stage in (1, 2, 3):
+                rk4_stage(stage, h, pin.aba(model, data, stage_q, stage_v, stage_tau), tau, friction, work)
+            q, qd = np.empty_like(q), np.empty_like(qd)   # new arrays: callers may keep the old ones
+            flags = rk4_finish(h, pin.aba(model, data, stage_q, stage_v, stage_tau), work,
+                               limits.lower, limits.upper, limits.velocity, q, qd)
+            # counted per physics step
+            if flags & POSITION_VIOLATION:
                 self.violations.position += 1
-            if (np.abs(qd) - vmax).max() > 0.0:
+            if flags & VELOCITY_VIOLATION:
                 self.violations.velocity += 1
         self.q, self.qd = q, qd
         self._advance_time(n_steps)

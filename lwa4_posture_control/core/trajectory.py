@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
@@ -76,16 +77,22 @@ class ClosedCurve(Trajectory):
             raise InvalidInput(f"trajectory duration must be > 0 s, got {self.duration}")
 
     def sample(self, t):
-        s, ds, dds = quintic_time_scaling(t / self.duration)
-        th = 2.0 * np.pi * s
-        th_d = 2.0 * np.pi * ds / self.duration
-        th_dd = 2.0 * np.pi * dds / self.duration ** 2
-        ax, ay, az = self.amplitudes
-        c, sn, c2, s2 = np.cos(th), np.sin(th), np.cos(2 * th), np.sin(2 * th)
-        shape = np.array([ax * (1 - c), ay * sn, az * (1 - c2)])
-        d1 = np.array([ax * sn, ay * c, 2 * az * s2])           # d/dθ
-        d2 = np.array([ax * c, -ay * sn, 4 * az * c2])          # d²/dθ²
-        return self.start + shape, d1 * th_d, d2 * th_d ** 2 + d1 * th_dd
+        # scalar math, one array: a control cycle's share of the trajectory is ~2 µs
+        duration = float(self.duration)
+        s, ds, dds = quintic_time_scaling(t / duration)
+        th = 2.0 * math.pi * s
+        th_d = 2.0 * math.pi * ds / duration
+        th_dd = 2.0 * math.pi * dds / duration ** 2
+        ax, ay, az = self.amplitudes.tolist()
+        x0, y0, z0 = self.start.tolist()
+        c, sn, c2, s2 = math.cos(th), math.sin(th), math.cos(2 * th), math.sin(2 * th)
+        d1 = (ax * sn, ay * c, 2 * az * s2)           # d/dθ
+        d2 = (ax * c, -ay * sn, 4 * az * c2)          # d²/dθ²
+        values = np.array((x0 + ax * (1 - c), y0 + ay * sn, z0 + az * (1 - c2),
+                           d1[0] * th_d, d1[1] * th_d, d1[2] * th_d,
+                           d2[0] * th_d ** 2 + d1[0] * th_dd, d2[1] * th_d ** 2 + d1[1] * th_dd,
+                           d2[2] * th_d ** 2 + d1[2] * th_dd))
+        return values[0:3], values[3:6], values[6:9]
 
 
 @dataclass

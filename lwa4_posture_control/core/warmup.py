@@ -1,0 +1,59 @@
+"""Compile every kernel (jit.py) once, or load it from numba's on-disk cache.
+
+``python -m lwa4_posture_control.core.warmup`` (``make venv`` runs it after installing; the
+test suite's conftest calls ``warm_up``). A first compile takes tens of seconds; afterwards
+loading the cache takes about a second, so processes started later (nodes, tests) do not pay
+the compile inside their first control cycle. Exercises each path a run can take: both
+compensations, a compiled and a numpy objective, speed scaling and joint-limit avoidance,
+the simulator, the direction filter and the Python wrappers of the kernels.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from . import jit
+
+
+def warm_up() -> float:
+    """Run each kernel once; returns the seconds it took."""
+    from .controller import Gains, PostureController
+    from .experiment import PAPER_Q0, preset, run_experiment
+    from .force_direction import ForceDirection
+    from .limits import LimitSettings, joint_limit_avoidance, null_space_speed_scale
+    from .model import ArmModel
+    from .pseudo_inverse import DampingSettings, damped_pseudo_inverse
+
+    started = time.perf_counter()
+    model = ArmModel()
+    run_experiment(preset("default", duration=0.003), model)     # session, trajectory, simulator
+    q = np.array(PAPER_Q0)
+    q[2] = model.limits.upper[2] - 0.05                            # inside the avoidance margin
+    state = model.state(q, np.full(model.n, 0.5))
+    x, zero = state.x + 0.01, np.zeros(3)
+    for objective in ("maximize_force", "minimize_effective_mass"):
+        controller = PostureController(model, objective, Gains(k=50.0), "paper",
+                                       limits=LimitSettings(0.2, 0.3, 0.9))
+        controller.compute_from_state(state, x, np.full(3, 0.3), zero, (1.0, 0.0, 0.0), zero)
+    direction = ForceDirection()
+    direction.offer_human((1.0, 0.0, 0.5), 0.0, state.x)
+    direction.update(state.x, 0.001)
+    pinv = damped_pseudo_inverse(state.J, DampingSettings())
+    pinv.rate(state.Jdot)
+    DampingSettings().damping_squared(0.01)
+    state.hessian_contraction_with_rate(np.array([1.0, 0.0, 0.0]), zero)
+    joint_limit_avoidance(q, state.qd, model.limits.lower, model.limits.upper, LimitSettings())
+    null_space_speed_scale(np.ones(model.n), np.ones(model.n), model.limits.velocity, 0.9)
+    return time.perf_counter() - started
+
+
+def main() -> None:
+    seconds = warm_up()
+    state = "compiled" if jit.COMPILED else "numba not available: plain Python"
+    print(f"lwa4_posture_control kernels ready ({state}) in {seconds:.1f} s")
+
+
+if __name__ == "__main__":
+    main()
