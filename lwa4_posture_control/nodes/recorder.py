@@ -30,9 +30,10 @@ volatile subscription (messages queued on the old subscription are written first
 counts are checked every ``QOS_CHECK_PERIOD`` s. Other configured topics (type unknown until a
 publisher appears) are subscribed on discovery (``poll_period``), matching what their
 publishers offer: reliable unless some publisher is best-effort, transient-local if every one
-is. A topic enters the bag with its first message; the QoS its publishers offer then is stored
-(``offered_qos_profiles``; the contract's profile if none is in the graph any more) so
-``ros2 bag play`` can reproduce it.
+is. A topic enters the bag with its first message (logged: ``first message on <topic>``;
+subscribed is not yet receiving: discovery can take seconds on a loaded machine); the QoS its
+publishers offer then is stored (``offered_qos_profiles``; the contract's profile if none is
+in the graph any more) so ``ros2 bag play`` can reproduce it.
 
 On SIGINT/SIGTERM the queues are drained, the bag is closed (MCAP summary, metadata.yaml) and
 the per-topic counts are logged and written to ``<bag>/recorder_counts.json``::
@@ -304,6 +305,7 @@ class Recorder:
         if not offered and rec.topic in SYSTEM_TOPICS:
             offered = (contract_qos(rec.topic)[2],)
         rec.connection = self.writer.add_topic(rec.topic, rec.msgtype, _qos_records(offered))
+        self.node.get_logger().info(f"first message on {rec.topic}")
 
     # -- main loop ---------------------------------------------------------------------------
     def _take_from(self, rec: _Recording, sub) -> int:

@@ -334,18 +334,19 @@ def test_recorder_killed_then_restarted_first_bag_readable_up_to_the_kill(probe,
     procs.start("posture_controller")
     first = procs.start("recorder", {"output": str(first_bag), "topics": topics}, log="rec1")
     wait_until(lambda: _moving(states), WAIT, f"the arm moving\n{sim.output()}")
-    wait_until(lambda: all(f"recording {t}" in first.stderr for t in topics), WAIT,
-               f"the recorder subscribed\n{first.output()}")
+    # subscribed is not yet receiving on a loaded machine (discovery): wait for every topic's
+    # first message, then for flushed data on disk
+    wait_until(lambda: all(f"first message on {t}" in first.stderr for t in topics), WAIT,
+               f"the recorder receiving every topic\n{first.output()}")
     time.sleep(2.0)
-    # subscribed is not yet receiving on a loaded machine: wait for flushed data on disk
     wait_until(lambda: sum(f.stat().st_size for f in first_bag.glob("*.mcap")) > 100_000, WAIT,
                f"the first recorder flushing data\n{first.output()}")
     signal_group(first, signal.SIGKILL)
     killed_at = _ns(states.messages[-1])
     assert first.popen.wait(5) == -signal.SIGKILL
     second = procs.start("recorder", {"output": str(second_bag), "topics": topics}, log="rec2")
-    wait_until(lambda: all(f"recording {t}" in second.stderr for t in topics), WAIT,
-               f"the second recorder subscribed\n{second.output()}")
+    wait_until(lambda: all(f"first message on {t}" in second.stderr for t in topics), WAIT,
+               f"the second recorder receiving every topic\n{second.output()}")
     time.sleep(1.5)
     wait_until(lambda: sum(f.stat().st_size for f in second_bag.glob("*.mcap")) > 100_000, WAIT,
                f"the second recorder flushing data\n{second.output()}")
