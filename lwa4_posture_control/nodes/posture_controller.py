@@ -24,12 +24,12 @@ QoS and timing
       one state is in flight at a time, so nothing is lost; in realtime a replaced state would
       have been answered too late to be applied anyway. Consequence: a burst of states gets
       fewer answers than states, the newest always among them.
-    - /joint_states is taken serialized and read by ``parse_joint_state`` (stamp, names,
+    - /joint_states is taken serialized and read by ``serialized.parse_joint_state`` (stamp, names,
       position, velocity; the names decoded once per distinct set); anything unusual falls
       back to rclpy's deserialization, so the checks below see the same message either way.
     - Each cycle publishes the command FIRST (sim_arm waits for it), then the four
       diagnostics messages. All five are fixed-layout messages patched in serialized form
-      and published as bytes (``SerializedMessage``; ~1.5 µs each instead of ~5–12 µs).
+      and published as bytes (``serialized.SerializedMessage``; ~1.5 µs each instead of ~5–12 µs).
     - Nothing is logged on the hot path unless a warning fires; the per-cycle condition
       warnings are gated on a monotonic clock before the (costly) rclpy logger is called.
 
@@ -81,20 +81,17 @@ wall clock) and its median thread CPU time (wall ≫ CPU: the process waited for
 
 from __future__ import annotations
 
-import math
-import struct
 import sys
 import time
 
 import numpy as np
-import rclpy
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, PointStamped, Vector3Stamped
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA, Float64MultiArray, MultiArrayDimension
 from visualization_msgs.msg import Marker, MarkerArray
@@ -108,6 +105,8 @@ from ..core.objectives import OBJECTIVES, make_objective
 from ..core import visual
 from ..errors import InvalidInput, Lwa4Error, ModelError, UnknownObjective
 from . import common
+from .serialized import (SerializedMessage, fill_data, fill_point, fill_position, fill_vector,
+                         parse_joint_state, set_label)
 
 NODE_NAME = "posture_controller"
 FRAME = "arm_base_link"
@@ -157,191 +156,6 @@ def _typed_default(value, kind: Parameter.Type):
 
 def _rgba(r, g, b, a=1.0) -> ColorRGBA:
     return ColorRGBA(r=float(r), g=float(g), b=float(b), a=float(a))
-
-
-class SerializedMessage:
-    """A fixed-layout message kept serialized (CDR), its changing fields patched in place.
-
-    ``Publisher.publish(bytes)`` skips rclpy's Python→C conversion and the rmw serialization
-    (~1.5 µs instead of ~4–12 µs per message on this machine). Only messages whose strings and
-    sequence lengths never change qualify; what changes per cycle is ``header.stamp``, one run
-    of ``count`` float64 (``values``, a numpy view into the buffer: write into it) and, for
-    the command, one string of fixed length (``set_text``).
-
-    ``fill(msg, values)`` writes the doubles into a message object and ``text(msg, s)`` the
-    string. The byte offsets are found once by serializing sentinel values, and the patched
-    buffer is checked byte for byte against ``serialize_message`` of the same content. If
-    anything does not check out (another rmw, big-endian CDR, a sentinel found twice) the
-    object silently works on the message instead: ``payload()`` then fills and returns the
-    message, so callers need no second code path.
-    """
-
-    _SEC, _NANOSEC = 0x2468ACE1, 0x13579BDF
-
-    def __init__(self, msg, fill, count: int, stamped: bool = True, text=None,
-                 text_length: int = 0):
-        self._msg, self._fill, self._text = msg, fill, text
-        self._stamped = stamped
-        self._stamp = (0, 0)
-        self._text_value = b""
-        self.raw = False
-        try:
-            self._locate(count, text_length)
-        except (ValueError, TypeError, struct.error):
-            self.raw = False
-        if not self.raw:
-            self.values = np.zeros(count)
-
-    def _sentinel_message(self, values, sec, nanosec, label: bytes):
-        if self._stamped:
-            self._msg.header.stamp.sec, self._msg.header.stamp.nanosec = sec, nanosec
-        if self._text is not None:
-            self._text(self._msg, label.decode())
-        self._fill(self._msg, values)
-        return serialize_message(self._msg)
-
-    def _locate(self, count: int, text_length: int) -> None:
-        sentinels = [-1.234567891234e-250 * (i + 3) for i in range(count)]
-        label = bytes(ord("A") + i % 26 for i in range(text_length))
-        data = self._sentinel_message(sentinels, self._SEC, self._NANOSEC, label)
-        if data[:2] != b"\x00\x01":          # CDR little endian
-            return
-
-        def unique(pattern: bytes) -> int:
-            at = data.find(pattern)
-            if at < 0 or data.find(pattern, at + 1) >= 0:
-                raise ValueError("sentinel not unique")
-            return at
-
-        stamp = struct.pack("<iI", self._SEC, self._NANOSEC)
-        self._stamp_at = unique(stamp) if self._stamped else -1
-        values_at = unique(struct.pack(f"<{count}d", *sentinels))
-        self._text_at = unique(label) if self._text is not None else -1
-        self._buffer = bytearray(data)
-        self.values = np.frombuffer(self._buffer, dtype="<f8", count=count, offset=values_at)
-        # check: patched bytes == the normal serialization of the same content
-        probe = [0.5 + i for i in range(count)]
-        probe_label = bytes(ord("a") + (i * 7) % 26 for i in range(text_length))
-        expected = self._sentinel_message(probe, 7, 123456789, probe_label)
-        self.raw = True
-        self.values[:] = probe
-        if self._stamped:
-            self.set_stamp(7, 123456789)
-        if self._text is not None:
-            self.set_text(probe_label)
-        if bytes(self._buffer) != expected:
-            self.raw = False
-            return
-        deserialize_message(expected, type(self._msg))   # a well-formed message
-
-    def set_stamp(self, sec: int, nanosec: int) -> None:
-        if self.raw:
-            struct.pack_into("<iI", self._buffer, self._stamp_at, sec, nanosec)
-        else:
-            self._stamp = (sec, nanosec)
-
-    def set_text(self, text: bytes) -> None:
-        """The string field (same length as at construction)."""
-        if self.raw:
-            self._buffer[self._text_at:self._text_at + len(text)] = text
-        else:
-            self._text_value = text
-
-    def payload(self):
-        """What to publish: the serialized bytes, or the filled message (fallback)."""
-        if self.raw:
-            return bytes(self._buffer)
-        msg = self._msg
-        if self._stamped:
-            msg.header.stamp.sec, msg.header.stamp.nanosec = self._stamp
-        if self._text is not None:
-            self._text(msg, self._text_value.decode())
-        self._fill(msg, self.values)
-        return msg
-
-
-def _fill_point(msg, v) -> None:
-    msg.point.x, msg.point.y, msg.point.z = float(v[0]), float(v[1]), float(v[2])
-
-
-def _fill_vector(msg, v) -> None:
-    msg.vector.x, msg.vector.y, msg.vector.z = float(v[0]), float(v[1]), float(v[2])
-
-
-def _fill_position(msg, v) -> None:
-    msg.position = [float(x) for x in v]
-
-
-def _fill_data(msg, v) -> None:
-    msg.data = [float(x) for x in v]
-
-
-def _set_label(msg, label: str) -> None:
-    msg.layout.dim[0].label = label
-
-
-_U32 = struct.Struct("<I")
-_STAMP = struct.Struct("<iI")
-NAMES_CACHE_SIZE = 8
-
-
-def parse_joint_state(data: bytes, names_cache: dict):
-    """(sec, nanosec, names, position, velocity) of a serialized sensor_msgs/JointState, or
-    None if it is not plain little-endian CDR with ``len(names)`` positions and velocities
-    (the caller then deserializes it the normal way, which also covers malformed messages).
-
-    Taking the message raw and reading it here costs ~15–30 µs less per cycle than rclpy's
-    deserialization into Python objects (names, three arrays). The names are decoded once per
-    distinct byte pattern (``names_cache``: bytes -> list, the same list object each time);
-    position and velocity are read-only numpy views into ``data``.
-    """
-    try:
-        return _parse_joint_state(data, names_cache)
-    except (struct.error, ValueError):   # truncated lengths, names that are not UTF-8
-        return None
-
-
-def _parse_joint_state(data: bytes, names_cache: dict):
-    end = len(data)
-    if end < 20 or data[0] != 0 or data[1] != 1:
-        return None
-    sec, nanosec = _STAMP.unpack_from(data, 4)
-    names_start = pos = (16 + _U32.unpack_from(data, 12)[0] + 3) & ~3   # after frame_id
-    count = _U32.unpack_from(data, pos)[0]
-    pos += 4
-    for _ in range(count):
-        pos = (pos + 3) & ~3
-        if pos + 4 > end:
-            return None
-        pos += 4 + _U32.unpack_from(data, pos)[0]
-    if pos > end:
-        return None
-    key = data[names_start:pos]
-    names = names_cache.get(key)
-    if names is None:
-        names, at = [], names_start + 4
-        for _ in range(count):
-            at = (at + 3) & ~3
-            length = _U32.unpack_from(data, at)[0]
-            names.append(data[at + 4:at + 3 + length].decode())   # length counts the NUL
-            at += 4 + length
-        if len(names_cache) >= NAMES_CACHE_SIZE:
-            names_cache.clear()
-        names_cache[key] = names
-    arrays = []
-    for _ in range(2):                                # position, velocity
-        pos = (pos + 3) & ~3
-        if pos + 4 > end:
-            return None
-        size = _U32.unpack_from(data, pos)[0]
-        if size != count or count == 0:
-            return None
-        pos = ((pos + 4 - 4 + 7) & ~7) + 4            # 8-aligned relative to the CDR body
-        if pos + 8 * size > end:
-            return None
-        arrays.append(np.frombuffer(data, dtype="<f8", count=size, offset=pos))
-        pos += 8 * size
-    return sec, nanosec, names, arrays[0], arrays[1]
 
 
 class PostureControllerNode(Node):
@@ -464,16 +278,16 @@ class PostureControllerNode(Node):
         diagnostics.name = list(DIAGNOSTIC_NAMES)
         for msg in (tip, desired, direction, diagnostics):
             msg.header.frame_id = FRAME
-        self._tip_msg = SerializedMessage(tip, _fill_point, 3)
-        self._desired_msg = SerializedMessage(desired, _fill_point, 3)
-        self._direction_msg = SerializedMessage(direction, _fill_vector, 3)
-        self._diagnostics = SerializedMessage(diagnostics, _fill_position, len(DIAGNOSTIC_NAMES))
+        self._tip_msg = SerializedMessage(tip, fill_point, 3)
+        self._desired_msg = SerializedMessage(desired, fill_point, 3)
+        self._direction_msg = SerializedMessage(direction, fill_vector, 3)
+        self._diagnostics = SerializedMessage(diagnostics, fill_position, len(DIAGNOSTIC_NAMES))
 
     def _command_message(self, label: bytes) -> SerializedMessage:
         command = self._commands.get(len(label))
         if command is None:
             command = self._commands[len(label)] = SerializedMessage(
-                self._command, _fill_data, self.model.n, stamped=False, text=_set_label,
+                self._command, fill_data, self.model.n, stamp_of=None, text=set_label,
                 text_length=len(label))
         command.set_text(label)
         return command

@@ -32,7 +32,6 @@ realtime also ``publish_wall`` and ``command_latency`` per step (see ``_timing_a
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 from dataclasses import dataclass
@@ -165,14 +164,20 @@ class Counters:
 
 class CommandInbox:
     """The command subscription read without an executor: a reusable wait set and direct
-    takes (an rclpy executor costs ~0.3 ms per cycle; this costs a few µs)."""
+    takes (an rclpy executor costs ~0.3 ms per cycle; this costs a few µs). Commands are
+    taken serialized and read by ``serialized.parse_command`` (labels, data view); anything
+    it cannot read is deserialized by rclpy (a message that is not even that is counted as
+    rejected by the caller)."""
 
     def __init__(self, node, qos):
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+        from rclpy.serialization import deserialize_message
         from std_msgs.msg import Float64MultiArray
+        from .serialized import parse_command
         self._type = Float64MultiArray
+        self._parse, self._deserialize = parse_command, deserialize_message
         self.subscription = node.create_subscription(Float64MultiArray, common.COMMANDS_TOPIC,
-                                                     lambda msg: None, qos)
+                                                     lambda msg: None, qos, raw=True)
         self._handle = self.subscription.handle
         self._wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, node.context.handle)
 
@@ -184,9 +189,25 @@ class CommandInbox:
         ws.wait(max(0, int(timeout_s * 1e9)))
 
     def take(self):
-        """The next queued command, or None."""
-        taken = self._handle.take_message(self._type, False)
-        return None if taken is None else taken[0]
+        """The next queued command as (data, state stamp ns or None), () for a message that
+        cannot be read at all, or None when nothing is queued."""
+        taken = self._handle.take_message(self._type, True)
+        if taken is None:
+            return None
+        parsed = self._parse(taken[0])
+        if parsed is None:
+            try:
+                msg = self._deserialize(taken[0], self._type)
+            except Exception:   # not a Float64MultiArray
+                return ()
+            parsed = [dim.label for dim in msg.layout.dim], msg.data
+        labels, data = parsed
+        stamp = None
+        for label in labels:
+            stamp = common.parse_state_stamp_label(label)
+            if stamp is not None:
+                break
+        return data, stamp
 
 
 def _make_node_class():
@@ -223,10 +244,14 @@ def _make_node_class():
             self.description_pub = self.create_publisher(String, common.ROBOT_DESCRIPTION_TOPIC,
                                                          common.latched_qos())
             self.inbox = CommandInbox(self, common.stream_qos())
-            self._state_msg = JointState()
-            self._state_msg.header.frame_id = ""
-            self._state_msg.name = list(s.joints)
-            self._clock_msg = Clock()
+            # serialized templates (nodes/serialized.py): ~4 µs per publish instead of ~20
+            from .serialized import SerializedMessage, fill_joint_state
+            state = JointState()
+            state.header.frame_id = ""
+            state.name = list(s.joints)
+            self._state_msg = SerializedMessage(state, fill_joint_state, (self.n,) * 3)
+            self._clock_msg = SerializedMessage(Clock(), lambda msg, runs: None, (),
+                                                stamp_of=lambda msg: msg.clock)
             self.description_pub.publish(String(data=s.urdf_path.read_text()))
             self.get_logger().info(
                 f"{s.mode} at {s.rate:g} Hz, physics dt {s.physics_dt:g} s, command timeout "
@@ -239,20 +264,29 @@ def _make_node_class():
             return int(round(k * 1e9 / self.settings.rate))
 
         def publish_state(self) -> None:
-            msg = self._state_msg
-            common.nanoseconds_to_stamp(self.stamp_ns(self.k), msg.header.stamp)
+            sec, nanosec = divmod(self.stamp_ns(self.k), 1_000_000_000)
+            state, clock = self._state_msg, self._clock_msg
+            position, velocity, effort = state.runs
             order = self._from_model
-            msg.position = self.sim.q[order].tolist()
-            msg.velocity = self.sim.qd[order].tolist()
-            effort = self._zeros if self.sim.braked else self.sim.tau_applied
-            msg.effort = effort[order].tolist()
-            self.state_pub.publish(msg)
-            self._clock_msg.clock = msg.header.stamp
-            self.clock_pub.publish(self._clock_msg)
+            np.take(self.sim.q, order, out=position)
+            np.take(self.sim.qd, order, out=velocity)
+            np.take(self._zeros if self.sim.braked else self.sim.tau_applied, order, out=effort)
+            state.set_stamp(sec, nanosec)
+            self.state_pub.publish(state.payload())
+            clock.set_stamp(sec, nanosec)
+            self.clock_pub.publish(clock.payload())
 
-        def validate(self, msg):
-            """Model-order torques of a valid command, else None (counted, warned)."""
-            data = np.frombuffer(msg.data, dtype=float) if len(msg.data) else np.empty(0)
+        def validate(self, command):
+            """Model-order torques of a valid command (``CommandInbox.take``), else None
+            (counted, warned)."""
+            if not command:
+                self.counters.rejected += 1
+                self.get_logger().warning("rejected command: not a std_msgs/Float64MultiArray "
+                                          f"({self.counters.rejected} rejected so far)",
+                                          throttle_duration_sec=2.0)
+                return None
+            data = command[0]
+            data = np.frombuffer(data, dtype=float) if len(data) else np.empty(0)
             if data.size != self.n:
                 reason = f"{data.size} values, expected {self.n} ({', '.join(self.settings.joints)})"
             elif not np.isfinite(data).all():
@@ -364,7 +398,7 @@ def _make_node_class():
                     tau = self.validate(msg)
                     if tau is None:
                         continue
-                    label = common.command_state_stamp(msg)
+                    label = msg[1]
                     if label is not None and label != current:
                         counters.stale += 1
                         continue
@@ -401,7 +435,7 @@ def _make_node_class():
                         tau = self.validate(msg)
                         if tau is not None:
                             counters.accepted += 1
-                            self._tau, self._tau_stamp = tau, common.command_state_stamp(msg)
+                            self._tau, self._tau_stamp = tau, msg[1]
                             last_command_t = now_t
                             if timing and self._tau_stamp is not None:
                                 j = int(round(self._tau_stamp * rate / 1e9))

@@ -1,0 +1,280 @@
+"""Per-cycle messages in serialized (CDR) form: fixed-layout templates patched in place, and
+direct readers of the two messages the 1 kHz loop receives.
+
+At 1 kHz in Python the message conversions cost more than the control maths: rclpy converts a
+JointState into its C struct and serializes it in ~20 µs, takes and converts one back in
+~10 µs. The loop's messages have a fixed layout (names, frame and sizes never change), so
+
+- ``SerializedMessage`` keeps one serialized copy and patches the stamp, the float64 values
+  and an optional fixed-length string in place; ``Publisher.publish(bytes)`` sends it
+  (~3–4 µs instead of ~10–20 µs);
+- ``parse_joint_state`` and ``parse_command`` read a serialized JointState / Float64MultiArray
+  taken with ``raw=True`` into numpy views; anything unusual returns None and the caller
+  deserializes the normal way, so the checks downstream see the same message either way.
+
+Both sides are checked against rclpy's own (de)serialization in test/nodes (field for field)
+and fall back to the plain message path for anything that does not check out (another rmw,
+big-endian CDR).
+"""
+
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+from rclpy.serialization import deserialize_message, serialize_message
+
+_U32 = struct.Struct("<I")
+_STAMP = struct.Struct("<iI")
+NAMES_CACHE_SIZE = 8
+
+
+def header_stamp(msg):
+    """The ``header.stamp`` of a stamped message (``SerializedMessage``'s default)."""
+    return msg.header.stamp
+
+
+class SerializedMessage:
+    """A fixed-layout message kept serialized (CDR), its changing fields patched in place.
+
+    Only messages whose strings and sequence lengths never change qualify; what changes per
+    cycle is the stamp (``stamp_of(msg)``, a builtin_interfaces/Time field; None: no stamp),
+    one or more runs of float64 (``counts``: an int for one run, exposed as ``values``, or a
+    tuple of ints, exposed as ``runs``; numpy views into the buffer: write into them) and,
+    optionally, one string of fixed length (``set_text``).
+
+    ``fill(msg, values)`` writes the doubles into a message object (for several runs
+    ``values`` is a list of sequences, one per run) and ``text(msg, s)`` the string. The byte
+    offsets are found once by serializing sentinel values, and the patched buffer is checked
+    against ``serialize_message`` of the same content, field by field (CDR padding bytes need
+    not be zero). If anything does not check out (another rmw, big-endian CDR, a sentinel
+    found twice) the object silently works on the message instead (``fallback_reason`` says
+    why): ``payload()`` then fills and returns the message, so callers need no second path.
+    """
+
+    _SEC, _NANOSEC = 0x2468ACE1, 0x13579BDF
+
+    def __init__(self, msg, fill, counts, stamp_of=header_stamp, text=None,
+                 text_length: int = 0):
+        self._msg, self._fill, self._text = msg, fill, text
+        self._single = isinstance(counts, int)
+        self._counts = (counts,) if self._single else tuple(int(c) for c in counts)
+        self._stamp_of = stamp_of
+        self._stamp = (0, 0)
+        self._text_value = b""
+        self.raw = False
+        self.fallback_reason = ""
+        try:
+            self._locate(text_length)
+        except (ValueError, TypeError, struct.error) as exc:
+            self.raw = False
+            self.fallback_reason = f"{type(exc).__name__}: {exc}"
+        if not self.raw:
+            self._set_runs([np.zeros(c) for c in self._counts])
+
+    def _set_runs(self, runs) -> None:
+        self.runs = runs
+        self.values = runs[0] if self._single else None
+
+    def _fill_runs(self, runs) -> None:
+        self._fill(self._msg, runs[0] if self._single else runs)
+
+    def _sentinel_message(self, runs, sec, nanosec, label: bytes):
+        if self._stamp_of is not None:
+            stamp = self._stamp_of(self._msg)
+            stamp.sec, stamp.nanosec = sec, nanosec
+        if self._text is not None:
+            self._text(self._msg, label.decode())
+        self._fill_runs(runs)
+        return serialize_message(self._msg)
+
+    def _locate(self, text_length: int) -> None:
+        sentinels, at = [], 3
+        for count in self._counts:
+            sentinels.append([-1.234567891234e-250 * (at + i) for i in range(count)])
+            at += count
+        label = bytes(ord("A") + i % 26 for i in range(text_length))
+        data = self._sentinel_message(sentinels, self._SEC, self._NANOSEC, label)
+        if data[:2] != b"\x00\x01":          # CDR little endian
+            self.fallback_reason = "not little-endian CDR"
+            return
+
+        def unique(pattern: bytes) -> int:
+            at = data.find(pattern)
+            if not pattern or at < 0 or data.find(pattern, at + 1) >= 0:
+                raise ValueError("sentinel not unique")
+            return at
+
+        self._stamp_at = (unique(struct.pack("<iI", self._SEC, self._NANOSEC))
+                          if self._stamp_of is not None else -1)
+        offsets = [unique(struct.pack(f"<{len(run)}d", *run)) for run in sentinels if run]
+        self._text_at = unique(label) if self._text is not None else -1
+        self._buffer = bytearray(data)
+        views = iter(np.frombuffer(self._buffer, dtype="<f8", count=c, offset=o)
+                     for c, o in zip([c for c in self._counts if c], offsets))
+        self._set_runs([next(views) if c else np.zeros(0) for c in self._counts])
+        # check: patched bytes == the normal serialization of the same content
+        probe = [[0.5 + i + 100 * r for i in range(c)] for r, c in enumerate(self._counts)]
+        probe_label = bytes(ord("a") + (i * 7) % 26 for i in range(text_length))
+        expected = self._sentinel_message(probe, 7, 123456789, probe_label)
+        self.raw = True
+        for run, values in zip(self.runs, probe):
+            run[:] = values
+        if self._stamp_of is not None:
+            self.set_stamp(7, 123456789)
+        if self._text is not None:
+            self.set_text(probe_label)
+        # Field-wise, not byte-wise: CDR padding bytes need not be zero.
+        if deserialize_message(bytes(self._buffer), type(self._msg)) != \
+                deserialize_message(expected, type(self._msg)):
+            self.raw = False
+            self.fallback_reason = "patched bytes differ from the normal serialization"
+
+    def set_stamp(self, sec: int, nanosec: int) -> None:
+        if self.raw:
+            _STAMP.pack_into(self._buffer, self._stamp_at, sec, nanosec)
+        else:
+            self._stamp = (sec, nanosec)
+
+    def set_text(self, text: bytes) -> None:
+        """The string field (same length as at construction)."""
+        if self.raw:
+            self._buffer[self._text_at:self._text_at + len(text)] = text
+        else:
+            self._text_value = text
+
+    def payload(self):
+        """What to publish: the serialized bytes, or the filled message (fallback)."""
+        if self.raw:
+            return bytes(self._buffer)
+        msg = self._msg
+        if self._stamp_of is not None:
+            stamp = self._stamp_of(msg)
+            stamp.sec, stamp.nanosec = self._stamp
+        if self._text is not None:
+            self._text(msg, self._text_value.decode())
+        self._fill_runs(self.runs)
+        return msg
+
+
+# --- fill functions of the templates (the fallback path and the offset search) -------------
+
+def fill_point(msg, v) -> None:
+    msg.point.x, msg.point.y, msg.point.z = float(v[0]), float(v[1]), float(v[2])
+
+
+def fill_vector(msg, v) -> None:
+    msg.vector.x, msg.vector.y, msg.vector.z = float(v[0]), float(v[1]), float(v[2])
+
+
+def fill_position(msg, v) -> None:
+    msg.position = [float(x) for x in v]
+
+
+def fill_joint_state(msg, runs) -> None:
+    """position, velocity, effort of a JointState from three runs."""
+    msg.position, msg.velocity, msg.effort = ([float(x) for x in run] for run in runs)
+
+
+def fill_data(msg, v) -> None:
+    msg.data = [float(x) for x in v]
+
+
+def set_label(msg, label: str) -> None:
+    """The label of a Float64MultiArray's first layout dimension (the ``state_stamp:`` label)."""
+    msg.layout.dim[0].label = label
+
+
+# --- readers ---------------------------------------------------------------------------------
+
+def parse_joint_state(data: bytes, names_cache: dict):
+    """(sec, nanosec, names, position, velocity) of a serialized sensor_msgs/JointState, or
+    None if it is not plain little-endian CDR with ``len(names)`` positions and velocities
+    (the caller then deserializes it the normal way, which also covers malformed messages).
+
+    Taking the message raw and reading it here costs ~15–30 µs less per cycle than rclpy's
+    deserialization into Python objects (names, three arrays). The names are decoded once per
+    distinct byte pattern (``names_cache``: bytes -> list, the same list object each time);
+    position and velocity are read-only numpy views into ``data``.
+    """
+    try:
+        return _parse_joint_state(data, names_cache)
+    except (struct.error, ValueError):   # truncated lengths, names that are not UTF-8
+        return None
+
+
+def _align(pos: int, size: int) -> int:
+    """``pos`` aligned to ``size`` relative to the CDR body (which starts at byte 4)."""
+    return ((pos - 4 + size - 1) & ~(size - 1)) + 4
+
+
+def _doubles(data: bytes, pos: int, end: int):
+    """(numpy view of a sequence<float64> whose length word is at ``pos``, position after it)."""
+    size = _U32.unpack_from(data, pos)[0]
+    pos = _align(pos + 4, 8)
+    if pos + 8 * size > end:
+        raise ValueError("truncated")
+    return np.frombuffer(data, dtype="<f8", count=size, offset=pos), pos + 8 * size
+
+
+def _parse_joint_state(data: bytes, names_cache: dict):
+    end = len(data)
+    if end < 20 or data[0] != 0 or data[1] != 1:
+        return None
+    sec, nanosec = _STAMP.unpack_from(data, 4)
+    names_start = pos = (16 + _U32.unpack_from(data, 12)[0] + 3) & ~3   # after frame_id
+    count = _U32.unpack_from(data, pos)[0]
+    pos += 4
+    for _ in range(count):
+        pos = (pos + 3) & ~3
+        if pos + 4 > end:
+            return None
+        pos += 4 + _U32.unpack_from(data, pos)[0]
+    if pos > end:
+        return None
+    key = data[names_start:pos]
+    names = names_cache.get(key)
+    if names is None:
+        names, at = [], names_start + 4
+        for _ in range(count):
+            at = (at + 3) & ~3
+            length = _U32.unpack_from(data, at)[0]
+            names.append(data[at + 4:at + 3 + length].decode())   # length counts the NUL
+            at += 4 + length
+        if len(names_cache) >= NAMES_CACHE_SIZE:
+            names_cache.clear()
+        names_cache[key] = names
+    arrays = []
+    for _ in range(2):                                # position, velocity
+        pos = (pos + 3) & ~3
+        if pos + 4 > end or _U32.unpack_from(data, pos)[0] != count or count == 0:
+            return None
+        values, pos = _doubles(data, pos, end)
+        arrays.append(values)
+    return sec, nanosec, names, arrays[0], arrays[1]
+
+
+def parse_command(data: bytes):
+    """(labels, values) of a serialized std_msgs/Float64MultiArray: the labels of its layout
+    dimensions (str) and ``data`` as a read-only numpy view; None if it is not plain
+    little-endian CDR (the caller then deserializes it the normal way)."""
+    try:
+        end = len(data)
+        if end < 16 or data[0] != 0 or data[1] != 1:
+            return None
+        dims = _U32.unpack_from(data, 4)[0]
+        pos, labels = 8, []
+        for _ in range(dims):
+            pos = _align(pos, 4)
+            length = _U32.unpack_from(data, pos)[0]
+            if length == 0 or pos + 4 + length > end:
+                return None
+            labels.append(data[pos + 4:pos + 3 + length].decode())   # length counts the NUL
+            pos = _align(pos + 4 + length, 4) + 8                    # size, stride
+        pos = _align(pos, 4) + 4                                     # data_offset
+        if pos + 4 > end:
+            return None
+        values, pos = _doubles(data, pos, end)
+        return (labels, values) if pos == end else None
+    except (struct.error, ValueError):
+        return None
