@@ -2,7 +2,8 @@
 """Core benchmark (prints figures, asserts nothing).
 
 1. Controller cycle time (median, p99) of ``PostureController.compute`` and, in the same run,
-   the bare Pinocchio calls one cycle needs (the floor), with their ratio.
+   the bare Pinocchio calls one cycle makes (the floor), with their ratio. The kernels are
+   compiled (or loaded from numba's cache) before timing starts.
 2. Offline experiment speed: simulated seconds per wall second at 1 kHz (full 20 s run), and
    the share of it spent in the simulator.
 
@@ -21,6 +22,7 @@ from lwa4_posture_control.core.controller import PostureController
 from lwa4_posture_control.core.experiment import PAPER_Q0, preset, run_experiment
 from lwa4_posture_control.core.model import ArmModel
 from lwa4_posture_control.core.simulator import ArmSimulator
+from lwa4_posture_control.core.warmup import warm_up
 
 
 def _timings(fn, args_list):
@@ -38,6 +40,7 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=20.0)
     args = parser.parse_args()
 
+    warm_up()
     model = ArmModel()
     controller = PostureController(model, "minimize_force")
     rng = np.random.default_rng(0)
@@ -49,6 +52,8 @@ def main() -> None:
     lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
     def floor(q, qd):
+        # exactly the calls ArmModel.state makes; g(q) alone is computed only for the
+        # ``paper`` compensation, not in this ``full`` cycle
         pin.computeJointJacobiansTimeVariation(m, d, q, qd)
         pin.updateFramePlacement(m, d, fid)
         pin.getFrameJacobian(m, d, fid, lwa)
@@ -56,7 +61,6 @@ def main() -> None:
         pin.crba(m, d, q)
         pin.computeMinverse(m, d, q)
         pin.nonLinearEffects(m, d, q, qd)
-        pin.computeGeneralizedGravity(m, d, q)
 
     def cycle(q, qd):
         controller.compute(q, qd, x_d, zero3, zero3, u, zero3)

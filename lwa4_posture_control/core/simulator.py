@@ -22,9 +22,9 @@ from ..errors import InvalidInput
 from .jit import jit
 from .model import ArmModel, as_vector, kernel_vector
 
-# rows of the RK4 work array: step start (q, q̇), the next ABA's input (q, v, τ − b v), and
-# the stage results the final combination needs
-_Q, _QD, _STAGE_Q, _STAGE_V, _STAGE_TAU, _V2, _V3, _A1, _A2, _A3 = range(10)
+# rows of the RK4 work array: step start (q, q̇), the next ABA's input (q, v, τ − b v), the
+# stage results the final combination needs, the held torque τ and the friction b
+_Q, _QD, _STAGE_Q, _STAGE_V, _STAGE_TAU, _V2, _V3, _A1, _A2, _A3, _TAU, _FRICTION = range(12)
 POSITION_VIOLATION, VELOCITY_VIOLATION = 1, 2   # rk4_finish's flags
 
 
@@ -45,18 +45,19 @@ def clamp_torque(tau, limit, clamp, out):
 
 
 @jit
-def rk4_start(q, qd, tau, friction, work):
-    """Step start (q, q̇) and the first stage's ABA input (q, q̇, τ − b q̇)."""
+def rk4_start(q, qd, tau, work):
+    """Step start (q, q̇), held torque τ and the first stage's ABA input (q, q̇, τ − b q̇)."""
     for i in range(q.shape[0]):
         work[_Q, i] = q[i]
         work[_QD, i] = qd[i]
+        work[_TAU, i] = tau[i]
         work[_STAGE_Q, i] = q[i]
         work[_STAGE_V, i] = qd[i]
-        work[_STAGE_TAU, i] = tau[i] - friction[i] * qd[i]
+        work[_STAGE_TAU, i] = tau[i] - work[_FRICTION, i] * qd[i]
 
 
 @jit
-def rk4_stage(stage, h, a, tau, friction, work):
+def rk4_stage(stage, h, a, work):
     """After stage 1, 2 or 3's ABA gave q̈ = a: the next stage's input. With k_1 = (q̇, a_1):
     stage 2 at (q + h/2 q̇, q̇ + h/2 a_1), stage 3 at (q + h/2 v_2, q̇ + h/2 a_2), stage 4 at
     (q + h v_3, q̇ + h a_3)."""
@@ -78,22 +79,23 @@ def rk4_stage(stage, h, a, tau, friction, work):
             work[_STAGE_Q, i] = q + h * work[_V3, i]
             v = qd + h * a[i]
         work[_STAGE_V, i] = v
-        work[_STAGE_TAU, i] = tau[i] - friction[i] * v
+        work[_STAGE_TAU, i] = work[_TAU, i] - work[_FRICTION, i] * v
 
 
 @jit
-def rk4_finish(h, a4, work, lower, upper, velocity, q_new, qd_new):
-    """q ← q + h/6 (q̇ + 2(v_2 + v_3) + v_4), q̇ ← q̇ + h/6 (a_1 + 2(a_2 + a_3) + a_4), also
-    into work's step start; returns the limit-violation flags of the new state."""
+def rk4_finish(h, a4, work, limits, out):
+    """out = (q, q̇) after the step: q + h/6 (q̇ + 2(v_2 + v_3) + v_4) and
+    q̇ + h/6 (a_1 + 2(a_2 + a_3) + a_4); returns the limit-violation flags of that state
+    (``limits`` rows: lower and upper positions, speeds)."""
     sixth = h / 6.0
     flags = 0
     for i in range(a4.shape[0]):
         q = work[_Q, i] + sixth * (work[_QD, i] + 2.0 * (work[_V2, i] + work[_V3, i]) + work[_STAGE_V, i])
         qd = work[_QD, i] + sixth * (work[_A1, i] + 2.0 * (work[_A2, i] + work[_A3, i]) + a4[i])
-        q_new[i], qd_new[i] = q, qd
-        if q < lower[i] or q > upper[i]:
+        out[0, i], out[1, i] = q, qd
+        if q < limits[0, i] or q > limits[1, i]:
             flags |= POSITION_VIOLATION
-        if abs(qd) > velocity[i]:
+        if abs(qd) > limits[2, i]:
             flags |= VELOCITY_VIOLATION
     return flags
 
@@ -136,7 +138,9 @@ class ArmSimulator:
         if np.any(self.friction < 0):
             raise InvalidInput("friction must be >= 0")
         self._check_friction_stability(as_vector(q0, n, "initial positions"))
-        self._work = np.empty((10, n))
+        self._work = np.zeros((12, n))
+        self._work[_FRICTION] = self.friction
+        self._limits = np.vstack((model.limits.lower, model.limits.upper, model.limits.velocity))
         self._stage = (self._work[_STAGE_Q], self._work[_STAGE_V], self._work[_STAGE_TAU])
         self.clamp_effort = bool(clamp_effort)
         self.q = as_vector(q0, n, "initial positions").copy()
@@ -182,17 +186,16 @@ class ArmSimulator:
         if self.braked:   # brake() zeroed q̇; the held state does not change
             self._advance_time(n_steps)
             return
-        model, data, h, friction, work = self.model, self.data, self.dt, self.friction, self._work
+        model, data, h, work, limits = self.model, self.data, self.dt, self._work, self._limits
         stage_q, stage_v, stage_tau = self._stage
-        limits = self.arm.limits
         q, qd = self.q, self.qd
         for _ in range(n_steps):
-            rk4_start(q, qd, tau, friction, work)
+            rk4_start(q, qd, tau, work)
             for stage in (1, 2, 3):
-                rk4_stage(stage, h, pin.aba(model, data, stage_q, stage_v, stage_tau), tau, friction, work)
-            q, qd = np.empty_like(q), np.empty_like(qd)   # new arrays: callers may keep the old ones
-            flags = rk4_finish(h, pin.aba(model, data, stage_q, stage_v, stage_tau), work,
-                               limits.lower, limits.upper, limits.velocity, q, qd)
+                rk4_stage(stage, h, pin.aba(model, data, stage_q, stage_v, stage_tau), work)
+            new = np.empty((2, q.shape[0]))   # new arrays: callers may keep the old ones
+            flags = rk4_finish(h, pin.aba(model, data, stage_q, stage_v, stage_tau), work, limits, new)
+            q, qd = new[0], new[1]
             # counted per physics step
             if flags & POSITION_VIOLATION:
                 self.violations.position += 1

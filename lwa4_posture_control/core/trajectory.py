@@ -5,6 +5,9 @@
   time scaling s(t) (velocity and acceleration zero at both ends).
 - ``ConstantSetpoint``: hold one point.
 - ``Waypoints``: rest-to-rest quintic (minimum-jerk) segments through user waypoints.
+
+``quintic_time_scaling`` and ``closed_curve_sample`` are kernels (jit.py): the closed curve
+is sampled every control cycle.
 """
 
 from __future__ import annotations
@@ -16,10 +19,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InvalidInput
+from .jit import jit
 from .model import as_vector
 
 
-def quintic_time_scaling(tau: float):
+@jit
+def quintic_time_scaling(tau):
     """s, ds/dτ, d²s/dτ² of s(τ) = 10τ³ − 15τ⁴ + 6τ⁵ on τ ∈ [0, 1] (held outside)."""
     if tau <= 0.0:
         return 0.0, 0.0, 0.0
@@ -71,28 +76,34 @@ class ClosedCurve(Trajectory):
     duration: float = 20.0
 
     def __post_init__(self):
-        self.start = as_vector(self.start, 3, "trajectory start")
-        self.amplitudes = as_vector(self.amplitudes, 3, "trajectory amplitudes")
+        self.start = np.array(as_vector(self.start, 3, "trajectory start"))
+        self.amplitudes = np.array(as_vector(self.amplitudes, 3, "trajectory amplitudes"))
         if not (np.isfinite(self.duration) and self.duration > 0):
             raise InvalidInput(f"trajectory duration must be > 0 s, got {self.duration}")
 
     def sample(self, t):
-        # scalar math, one array: a control cycle's share of the trajectory is ~2 µs
-        duration = float(self.duration)
-        s, ds, dds = quintic_time_scaling(t / duration)
-        th = 2.0 * math.pi * s
-        th_d = 2.0 * math.pi * ds / duration
-        th_dd = 2.0 * math.pi * dds / duration ** 2
-        ax, ay, az = self.amplitudes.tolist()
-        x0, y0, z0 = self.start.tolist()
-        c, sn, c2, s2 = math.cos(th), math.sin(th), math.cos(2 * th), math.sin(2 * th)
-        d1 = (ax * sn, ay * c, 2 * az * s2)           # d/dθ
-        d2 = (ax * c, -ay * sn, 4 * az * c2)          # d²/dθ²
-        values = np.array((x0 + ax * (1 - c), y0 + ay * sn, z0 + az * (1 - c2),
-                           d1[0] * th_d, d1[1] * th_d, d1[2] * th_d,
-                           d2[0] * th_d ** 2 + d1[0] * th_dd, d2[1] * th_d ** 2 + d1[1] * th_dd,
-                           d2[2] * th_d ** 2 + d1[2] * th_dd))
+        values = np.empty(9)
+        closed_curve_sample(float(t), self.start, self.amplitudes, float(self.duration), values)
         return values[0:3], values[3:6], values[6:9]
+
+
+@jit
+def closed_curve_sample(t, start, amplitudes, duration, out):
+    """out = (x_d, ẋ_d, ẍ_d) of ``ClosedCurve`` at time t [s]: with θ(t), the shape's first and
+    second θ-derivatives d1, d2: ẋ_d = d1 θ̇ and ẍ_d = d2 θ̇² + d1 θ̈."""
+    s, ds, dds = quintic_time_scaling(t / duration)
+    th = 2.0 * math.pi * s
+    th_d = 2.0 * math.pi * ds / duration
+    th_dd = 2.0 * math.pi * dds / duration ** 2
+    ax, ay, az = amplitudes[0], amplitudes[1], amplitudes[2]
+    c, sn, c2, s2 = math.cos(th), math.sin(th), math.cos(2 * th), math.sin(2 * th)
+    shape = (ax * (1 - c), ay * sn, az * (1 - c2))
+    d1 = (ax * sn, ay * c, 2 * az * s2)           # d/dθ
+    d2 = (ax * c, -ay * sn, 4 * az * c2)          # d²/dθ²
+    for i in range(3):
+        out[i] = start[i] + shape[i]
+        out[3 + i] = d1[i] * th_d
+        out[6 + i] = d2[i] * th_d ** 2 + d1[i] * th_dd
 
 
 @dataclass
