@@ -12,7 +12,10 @@
    state->command latency (p50, p99, max) and the fraction of cycles whose command came late
    (the applied command did not answer the current state).
 
-Every process runs in its own group on a private ROS_DOMAIN_ID on localhost.
+Every process runs in its own group on a private ROS_DOMAIN_ID on localhost. The nodes hold a
+CPU wake-up latency request (``cpu_dma_latency``, nodes/cpu_latency.py); so that the baseline
+runs under the same machine state, this script holds the same request (``--cpu-latency``)
+for the whole run, ping-pong included, and prints whether it was granted.
 """
 
 from __future__ import annotations
@@ -28,6 +31,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
 from ros_helpers import start_command, start_node, stop_process  # noqa: E402
+
+from lwa4_posture_control.nodes.cpu_latency import CpuLatencyRequest  # noqa: E402
 
 DOMAIN = 1 + (12345 + __import__("os").getpid()) % 101
 
@@ -122,14 +127,15 @@ def _counter(summary: str, name: str) -> int:
     return int(m.group(1)) if m else -1
 
 
-def closed_loop(mode: str, seconds: float, log_dir: Path):
+def closed_loop(mode: str, seconds: float, log_dir: Path, cpu_latency: int):
     state_log = log_dir / f"{mode}.npz"
     params = {"mode": mode, "duration": float(seconds), "state_log": str(state_log),
-              "wait_for_subscribers": 1}
+              "wait_for_subscribers": 1, "cpu_dma_latency": cpu_latency}
     if mode == "lockstep":
         params["command_timeout"] = 5.0
     sim = start_node("sim_arm", params, domain=DOMAIN, log_dir=log_dir / mode)
-    controller = start_node("posture_controller", domain=DOMAIN, log_dir=log_dir / mode)
+    controller = start_node("posture_controller", {"cpu_dma_latency": cpu_latency},
+                            domain=DOMAIN, log_dir=log_dir / mode)
     try:
         sim.wait(seconds * (40 if mode == "lockstep" else 3) + 90)
     finally:
@@ -152,14 +158,19 @@ def main(argv=None) -> int:
     parser.add_argument("--lockstep-seconds", type=float, default=5.0,
                         help="simulated seconds of the lockstep run (default 5)")
     parser.add_argument("--pingpong-seconds", type=float, default=5.0)
+    parser.add_argument("--cpu-latency", type=int, default=0,
+                        help="µs of CPU wake-up latency held for the whole run and passed to the "
+                             "nodes as cpu_dma_latency (-1: system setting; default 0)")
     args = parser.parse_args(argv)
     log_dir = Path(tempfile.mkdtemp(prefix="lwa4-bench-dds-"))
     print(f"ROS_DOMAIN_ID {DOMAIN}; logs in {log_dir}", flush=True)
+    held = CpuLatencyRequest(args.cpu_latency)
+    print(held.describe(), flush=True)
 
     baseline = pingpong(args.pingpong_seconds, log_dir)
     print(f"bare rclpy ping-pong: {baseline:.0f} round trips/s", flush=True)
 
-    text, _, ctl_text = closed_loop("lockstep", args.lockstep_seconds, log_dir)
+    text, _, ctl_text = closed_loop("lockstep", args.lockstep_seconds, log_dir, args.cpu_latency)
     times = _sim_log_times(text)
     summary = _summary(text)
     steps = _counter(summary, "steps")
@@ -169,7 +180,7 @@ def main(argv=None) -> int:
           flush=True)
     ctl_timing = [line.split("]: ", 1)[1] for line in ctl_text.splitlines() if "callback" in line]
 
-    text, log, ctl_text_rt = closed_loop("realtime", args.seconds, log_dir)
+    text, log, ctl_text_rt = closed_loop("realtime", args.seconds, log_dir, args.cpu_latency)
     summary_rt = _summary(text)
     wall = log["publish_wall"]
     latency = log["command_latency"]

@@ -19,6 +19,7 @@ posture_controller:
     human_timeout: 0.5                # s without a valid human position -> default_direction
     min_human_distance: 0.05          # m; closer human positions are ignored (u undefined)
     direction_time_constant: 0.1      # s; low-pass of u so that ġ stays bounded
+    cpu_dma_latency: 0                # µs of CPU wake-up latency held while running (/dev/cpu_dma_latency, needs root); -1: system setting
     trajectory_hold_error: 0.0        # m; > 0: trajectory time waits while the tip error exceeds this (e.g. 0.005)
     trajectory:
       type: closed_curve              # closed_curve | setpoint | waypoints

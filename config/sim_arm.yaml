@@ -14,3 +14,4 @@ sim_arm:
     state_log: ""                     # .npz path: t, q, qd, tau per control step written at exit ("" = off)
     wait_for_subscribers: 0           # hold state 0 until this many /joint_states subscribers matched
     wait_for_clock_subscribers: 0     # ... and this many /clock subscribers (nodes on use_sim_time, a recorder)
+    cpu_dma_latency: 0                # µs of CPU wake-up latency held while running (/dev/cpu_dma_latency, needs root); -1: system setting

@@ -105,6 +105,7 @@ from ..core.objectives import OBJECTIVES, make_objective
 from ..core import visual
 from ..errors import InvalidInput, Lwa4Error, ModelError, UnknownObjective
 from . import common
+from .cpu_latency import request_from_parameters
 from .serialized import (SerializedMessage, fill_data, fill_point, fill_position, fill_vector,
                          parse_joint_state, set_label)
 
@@ -213,6 +214,7 @@ class PostureControllerNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._marker_timer = self.create_timer(MARKER_PERIOD, self._publish_markers,
                                                clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.cpu_latency = request_from_parameters(self, self._params)   # last: nothing half-starts
         self.get_logger().info(
             f"objective {self.config.objective}, compensation {self.config.compensation}, "
             f"joints {', '.join(self.joints)}; waiting for {common.JOINT_STATES_TOPIC}")

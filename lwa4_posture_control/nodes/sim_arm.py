@@ -67,6 +67,7 @@ def default_parameters() -> dict:
         "state_log": "",
         "wait_for_subscribers": 0,
         "wait_for_clock_subscribers": 0,
+        "cpu_dma_latency": 0,
     }
 
 
@@ -252,6 +253,8 @@ def _make_node_class():
             self._state_msg = SerializedMessage(state, fill_joint_state, (self.n,) * 3)
             self._clock_msg = SerializedMessage(Clock(), lambda msg, runs: None, (),
                                                 stamp_of=lambda msg: msg.clock)
+            from .cpu_latency import request_from_parameters
+            self.cpu_latency = request_from_parameters(self, params)   # last: nothing half-starts
             self.description_pub.publish(String(data=s.urdf_path.read_text()))
             self.get_logger().info(
                 f"{s.mode} at {s.rate:g} Hz, physics dt {s.physics_dt:g} s, command timeout "
