@@ -27,13 +27,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
 from ..errors import InvalidInput
+from .control_output import (  # V_: n-vector blocks, T_: 3-vector blocks, S_: scalars
+    S_E_N_NORM, S_E_NORM, S_EFFECTIVE_MASS, S_FORCE_MEASURE, S_LAMBDA2, S_OBJECTIVE, S_PHI,
+    S_SATURATED_COUNT, S_SCALE, S_SIGMA_MIN, S_TOO_FAST, SCALARS_START, T_E, T_U, T_X, T_X_D,
+    TASK_START, V_E_N, V_G, V_Q, V_QD, V_SATURATED, V_TAU, V_TAU_RAW, V_THETA_DDOT_N, ControlOutput,
+    output_layout)
 from .jit import jit
-from .model import ArmModel, ArmState, as_vector, kernel_vector
+from .model import (AXES_RATE_ROWS, AXES_ROWS, J_ROWS, JDOT_ROWS, M_ROW, ArmModel, ArmState, as_vector,
+                    kernel_vector)
 from .limits import LimitSettings, add_joint_limit_avoidance, speed_scale, speed_scale_rate
 from .objectives import FORCE_MEASURE, Objective, force_measure_terms, make_objective
 from .pseudo_inverse import DampingSettings, pseudo_inverse_into, pseudo_inverse_rate_times
@@ -78,98 +83,6 @@ def unit_direction(u) -> np.ndarray:
     return u / norm
 
 
-# --- layout of ControlOutput.values: n-vectors, then 3-vectors, then scalars -------------
-VECTOR_FIELDS = ("tau", "tau_unsaturated", "saturated", "subtask_error", "null_space_acceleration",
-                 "subtask_vector", "q", "qd")
-TASK_FIELDS = ("x", "x_desired", "tip_error", "u")
-SCALAR_FIELDS = ("objective", "force_measure", "force_transmission_ratio", "effective_mass",
-                 "sigma_min", "damping_squared", "null_space_scale", "task_exceeds_speed_limit",
-                 "tip_error_norm", "subtask_error_norm", "saturated_count")
-(_TAU, _TAU_RAW, _SATURATED, _E_N, _THETA_DDOT_N, _G, _Q, _QD) = range(len(VECTOR_FIELDS))
-(_X, _X_D, _E, _U) = range(len(TASK_FIELDS))
-(_OBJECTIVE, _FORCE_MEASURE, _PHI, _EFFECTIVE_MASS, _SIGMA_MIN, _LAMBDA2, _SCALE, _TOO_FAST,
- _E_NORM, _E_N_NORM, _SATURATED_COUNT) = range(len(SCALAR_FIELDS))
-_TASK_START = len(VECTOR_FIELDS)                  # × n
-_SCALARS_START = 3 * len(TASK_FIELDS)             # + _TASK_START × n
-
-
-@lru_cache(maxsize=8)
-def output_layout(n: int) -> dict:
-    """{field: slice or index} into ``ControlOutput.values`` for an n-joint arm (for loggers)."""
-    layout = {name: slice(i * n, (i + 1) * n) for i, name in enumerate(VECTOR_FIELDS)}
-    base = len(VECTOR_FIELDS) * n
-    layout.update({name: slice(base + 3 * i, base + 3 * i + 3) for i, name in enumerate(TASK_FIELDS)})
-    base += 3 * len(TASK_FIELDS)
-    layout.update({name: base + i for i, name in enumerate(SCALAR_FIELDS)})
-    layout["size"] = base + len(SCALAR_FIELDS)
-    return layout
-
-
-class _Vector:
-    """A vector field of ControlOutput: a view of its ``values``."""
-
-    __slots__ = ("name",)
-
-    def __set_name__(self, owner, name):
-        self.name = name
-
-    def __get__(self, obj, owner=None):
-        return self if obj is None else obj.values[obj._layout[self.name]]
-
-
-class _Scalar(_Vector):
-    __slots__ = ()
-
-    def __get__(self, obj, owner=None):
-        return self if obj is None else float(obj.values[obj._layout[self.name]])
-
-
-class ControlOutput:
-    """One control cycle's torque and diagnostics (all in the base frame, SI units).
-
-    The fields are read from one packed array ``values`` (layout: ``output_layout(n)``);
-    vector fields are views of it, so a logger can also copy ``values`` whole.
-    """
-
-    __slots__ = ("values", "_layout")
-
-    tau = _Vector()                      # applied command after saturation [N·m]
-    tau_unsaturated = _Vector()          # eq. (2) before saturation [N·m]
-    x = _Vector()                        # tip position [m]
-    x_desired = _Vector()                # desired tip position [m]
-    tip_error = _Vector()                # e = x_d − x [m]
-    subtask_error = _Vector()            # ė_N = N g − N q̇ [rad/s]
-    null_space_acceleration = _Vector()  # θ̈_N [rad/s²]
-    subtask_vector = _Vector()           # g [rad/s]
-    u = _Vector()                        # unit force direction
-    objective = _Scalar()                # f(q; u) of the active objective
-    force_measure = _Scalar()            # uᵀJJᵀu [m²]
-    force_transmission_ratio = _Scalar()  # φ = (uᵀJJᵀu)^(−1/2) [1/m]
-    effective_mass = _Scalar()           # m_u = 1/(uᵀJM⁻¹Jᵀu) [kg]
-    sigma_min = _Scalar()                # smallest singular value of J [m]
-    damping_squared = _Scalar()          # λ² used in J⁺ [m²]
-    null_space_scale = _Scalar()         # s applied to N g for the speed limits (limits.py)
-    tip_error_norm = _Scalar()           # ‖e‖ [m]
-    subtask_error_norm = _Scalar()       # ‖ė_N‖ [rad/s]
-
-    def __init__(self, values: np.ndarray, layout: dict):
-        self.values = values
-        self._layout = layout
-
-    @property
-    def saturated(self) -> np.ndarray:
-        """bool per joint: |eq. (2) torque| above the effort limit."""
-        return self.values[self._layout["saturated"]] != 0.0
-
-    @property
-    def task_exceeds_speed_limit(self) -> bool:
-        """The main task alone needs more than f·q̇_max (limits.py)."""
-        return bool(self.values[self._layout["task_exceeds_speed_limit"]] != 0.0)
-
-    def __repr__(self):
-        return f"ControlOutput(tau={self.tau!r}, tip_error_norm={self.tip_error_norm:.3g})"
-
-
 # --- the cycle's kernel ------------------------------------------------------------------
 # params (``PostureController._params``): scalars, then kp, kv (3 each), then n-vectors
 (_P_SIGNED_K, _P_OBJECTIVE, _P_SIGMA_THRESHOLD, _P_LAMBDA_MAX, _P_MARGIN, _P_LIMIT_GAIN,
@@ -197,9 +110,10 @@ def control_kernel(state, x_d, xd_d, xdd_d, u_in, u_rate, external, params, comp
     if u_norm < 1e-9:
         return ZERO_DIRECTION
     u = u_in / u_norm
-    J, Jdot = state[0:3], state[3:6]
-    M, M_inv = state[12:12 + n], state[12 + n:12 + 2 * n]
-    q, qd, x = state[13 + 2 * n], state[14 + 2 * n], state[15 + 2 * n, :3]
+    J, Jdot = state[J_ROWS:J_ROWS + 3], state[JDOT_ROWS:JDOT_ROWS + 3]
+    axes, axes_rate = state[AXES_ROWS:AXES_ROWS + 3], state[AXES_RATE_ROWS:AXES_RATE_ROWS + 3]
+    M, M_inv = state[M_ROW:M_ROW + n], state[M_ROW + n:M_ROW + 2 * n]
+    q, qd, x = state[M_ROW + 2 * n + 1], state[M_ROW + 2 * n + 2], state[M_ROW + 2 * n + 3, :3]
     vectors = params[_P_VECTORS:].reshape(5, n)
 
     J_pinv, A_inv, N = np.empty((n, 3)), np.empty((3, 3)), np.empty((n, n))
@@ -209,7 +123,7 @@ def control_kernel(state, x_d, xd_d, xdd_d, u_in, u_rate, external, params, comp
     # sub-task vector g: objective + joint-limit avoidance, scaled for the speed limits
     g, g_rate = np.empty(n), np.empty(n)
     if params[_P_OBJECTIVE] == FORCE_MEASURE:
-        objective_value = force_measure_terms(J, Jdot, state[6:9], state[9:12], u, u_rate, g, g_rate)
+        objective_value = force_measure_terms(J, Jdot, axes, axes_rate, u, u_rate, g, g_rate)
         signed_k = params[_P_SIGNED_K]
         for i in range(n):
             g[i] *= signed_k
@@ -269,7 +183,7 @@ def control_kernel(state, x_d, xd_d, xdd_d, u_in, u_rate, external, params, comp
                        - task_acc[c])
     mat_vec(J_pinv, task_acc, tmp_n)
     tmp_n += theta_ddot_N
-    tau_raw = out[_TAU_RAW * n:(_TAU_RAW + 1) * n]
+    tau_raw = out[V_TAU_RAW * n:(V_TAU_RAW + 1) * n]
     mat_vec(M, tmp_n, tau_raw)
     tau_raw += compensation
     if not math.isfinite(dot(tau_raw, tau_raw)):
@@ -282,43 +196,65 @@ def control_kernel(state, x_d, xd_d, xdd_d, u_in, u_rate, external, params, comp
         limit = effort[i]
         over = abs(tau_raw[i]) > limit
         saturated += over
-        out[_SATURATED * n + i] = 1.0 if over else 0.0
+        out[V_SATURATED * n + i] = 1.0 if over else 0.0
         value = tau_raw[i]
         if params[_P_SATURATE] != 0.0:
             value = min(max(value, -limit), limit)
-        out[_TAU * n + i] = value
-        out[_E_N * n + i] = e_N[i]
-        out[_THETA_DDOT_N * n + i] = theta_ddot_N[i]
-        out[_G * n + i] = g[i]
-        out[_Q * n + i] = q[i]
-        out[_QD * n + i] = qd[i]
-    task = _TASK_START * n
+        out[V_TAU * n + i] = value
+        out[V_E_N * n + i] = e_N[i]
+        out[V_THETA_DDOT_N * n + i] = theta_ddot_N[i]
+        out[V_G * n + i] = g[i]
+        out[V_Q * n + i] = q[i]
+        out[V_QD * n + i] = qd[i]
+    task = TASK_START * n
     for c in range(3):
-        out[task + 3 * _X + c] = x[c]
-        out[task + 3 * _X_D + c] = x_d[c]
-        out[task + 3 * _E + c] = e[c]
-        out[task + 3 * _U + c] = u[c]
+        out[task + 3 * T_X + c] = x[c]
+        out[task + 3 * T_X_D + c] = x_d[c]
+        out[task + 3 * T_E + c] = e[c]
+        out[task + 3 * T_U + c] = u[c]
 
     w, lam = np.empty(n), np.empty(n)
     mat_t_vec(J, u, w)
     mat_vec(M_inv, w, lam)
     force_measure, w_lam = dot(w, w), dot(w, lam)
-    scalars = task + _SCALARS_START
-    out[scalars + _OBJECTIVE] = objective_value
-    out[scalars + _FORCE_MEASURE] = force_measure
-    out[scalars + _PHI] = 1.0 / math.sqrt(force_measure) if force_measure > 0 else math.inf
-    out[scalars + _EFFECTIVE_MASS] = 1.0 / w_lam if w_lam > 0 else math.inf
-    out[scalars + _SIGMA_MIN] = sigma_min
-    out[scalars + _LAMBDA2] = lam2
-    out[scalars + _SCALE] = scale
-    out[scalars + _TOO_FAST] = 1.0 if task_too_fast else 0.0
-    out[scalars + _E_NORM] = math.sqrt(dot(e, e))
-    out[scalars + _E_N_NORM] = math.sqrt(dot(e_N, e_N))
-    out[scalars + _SATURATED_COUNT] = saturated
+    scalars = task + SCALARS_START
+    out[scalars + S_OBJECTIVE] = objective_value
+    out[scalars + S_FORCE_MEASURE] = force_measure
+    out[scalars + S_PHI] = 1.0 / math.sqrt(force_measure) if force_measure > 0 else math.inf
+    out[scalars + S_EFFECTIVE_MASS] = 1.0 / w_lam if w_lam > 0 else math.inf
+    out[scalars + S_SIGMA_MIN] = sigma_min
+    out[scalars + S_LAMBDA2] = lam2
+    out[scalars + S_SCALE] = scale
+    out[scalars + S_TOO_FAST] = 1.0 if task_too_fast else 0.0
+    out[scalars + S_E_NORM] = math.sqrt(dot(e, e))
+    out[scalars + S_E_N_NORM] = math.sqrt(dot(e_N, e_N))
+    out[scalars + S_SATURATED_COUNT] = saturated
     return OK
 
 
 _NO_EXTERNAL = np.zeros(1)
+
+
+def _repacking(name: str, check=None) -> property:
+    """A PostureController setting whose assignment (after ``check``) re-packs the kernel's
+    params on the next cycle."""
+    def get(self):
+        return getattr(self, "_" + name)
+
+    def set_(self, value):
+        setattr(self, "_" + name, check(value) if check else value)
+        self._params = None
+    return property(get, set_)
+
+
+def _objective_instance(objective):
+    return make_objective(objective) if isinstance(objective, str) else objective
+
+
+def _known_compensation(compensation):
+    if compensation not in COMPENSATIONS:
+        raise InvalidInput(f"unknown compensation {compensation!r}; accepted: {', '.join(COMPENSATIONS)}")
+    return compensation
 
 
 class PostureController:
@@ -350,30 +286,11 @@ class PostureController:
         self.limits = limits
         self.saturate = saturate
 
-    # settings: each assignment re-packs the kernel's params
-    def _setting(name, check=None):
-        def get(self):
-            return getattr(self, "_" + name)
-
-        def set_(self, value):
-            setattr(self, "_" + name, check(value) if check else value)
-            self._params = None
-        return property(get, set_)
-
-    def _check_objective(objective):
-        return make_objective(objective) if isinstance(objective, str) else objective
-
-    def _check_compensation(compensation):
-        if compensation not in COMPENSATIONS:
-            raise InvalidInput(f"unknown compensation {compensation!r}; accepted: {', '.join(COMPENSATIONS)}")
-        return compensation
-
-    objective = _setting("objective", _check_objective)
-    compensation = _setting("compensation", _check_compensation)
-    damping = _setting("damping")
-    limits = _setting("limits")
-    saturate = _setting("saturate", bool)
-    del _setting, _check_objective, _check_compensation
+    objective = _repacking("objective", _objective_instance)
+    compensation = _repacking("compensation", _known_compensation)
+    damping = _repacking("damping")
+    limits = _repacking("limits")
+    saturate = _repacking("saturate", bool)
 
     def set_gains(self, gains: Gains) -> None:
         """Validate and install new gains (raises ``InvalidInput``, nothing changes then)."""

@@ -16,7 +16,8 @@ import numpy as np
 
 from ..errors import InvalidInput
 from .config import ControllerConfig
-from .controller import PostureController, output_layout, unit_direction
+from .control_output import output_layout
+from .controller import PostureController, unit_direction
 from .metrics import compare_force_runs, tracking_metrics
 from .model import ArmModel, as_vector
 from .session import ControlSession

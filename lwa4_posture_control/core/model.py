@@ -2,7 +2,9 @@
 
 ``ArmModel.state(q, q̇)`` runs the Pinocchio algorithms a control cycle needs once and
 returns an immutable ``ArmState``; objectives and the controller only read from it
-(one snapshot per cycle, nothing recomputed behind the caller's back).
+(one snapshot per cycle, nothing recomputed behind the caller's back). The kernel
+``pack_state`` (jit.py) gathers Pinocchio's results into one array, ``ArmState.values``,
+which the controller's kernel reads whole; ``hessian_contraction_into`` is the kernel of uᵀH.
 
 Frames: every Cartesian quantity is expressed in the arm's base frame ``arm_base_link``
 (the top of the pedestal); the tip point is the origin of the tool flange ``arm_ee_link``.
