@@ -101,3 +101,27 @@ def test_missing_urdf_and_frame_are_model_errors(tmp_path):
         ArmModel(tmp_path / "missing.urdf")
     with pytest.raises(ModelError, match="frame"):
         ArmModel(tip_frame="no_such_frame")
+
+
+def test_state_in_a_rotated_base_frame(model, tmp_path):
+    """With the arm's base frame turned and shifted against the world, every Cartesian
+    quantity of the state is the world one expressed in that frame: x_b = Rᵀ(x − p), J_b = RᵀJ."""
+    urdf = model.urdf_path.read_text().replace(
+        '<origin xyz="0 0 0.14" rpy="0 0 0"/>', '<origin xyz="0.1 -0.2 0.14" rpy="0.3 -0.2 0.9"/>')
+    assert urdf != model.urdf_path.read_text()
+    path = tmp_path / "rotated.urdf"
+    path.write_text(urdf)
+    world = ArmModel(path, base_frame="arm_podest_link")    # fixed at the world origin
+    based = ArmModel(path)                                    # arm_base_link, rotated
+    data = world.model.createData()
+    pin.framesForwardKinematics(world.model, data, np.zeros(world.n))
+    base = data.oMf[world.model.getFrameId("arm_base_link")]
+    R, p = base.rotation, base.translation
+    assert not np.allclose(R, np.eye(3))
+    for q, qd in random_states(world, 4):
+        w, b = world.state(q, qd), based.state(q, qd)
+        assert np.allclose(b.x, R.T @ (w.x - p), atol=1e-12)
+        assert np.allclose(based.tip_position(q), b.x, atol=1e-12)
+        for name in ("J", "Jdot", "axes", "axes_rate"):
+            assert np.allclose(getattr(b, name), R.T @ getattr(w, name), atol=1e-12), name
+        assert np.array_equal(b.M, w.M) and np.array_equal(b.nonlinear, w.nonlinear)

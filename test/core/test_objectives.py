@@ -3,12 +3,14 @@
 import numpy as np
 import pytest
 
+from lwa4_posture_control.core.limits import LimitSettings
 from lwa4_posture_control.core.objectives import OBJECTIVES, make_objective
 from lwa4_posture_control.errors import UnknownObjective
 from core_sampling import random_states, random_unit, relative_error
 
 H = 1e-6
 NAMES = sorted(OBJECTIVES)
+_NO_LIMITS = LimitSettings(joint_limit_margin=0.0, joint_limit_gain=0.0, speed_limit_fraction=0.0)
 
 
 def _value(model, objective, q, u):
@@ -79,3 +81,24 @@ def test_unknown_objective_lists_accepted_names():
     for name in NAMES:
         assert name in str(err.value)
     assert isinstance(err.value, ValueError)
+
+
+def test_a_subclass_that_overrides_the_maths_runs_its_own_code(model, q0):
+    """A compiled objective's subclass with its own gradient is evaluated through ``subtask``
+    (numpy), not through the compiled form it inherited."""
+    from lwa4_posture_control.core.controller import PostureController
+    from lwa4_posture_control.core.objectives import EXTERNAL, FORCE_MEASURE, MinimizeForce
+
+    class Doubled(MinimizeForce):
+        name = "doubled"
+
+        def evaluate(self, state, u, u_rate):
+            value, grad, grad_rate = super().evaluate(state, u, u_rate)
+            return value, 2.0 * grad, 2.0 * grad_rate
+
+    assert MinimizeForce.kernel_objective == FORCE_MEASURE and Doubled.kernel_objective == EXTERNAL
+    x = model.tip_position(q0)
+    args = (q0, np.full(7, 0.1), x, np.zeros(3), np.zeros(3), [1.0, 0.0, 0.0])
+    plain = PostureController(model, MinimizeForce(), limits=_NO_LIMITS).compute(*args)
+    doubled = PostureController(model, Doubled(), limits=_NO_LIMITS).compute(*args)
+    assert np.allclose(doubled.subtask_vector, 2.0 * plain.subtask_vector, rtol=1e-12, atol=1e-15)
