@@ -332,7 +332,10 @@ class PostureController:
         else:
             self._check_inputs(x_d, xd_d, xdd_d, u_in, u_rate)
             value, g, g_rate = objective.subtask(state, unit_direction(u_in), u_rate, self._k)
-            external = np.concatenate(((value,), g, g_rate))
+            external = np.concatenate(((value,), g, g_rate), dtype=float)
+            if external.shape != (1 + 2 * self.model.n,):   # the kernel does not bound-check
+                raise InvalidInput(f"objective {objective.name!r} must give g and ġ of "
+                                   f"{self.model.n} values each")
         compensation = state.nonlinear if self._compensation == "full" else state.gravity
         values = np.empty(self._layout["size"])
         status = control_kernel(state.values, x_d, xd_d, xdd_d, u_in, u_rate, external, params,

@@ -209,8 +209,8 @@ class ArmState:
         angular rows are the axis rates ż)."""
         n = self._n
         S, S_rate = np.empty((n, n)), np.empty((n, n))
-        hessian_contraction_into(self.J, self.Jdot, self.axes, self.axes_rate,
-                                 np.array(u, dtype=float), np.array(u_rate, dtype=float), S, S_rate)
+        hessian_contraction_into(self.J, self.Jdot, self.axes, self.axes_rate, np.array(as_vector(u, 3, "u")),
+                                 np.array(as_vector(u_rate, 3, "u_rate")), S, S_rate)
         return S, S_rate
 
     def inertia_derivative_quadratic(self, lam: np.ndarray) -> np.ndarray:

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..errors import UnknownObjective
 from .jit import jit
-from .model import ArmState, hessian_contraction_into
+from .model import ArmState, as_vector, hessian_contraction_into
 
 #: ``Objective.kernel_objective`` values: what the controller's kernel evaluates itself
 EXTERNAL, FORCE_MEASURE = 0, 1
@@ -126,7 +126,7 @@ class _ForceMeasure(Objective):
         n = state.J.shape[1]
         grad, grad_rate = np.empty(n), np.empty(n)
         value = force_measure_terms(state.J, state.Jdot, state.axes, state.axes_rate,
-                                    np.array(u, dtype=float), np.array(u_rate, dtype=float),
+                                    np.array(as_vector(u, 3, "u")), np.array(as_vector(u_rate, 3, "u_rate")),
                                     grad, grad_rate)
         return float(value), grad, grad_rate
 

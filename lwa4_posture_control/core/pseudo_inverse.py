@@ -141,10 +141,12 @@ class PseudoInverse:
         return np.column_stack([self.rate_times(Jdot, unit) for unit in np.eye(self.J.shape[0])])
 
     def rate_times(self, Jdot: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """J̇⁺v [for v in the task space]."""
+        """J̇⁺v for a task-space vector v."""
+        Jdot, v = _float_array(Jdot), _float_array(v)
+        if Jdot.shape != self.J.shape or v.shape != self.J.shape[:1]:   # the kernel does not bound-check
+            raise ValueError(f"J̇ must be {self.J.shape} and v {self.J.shape[0]} long, got {Jdot.shape}, {v.shape}")
         out = np.empty(self.J.shape[1])
-        pseudo_inverse_rate_times(self.J, _float_array(Jdot), self.J_pinv, self.A_inv,
-                                  _float_array(v), out)
+        pseudo_inverse_rate_times(self.J, Jdot, self.J_pinv, self.A_inv, v, out)
         return out
 
 
@@ -157,6 +159,8 @@ def damped_pseudo_inverse(J: np.ndarray, damping: DampingSettings = DampingSetti
     """Damped pseudo-inverse of J (m×n, m ≤ n) and its null-space projector (see
     ``pseudo_inverse_into``)."""
     J = _float_array(J)
+    if J.ndim != 2 or J.shape[0] > J.shape[1]:
+        raise ValueError(f"J must be m×n with m ≤ n, got shape {J.shape}")
     m, n = J.shape
     J_pinv, A_inv, N = np.empty((n, m)), np.empty((m, m)), np.empty((n, n))
     lam2, sigma_min = pseudo_inverse_into(J, float(damping.sigma_threshold), float(damping.lambda_max),
