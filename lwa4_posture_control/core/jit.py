@@ -4,8 +4,9 @@ The kernels (pseudo_inverse.py, limits.py, objectives.py, controller.py, model.p
 simulator.py, …) are written once, as loops over preallocated float64 arrays, and are the
 only implementation of their mathematics. numba is optional: without it (or with numba's
 own ``NUMBA_DISABLE_JIT=1``) ``jit`` returns the function unchanged and the same code runs
-as ordinary Python — correct, but a control cycle then takes milliseconds instead of
-~20 µs. ``COMPILED`` says which.
+as ordinary Python — the same numbers, but a control cycle then takes ~0.6 ms instead of
+~15 µs (the offline experiment runs at ~1.5× real time instead of ~25×). ``COMPILED`` says
+which; test/core/test_jit.py checks that both give the same results.
 
 Cache: numba checks a cached kernel against its own source file only, not against the files
 of the kernels it calls (numba issue #1833), and our kernels call across core modules. So the
