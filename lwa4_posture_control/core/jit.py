@@ -56,6 +56,11 @@ def _cache_dir() -> str | None:
 _CACHE_DIR = _cache_dir() if COMPILED else None
 
 
+def cache_directory() -> str | None:
+    """Where the kernels are cached (None: numba's default location, or not compiled)."""
+    return _CACHE_DIR
+
+
 def jit(function):
     """``function`` compiled in nopython mode with an on-disk cache (or unchanged, see above)."""
     if not COMPILED:

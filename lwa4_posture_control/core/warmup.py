@@ -1,7 +1,7 @@
 """Compile every kernel (jit.py) once, or load it from numba's on-disk cache.
 
 ``python -m lwa4_posture_control.core.warmup`` (``make venv`` runs it after installing; the
-test suite's conftest calls ``warm_up``). A first compile takes tens of seconds; afterwards
+test suite's conftest, sim_arm and posture_controller at start-up call ``warm_up``). A first compile takes tens of seconds; afterwards
 loading the cache takes about a second, so processes started later (nodes, tests) do not pay
 the compile inside their first control cycle. Exercises each path a run can take: both
 compensations, a compiled and a numpy objective, speed scaling and joint-limit avoidance,
@@ -10,15 +10,47 @@ the simulator, the direction filter and the Python wrappers of the kernels.
 
 from __future__ import annotations
 
+import fcntl
+import tempfile
 import time
+from contextlib import contextmanager
+from pathlib import Path
 
 import numpy as np
 
 from . import jit
 
 
+@contextmanager
+def _one_process_at_a_time():
+    """Serialise the warm-ups of processes started together (``lwa4 demo``, a launch file):
+    numba's cache is not safe against two processes compiling and saving the same kernel at
+    once (seen here as a KeyError in ``numba.core.caching``, which killed a node). The first
+    process compiles and saves; the others then load the cache. An advisory ``flock`` on a
+    file next to the cache (the temp directory if there is none); without one, no lock."""
+    path = Path(jit.cache_directory() or tempfile.gettempdir()) / "lwa4_warmup.lock"
+    try:
+        handle = open(path, "a")
+    except OSError:
+        yield
+        return
+    with handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
 def warm_up() -> float:
-    """Run each kernel once; returns the seconds it took."""
+    """Run each kernel once (one process at a time); returns the seconds it took."""
+    started = time.perf_counter()
+    with _one_process_at_a_time():
+        _run_each_kernel()
+    return time.perf_counter() - started
+
+
+def _run_each_kernel() -> None:
     from .controller import Gains, PostureController
     from .experiment import PAPER_Q0, preset, run_experiment
     from .force_direction import ForceDirection
@@ -26,7 +58,6 @@ def warm_up() -> float:
     from .model import ArmModel
     from .pseudo_inverse import DampingSettings, damped_pseudo_inverse
 
-    started = time.perf_counter()
     model = ArmModel()
     run_experiment(preset("default", duration=0.003), model)     # session, trajectory, simulator
     q = np.array(PAPER_Q0)
@@ -46,7 +77,6 @@ def warm_up() -> float:
     state.hessian_contraction_with_rate(np.array([1.0, 0.0, 0.0]), zero)
     joint_limit_avoidance(q, state.qd, model.limits.lower, model.limits.upper, LimitSettings())
     null_space_speed_scale(np.ones(model.n), np.ones(model.n), model.limits.velocity, 0.9)
-    return time.perf_counter() - started
 
 
 def main() -> None:

@@ -58,6 +58,19 @@ STREAM_DEPTH = 1000   # 1 s at 1 kHz: a starved reliable reader (the recorder) c
 _NS = 1_000_000_000
 
 
+# --------------------------------------------------------------------------- start-up
+
+def warm_up_kernels(node) -> None:
+    """Compile or load the core's kernels now (``core.warmup``), not in the first control
+    cycle: loading them takes ~0.3–1 s, which would make the first few hundred 1 kHz cycles
+    late. Concurrent node starts take turns (the first compiles, the others load)."""
+    from ..core import jit
+    from ..core.warmup import warm_up
+    seconds = warm_up()
+    how = "compiled" if jit.COMPILED else "numba not available: plain Python, ~0.6 ms per cycle"
+    node.get_logger().info(f"control kernels ready in {seconds:.1f} s ({how})")
+
+
 # --------------------------------------------------------------------------- QoS
 
 def stream_qos(depth: int = STREAM_DEPTH):

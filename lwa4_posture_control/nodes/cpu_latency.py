@@ -63,12 +63,16 @@ class CpuLatencyRequest:
         self.active = False
 
 
-def request_from_parameters(node, params) -> CpuLatencyRequest:
-    """The ``cpu_dma_latency`` parameter [µs] of a loop node (sim_arm, posture_controller):
-    validated (``StartupError``), requested, and reported in one info line."""
+def parameter_value(params) -> int:
+    """The ``cpu_dma_latency`` parameter [µs] of a loop node (sim_arm, posture_controller),
+    validated with the other start-up parameters (``StartupError``)."""
     from . import common
-    value = common.number(params, "cpu_dma_latency", minimum=OFF, integer=True,
-                          unit=f"µs of CPU wake-up latency to hold; {OFF} = system setting")
-    request = CpuLatencyRequest(value)
+    return common.number(params, "cpu_dma_latency", minimum=OFF, integer=True,
+                         unit=f"µs of CPU wake-up latency to hold; {OFF} = system setting")
+
+
+def hold(node, microseconds: int) -> CpuLatencyRequest:
+    """Request ``microseconds`` and report it in one info line (last step of a node's start)."""
+    request = CpuLatencyRequest(microseconds)
     node.get_logger().info(request.describe())
     return request

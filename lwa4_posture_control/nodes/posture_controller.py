@@ -105,7 +105,7 @@ from ..core.objectives import OBJECTIVES, make_objective
 from ..core import visual
 from ..errors import InvalidInput, Lwa4Error, ModelError, UnknownObjective
 from . import common
-from .cpu_latency import request_from_parameters
+from . import cpu_latency
 from .serialized import (SerializedMessage, fill_data, fill_point, fill_position, fill_vector,
                          parse_joint_state, set_label)
 
@@ -166,6 +166,7 @@ class PostureControllerNode(Node):
         super().__init__(NODE_NAME)
         self._params = self._declare_parameters()
         self.config = self._startup_config(self._params)
+        latency = cpu_latency.parameter_value(self._params)
         self.model = self._startup_model(self._params["robot_description_file"])
         joints = common.string_list(self._params, "joints")
         unknown = [j for j in joints if j not in self.model.joint_names]
@@ -181,6 +182,7 @@ class PostureControllerNode(Node):
         except InvalidInput as exc:
             raise common.startup_error_from(exc, parameter="trajectory",
                                             accepted=ACCEPTED["trajectory"]) from None
+        common.warm_up_kernels(self)
         self.session = ControlSession(self.model, self.config)
         self.controller = self.session.controller
 
@@ -214,7 +216,7 @@ class PostureControllerNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._marker_timer = self.create_timer(MARKER_PERIOD, self._publish_markers,
                                                clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.cpu_latency = request_from_parameters(self, self._params)   # last: nothing half-starts
+        self.cpu_latency = cpu_latency.hold(self, latency)   # last: nothing half-starts
         self.get_logger().info(
             f"objective {self.config.objective}, compensation {self.config.compensation}, "
             f"joints {', '.join(self.joints)}; waiting for {common.JOINT_STATES_TOPIC}")

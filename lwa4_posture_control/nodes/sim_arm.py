@@ -39,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import common
+from . import common, cpu_latency
 from ..errors import ModelError
 
 NODE_NAME = "sim_arm"
@@ -86,6 +86,7 @@ class Settings:
     state_log: str
     wait_for_subscribers: int
     wait_for_clock_subscribers: int = 0
+    cpu_dma_latency: int = 0
 
     @property
     def steps(self) -> int:
@@ -111,6 +112,7 @@ def read_settings(params: dict):
                              unit="subscriptions of /joint_states to wait for before state 0")
     wait_for_clock = common.number(params, "wait_for_clock_subscribers", minimum=0, integer=True,
                                    unit="subscriptions of /clock to wait for before state 0")
+    latency = cpu_latency.parameter_value(params)
 
     urdf = common.text(params, "robot_description_file")
     urdf_path = Path(urdf) if urdf else resources.urdf_path()
@@ -146,7 +148,7 @@ def read_settings(params: dict):
     if bad:
         raise common.StartupError("friction", "must be >= 0", "numbers >= 0 (N·m·s/rad)")
     settings = Settings(mode, rate, physics_dt, urdf_path, q0[to_model], timeout, joints, to_model,
-                        friction, duration, state_log, wait_for, wait_for_clock)
+                        friction, duration, state_log, wait_for, wait_for_clock, latency)
     return settings, model
 
 
@@ -223,6 +225,7 @@ def _make_node_class():
             params = common.declare_parameters(self, default_parameters())
             self.settings, self.model = read_settings(params)
             s = self.settings
+            common.warm_up_kernels(self)
             from ..core.simulator import ArmSimulator
             self.sim = ArmSimulator(self.model, s.initial_positions, dt=s.physics_dt,
                                     friction=s.friction)
@@ -253,8 +256,7 @@ def _make_node_class():
             self._state_msg = SerializedMessage(state, fill_joint_state, (self.n,) * 3)
             self._clock_msg = SerializedMessage(Clock(), lambda msg, runs: None, (),
                                                 stamp_of=lambda msg: msg.clock)
-            from .cpu_latency import request_from_parameters
-            self.cpu_latency = request_from_parameters(self, params)   # last: nothing half-starts
+            self.cpu_latency = cpu_latency.hold(self, s.cpu_dma_latency)   # last: nothing half-starts
             self.description_pub.publish(String(data=s.urdf_path.read_text()))
             self.get_logger().info(
                 f"{s.mode} at {s.rate:g} Hz, physics dt {s.physics_dt:g} s, command timeout "
