@@ -305,7 +305,8 @@ def _spin(node, stop: threading.Event) -> int:
     Subscriptions and timers go through one reusable wait set with direct takes (rclpy's
     executor rebuilds its wait set and a task per message, ~0.3 ms per cycle on this class of
     machine: too much at 1 kHz). Everything else (parameter services, guard conditions, QoS
-    events) is served by a SingleThreadedExecutor every ``SLOW_PATH_PERIOD_S``. Callbacks run
+    events) is served by a SingleThreadedExecutor every ``SLOW_PATH_PERIOD_S``, right after a
+    subscription callback when one comes (the gap before the next message). Callbacks run
     in this thread, one at a time, as with the executor. Coroutine callbacks are not supported
     on the fast path.
     """
@@ -318,6 +319,7 @@ def _spin(node, stop: threading.Event) -> int:
     perf = time.perf_counter
     entities = None
     next_slow = 0.0
+    worked = False          # a subscription callback ran in the last iteration
     try:
         while not stop.is_set() and rclpy.ok(context=node.context) \
                 and getattr(node, "exit_code", None) is None:
@@ -329,18 +331,25 @@ def _spin(node, stop: threading.Event) -> int:
                           sub._callback_type is Subscription.CallbackType.MessageOnly)
                          for sub in subs]
             now = perf()
-            if now >= next_slow:
+            # The slow path (~0.2-0.7 ms here) runs right after a callback when it is due, so it
+            # fills the gap before the next 1 kHz message instead of delaying one; without
+            # traffic it runs one period late at the latest.
+            if now >= next_slow and (worked or now >= next_slow + SLOW_PATH_PERIOD_S):
                 next_slow = now + SLOW_PATH_PERIOD_S
                 executor.spin_once(timeout_sec=0.0)
+                worked = False
                 continue
             wait_set.clear_entities()
             for handle, *_ in takes:
                 wait_set.add_subscription(handle)
             for timer in timers:
                 wait_set.add_timer(timer.handle)
-            wait_set.wait(int(min(next_slow - now, 0.1) * 1e9))
+            wake = next_slow if now < next_slow else next_slow + SLOW_PATH_PERIOD_S
+            wait_set.wait(int(max(0.0, min(wake - now, 0.1)) * 1e9))
+            worked = False
             for handle, msg_type, raw, callback, message_only in takes:
                 while (taken := handle.take_message(msg_type, raw)) is not None:
+                    worked = True
                     if message_only:
                         callback(taken[0])
                     else:
