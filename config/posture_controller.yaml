@@ -19,6 +19,8 @@ posture_controller:
     human_timeout: 0.5                # s without a valid human position -> default_direction
     min_human_distance: 0.05          # m; closer human positions are ignored (u undefined)
     direction_time_constant: 0.1      # s; low-pass of u so that ġ stays bounded
+    wait_for_command_subscribers: 0   # subscribe /joint_states only once /effort_controller/commands has this many readers (sim_arm, a recorder)
+    wait_for_diagnostics_subscribers: 0  # ... and each diagnostics topic this many (a recorder)
     cpu_dma_latency: 0                # µs of CPU wake-up latency held while running (/dev/cpu_dma_latency, needs root); -1: system setting
     trajectory_hold_error: 0.0        # m; > 0: trajectory time waits while the tip error exceeds this (e.g. 0.005)
     trajectory:

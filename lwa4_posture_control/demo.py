@@ -5,7 +5,8 @@ as ``launch/demo.launch.py`` does: for each objective, ``recorder`` (if installe
 ``human_publisher``, ``posture_controller`` and ``sim_arm`` (with ``duration``), each in its own
 process group, with ``--ros-args --params-file <package config> -p ...`` overrides (``--set
 NODE.PARAM=VALUE`` adds your own; the demo's settings — recorder output, objective, sim_arm
-mode, duration and wait_for_subscribers, human_publisher use_sim_time — take precedence). It waits
+mode, duration and wait_for_subscribers, the controller's start gate (wait_for_command_subscribers,
+wait_for_diagnostics_subscribers), human_publisher use_sim_time — take precedence). It waits
 until ``sim_arm`` has simulated ``--duration`` seconds, stops the others (SIGINT to each group,
 SIGKILL after a timeout), then analyses the bags (``lwa4 analyze``) into ``--out``.
 
@@ -239,7 +240,11 @@ def run_once(objective: str, args, env: dict, out: Path, record: bool) -> RunRes
         if not args.no_human:
             # the person walks on simulated time, so lockstep runs are reproducible
             group.start("human_publisher", {"use_sim_time": True})
-        group.start("posture_controller", {"objective": objective})
+        # the controller subscribes /joint_states only once sim_arm (and the recorder) read
+        # its commands and the recorder its diagnostics, so the bag misses none of them
+        group.start("posture_controller", {"objective": objective,
+                                           "wait_for_command_subscribers": 1 + int(record),
+                                           "wait_for_diagnostics_subscribers": int(record)})
         if record:
             # sim_arm waits for the recorder's /joint_states subscription only; the topics of
             # the nodes started before it must be subscribed too, or their start is not recorded

@@ -21,7 +21,7 @@ from .controller import PostureController, unit_direction
 from .metrics import compare_force_runs, tracking_metrics
 from .model import ArmModel, as_vector
 from .session import ControlSession
-from .simulator import ArmSimulator
+from .simulator import ArmSimulator, physics_substeps
 
 PAPER_Q0_DEG = (0.0, -25.0, 0.0, -35.0, 0.0, -10.0, 0.0)
 PAPER_Q0 = tuple(np.deg2rad(PAPER_Q0_DEG).tolist())
@@ -46,11 +46,7 @@ class ExperimentConfig:
             raise InvalidInput(f"rate must be > 0 Hz, got {self.rate}")
         if not (np.isfinite(self.duration) and self.duration > 0):
             raise InvalidInput(f"duration must be > 0 s, got {self.duration}")
-        period = 1.0 / self.rate
-        substeps = period / self.physics_dt
-        if abs(substeps - round(substeps)) > 1e-6 or round(substeps) < 1:
-            raise InvalidInput(f"control period {period} s must be a whole number of physics steps "
-                               f"({self.physics_dt} s)")
+        physics_substeps(1.0 / self.rate, self.physics_dt)
 
     @property
     def period(self) -> float:

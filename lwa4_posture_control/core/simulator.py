@@ -100,6 +100,16 @@ def rk4_finish(h, a4, work, limits, out):
     return flags
 
 
+def physics_substeps(period: float, physics_dt: float) -> int:
+    """Physics steps per control period; ``InvalidInput`` unless ``period`` is a whole number
+    (≥ 1) of ``physics_dt`` (to 1e-6 of a step)."""
+    substeps = period / physics_dt if physics_dt > 0 else math.nan
+    if not math.isfinite(substeps) or round(substeps) < 1 or abs(substeps - round(substeps)) > 1e-6:
+        raise InvalidInput(f"control period {period} s must be a whole number of physics steps "
+                           f"({physics_dt} s)")
+    return int(round(substeps))
+
+
 @dataclass
 class LimitViolations:
     """Counts of integration steps at which a joint was outside its URDF limits."""

@@ -131,6 +131,7 @@ ACCEPTED = {
                   "waypoints (waypoints, waypoint_times)",
 }
 MARKER_PERIOD = 1.0 / 30.0
+GATE_POLL_PERIOD = 0.01   # s (wall) between checks of the start gate's subscriber counts
 ARROW_LENGTH = 0.2
 TIMING_SAMPLES = 20000
 
@@ -167,6 +168,7 @@ class PostureControllerNode(Node):
         self._params = self._declare_parameters()
         self.config = self._startup_config(self._params)
         latency = cpu_latency.parameter_value(self._params)
+        gate = self._gate_parameters(self._params)
         self.model = self._startup_model(self._params["robot_description_file"])
         joints = common.string_list(self._params, "joints")
         unknown = [j for j in joints if j not in self.model.joint_names]
@@ -210,18 +212,52 @@ class PostureControllerNode(Node):
         self._marker_pub = self.create_publisher(MarkerArray, f"/{NODE_NAME}/markers", 10)
         self._preallocate_messages()
 
-        self.create_subscription(JointState, common.JOINT_STATES_TOPIC, self._on_joint_state,
-                                 common.stream_qos(depth=JOINT_STATE_DEPTH), raw=True)
+        # /joint_states is subscribed once the outputs have their readers (the start gate)
+        self._wanted_readers = [(self._command_pub, gate[0])] + [
+            (pub, gate[1]) for pub in (self._tip_pub, self._desired_pub, self._direction_pub,
+                                       self._diagnostics_pub)]
+        self._gate_timer = None
         self.create_subscription(PointStamped, common.HUMAN_POSITION_TOPIC, self._on_human, 10)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._marker_timer = self.create_timer(MARKER_PERIOD, self._publish_markers,
                                                clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.cpu_latency = cpu_latency.hold(self, latency)   # last: nothing half-starts
+        if not self._open_gate():
+            wanted = ", ".join(f"{n} of {pub.topic_name}" for pub, n in self._wanted_readers)
+            self.get_logger().info(f"waiting for subscribers ({wanted}) before subscribing to "
+                                   f"{common.JOINT_STATES_TOPIC}")
+            self._gate_timer = self.create_timer(GATE_POLL_PERIOD, self._open_gate,
+                                                 clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f"objective {self.config.objective}, compensation {self.config.compensation}, "
             f"joints {', '.join(self.joints)}; waiting for {common.JOINT_STATES_TOPIC}")
 
     # --- start-up ------------------------------------------------------------------------
+    @staticmethod
+    def _gate_parameters(params: dict) -> tuple:
+        """The start gate: ``wait_for_command_subscribers`` readers of the command topic
+        (sim_arm, a recorder) and ``wait_for_diagnostics_subscribers`` of each diagnostics
+        topic. Until they matched, /joint_states is not subscribed, so a sim_arm waiting for
+        its subscribers holds state 0 and nothing the controller publishes is missed by a
+        recorder that is still being matched (subscribed is not matched)."""
+        commands = common.number(params, "wait_for_command_subscribers", minimum=0, integer=True,
+                                 unit=f"subscriptions of {common.COMMANDS_TOPIC} to wait for")
+        diagnostics = common.number(params, "wait_for_diagnostics_subscribers", minimum=0,
+                                    integer=True, unit="subscriptions of each diagnostics topic")
+        return commands, diagnostics
+
+    def _open_gate(self) -> bool:
+        """Subscribe /joint_states once every output has its wanted readers; True when open."""
+        if any(pub.get_subscription_count() < n for pub, n in self._wanted_readers):
+            return False
+        self.create_subscription(JointState, common.JOINT_STATES_TOPIC, self._on_joint_state,
+                                 common.stream_qos(depth=JOINT_STATE_DEPTH), raw=True)
+        if self._gate_timer is not None:
+            self.destroy_timer(self._gate_timer)
+            self._gate_timer = None
+            self.get_logger().info(f"subscribers matched: subscribed to {common.JOINT_STATES_TOPIC}")
+        return True
+
     def _declare_parameters(self) -> dict:
         """Declare every key of config/posture_controller.yaml with its default's type."""
         values = {}

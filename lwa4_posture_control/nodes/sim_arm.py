@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from . import common, cpu_latency
-from ..errors import ModelError
+from ..errors import InvalidInput, ModelError
 
 NODE_NAME = "sim_arm"
 MODES = ("realtime", "lockstep")
@@ -101,10 +101,12 @@ def read_settings(params: dict):
     mode = common.choice(params, "mode", MODES)
     rate = common.number(params, "rate", minimum=0.0, exclusive_minimum=True, unit="Hz")
     physics_dt = common.number(params, "physics_dt", minimum=0.0, exclusive_minimum=True, unit="s")
-    substeps = (1.0 / rate) / physics_dt
-    if round(substeps) < 1 or abs(substeps - round(substeps)) > 1e-6:
+    from ..core.simulator import physics_substeps
+    try:
+        physics_substeps(1.0 / rate, physics_dt)
+    except InvalidInput:
         raise common.StartupError("physics_dt", f"{physics_dt} s does not divide the control "
-                                  f"period 1/rate = {1.0 / rate} s", "a divisor of 1/rate (s)")
+                                  f"period 1/rate = {1.0 / rate} s", "a divisor of 1/rate (s)") from None
     timeout = common.number(params, "command_timeout", minimum=0.0, exclusive_minimum=True, unit="s")
     duration = common.number(params, "duration", minimum=0.0, unit="s of simulated time, 0 = forever")
     state_log = common.text(params, "state_log")

@@ -4,7 +4,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from lwa4_posture_control.core.simulator import ArmSimulator
+from lwa4_posture_control.core.simulator import ArmSimulator, physics_substeps
 from lwa4_posture_control.errors import InvalidInput
 
 
@@ -97,3 +97,13 @@ def test_friction_beyond_the_stable_step_is_refused(model, q0):
 def test_duration_must_be_whole_steps(model, q0):
     with pytest.raises(InvalidInput, match="whole number"):
         ArmSimulator(model, q0, dt=1e-3).step(np.zeros(7), 0.0015)
+
+
+def test_physics_substeps_accepts_whole_multiples_only():
+    """One rule for sim_arm, the experiment runner and the simulator's callers."""
+    assert physics_substeps(0.001, 0.001) == 1
+    assert physics_substeps(0.01, 0.001) == 10
+    assert physics_substeps(1.0 / 3.0, 1.0 / 300.0) == 100
+    for period, dt in ((0.001, 0.0003), (0.001, 0.002), (0.001, 0.0), (0.001, float("nan"))):
+        with pytest.raises(InvalidInput, match="whole number of physics steps"):
+            physics_substeps(period, dt)

@@ -417,6 +417,35 @@ def test_near_singular_and_too_fast_task_warn_rate_limited(tmp_path):
         assert stop_process(proc) == 0, proc.output()
 
 
+def test_start_gate_subscribes_joint_states_only_once_the_outputs_have_readers(tmp_path):
+    """wait_for_command_subscribers / wait_for_diagnostics_subscribers: /joint_states has no
+    subscriber from the controller until its command topic and each diagnostics topic have
+    the wanted readers (a recorder that is subscribed but not yet matched misses nothing)."""
+    from geometry_msgs.msg import PointStamped, Vector3Stamped
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+    domain = 1 + (domain_id() + 60) % 101       # not the module fixture's controller
+    params = {**PARAMS, "wait_for_command_subscribers": 1, "wait_for_diagnostics_subscribers": 1}
+    proc = start_node("posture_controller", params, domain=domain, log_dir=tmp_path)
+    try:
+        with RosProbe(domain, name="posture_controller_gate") as probe:
+            wait_until(lambda: "waiting for subscribers" in proc.stderr, 30.0,
+                       f"the gate's log line\n{proc.output()}")
+            probe.subscribe("/effort_controller/commands", Float64MultiArray)
+            for topic, kind in (("tip_position", PointStamped), ("tip_position_desired", PointStamped),
+                                ("force_direction", Vector3Stamped)):
+                probe.subscribe(f"/posture_controller/{topic}", kind)
+            time.sleep(1.0)   # three of the four diagnostics topics read: still closed
+            assert probe.node.count_subscribers("/joint_states") == 0, proc.output()
+            assert "subscribers matched" not in proc.stderr
+            probe.subscribe("/posture_controller/diagnostics", JointState)
+            wait_until(lambda: probe.node.count_subscribers("/joint_states") == 1, 30.0,
+                       f"the controller subscribing /joint_states\n{proc.output()}")
+            assert "subscribers matched: subscribed to /joint_states" in proc.stderr
+    finally:
+        assert stop_process(proc) == 0, proc.output()
+
+
 def test_bad_startup_parameters_exit_2_with_one_line(tmp_path):
     cases = [({"kp": -1.0}, "parameter kp:"), ({"objective": "fastest"}, "parameter objective:"),
              ({"kv": 40}, "parameter kv:"), ({"joints": ["a", "b"]}, "parameter joints:")]
