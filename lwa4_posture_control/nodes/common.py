@@ -296,19 +296,20 @@ def run_node(node_factory: Callable[[], Any], node_name: str, args: Sequence[str
             signal.signal(sig, handler)
 
 
-SLOW_PATH_PERIOD_S = 0.05  # services (parameters), guard conditions, events: via the executor
+SLOW_PATH_PERIOD_S = 1.0   # guard conditions, QoS events, waitables: via the executor
 
 
 def _spin(node, stop: threading.Event) -> int:
     """Spin ``node`` until ``stop`` or ``node.exit_code``.
 
-    Subscriptions and timers go through one reusable wait set with direct takes (rclpy's
-    executor rebuilds its wait set and a task per message, ~0.3 ms per cycle on this class of
-    machine: too much at 1 kHz). Everything else (parameter services, guard conditions, QoS
-    events) is served by a SingleThreadedExecutor every ``SLOW_PATH_PERIOD_S``, right after a
-    subscription callback when one comes (the gap before the next message). Callbacks run
-    in this thread, one at a time, as with the executor. Coroutine callbacks are not supported
-    on the fast path.
+    Subscriptions, timers and services (the parameter services: ``ros2 param set``) go through
+    one reusable wait set with direct takes (rclpy's executor rebuilds its wait set and a task
+    per message, ~0.2-0.7 ms per call on this class of machine: too much at 1 kHz, and a call
+    that overlaps a state delays its answer). Everything else (guard conditions, QoS events,
+    other waitables) is served by a SingleThreadedExecutor every ``SLOW_PATH_PERIOD_S``, right
+    after a subscription callback when one comes (the gap before the next message). Callbacks
+    run in this thread, one at a time, as with the executor. Coroutine callbacks are not
+    supported on the fast path.
     """
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -323,10 +324,11 @@ def _spin(node, stop: threading.Event) -> int:
     try:
         while not stop.is_set() and rclpy.ok(context=node.context) \
                 and getattr(node, "exit_code", None) is None:
-            subs, timers = list(node.subscriptions), list(node.timers)
-            if entities != (subs, timers):
-                entities = (subs, timers)
-                wait_set = _rclpy.WaitSet(len(subs), 0, len(timers), 0, 0, 0, node.context.handle)
+            subs, timers, services = list(node.subscriptions), list(node.timers), list(node.services)
+            if entities != (subs, timers, services):
+                entities = (subs, timers, services)
+                wait_set = _rclpy.WaitSet(len(subs), 0, len(timers), 0, len(services), 0,
+                                          node.context.handle)
                 takes = [(sub.handle, sub.msg_type, sub.raw, sub.callback,
                           sub._callback_type is Subscription.CallbackType.MessageOnly)
                          for sub in subs]
@@ -344,6 +346,8 @@ def _spin(node, stop: threading.Event) -> int:
                 wait_set.add_subscription(handle)
             for timer in timers:
                 wait_set.add_timer(timer.handle)
+            for service in services:
+                wait_set.add_service(service.handle)
             wake = next_slow if now < next_slow else next_slow + SLOW_PATH_PERIOD_S
             wait_set.wait(int(max(0.0, min(wake - now, 0.1)) * 1e9))
             worked = False
@@ -358,12 +362,24 @@ def _spin(node, stop: threading.Event) -> int:
                 if timer.handle.is_timer_ready():
                     timer.handle.call_timer()
                     timer.callback()
+            if services:
+                ready = wait_set.get_ready_entities("service")
+                for service in services:
+                    if service.handle.pointer in ready:
+                        _serve(service)
     except ExternalShutdownException:
         pass
     finally:
         executor.remove_node(node)
         executor.shutdown()
     return getattr(node, "exit_code", None) or 0
+
+
+def _serve(service) -> None:
+    """One request of ``service`` answered in this thread (what rclpy's executor does)."""
+    request, header = service.handle.service_take_request(service.srv_type.Request)
+    if header is not None:
+        service.send_response(service.callback(request, service.srv_type.Response()), header)
 
 
 # --------------------------------------------------------------------------- stamps

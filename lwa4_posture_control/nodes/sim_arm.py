@@ -45,8 +45,11 @@ from ..errors import InvalidInput, ModelError
 NODE_NAME = "sim_arm"
 MODES = ("realtime", "lockstep")
 
-# A realtime loop this far behind its deadlines skips ahead instead of catching up in a burst.
-MAX_CATCH_UP_PERIODS = 20
+# A realtime loop more than this many periods behind its deadline re-bases its schedule on
+# the current time (as ros2_control's controller manager does after an overrun) instead of
+# publishing the missed states in a burst: of a burst the controller can answer only the
+# newest state, so the others would be applied late. Each re-base counts as an overrun.
+MAX_CATCH_UP_PERIODS = 0.5
 # At exit, how long to wait for the subscribers to acknowledge the last states (s, wall).
 EXIT_FLUSH_TIMEOUT_S = 0.5
 

@@ -253,8 +253,11 @@ def test_human_topic_stalls_and_returns_across_a_real_sim_arm(probe, procs, mode
     wait_until(lambda: latest()[1] == 0.0, 10, "the fallback to default_direction")
     t_fallback = next(_ns(m) / 1e9 for m in diagnostics.messages
                       if _ns(m) / 1e9 > t_stop and _diag(m)["direction_from_human"] == 0.0)
-    # not before human_timeout of silence (the last message may be 1/50 s before the stop)
-    assert timeout - 0.05 <= t_fallback - t_stop <= timeout + 1.0, t_fallback - t_stop
+    # not before human_timeout of silence (the last message may be 1/50 s before the stop);
+    # t_stop is the newest stamp the probe had, which lags the system when the probe falls
+    # behind its 3 kHz of messages (1.5 s once in a full-suite run): a generous upper bound
+    # here, the exact timing is test/core/test_force_direction.py's
+    assert timeout - 0.05 <= t_fallback - t_stop <= timeout + 3.0, t_fallback - t_stop
     wait_until(lambda: float(latest()[2] @ [1.0, 0.0, 0.0]) > 0.999, 10, "u = default_direction")
     signal_group(human, signal.SIGCONT)
     wait_until(following, 10, f"u toward the human again\n{controller.output()}")
