@@ -441,8 +441,13 @@ def label_command(msg, stamp, n: int | None = None):
 
 def command_state_stamp(msg) -> int | None:
     """Nanoseconds of the state a command answers (its ``state_stamp:`` label), None if unlabeled."""
-    for dim in msg.layout.dim:
-        ns = parse_state_stamp_label(dim.label)
+    return labels_state_stamp(dim.label for dim in msg.layout.dim)
+
+
+def labels_state_stamp(labels) -> int | None:
+    """The first ``state_stamp:`` label among a command's layout labels, in ns (None: none)."""
+    for label in labels:
+        ns = parse_state_stamp_label(label)
         if ns is not None:
             return ns
     return None

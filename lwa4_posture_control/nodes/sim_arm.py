@@ -210,12 +210,7 @@ class CommandInbox:
                 return ()
             parsed = [dim.label for dim in msg.layout.dim], msg.data
         labels, data = parsed
-        stamp = None
-        for label in labels:
-            stamp = common.parse_state_stamp_label(label)
-            if stamp is not None:
-                break
-        return data, stamp
+        return data, common.labels_state_stamp(labels)
 
 
 def _make_node_class():
