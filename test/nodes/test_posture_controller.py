@@ -441,7 +441,9 @@ def test_start_gate_subscribes_joint_states_only_once_the_outputs_have_readers(t
             probe.subscribe("/posture_controller/diagnostics", JointState)
             wait_until(lambda: probe.node.count_subscribers("/joint_states") == 1, 30.0,
                        f"the controller subscribing /joint_states\n{proc.output()}")
-            assert "subscribers matched: subscribed to /joint_states" in proc.stderr
+            # the probe may discover the subscription before the log line reaches the file
+            wait_until(lambda: "subscribers matched: subscribed to /joint_states" in proc.stderr,
+                       10.0, f"the gate's opening log line\n{proc.output()}")
     finally:
         assert stop_process(proc) == 0, proc.output()
 
