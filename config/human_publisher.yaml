@@ -25,3 +25,5 @@ human_publisher:
     approach_phase: 0.5               # where on the lap the approach happens (0.5 = -x side)
     body_points: true                 # also publish /human/body_points (layout above)
     reach_distance: 0.15              # m; the reaching hand's centre stops this far short of approach_point
+    wait_for_subscribers: 0           # use_sim_time: hold the t = 0 sample (stamp 0) until each topic has this
+                                      # many subscribers, then publish it once before /clock (lwa4 demo: 2); 0 = none

@@ -16,10 +16,21 @@ config/posture_controller.yaml's ``body_point_regions``/``body_point_radii`` mat
   ``approach_phase`` (core/human_path.py).
 
 Time: the node's clock. With ``use_sim_time:=true`` the path time is the /clock time itself
-(the walk is reproducible in lockstep runs, and nothing is published before /clock arrives);
-otherwise it is the time since the node started. header.stamp is the node clock's time.
-On simulated time the newest /clock is read every ``CLOCK_POLL_PERIOD`` (5 ms wall, at most
-half a publish period) rather than on each of sim_arm's 1 kHz messages (nodes/common.py).
+(the walk is reproducible in lockstep runs); otherwise it is the time since the node started.
+header.stamp is the node clock's time. On simulated time the newest /clock is read every
+``CLOCK_POLL_PERIOD`` (5 ms wall, at most half a publish period) rather than on each of
+sim_arm's 1 kHz messages (nodes/common.py).
+
+The start sample (``wait_for_subscribers`` > 0, simulated time only): before /clock nothing is
+timed, so the node holds the path's t = 0 sample (stamp 0) until each of its topics has
+``wait_for_subscribers`` matched subscriptions (``lwa4 demo``: the controller and the
+recorder), then publishes it once. A volatile, reliable sample published after the writer
+matched a reader reaches that reader even if the reader matches the writer later, so the
+controller has the person before sim_arm's state 0 (the demo waits for its ``first message
+on`` lines). The QoS stays volatile: a transient-local subscriber would not match the
+volatile publishers users feed the controller with. If /clock comes first, no start sample
+is sent (it would show the path's start in a running simulation); so it is meant for a
+simulation that starts after this node. 0 (default): nothing before /clock.
 
 Defaults: config/human_publisher.yaml. Parameters are read at start-up only; a bad one →
 one line ``human_publisher: error: parameter ...`` on stderr and exit code 2.
@@ -29,7 +40,9 @@ from __future__ import annotations
 
 import sys
 
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose, PoseArray, PointStamped
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from ..core.config import load_ros_parameters
@@ -41,6 +54,7 @@ from . import common
 NODE_NAME = "human_publisher"
 MODES = ("fixed", "walk")
 CLOCK_POLL_PERIOD = 0.005   # s (wall) at most between two reads of /clock on use_sim_time
+START_POLL_PERIOD = 0.01    # s (wall) between checks of the start sample's subscriber counts
 
 
 def default_parameters() -> dict:
@@ -85,6 +99,9 @@ class HumanPublisherNode(Node):
         self.frame_id = common.text(params, "frame_id")
         self.path = path_from_parameters(params)
         reach = common.number(params, "reach_distance", minimum=0.0, unit="m")
+        self.start_subscribers = common.number(
+            params, "wait_for_subscribers", minimum=0, integer=True,
+            unit="subscriptions of each topic before the t = 0 sample on use_sim_time; 0 = none")
         self.person = WalkingPerson(self.path, reach) if common.boolean(params, "body_points") else None
         self.use_sim_time = bool(self.get_parameter("use_sim_time").value)
         # /clock comes at the simulator's rate (1 kHz); the timer needs it at ``rate``: the
@@ -101,6 +118,10 @@ class HumanPublisherNode(Node):
             self._body_msg.poses = [Pose() for _ in range(len(self.person.at(0.0)))]
             self._body_publisher = self.create_publisher(PoseArray, common.HUMAN_BODY_POINTS_TOPIC, 10)
         self.create_timer(1.0 / rate, self._tick)
+        self._start_timer = None
+        if self.use_sim_time and self.start_subscribers > 0:
+            self._start_timer = self.create_timer(START_POLL_PERIOD, self._start_sample,
+                                                  clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"mode {params['mode']} at {rate:g} Hz in frame {self.frame_id!r}"
                                + (" (path time = /clock)" if self.use_sim_time else ""))
 
@@ -117,10 +138,31 @@ class HumanPublisherNode(Node):
         now_ns = now.nanoseconds
         if self.use_sim_time and now_ns == 0:
             return  # no /clock yet
-        t = self.path_time(now_ns)
+        self._publish(self.path_time(now_ns), now.to_msg())
+
+    def _start_sample(self) -> None:
+        """The t = 0 sample, once each topic has its subscribers (module docstring)."""
+        if self.get_clock().now().nanoseconds != 0:
+            self._end_start_wait("no start sample: /clock came first")
+            return
+        publishers = [p for p in (self._publisher, self._body_publisher) if p is not None]
+        if any(p.get_subscription_count() < self.start_subscribers for p in publishers):
+            return
+        self._publish(0.0, Time())
+        self._end_start_wait(f"start sample published (path time 0, stamp 0) to "
+                             f"{self.start_subscribers} subscriber(s) of "
+                             + ", ".join(p.topic_name for p in publishers))
+
+    def _end_start_wait(self, line: str) -> None:
+        self.destroy_timer(self._start_timer)
+        self._start_timer = None
+        self.get_logger().info(line)
+
+    def _publish(self, t: float, stamp) -> None:
+        """The person at path time ``t`` [s], stamped ``stamp``."""
         p = self.path.at(t)
         msg = self._msg
-        msg.header.stamp = now.to_msg()
+        msg.header.stamp = stamp
         msg.point.x, msg.point.y, msg.point.z = float(p[0]), float(p[1]), float(p[2])
         self._publisher.publish(msg)
         if self.person is not None:

@@ -1,4 +1,5 @@
-"""human_publisher as a real process: fixed point, walk on wall time, walk on /clock, bad params."""
+"""human_publisher as a real process: fixed point, walk on wall time, walk on /clock, the start
+sample before /clock, bad params."""
 
 import sys
 from pathlib import Path
@@ -91,11 +92,99 @@ def test_walk_follows_clock_with_use_sim_time(tmp_path):
         assert stop_process(proc) == 0, proc.output()
 
 
+def _person_at(msg_position, msg_body):
+    """(chest, body points) of one /human/position and one /human/body_points message."""
+    return (_points([msg_position])[0],
+            np.array([[p.position.x, p.position.y, p.position.z] for p in msg_body.poses]))
+
+
+def _publish_clock_until(clock, from_s, done, what, proc):
+    """Advance /clock by 10 ms per poll from ``from_s`` until ``done()``."""
+    from rosgraph_msgs.msg import Clock
+    ticks = iter(range(100000))
+
+    def advanced():
+        t = from_s + 0.01 * next(ticks)
+        clock.publish(Clock(clock=common.nanoseconds_to_stamp(common.seconds_to_nanoseconds(t))))
+        return done()
+    wait_until(advanced, WAIT, f"{what}\n{proc.output()}", interval=0.01)
+
+
+def test_start_sample_is_held_until_every_subscriber_matched_then_sent_once(tmp_path):
+    """wait_for_subscribers: 2 and no /clock: the path's t = 0 sample (stamp 0) goes out once
+    the second subscriber matched. That subscriber joins after the first and its QoS is
+    volatile, so it receives the sample only if the node held it until then."""
+    from geometry_msgs.msg import PointStamped, PoseArray
+    from rosgraph_msgs.msg import Clock
+    domain = domain_id()
+    params = {"mode": "walk", "period": 20.0, "phase": 0.3, "use_sim_time": True, "rate": 100.0,
+              "wait_for_subscribers": 2}
+    proc = start_node("human_publisher", params, domain=domain, log_dir=tmp_path)
+    path = EllipseWalk(phase=0.3, period=20.0, approach_point=(-0.496, 0.0, 0.727),
+                       approach_distance=0.25)   # the yaml's other defaults
+    person = WalkingPerson(path, reach_distance=0.15)
+    try:
+        proc.wait_ready()
+        with RosProbe(domain, name="human_start_test") as probe:
+            first = [probe.subscribe(t, m) for t, m in ((common.HUMAN_POSITION_TOPIC, PointStamped),
+                                                        (common.HUMAN_BODY_POINTS_TOPIC, PoseArray))]
+            for collector in first:
+                probe.wait_for_publishers(collector, 1, WAIT)
+            late = [probe.subscribe(t, m) for t, m in ((common.HUMAN_POSITION_TOPIC, PointStamped),
+                                                       (common.HUMAN_BODY_POINTS_TOPIC, PoseArray))]
+            for collector in first + late:
+                collector.wait_for(1, WAIT, f"the start sample\n{proc.output()}")
+            assert "start sample published (path time 0, stamp 0)" in proc.stderr, proc.output()
+            for position, body in (first, late):
+                msg, body_msg = position.messages[0], body.messages[0]
+                assert common.stamp_to_nanoseconds(msg.header.stamp) == 0
+                assert common.stamp_to_nanoseconds(body_msg.header.stamp) == 0
+                chest, points = _person_at(msg, body_msg)
+                assert chest == pytest.approx(path.at(0.0), abs=1e-12)
+                assert points == pytest.approx(person.at(0.0), abs=1e-12)
+            # then the walk follows /clock, and the start sample is never sent again
+            clock = probe.publisher("/clock", Clock)
+            probe.wait_for_subscribers(clock, 1, WAIT)
+            _publish_clock_until(clock, 3.0, lambda: all(len(c) >= 4 for c in first + late),
+                                 "positions on /clock time", proc)
+            for collector in first + late:
+                stamps = [common.stamp_to_nanoseconds(m.header.stamp) for m in collector.messages]
+                assert stamps[0] == 0 and all(s >= 3_000_000_000 for s in stamps[1:]), stamps
+    finally:
+        assert stop_process(proc) == 0, proc.output()
+
+
+def test_no_start_sample_once_clock_came_first(tmp_path):
+    """A node started into a running simulation sends no t = 0 sample: it would show the
+    path's start as the person's position at the current time."""
+    from geometry_msgs.msg import PointStamped
+    from rosgraph_msgs.msg import Clock
+    domain = domain_id()
+    params = {"mode": "walk", "use_sim_time": True, "rate": 100.0, "wait_for_subscribers": 1}
+    proc = start_node("human_publisher", params, domain=domain, log_dir=tmp_path)
+    try:
+        proc.wait_ready()
+        with RosProbe(domain, name="human_clock_first_test") as probe:
+            clock = probe.publisher("/clock", Clock)
+            probe.wait_for_subscribers(clock, 1, WAIT)
+            _publish_clock_until(clock, 3.0, lambda: "/clock came first" in proc.stderr,
+                                 "the node's 'no start sample' line", proc)
+            assert "start sample published" not in proc.stderr, proc.output()
+            received = probe.subscribe(common.HUMAN_POSITION_TOPIC, PointStamped)
+            _publish_clock_until(clock, 4.0, lambda: len(received) >= 5, "positions", proc)
+            stamps = [common.stamp_to_nanoseconds(m.header.stamp) for m in received.messages]
+            assert all(s >= 3_000_000_000 for s in stamps), stamps
+    finally:
+        assert stop_process(proc) == 0, proc.output()
+
+
 def test_bad_parameters_exit_2_with_one_line(tmp_path):
     cases = [({"rate": 0.0}, "parameter rate:"), ({"mode": "run"}, "parameter mode:"),
              ({"position": [1.0, 2.0]}, "parameter position:"),
              ({"radii": [1.0, -1.0]}, "parameter radii:"),
-             ({"reach_distance": -0.1}, "parameter reach_distance:")]
+             ({"reach_distance": -0.1}, "parameter reach_distance:"),
+             ({"wait_for_subscribers": -1}, "parameter wait_for_subscribers:"),
+             ({"wait_for_subscribers": 1.5}, "parameter wait_for_subscribers:")]
     procs = [start_node("human_publisher", params, log_dir=tmp_path / str(i))
              for i, (params, _) in enumerate(cases)]
     try:
