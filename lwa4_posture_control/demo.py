@@ -6,7 +6,10 @@ as ``launch/demo.launch.py`` does: for each objective, ``recorder`` (if installe
 process group, with ``--ros-args --params-file <package config> -p ...`` overrides (``--set
 NODE.PARAM=VALUE`` adds your own; the demo's settings — recorder output, objective, sim_arm
 mode, duration and wait_for_subscribers, the controller's start gate (wait_for_command_subscribers,
-wait_for_diagnostics_subscribers), human_publisher use_sim_time — take precedence). It waits
+wait_for_diagnostics_subscribers), human_publisher use_sim_time and wait_for_subscribers —
+take precedence). sim_arm starts only once the controller (and the recorder) logged the
+person's first message: human_publisher holds its t = 0 sample until they subscribed, so the
+first cycle has the person (bounded by ``STARTUP_GRACE_S``, else a warning). It waits
 until ``sim_arm`` has simulated ``--duration`` seconds, stops the others (SIGINT to each group,
 SIGKILL after a timeout), then analyses the bags (``lwa4 analyze``) into ``--out``.
 
@@ -55,11 +58,10 @@ STARTUP_GRACE_S = 60.0           # sim_arm must report simulated progress within
 PROGRESS_PERIOD_S = 0.25        # wall s between sim_arm's progress lines (the progress line)
 LOCKSTEP_COMMAND_TIMEOUT_S = 2.0  # wall time; a loaded 2-core machine must not brake a run
 # One message per simulated step: sim_arm's always; in lockstep the controller's too (in
-# realtime it answers the newest state only, so it may publish fewer).
+# realtime it answers the newest state only, so it may publish fewer); its auxiliary topics
+# are thinned to auxiliary_rate (layout.AUXILIARY_TOPICS).
 SIM_STEP_TOPICS = ("/joint_states", "/clock")
-CONTROLLER_STEP_TOPICS = ("/effort_controller/commands", "/posture_controller/tip_position",
-                          "/posture_controller/tip_position_desired",
-                          "/posture_controller/force_direction", "/posture_controller/diagnostics")
+CONTROLLER_STEP_TOPICS = ("/effort_controller/commands", "/posture_controller/diagnostics")
 REALTIME_PRIORITY = 50           # realtime mode: SCHED_FIFO of sim_arm and the controller
 RECORDER_PRIORITY = 20           # ... and of the recorder, below them (it may lag, not lose)
 BAG_COMPLETE_TIMEOUT_S = 30.0    # after sim_arm's exit: the recorder catching up (see below)
@@ -242,24 +244,24 @@ def _killpg(pgid: int, sig) -> None:
         pass
 
 
-def wait_for_recorder(group: Group, topics, timeout: float, line: str = "recording {} ",
-                      what: str = "subscribed to") -> None:
-    """Wait until the recorder logs ``line`` for each of ``topics`` (by default its
-    ``recording <topic>`` line; bounded: a node that exits meanwhile is reported by the
-    caller's loop, a slow one by a warning)."""
-    recorder = next(p for p in group.processes if p.name == "recorder")
+def wait_for_log_lines(group: Group, node: str, topics, timeout: float, line: str, what: str,
+                       consequence: str) -> None:
+    """Wait until ``node`` logs ``line`` (``{}``: the topic) for each of ``topics``. Bounded: a
+    node that exits meanwhile is reported by the caller's loop, a slow one by a warning
+    ``the <node> has not <what> <topics> after <timeout> s; <consequence>``."""
+    process = next(p for p in group.processes if p.name == node)
     deadline = time.monotonic() + timeout
     missing = list(topics)
     while missing and time.monotonic() < deadline:
         if any(p.popen.poll() is not None for p in group.processes):
             return
-        text = recorder.log.read_text(errors="replace")
+        text = process.log.read_text(errors="replace")
         missing = [t for t in missing if line.format(t) not in text]
         if missing:
             time.sleep(0.05)
     if missing:
-        print(f"lwa4 demo: warning: the recorder has not {what} {', '.join(missing)} after "
-              f"{timeout:g} s; the bag may miss the start of these topics", file=sys.stderr)
+        print(f"lwa4 demo: warning: the {node} has not {what} {', '.join(missing)} after "
+              f"{timeout:g} s; {consequence}", file=sys.stderr)
 
 
 def sim_rate(group: "Group") -> float:
@@ -321,6 +323,9 @@ def run_once(objective: str, args, env: dict, out: Path, record: bool,
             person = {"use_sim_time": True}
             if governed:   # the face of config/pfl_scenario.yaml, one point
                 person.update(mode="fixed", position=list(GOVERNOR_FACE), body_points=False)
+            # its t = 0 sample, held until the controller and the recorder subscribed: they
+            # have the person before sim_arm's state 0 (human_publisher's start sample)
+            person["wait_for_subscribers"] = 1 + int(record)
             group.start("human_publisher", person)
         # the controller subscribes /joint_states only once sim_arm (and the recorder) read
         # its commands and the recorder its diagnostics, so the bag misses none of them
@@ -332,19 +337,24 @@ def run_once(objective: str, args, env: dict, out: Path, record: bool,
                                            "wait_for_command_subscribers": 1 + int(record),
                                            "wait_for_diagnostics_subscribers": int(record)},
                     (resources.config_path(GOVERNOR_PARAMS),) if governed else ())
+        person_topics = (() if args.no_human else
+                         (HUMAN_TOPIC,) if governed else (HUMAN_TOPIC, HUMAN_BODY_POINTS_TOPIC))
         if record:
             # sim_arm waits for the recorder's /joint_states subscription only; the topics of
             # the nodes started before it must be subscribed too, or their start is not recorded
-            wait_for_recorder(group, CONTROLLER_TOPICS
-                              + (() if args.no_human else (HUMAN_TOPIC, HUMAN_BODY_POINTS_TOPIC)),
-                              STARTUP_GRACE_S)
-            if not args.no_human:
-                # the person publishes only once /clock runs, so no first message can be
-                # awaited: wait until the recorder's graph has its publishers (a clean-clone
-                # run once missed the person for the whole 2 s run: no discovery in time)
-                wait_for_recorder(group, (HUMAN_TOPIC, HUMAN_BODY_POINTS_TOPIC)
-                                  if not governed else (HUMAN_TOPIC,), STARTUP_GRACE_S,
-                                  "publisher seen on {}", "seen a publisher of")
+            wait_for_log_lines(group, "recorder", CONTROLLER_TOPICS + person_topics,
+                               STARTUP_GRACE_S, "recording {} ", "subscribed to",
+                               "the bag may miss the start of these topics")
+        # the person's start sample must have arrived before state 0, or the first cycles
+        # lack the person: the controller matched human_publisher ~0.4 s (simulated) after
+        # the recorder under load, and a clean-clone run's recorder never saw it in 2 s
+        wait_for_log_lines(group, "posture_controller", person_topics, STARTUP_GRACE_S,
+                           "first message on {} ", "received",
+                           "u may be default_direction and the contact monitor off at the start")
+        if record:
+            wait_for_log_lines(group, "recorder", person_topics, STARTUP_GRACE_S,
+                               "first message on {}", "received",
+                               "the bag may miss the person's start")
         # /clock readers: the recorder and the person walking on simulated time
         clock_readers = int(record) + int(not args.no_human)
         sim_overrides = {**loop, **group.user_overrides.get("sim_arm", {}),

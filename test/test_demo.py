@@ -8,6 +8,9 @@ import sys
 import uuid
 from pathlib import Path
 
+import numpy as np
+import pytest
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from ros_helpers import domain_id, executable, processes_with_env, ros_env, wait_until  # noqa: E402
 
@@ -50,6 +53,48 @@ def test_demo_short_run_exits_0_with_summary_and_bags(tmp_path):
             contact = json.loads((out / "metrics.json").read_text())[objective]["contact"]
             assert contact["samples_with_person"] > 0
             assert set(contact["agreement_with_contact_topic"]) >= {"distance", "reflected_mass"}
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_demo_has_the_person_in_the_controller_from_the_first_cycle(tmp_path, mode):
+    """What the start gate guarantees (README "Tests"): human_publisher's t = 0 sample reaches
+    the controller and the recorder before sim_arm's state 0, so the first cycle's u comes
+    from the person and the contact monitor runs, and the bag starts with the person. What
+    follows depends on human_publisher, which is not part of the lockstep, and is not
+    asserted here (test/nodes/test_faults.py's demo test checks the whole run)."""
+    from lwa4_posture_control.analysis.bag import load_run
+    from lwa4_posture_control.core.human_path import EllipseWalk, WalkingPerson
+    from lwa4_posture_control.core.model import ArmModel
+    from lwa4_posture_control.nodes.human_publisher import default_parameters
+    out = tmp_path / "demo"
+    result = _demo(["--duration", "0.3", "--mode", mode, "--objective", "minimize_force",
+                    "--no-analysis", "--out", str(out)], tmp_path)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "warning" not in result.stderr, result.stderr      # every start wait succeeded
+    logs = out / "minimize_force" / "logs"
+    controller = (logs / "posture_controller.log").read_text()
+    for topic in ("/human/position", "/human/body_points"):
+        # the line the demo waited for, before the controller even subscribed /joint_states
+        assert controller.index(f"first message on {topic}") < \
+            controller.index("subscribed to /joint_states"), controller
+    bag = out / "minimize_force" / "bag"
+    if not (logs / "recorder.log").exists():
+        pytest.skip("recorder not installed: no bag to check")
+    run = load_run(bag, ArmModel().joint_names)
+    names, diag = run.diagnostic_names, run.diagnostics
+    first = int(diag.stamp_ns[0])   # realtime: the controller answers the newest state only
+    assert first == 0 or mode == "realtime", diag.stamp_ns[:3]
+    assert diag.values[0, names.index("direction_from_human")] == 1.0
+    assert int(run.contact.stamp_ns[0]) == first, run.contact.stamp_ns[:3]   # the monitor ran
+    # the bag's first person messages: the path at t = 0 with the package's parameters
+    p = default_parameters()
+    path = EllipseWalk(p["center"], p["radii"], p["height"], p["period"], p["phase"],
+                       p["approach_point"], p["approach_distance"], p["approach_phase"])
+    assert int(run.human.stamp_ns[0]) == 0 and int(run.body_points.stamp_ns[0]) == 0
+    assert run.human.values[0] == pytest.approx(path.at(0.0), abs=1e-12)
+    assert run.body_points.points[0] == pytest.approx(
+        WalkingPerson(path, p["reach_distance"]).at(0.0), abs=1e-12)
+    assert np.count_nonzero(run.human.stamp_ns == 0) == 1       # sent once
 
 
 def test_demo_node_failing_to_start_is_named_and_leaves_nothing(tmp_path):

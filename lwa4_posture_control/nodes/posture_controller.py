@@ -12,11 +12,14 @@ Topics
     out  /effort_controller/commands (std_msgs/Float64MultiArray, ``joints`` order, labelled
          ``state_stamp:<sec>.<nanosec>`` with the stamp of the JointState it answers),
          /posture_controller/tip_position, /posture_controller/tip_position_desired
-         (PointStamped), /posture_controller/force_direction (Vector3Stamped, unit u),
+         (PointStamped), /posture_controller/force_direction (Vector3Stamped, unit u) and
+         /posture_controller/speed_scaling: the auxiliary topics, thinned to the first state
+         of each 1/``auxiliary_rate`` slot of state stamps (``layout.auxiliary_slot``; default
+         100 Hz, 0 = every cycle); the diagnostics carry their values every cycle,
          /posture_controller/diagnostics (JointState used as a named vector, ``layout.DIAGNOSTIC_NAMES``),
          /posture_controller/markers (visualization_msgs/MarkerArray, 10 Hz wall clock),
          /posture_controller/speed_scaling (std_msgs/Float64: σ of the speed governor, 0–1, UR's
-         speed_scaling convention; 1 while it is off; one per cycle, after the diagnostics),
+         speed_scaling convention; 1 while it is off; thinned like the other auxiliary topics),
          /posture_controller/contact (JointState used as a named vector, ``layout.CONTACT_NAMES``:
          the contact monitor's closest pair and its ISO/TS 15066 figures; one message per cycle
          while a fresh person is known, stamped with the state answered; ``contact_link``
@@ -26,7 +29,8 @@ Topics
     diagnostics names: the DESIGN.md list, then ``null_space_scale`` (s of the speed-limit
     scaling, 1 = unscaled) and ``task_exceeds_speed_limit`` (1.0/0.0) appended (the self-motion speed limits;
     readers match by name), then ``speed_scaling`` (σ) and ``path_time`` (τ, s: the
-    trajectory's own time; the state's time since the start while the governor is off).
+    trajectory's own time; the state's time since the start while the governor is off),
+    then ``layout.TIP_DIAGNOSTICS`` (tip x, desired tip x_d [m], u).
 
 QoS and timing
     - /joint_states is subscribed reliable, keep-last depth 1 (the publishers keep depth 100).
@@ -39,11 +43,15 @@ QoS and timing
     - /joint_states is taken serialized and read by ``serialized.parse_joint_state`` (stamp, names,
       position, velocity; the names decoded once per distinct set); anything unusual falls
       back to rclpy's deserialization, so the checks below see the same message either way.
-    - Each cycle publishes the command FIRST (sim_arm waits for it), then the four
-      diagnostics messages. All five are fixed-layout messages patched in serialized form
-      and published as bytes (``serialized.SerializedMessage``; ~1.5 µs each instead of ~5–12 µs).
+    - Each cycle publishes the command FIRST (sim_arm waits for it), then the diagnostics,
+      the contact (while a person is fresh) and, on the first state of a slot, the four
+      auxiliary messages. All are fixed-layout messages patched in serialized form and
+      published as bytes (``serialized.SerializedMessage``; ~1.5 µs each instead of ~5–12 µs);
+      each publish still costs a DDS write per reader, hence the thinning.
     - Nothing is logged on the hot path unless a warning fires; the per-cycle condition
       warnings are gated on a monotonic clock before the (costly) rclpy logger is called.
+    - The first in-frame message of each person topic is logged once (``first message on
+      <topic>``): ``lwa4 demo`` waits for it before it starts sim_arm.
 
 Behaviour (README "Safety behaviour" copies this list)
     - Time: the controller's time is the joint-state stamp (simulated time from sim_arm). The
@@ -140,6 +148,7 @@ from .serialized import (SerializedMessage, fill_data, fill_point, fill_position
 NODE_NAME = "posture_controller"
 FRAME = "arm_base_link"
 DIAGNOSTIC_NAMES = list(common.DIAGNOSTIC_NAMES)
+_TIP = DIAGNOSTIC_NAMES.index("tip_x")      # tip, desired tip, u: 9 values from here (layout)
 RUNTIME_PARAMETERS = ("objective", "compensation", "kp", "kv", "kn", "k", "default_direction",
                       "joint_limit_margin", "joint_limit_gain", "speed_limit_fraction",
                       "speed_governor", "safety_factor", "pfl_distance", "stale_scaling")
@@ -212,6 +221,11 @@ class PostureControllerNode(Node):
         latency = cpu_latency.parameter_value(self._params)
         priority = scheduling.parameter_value(self._params)
         gate = self._gate_parameters(self._params)
+        rate = common.number(self._params, "auxiliary_rate", minimum=0,
+                             unit="Hz of state stamps for the auxiliary topics; 0: every cycle")
+        self._auxiliary_period_ns = round(1e9 / rate) if rate > 0 else 0
+        self._auxiliary_slot = None     # layout.auxiliary_slot of the last auxiliary publish
+        self._auxiliary_published = 0   # messages on each auxiliary topic (the exit line)
         self.model = self._startup_model(self._params["robot_description_file"])
         joints = common.string_list(self._params, "joints")
         unknown = [j for j in joints if j not in self.model.joint_names]
@@ -273,6 +287,7 @@ class PostureControllerNode(Node):
                                        self._diagnostics_pub, self._contact_pub,
                                        self._speed_scaling_pub)]
         self._gate_timer = None
+        self._person_topics_heard = set()   # person topics whose first message was logged
         self.create_subscription(PointStamped, common.HUMAN_POSITION_TOPIC, self._on_human, 10)
         self.create_subscription(PoseArray, common.HUMAN_BODY_POINTS_TOPIC, self._on_body_points, 10)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -415,6 +430,8 @@ class PostureControllerNode(Node):
                 f"/human/position in frame {frame!r} ignored: it must be {FRAME!r} (no tf is used); "
                 "u keeps its last value", throttle_duration_sec=2.0)
             return
+        if common.HUMAN_POSITION_TOPIC not in self._person_topics_heard:
+            self._log_first_person_message(common.HUMAN_POSITION_TOPIC)
         self._pending_human = (msg.point.x, msg.point.y, msg.point.z)
 
     def _on_body_points(self, msg: PoseArray) -> None:
@@ -427,8 +444,16 @@ class PostureControllerNode(Node):
                 f"{FRAME!r} (no tf is used); the previous body points are kept",
                 throttle_duration_sec=2.0)
             return
+        if common.HUMAN_BODY_POINTS_TOPIC not in self._person_topics_heard:
+            self._log_first_person_message(common.HUMAN_BODY_POINTS_TOPIC)
         self._pending_body_points = np.array(
             [(p.position.x, p.position.y, p.position.z) for p in msg.poses], dtype=float).reshape(-1, 3)
+
+    def _log_first_person_message(self, topic: str) -> None:
+        """Once per person topic, for its first message in frame: ``lwa4 demo`` waits for
+        this line before it starts sim_arm, so the first cycle has the person."""
+        self._person_topics_heard.add(topic)
+        self.get_logger().info(f"first message on {topic} (used from the next cycle)")
 
     # --- control cycle -------------------------------------------------------------------
     def _match(self, names) -> np.ndarray | None:
@@ -555,13 +580,6 @@ class PostureControllerNode(Node):
         command.values[:] = out.tau if self._identity_order else out.tau[self._model_to_command]
         self._command_pub.publish(command.payload())
 
-        for message, publisher, value in ((self._tip_msg, self._tip_pub, out.x),
-                                          (self._desired_msg, self._desired_pub, out.x_desired),
-                                          (self._direction_msg, self._direction_pub, out.u)):
-            message.set_stamp(sec, nanosec)
-            message.values[:] = value
-            publisher.publish(message.payload())
-
         diagnostics = self._diagnostics
         values = diagnostics.values
         values[0], values[1] = out.objective, out.force_measure
@@ -573,15 +591,31 @@ class PostureControllerNode(Node):
         values[10] = out.null_space_scale
         values[11] = 1.0 if out.task_exceeds_speed_limit else 0.0
         values[12], values[13] = self._governor     # speed_scaling σ, path_time τ [s]
+        values[_TIP:_TIP + 3], values[_TIP + 3:_TIP + 6] = out.x, out.x_desired
+        values[_TIP + 6:_TIP + 9] = out.u
         diagnostics.set_stamp(sec, nanosec)
         self._diagnostics_pub.publish(diagnostics.payload())
-        self._speed_scaling_msg.values[0] = self._governor[0]
-        self._speed_scaling_pub.publish(self._speed_scaling_msg.payload())
         if self._contact is not None:
             contact = self._contact_msg
             contact.values[:] = self._contact.values
             contact.set_stamp(sec, nanosec)
             self._contact_pub.publish(contact.payload())
+        slot = common.auxiliary_slot(stamp_ns, self._auxiliary_period_ns)
+        if slot != self._auxiliary_slot:    # the first answered state of its slot
+            self._auxiliary_slot = slot
+            self._auxiliary_published += 1
+            self._publish_auxiliary(out, sec, nanosec)
+
+    def _publish_auxiliary(self, out, sec: int, nanosec: int) -> None:
+        """tip, desired tip, u and σ, thinned to ``auxiliary_rate`` (layout.AUXILIARY_TOPICS)."""
+        for message, publisher, value in ((self._tip_msg, self._tip_pub, out.x),
+                                          (self._desired_msg, self._desired_pub, out.x_desired),
+                                          (self._direction_msg, self._direction_pub, out.u)):
+            message.set_stamp(sec, nanosec)
+            message.values[:] = value
+            publisher.publish(message.payload())
+        self._speed_scaling_msg.values[0] = self._governor[0]
+        self._speed_scaling_pub.publish(self._speed_scaling_msg.payload())
 
     def _warn_conditions(self, out) -> None:
         """Rate-limited warnings of the limit conditions. Gated here on a monotonic clock
@@ -761,7 +795,8 @@ class PostureControllerNode(Node):
         if count == 0:
             return {"cycles": 0}
         samples = self._timings[:count] * 1e6
-        return {"cycles": self._cycles, "median_us": float(np.median(samples)),
+        return {"cycles": self._cycles, "auxiliary": self._auxiliary_published,
+                "median_us": float(np.median(samples)),
                 "p99_us": float(np.percentile(samples, 99)), "max_us": float(samples.max()),
                 "cpu_median_us": float(np.median(self._cpu_timings[:count] * 1e6)),
                 "core_cpu_median_us": float(np.median(self._core_cpu_timings[:count] * 1e6))}
@@ -775,7 +810,8 @@ class PostureControllerNode(Node):
                 f"max {s['max_us']:.0f} us (wall); thread CPU time median "
                 f"{s['cpu_median_us']:.0f} us "
                 "(wall >> CPU: the process waited for a core), of it core step CPU median "
-                f"{s['core_cpu_median_us']:.0f} us (ControlSession.step)")
+                f"{s['core_cpu_median_us']:.0f} us (ControlSession.step); {s['auxiliary']} "
+                "messages on each auxiliary topic (auxiliary_rate)")
 
 
 def main(args=None) -> int:
