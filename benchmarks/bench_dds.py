@@ -175,16 +175,19 @@ def _counter(summary: str, name: str) -> int:
     return int(m.group(1)) if m else -1
 
 
+PRIORITY = 0   # --priority: realtime_priority of sim_arm and the controller (0: normal)
+
+
 def closed_loop(mode: str, seconds: float, log_dir: Path, cpu_latency: int,
                 body_points: int = 0, body_rate: float = 30.0):
     state_log = log_dir / f"{mode}.npz"
+    loop = {"cpu_dma_latency": cpu_latency, "realtime_priority": PRIORITY}
     params = {"mode": mode, "duration": float(seconds), "state_log": str(state_log),
-              "wait_for_subscribers": 1, "cpu_dma_latency": cpu_latency}
+              "wait_for_subscribers": 1, **loop}
     if mode == "lockstep":
         params["command_timeout"] = 5.0
     sim = start_node("sim_arm", params, domain=DOMAIN, log_dir=log_dir / mode)
-    controller = start_node("posture_controller", {"cpu_dma_latency": cpu_latency,
-                                                   **person_parameters(body_points)},
+    controller = start_node("posture_controller", {**loop, **person_parameters(body_points)},
                             domain=DOMAIN, log_dir=log_dir / mode)
     person = None
     if body_points > 0:
@@ -325,12 +328,20 @@ def main(argv=None) -> int:
                              "(0: no person, the default; the issue 8 target uses 15)")
     parser.add_argument("--body-rate", type=float, default=30.0,
                         help="rate of the body points [Hz] (default 30)")
+    parser.add_argument("--priority", type=int, default=0,
+                        help="realtime_priority (SCHED_FIFO) of sim_arm and the controller in "
+                             "the closed-loop runs; `lwa4 demo --mode realtime` uses 50 "
+                             "(default 0: normal scheduling)")
     args = parser.parse_args(argv)
+    global PRIORITY
+    PRIORITY = args.priority
     person = (args.body_points, args.body_rate)
     log_dir = Path(tempfile.mkdtemp(prefix="lwa4-bench-dds-"))
     print(f"ROS_DOMAIN_ID {DOMAIN}; logs in {log_dir}", flush=True)
     held = CpuLatencyRequest(args.cpu_latency)
     print(held.describe(), flush=True)
+    print(f"sim_arm and posture_controller: realtime_priority {PRIORITY}"
+          + (" (normal scheduling)" if PRIORITY == 0 else " (SCHED_FIFO)"), flush=True)
 
     baseline = pingpong(args.pingpong_seconds, log_dir)
     print(f"bare rclpy ping-pong: {baseline:.0f} round trips/s", flush=True)

@@ -52,11 +52,11 @@ from lwa4_posture_control.ros_domain import reserve_domain_id  # noqa: E402
 STARTUP_S = 180.0
 CATCH_UP_S = 30.0   # s the recorder may take to write what it lags behind after the run
 TICKS = os.sysconf("SC_CLK_TCK")
-#: the per-cycle topics the recorder must hold one message of per step or per cycle
+#: the topics the recorder must hold one message of per step, per cycle, or per auxiliary
+#: message the controller published (its exit line: the thinned topics, layout.AUXILIARY_TOPICS)
 STEP_TOPICS = (layout.JOINT_STATES_TOPIC, layout.CLOCK_TOPIC)
-CYCLE_TOPICS = (layout.COMMANDS_TOPIC, layout.TIP_POSITION_TOPIC,
-                layout.TIP_POSITION_DESIRED_TOPIC, layout.FORCE_DIRECTION_TOPIC,
-                layout.DIAGNOSTICS_TOPIC, layout.SPEED_SCALING_TOPIC)
+CYCLE_TOPICS = layout.EVERY_CYCLE_TOPICS
+AUXILIARY_TOPICS = layout.AUXILIARY_TOPICS
 
 
 def parse_args(argv=None):
@@ -147,7 +147,8 @@ class System:
         self.start("posture_controller", {"wait_for_command_subscribers": 2,
                                           "wait_for_diagnostics_subscribers": 1,
                                           "realtime_priority": self.args.priority})
-        wanted = CYCLE_TOPICS + (layout.HUMAN_POSITION_TOPIC, layout.HUMAN_BODY_POINTS_TOPIC)
+        wanted = CYCLE_TOPICS + AUXILIARY_TOPICS + (layout.HUMAN_POSITION_TOPIC,
+                                                   layout.HUMAN_BODY_POINTS_TOPIC)
         wait_for(lambda: all(f"recording {t} " in recorder.stderr for t in wanted), self.procs,
                  STARTUP_S, "the recorder's subscriptions")
         if self.args.live_view:
@@ -228,6 +229,7 @@ def controller_timing(text: str) -> dict:
     for _, _, message in log_records(text):
         if message.startswith("control callback over the last"):
             for key, pattern in (("cycles", r" of (\d+) cycles"),
+                                 ("auxiliary", r"(\d+) messages on each auxiliary topic"),
                                  ("callback_wall_us", r"median (\d+) us, p99"),
                                  ("callback_cpu_us", r"thread CPU time median (\d+) us"),
                                  ("core_cpu_us", r"core step CPU median (\d+) us")):
@@ -253,6 +255,7 @@ def figures(system, window, cpu0, cpu1, received, codes, viewer_messages) -> dic
     stored = {t: r.count for t, r in contents.topics.items()}
     published = {t: steps for t in STEP_TOPICS}   # with a duration: states 0 .. steps - 1
     published.update({t: ctl.get("cycles") for t in CYCLE_TOPICS})
+    published.update({t: ctl.get("auxiliary") for t in AUXILIARY_TOPICS})
     lost = {t: (None if published[t] is None else published[t] - stored.get(t, 0))
             for t in published}
     warnings = sum(1 for p in system.procs.values()

@@ -13,6 +13,9 @@ Named vectors. ``/posture_controller/diagnostics`` and ``/posture_controller/con
 ``position[i]``. Readers match by name; names are only ever appended, so a reader of an
 older bag finds a prefix of today's names.
     ``DIAGNOSTIC_NAMES``: the controller's per-cycle diagnostics.
+    Layout change (tip, desired tip and u appended as ``TIP_DIAGNOSTICS``): the controller
+    publishes ``AUXILIARY_TOPICS`` thinned to ``auxiliary_rate`` (``auxiliary_slot``); older
+    bags have them at every cycle and lack the appended names. The analysis reads either.
     ``CONTACT_NAMES``: the contact monitor's closest pair and its ISO/TS 15066 figures
     (distance m, indices, points m, reflected mass kg, speeds m/s, forces N, ratio 1).
 
@@ -70,6 +73,11 @@ DIAGNOSTIC_NAMES = ("objective", "force_measure", "force_transmission_ratio", "e
 #: trajectory's own time τ [s]
 GOVERNOR_DIAGNOSTICS = ("speed_scaling", "path_time")
 DIAGNOSTIC_NAMES = DIAGNOSTIC_NAMES + GOVERNOR_DIAGNOSTICS
+#: appended with the decimated auxiliary topics (``AUXILIARY_TOPICS``): the values those
+#: topics carry, at the full control rate: the tip x, the desired tip x_d [m] and u [1]
+TIP_DIAGNOSTICS = ("tip_x", "tip_y", "tip_z", "tip_desired_x", "tip_desired_y", "tip_desired_z",
+                   "force_direction_x", "force_direction_y", "force_direction_z")
+DIAGNOSTIC_NAMES = DIAGNOSTIC_NAMES + TIP_DIAGNOSTICS
 
 #: /posture_controller/contact, in order: the closest pair between the arm's collision
 #: geometry and the person's body points, and the ISO/TS 15066 transient-contact figures there
@@ -83,6 +91,25 @@ CONTACT_NAMES = ("distance",                                  # m, 0 when penetr
                  "predicted_force",                           # N, v_c √(μk) (0 if receding)
                  "force_limit",                               # N, F_T = c_T F_s
                  "speed_ratio")                               # v_c / v_max
+
+# --------------------------------------------------------------------------- decimation
+
+#: the controller's auxiliary per-cycle topics: published at ``auxiliary_rate`` (Hz of state
+#: stamps; 0 = every cycle). Their values are also in the diagnostics (``TIP_DIAGNOSTICS``,
+#: ``speed_scaling``) at the full rate, so a reader of the whole run reads the diagnostics
+#: and the thinned topics serve viewers and ``ros2 topic echo``.
+AUXILIARY_TOPICS = (TIP_POSITION_TOPIC, TIP_POSITION_DESIRED_TOPIC, FORCE_DIRECTION_TOPIC,
+                    SPEED_SCALING_TOPIC)
+#: the controller's topics that carry every cycle (the contact one while a person is fresh)
+EVERY_CYCLE_TOPICS = (COMMANDS_TOPIC, DIAGNOSTICS_TOPIC)
+
+
+def auxiliary_slot(stamp_ns: int, period_ns: int) -> int:
+    """The decimation slot of a state stamp: the auxiliary topics carry the first answered
+    state of each slot (``stamp // period``; a period of 0 makes every stamp its own slot).
+    A stamp on the simulated clock makes the thinning reproducible in lockstep."""
+    return int(stamp_ns) // int(period_ns) if period_ns > 0 else int(stamp_ns)
+
 
 # --------------------------------------------------------------------------- command label
 

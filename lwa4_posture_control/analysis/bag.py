@@ -24,8 +24,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import BagError
-from ..layout import (CONTACT_TOPIC, HUMAN_BODY_POINTS_TOPIC, SYSTEM_TOPICS as _LAYOUT_TOPICS,
-                      command_state_stamp)
+from ..layout import (CONTACT_TOPIC, FORCE_DIRECTION_TOPIC, HUMAN_BODY_POINTS_TOPIC,
+                      SYSTEM_TOPICS as _LAYOUT_TOPICS, TIP_POSITION_DESIRED_TOPIC,
+                      TIP_POSITION_TOPIC, command_state_stamp)
 
 _NS = 1_000_000_000
 
@@ -370,6 +371,8 @@ class RunData:
     body_points: PointSets | None = None      # /human/body_points
     contact: Series | None = None             # /posture_controller/contact values
     contact_names: list = field(default_factory=list)
+    #: where tip, tip_desired and force_direction came from: a topic, or the diagnostics
+    vector_sources: dict = field(default_factory=dict)
 
     @property
     def path(self) -> Path:
@@ -449,8 +452,20 @@ def _diagnostics(messages, warnings: list, topic: str = "/posture_controller/dia
     return Series(np.asarray(stamps, dtype=np.int64), np.array(rows).reshape(len(rows), len(names))), names
 
 
+def _vector_from_diagnostics(diagnostics: Series, names: list, prefix: str) -> Series | None:
+    """The 3-vector ``<prefix>_x/_y/_z`` of the diagnostics (layout.TIP_DIAGNOSTICS), or None
+    if the bag's controller did not publish those names (an older layout)."""
+    keys = [f"{prefix}_{axis}" for axis in "xyz"]
+    if not len(diagnostics) or not all(key in names for key in keys):
+        return None
+    return Series(diagnostics.stamp_ns, diagnostics.values[:, [names.index(k) for k in keys]])
+
+
 def build_run(contents: BagContents, joint_names, name: str | None = None) -> RunData:
-    """Arrays of one run from a read bag (messages sorted by header stamp per topic)."""
+    """Arrays of one run from a read bag (messages sorted by header stamp per topic).
+
+    The tip, desired tip and u come from the diagnostics when they carry them (every cycle;
+    the topics are thinned to ``auxiliary_rate``), else from their own topics (older bags)."""
     warnings = list(contents.warnings)
     joint_msgs, joint_logs = _sorted_with_log_times(contents, "/joint_states")
     q, qd, effort = _joint_series(joint_msgs, list(joint_names), warnings, "/joint_states",
@@ -461,7 +476,14 @@ def build_run(contents: BagContents, joint_names, name: str | None = None) -> Ru
         commands = [(command_state_stamp(m), ts, tuple(np.asarray(m.data, dtype=float)))
                     for m, ts in zip(record.messages, record.log_times)]
 
-    def points(topic, attr):
+    sources = {}
+
+    def points(topic, attr, prefix):
+        series = _vector_from_diagnostics(diagnostics, diagnostic_names, prefix)
+        if series is not None:
+            sources[topic] = f"/posture_controller/diagnostics ({prefix}_x/y/z)"
+            return series
+        sources[topic] = topic
         msgs = sorted(contents.messages(topic), key=lambda m: stamp_ns(m.header.stamp))
         return _point_series(msgs, attr)
 
@@ -478,14 +500,15 @@ def build_run(contents: BagContents, joint_names, name: str | None = None) -> Ru
         name=name or contents.path.name, contents=contents, joint_names=list(joint_names),
         q=q, qd=qd, effort=effort, commands=commands,
         human=_point_series(human_messages, "point", human_log_times),
-        tip=points("/posture_controller/tip_position", "point"),
-        tip_desired=points("/posture_controller/tip_position_desired", "point"),
-        force_direction=points("/posture_controller/force_direction", "vector"),
+        tip=points(TIP_POSITION_TOPIC, "point", "tip"),
+        tip_desired=points(TIP_POSITION_DESIRED_TOPIC, "point", "tip_desired"),
+        force_direction=points(FORCE_DIRECTION_TOPIC, "vector", "force_direction"),
         diagnostics=diagnostics, diagnostic_names=diagnostic_names,
         robot_description=descriptions[-1].data if descriptions else None,
         rosout=rosout, warnings=warnings,
         body_points=_point_sets(body_messages, body_log_times) if body_messages else None,
-        contact=contact if len(contact) else None, contact_names=contact_names)
+        contact=contact if len(contact) else None, contact_names=contact_names,
+        vector_sources=sources)
 
 
 def load_run(path: str | Path, joint_names, name: str | None = None) -> RunData:

@@ -22,6 +22,13 @@ The diagnostics carry the contract's names, then ``null_space_scale`` and
 ``task_exceeds_speed_limit`` (1.0/0.0) as the controller appends them, when the log has those
 arrays (``core.experiment`` logs them) and ``speed_limit_diagnostics`` is true; false writes a
 bag as older controllers did (the contract's names only).
+
+``auxiliary_rate`` [Hz]: None (default) writes tip, desired tip and u on their topics at every
+step, as controllers before the auxiliary thinning did. A number writes today's controller
+layout: the diagnostics carry every name of ``layout.DIAGNOSTIC_NAMES`` (``speed_scaling`` 1
+and ``path_time`` t − t₀ when the log has no governor, as the node publishes them) with the
+tip, desired tip and u appended, and their topics (and nothing else) are thinned to the first
+step of each ``layout.auxiliary_slot`` (0: every step).
 """
 
 from __future__ import annotations
@@ -31,14 +38,17 @@ from pathlib import Path
 import numpy as np
 
 from ..layout import (CONTACT_NAMES, CONTACT_TOPIC, DIAGNOSTIC_NAMES as ALL_DIAGNOSTIC_NAMES,
-                      GOVERNOR_DIAGNOSTICS, HUMAN_BODY_POINTS_TOPIC, SPEED_LIMIT_DIAGNOSTICS)
+                      FORCE_DIRECTION_TOPIC, GOVERNOR_DIAGNOSTICS, HUMAN_BODY_POINTS_TOPIC,
+                      SPEED_LIMIT_DIAGNOSTICS, TIP_DIAGNOSTICS, TIP_POSITION_DESIRED_TOPIC,
+                      TIP_POSITION_TOPIC, auxiliary_slot)
 from .bag import BagWriter, typestore
 
 _NS = 1_000_000_000
 SPEED_LIMIT_NAMES = list(SPEED_LIMIT_DIAGNOSTICS)
 GOVERNOR_NAMES = list(GOVERNOR_DIAGNOSTICS)
-DIAGNOSTIC_NAMES = [n for n in ALL_DIAGNOSTIC_NAMES
-                    if n not in SPEED_LIMIT_DIAGNOSTICS and n not in GOVERNOR_DIAGNOSTICS]
+TIP_NAMES = list(TIP_DIAGNOSTICS)
+DIAGNOSTIC_NAMES = [n for n in ALL_DIAGNOSTIC_NAMES if n not in SPEED_LIMIT_DIAGNOSTICS
+                    and n not in GOVERNOR_DIAGNOSTICS and n not in TIP_DIAGNOSTICS]
 #: the log keys a contact row is made of (DESIGN.md "Interface contract")
 CONTACT_LOG_KEYS = ("contact_distance", "contact_point", "body_point", "contact_link",
                     "reflected_mass", "approach_speed", "permissible_speed", "predicted_force",
@@ -77,7 +87,8 @@ def contact_rows(log: dict, body_model=None) -> np.ndarray | None:
 def write_log_bag(log: dict, path: str | Path, human_position=None, robot_description: str = "",
                   wall_start_ns: int = 1_700_000_000 * _NS, skip_topics=(),
                   flush_period: float | None = None, speed_limit_diagnostics: bool = True,
-                  human_clock: str = "sim", human_body_points=None, body_model=None) -> dict:
+                  human_clock: str = "sim", human_body_points=None, body_model=None,
+                  auxiliary_rate: float | None = None) -> dict:
     """Write ``log`` as a bag at ``path``; returns {topic: messages written}.
 
     ``flush_period`` [s of log time]: flush the MCAP chunk that often, as the recorder does
@@ -120,8 +131,15 @@ def write_log_bag(log: dict, path: str | Path, human_position=None, robot_descri
     tip_error = np.linalg.norm(log["x_desired"] - log["x"], axis=1)
     speed = speed_limit_diagnostics and all(name in log for name in SPEED_LIMIT_NAMES)
     governed = speed and all(name in log for name in GOVERNOR_NAMES)   # names are appended
+    current = auxiliary_rate is not None
+    if current and not speed:
+        raise ValueError("auxiliary_rate (today's layout) needs the log's speed-limit arrays "
+                         "and speed_limit_diagnostics=True")
+    period_ns = round(_NS / auxiliary_rate) if current and auxiliary_rate > 0 else 0
     diagnostic_names = (DIAGNOSTIC_NAMES + (SPEED_LIMIT_NAMES if speed else [])
-                        + (GOVERNOR_NAMES if governed else []))
+                        + (GOVERNOR_NAMES if governed or current else [])
+                        + (TIP_NAMES if current else []))
+    last_slot = None
     with BagWriter(path, store) as writer:
         conns = {t: writer.add_topic(t, ty) for t, ty in topics.items() if t not in skip_topics}
 
@@ -147,14 +165,16 @@ def write_log_bag(log: dict, path: str | Path, human_position=None, robot_descri
             put("/effort_controller/commands", ns + 1000, Float64MultiArray(
                 layout=Layout(dim=[Dim(label=label, size=n, stride=n)], data_offset=0),
                 data=np.asarray(log["tau"][k], dtype=np.float64)))
-            put("/posture_controller/tip_position", ns + 1000,
-                PointStamped(header=header, point=Point(x=log["x"][k][0], y=log["x"][k][1], z=log["x"][k][2])))
-            xd = log["x_desired"][k]
-            put("/posture_controller/tip_position_desired", ns + 1000,
-                PointStamped(header=header, point=Point(x=xd[0], y=xd[1], z=xd[2])))
-            u = log["u"][k]
-            put("/posture_controller/force_direction", ns + 1000,
-                Vector3Stamped(header=header, vector=Vector3(x=u[0], y=u[1], z=u[2])))
+            x, xd, u = log["x"][k], log["x_desired"][k], log["u"][k]
+            slot = auxiliary_slot(ns, period_ns)
+            if not current or slot != last_slot:
+                last_slot = slot
+                put(TIP_POSITION_TOPIC, ns + 1000,
+                    PointStamped(header=header, point=Point(x=x[0], y=x[1], z=x[2])))
+                put(TIP_POSITION_DESIRED_TOPIC, ns + 1000,
+                    PointStamped(header=header, point=Point(x=xd[0], y=xd[1], z=xd[2])))
+                put(FORCE_DIRECTION_TOPIC, ns + 1000,
+                    Vector3Stamped(header=header, vector=Vector3(x=u[0], y=u[1], z=u[2])))
             values = np.array([log["objective"][k], log["force_measure"][k], log["phi"][k],
                                log["effective_mass"][k], tip_error[k], log["e_N"][k],
                                log["sigma_min"][k], 0.0, float(log["saturated"][k]),
@@ -162,7 +182,8 @@ def write_log_bag(log: dict, path: str | Path, human_position=None, robot_descri
                               + ([float(log["null_space_scale"][k]),
                                   float(bool(log["task_exceeds_speed_limit"][k]))] if speed else [])
                               + ([float(log["speed_scaling"][k]), float(log["path_time"][k])]
-                                 if governed else []))
+                                 if governed else [1.0, float(t - log["t"][0])] if current else [])
+                              + (list(x) + list(xd) + list(u) if current else []))
             put("/posture_controller/diagnostics", ns + 1000, JointState(
                 header=header, name=diagnostic_names, position=values, velocity=empty, effort=empty))
             if contact is not None and np.isfinite(contact[k, 0]):

@@ -7,9 +7,10 @@ Stamps below 10⁶ s are taken as simulated time from the start of the simulatio
 (epoch) stamps are made relative to the first joint state.
 
 Recomputed from q, q̇ (``core.model.ArmModel``): tip position x(q), uᵀJJᵀu with the recorded u
-(``/posture_controller/force_direction``; the packaged default direction if absent), φ, the
-effective mass along u. The desired tip position is the recorded
-``/posture_controller/tip_position_desired``; if absent, it is rebuilt from the packaged
+(the diagnostics' ``force_direction_x/y/z``, else ``/posture_controller/force_direction`` in
+older bags; the packaged default direction if absent), φ, the effective mass along u. The
+desired tip position is the recorded one (``tip_desired_x/y/z``, else
+``/posture_controller/tip_position_desired``); if absent, it is rebuilt from the packaged
 controller config, started at the tip position of the first joint state (``desired_source``
 says which). ‖ė_N‖, the objective value, σ_min and saturation come from the diagnostics topic.
 ``core.metrics.tracking_metrics`` then gives the same keys as ``lwa4 experiment``. When the
@@ -26,6 +27,7 @@ import math
 import numpy as np
 
 from ..core.metrics import TRANSIENT_S, compare_force_runs, tracking_metrics
+from ..layout import FORCE_DIRECTION_TOPIC, TIP_POSITION_DESIRED_TOPIC
 from .bag import RunData, Series
 
 SIM_TIME_LIMIT_S = 1e6
@@ -109,7 +111,7 @@ class Recomputed:
         if len(run.force_direction):
             u = hold(run.force_direction, stamps)
             self.u = fill_hold(u, run.force_direction.values[0])
-            self.u_source = "/posture_controller/force_direction"
+            self.u_source = run.vector_sources.get(FORCE_DIRECTION_TOPIC, FORCE_DIRECTION_TOPIC)
         else:
             self.u = np.tile(np.asarray(config.default_direction, dtype=float), (n, 1))
             self.u_source = "default_direction of the packaged config (topic absent)"
@@ -131,7 +133,8 @@ class Recomputed:
         # Desired tip position: recorded, else rebuilt from the packaged config.
         if len(run.tip_desired):
             self.x_desired = align(run.tip_desired, stamps)
-            self.desired_source = "/posture_controller/tip_position_desired"
+            self.desired_source = run.vector_sources.get(TIP_POSITION_DESIRED_TOPIC,
+                                                         TIP_POSITION_DESIRED_TOPIC)
         elif n:
             trajectory = config.make_trajectory(model.tip_position(self.q[0]))
             t_rel = self.t - self.t[0]

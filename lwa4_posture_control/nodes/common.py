@@ -47,7 +47,7 @@ from ..layout import (  # noqa: F401  (re-exports)
     CLOCK_TOPIC, COMMANDS_TOPIC, CONTACT_NAMES, CONTACT_TOPIC, DIAGNOSTIC_NAMES, DIAGNOSTICS_TOPIC,
     HUMAN_BODY_POINTS_TOPIC, HUMAN_POSITION_TOPIC, JOINT_STATES_TOPIC, MARKERS_TOPIC,
     ROBOT_DESCRIPTION_TOPIC, SPEED_LIMIT_DIAGNOSTICS, SPEED_SCALING_TOPIC, STATE_STAMP_PREFIX,
-    command_state_stamp, labels_state_stamp, parse_state_stamp_label)
+    auxiliary_slot, command_state_stamp, labels_state_stamp, parse_state_stamp_label)
 from ..layout import state_stamp_label as _ns_label
 
 STREAM_DEPTH = 1000   # 1 s at 1 kHz: a starved reliable reader (the recorder) can still catch up

@@ -133,3 +133,40 @@ def test_human_matched_on_its_clock(offline_logs, model, tmp_path, clock, matche
     last = np.searchsorted(np.array(ticks), log["t"], side="right") - 1
     expected = np.array([_walking(ticks[i]) for i in last])
     np.testing.assert_allclose(rec.human, expected, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("rate", [100.0, 0.0])
+def test_thinned_auxiliary_topics_give_the_same_metrics_from_the_diagnostics(
+        offline_logs, model, tmp_path, rate):
+    """Today's layout (tip, desired tip, u in the diagnostics every cycle; their topics thinned
+    to auxiliary_rate) gives the offline metrics, as the older layout (topics every cycle) does;
+    the thinned topics carry the first step of each slot and agree with the diagnostics."""
+    from lwa4_posture_control.layout import TIP_DIAGNOSTICS, TIP_POSITION_TOPIC
+    log = offline_logs["minimize_force"]
+    counts = write_log_bag(log, tmp_path / "new", auxiliary_rate=rate)
+    write_log_bag(log, tmp_path / "old")
+    steps = len(log["t"])
+    stamps = np.round(np.asarray(log["t"]) * 1e9).astype(np.int64)
+    slots = len(np.unique(stamps // round(1e9 / rate))) if rate else steps
+    assert counts[TIP_POSITION_TOPIC] == slots < steps if rate else slots == steps
+    assert counts["/posture_controller/diagnostics"] == steps
+    new_run = load_run(tmp_path / "new", model.joint_names)
+    assert new_run.diagnostic_names[-len(TIP_DIAGNOSTICS):] == list(TIP_DIAGNOSTICS)
+    assert len(new_run.tip) == len(new_run.force_direction) == steps   # from the diagnostics
+    np.testing.assert_array_equal(new_run.tip.values, np.asarray(log["x"]))
+    np.testing.assert_array_equal(new_run.force_direction.values, np.asarray(log["u"]))
+    thinned = sorted(new_run.contents.messages(TIP_POSITION_TOPIC),
+                     key=lambda m: (m.header.stamp.sec, m.header.stamp.nanosec))
+    at = {int(s): k for k, s in enumerate(stamps)}
+    for m in thinned:
+        k = at[m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec]
+        assert (m.point.x, m.point.y, m.point.z) == tuple(log["x"][k])
+    new, _ = run_metrics(new_run, model)
+    old, _ = run_metrics(load_run(tmp_path / "old", model.joint_names), model)
+    reference = log_metrics(log, model)
+    _assert_same(reference, new)
+    _assert_same(reference, old)
+    assert new["u_source"].startswith("/posture_controller/diagnostics")
+    assert old["u_source"] == "/posture_controller/force_direction"
+    assert new["warnings"] == [] and old["warnings"] == []
+    assert all(v["agree"] for v in new["agreement_with_diagnostics"].values())

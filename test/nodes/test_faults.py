@@ -251,12 +251,9 @@ def test_human_topic_stalls_and_returns_across_a_real_sim_arm(probe, procs, mode
     """human_publisher is frozen with SIGSTOP (its participant stays, nothing is published)
     and thawed with SIGCONT; sim_arm runs in realtime so that the stall lasts in simulated
     time."""
-    from geometry_msgs.msg import PointStamped, Vector3Stamped
     from sensor_msgs.msg import JointState
     qos = common.stream_qos(1000)
     diagnostics = probe.subscribe("/posture_controller/diagnostics", JointState, qos)
-    directions = probe.subscribe("/posture_controller/force_direction", Vector3Stamped, qos)
-    tips = probe.subscribe("/posture_controller/tip_position", PointStamped, qos)
     human_at = np.array([0.0, 1.0, 0.9])
     timeout = 0.5
     human = procs.start("human_publisher", {"mode": "fixed", "position": human_at.tolist(),
@@ -266,13 +263,14 @@ def test_human_topic_stalls_and_returns_across_a_real_sim_arm(probe, procs, mode
     sim = procs.start("sim_arm", {"mode": "realtime"})
     procs.ready()
 
-    def latest():
-        if not (diagnostics.messages and directions.messages and tips.messages):
+    def latest():   # u and the tip of one cycle: the diagnostics carry both (layout)
+        if not diagnostics.messages:
             return None
-        d, u, x = diagnostics.messages[-1], directions.messages[-1], tips.messages[-1]
-        u = np.array([u.vector.x, u.vector.y, u.vector.z])
-        x = np.array([x.point.x, x.point.y, x.point.z])
-        return _ns(d) / 1e9, _diag(d)["direction_from_human"], u, x
+        d = diagnostics.messages[-1]
+        values = _diag(d)
+        u = np.array([values[f"force_direction_{axis}"] for axis in "xyz"])
+        x = np.array([values[f"tip_{axis}"] for axis in "xyz"])
+        return _ns(d) / 1e9, values["direction_from_human"], u, x
 
     def following():
         s = latest()
@@ -585,21 +583,16 @@ def test_demo_with_a_person_walking_close_to_the_arm(tmp_path, model):
         assert len(pairs) > 20, len(pairs)
         distance = np.array([np.linalg.norm(h - x) for _, h, x, _ in pairs])
         assert distance.min() < 0.3, distance.min()           # the person passed close
-        # u is default_direction until the controller's first person message, then turns. That
-        # first message is when the diagnostics say direction_from_human, not the bag's first
-        # person message: the demo's start gate waits for the recorder's subscriptions but not
-        # for the controller's match with human_publisher, and under load the controller got
-        # the person ~0.4 s (simulated) after the recorder did, u still pointing away then.
-        # Nor is the person's start asserted: human_publisher is not part of the lockstep, and
-        # under load its first message came at 0.57 s simulated (a known gap, not tested here).
+        # The demo's start gate: sim_arm starts once the controller has human_publisher's
+        # t = 0 sample, so u comes from the person from the first cycle (before the gate, under
+        # load the controller got the person ~0.4 s simulated after the recorder did, u still
+        # pointing away); u then turns from default_direction with its 0.1 s filter.
         names = run.diagnostic_names
         diag = run.diagnostics.values
-        from_human = diag[:, names.index("direction_from_human")] == 1.0
-        assert from_human.any(), f"the controller never received the person ({objective})"
-        first = int(run.diagnostics.stamp_ns[np.argmax(from_human)])
-        assert first + 0.6e9 < DEMO_DURATION * 1e9, (
-            f"the controller received the person only at {first / 1e9} s of the {DEMO_DURATION} s "
-            "run: too late for the checks below (the demo does not wait for that match)")
+        first = int(run.diagnostics.stamp_ns[0])
+        assert first == 0 and diag[0, names.index("direction_from_human")] == 1.0, (
+            f"the controller did not have the person at the first cycle ({objective}, first "
+            f"diagnostics at {first / 1e9} s)")
         toward = np.array([float(u @ ((h - x) / np.linalg.norm(h - x))) for s, h, x, u in pairs
                            if s > first + 0.4e9])
         # u keeps following, within the lag of its 0.1 s filter while the person walks past

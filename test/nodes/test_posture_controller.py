@@ -22,6 +22,7 @@ from ros_helpers import (RosProbe, check_startup_errors, domain_id, signal_group
 from lwa4_posture_control.core.config import ControllerConfig  # noqa: E402
 from lwa4_posture_control.core.experiment import PAPER_Q0, ExperimentConfig, run_experiment  # noqa: E402
 from lwa4_posture_control.core.model import ArmModel  # noqa: E402
+from lwa4_posture_control.layout import TIP_DIAGNOSTICS  # noqa: E402
 from lwa4_posture_control.nodes import common  # noqa: E402
 
 JOINTS = [f"arm_{i}_joint" for i in range(1, 8)]
@@ -50,6 +51,7 @@ class FakeSim:
         self.human = probe.publisher(common.HUMAN_POSITION_TOPIC, PointStamped)
         self.commands = probe.subscribe(common.COMMANDS_TOPIC, Float64MultiArray, qos)
         self.directions = probe.subscribe("/posture_controller/force_direction", Vector3Stamped, qos)
+        self.tips = probe.subscribe("/posture_controller/tip_position", PointStamped, qos)
         self.diagnostics = probe.subscribe("/posture_controller/diagnostics", JointState, qos)
         self.markers = probe.subscribe("/posture_controller/markers", MarkerArray)
         self.t = 0.0
@@ -83,19 +85,19 @@ class FakeSim:
         return common.stamp_to_nanoseconds(msg.header.stamp)
 
     def answer(self, ns, timeout=WAIT):
-        """(command, u, diagnostics dict) answering the state stamped ns."""
+        """(command, u, diagnostics dict) answering the state stamped ns (u: the diagnostics'
+        force_direction_x/y/z; the force_direction topic is thinned to auxiliary_rate)."""
         def find():
             cmd = next((c for c in reversed(self.commands.messages)
                         if common.command_state_stamp(c) == ns), None)
-            u = next((d for d in reversed(self.directions.messages)
-                      if common.stamp_to_nanoseconds(d.header.stamp) == ns), None)
             diag = next((d for d in reversed(self.diagnostics.messages)
                          if common.stamp_to_nanoseconds(d.header.stamp) == ns), None)
-            return (cmd, u, diag) if cmd and u and diag else None
-        cmd, u, diag = wait_until(find, timeout, f"the controller's answer to state {ns} ns\n"
-                                  + self.proc.output())
-        return (np.array(cmd.data), np.array([u.vector.x, u.vector.y, u.vector.z]),
-                dict(zip(diag.name, diag.position)))
+            return (cmd, diag) if cmd and diag else None
+        cmd, diag = wait_until(find, timeout, f"the controller's answer to state {ns} ns\n"
+                               + self.proc.output())
+        values = dict(zip(diag.name, diag.position))
+        return (np.array(cmd.data), np.array([values[f"force_direction_{a}"] for a in "xyz"]),
+                values)
 
     def step(self, **kw):
         return self.answer(self.send(**kw))
@@ -151,13 +153,40 @@ def test_first_command_matches_the_offline_controller_bit_for_bit(sim, model):
                              "effective_mass", "tip_error_norm", "subtask_error_norm", "sigma_min",
                              "damping_squared", "saturated_joints", "direction_from_human",
                              "null_space_scale", "task_exceeds_speed_limit", "speed_scaling",
-                             "path_time"])
+                             "path_time"] + list(TIP_DIAGNOSTICS))
+    assert [diag[f"tip_{a}"] for a in "xyz"] == out.x.tolist()                  # bit for bit
+    assert [diag[f"tip_desired_{a}"] for a in "xyz"] == out.x_desired.tolist()
     assert diag["speed_scaling"] == 1.0 and diag["path_time"] == 0.0   # governor off, first state
     assert diag["null_space_scale"] == out.null_space_scale
     assert diag["task_exceeds_speed_limit"] == float(out.task_exceeds_speed_limit)
     assert diag["sigma_min"] == out.sigma_min
     assert diag["tip_error_norm"] == out.tip_error_norm          # bit for bit
     assert diag["subtask_error_norm"] == out.subtask_error_norm
+
+
+
+def test_auxiliary_topics_carry_the_first_state_of_each_slot(sim):
+    """auxiliary_rate 100 Hz (the default): states 1 ms apart over 2.5 slots of 10 ms get a
+    diagnostics message each, but tip_position and force_direction only for the first state
+    of each slot, with the same values as that cycle's diagnostics."""
+    base = (round(sim.t / STEP) + 1) * STEP          # a slot boundary after every state so far
+    stamps, answers = [], {}
+    for k in range(25):     # one state in flight at a time: the controller answers each
+        stamps.append(sim.send(t=base + 0.001 * k))
+        answers[stamps[-1]] = sim.answer(stamps[-1])[2]
+    sim.t = base + 0.024
+    expected = [stamps[0], stamps[10], stamps[20]]
+    wait_until(lambda: any(common.stamp_to_nanoseconds(m.header.stamp) == expected[-1]
+                           for m in sim.directions.messages), WAIT, "the third slot's force_direction")
+    for topic, messages, prefix, attr in (("tip_position", sim.tips.messages, "tip", "point"),
+                                          ("force_direction", sim.directions.messages,
+                                           "force_direction", "vector")):
+        got = {common.stamp_to_nanoseconds(m.header.stamp): m for m in messages
+               if stamps[0] <= common.stamp_to_nanoseconds(m.header.stamp) <= stamps[-1]}
+        assert sorted(got) == expected, topic
+        for ns, m in got.items():
+            vector = getattr(m, attr)
+            assert [vector.x, vector.y, vector.z] == [answers[ns][f"{prefix}_{a}"] for a in "xyz"]
 
 
 def test_command_carries_the_state_stamp_label(sim):
