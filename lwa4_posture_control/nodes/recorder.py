@@ -243,7 +243,7 @@ class Recorder:
         rec.publishers = len(infos)
         if not infos:
             return
-        if rec.topic not in self.seen:   # lwa4 demo waits for this line of a silent publisher
+        if rec.topic not in self.seen:   # once per topic, when a publisher is first in the graph
             self.node.get_logger().info(f"publisher seen on {rec.topic}")
         self.seen.add(rec.topic)
         types = {i.topic_type for i in infos}
