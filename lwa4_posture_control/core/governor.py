@@ -64,8 +64,13 @@ body point that are within pfl_distance (``ControlSession``; ``targets``; the tw
 neighbours are re-evaluated on alternate cycles): when the closest pair switches, the binding
 constraint was already active.
 
-``approach_speeds`` is a kernel (jit.py), called once per constraint and cycle while the
-governor acts.
+One compiled call per cycle. While the governor acts, ``SpeedGovernor.govern`` runs the whole
+cycle above in one kernel (jit.py), ``governed_cycle``: the objective's g (or the one given),
+J⁺ and N once, a and b of every constraint refreshed this cycle (a ``ConstraintTable``: the
+contacts' packed values, contact.py's layout), the targets, both followers and the scaled
+reference and g. Its parts are the same kernels the Python API uses (``follow``,
+``constraint_targets``, ``approach_speeds``): one implementation of each rule, tested against
+the plain-Python composition (test/core/test_governor_cycle.py).
 """
 
 from __future__ import annotations
@@ -76,7 +81,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InvalidInput
+from .contact import P_DIRECTION, P_DISTANCE, P_JACOBIAN, P_PERMISSIBLE_SPEED, packed_size
 from .jit import jit
+from .model import AXES_RATE_ROWS, AXES_ROWS, J_ROWS, JDOT_ROWS, kernel_vector
+from .objectives import force_measure_terms
+from .person import PERSON_FRESH, PERSON_STALE
 from .pseudo_inverse import pseudo_inverse_into
 from .small_linalg import dot, mat_t_vec, mat_vec
 
@@ -141,6 +150,41 @@ class GovernorSettings:
         return self.mode != "off"
 
 
+# Python's min(a, b) and max(a, b) (the first argument unless the second is strictly smaller /
+# larger), so that the kernels below give the plain-Python results bit for bit
+@jit
+def _smaller(a, b):
+    return b if b < a else a
+
+
+@jit
+def _larger(a, b):
+    return b if b > a else a
+
+
+@jit
+def follow(value, rate, target, dt, rate_limit, acceleration_limit):
+    """(value, rate [1/s]) of a scale in [0, 1] after dt [s] toward ``target`` (clipped to
+    [0, 1]) with |rate| ≤ A = ``rate_limit`` and |acceleration| ≤ J = ``acceleration_limit``
+    (module docstring; ``ScaleFollower`` keeps the state)."""
+    target = _smaller(_larger(target, 0.0), 1.0)
+    error = target - value
+    if dt <= 0.0 or (error == 0.0 and rate == 0.0):
+        return value, rate
+    step = acceleration_limit * dt
+    # the discrete form of √(2J|e|): the largest rate that still stops at the target when it
+    # falls by J·dt per cycle
+    braking = step * (math.sqrt(0.25 + 2.0 * abs(error) / (step * dt)) - 0.5)
+    wanted = math.copysign(_smaller(_smaller(rate_limit, braking), abs(error) / dt), error)
+    new_rate = rate + _smaller(_larger(wanted - rate, -step), step)
+    if abs(new_rate) * dt >= abs(error) and new_rate * error > 0.0 and abs(new_rate) <= 2.0 * step:
+        return target, 0.0                 # lands on the target this cycle and rests there
+    new_value = value + new_rate * dt      # semi-implicit Euler, as ``braking`` assumes
+    if not 0.0 < new_value < 1.0:          # only after a target jump too close to brake for
+        return _smaller(_larger(new_value, 0.0), 1.0), 0.0
+    return new_value, new_rate
+
+
 class ScaleFollower:
     """A scale in [0, 1] following its target with |rate| ≤ A and |acceleration| ≤ J."""
 
@@ -153,26 +197,19 @@ class ScaleFollower:
 
     def step(self, target: float, dt: float) -> float:
         """Advance by dt [s] toward ``target`` (clipped to [0, 1]); returns the new value."""
-        target = min(max(float(target), 0.0), 1.0)
-        error = target - self.value
-        if dt <= 0.0:
-            return self.value
-        if error == 0.0 and self.rate == 0.0:
-            return self.value
-        step = self.acceleration_limit * dt
-        # the discrete form of √(2J|e|): the largest rate that still stops at the target when
-        # it falls by J·dt per cycle
-        braking = step * (math.sqrt(0.25 + 2.0 * abs(error) / (step * dt)) - 0.5)
-        wanted = math.copysign(min(self.rate_limit, braking, abs(error) / dt), error)
-        rate = self.rate + min(max(wanted - self.rate, -step), step)
-        if abs(rate) * dt >= abs(error) and rate * error > 0.0 and abs(rate) <= 2.0 * step:
-            value, rate = target, 0.0       # lands on the target this cycle and rests there
-        else:
-            value = self.value + rate * dt  # semi-implicit Euler, as ``braking`` assumes
-            if not 0.0 < value < 1.0:       # only after a target jump too close to brake for
-                value, rate = min(max(value, 0.0), 1.0), 0.0
-        self.value, self.rate = value, rate
-        return value
+        self.value, self.rate = follow(float(self.value), float(self.rate), float(target),
+                                       float(dt), self.rate_limit, self.acceleration_limit)
+        return self.value
+
+
+@jit
+def _approach_speeds_of(w, J_pinv, N, x_prime, g):
+    """(a, b) = (wᵀJ⁺x′, wᵀN g) for w = J_cᵀu_c [m/rad] (``approach_speeds``)."""
+    joint_velocity = np.empty(w.shape[0])
+    mat_vec(J_pinv, x_prime, joint_velocity)
+    a = dot(w, joint_velocity)
+    mat_vec(N, g, joint_velocity)
+    return a, dot(w, joint_velocity)
 
 
 @jit
@@ -185,16 +222,148 @@ def approach_speeds(J, sigma_threshold, lambda_max, contact_jacobian, direction,
     pseudo_inverse_into(J, sigma_threshold, lambda_max, J_pinv, A_inv, N)
     w = np.empty(n)
     mat_t_vec(contact_jacobian, direction, w)
-    joint_velocity = np.empty(n)
-    mat_vec(J_pinv, x_prime, joint_velocity)
-    a = dot(w, joint_velocity)
-    mat_vec(N, g, joint_velocity)
-    return a, dot(w, joint_velocity)
+    return _approach_speeds_of(w, J_pinv, N, x_prime, g)
 
 
 def scaled_reference(sigma: float, sigma_rate: float, x, x_prime, x_second):
     """(x_d [m], ẋ_d = σx′ [m/s], ẍ_d = σ²x″ + σ̇x′ [m/s²])."""
     return x, sigma * x_prime, (sigma * sigma) * x_second + sigma_rate * x_prime
+
+
+# --- the constraints -----------------------------------------------------------------------
+#: rows of a ``ConstraintTable``: the closest pair, then the closest pairs of the links before
+#: and after its link (``ControlSession``)
+CONSTRAINT_ROWS = 3
+# columns of ``ConstraintTable.rows``: in use, a and b to be computed from the packed contact
+# this cycle, then d [m], v_max, a, b [m/s]
+(C_ACTIVE, C_FRESH, C_DISTANCE, C_PERMISSIBLE_SPEED, C_PATH_SPEED,
+ C_SELF_MOTION_SPEED) = range(6)
+
+
+@jit
+def constraint_targets(rows, safety_factor, pfl_distance, self_motion_scale):
+    """(σ*, s*): the smallest targets over the active ``rows`` (``ConstraintTable`` columns)
+    within ``pfl_distance`` [m], with V = safety_factor·v_max and the self-motion scale s of the
+    last cycle (module docstring: s* = min(1, V/b), σ* = clamp((V − s·max(b, 0))/a, 0, 1))."""
+    path_target = self_target = 1.0
+    for i in range(rows.shape[0]):
+        if rows[i, C_ACTIVE] == 0.0 or rows[i, C_DISTANCE] > pfl_distance:
+            continue
+        budget = safety_factor * rows[i, C_PERMISSIBLE_SPEED]
+        a, b = rows[i, C_PATH_SPEED], rows[i, C_SELF_MOTION_SPEED]
+        if b > budget:
+            self_target = _smaller(self_target, budget / b)
+        remaining = budget - self_motion_scale * _larger(b, 0.0)
+        if a > 0.0:
+            path_target = _smaller(path_target, _smaller(_larger(remaining / a, 0.0), 1.0))
+    return path_target, self_target
+
+
+class ConstraintTable:
+    """The arm points the governor limits in one cycle, as ``governed_cycle`` reads them: row i
+    of ``contacts`` holds a contact's packed values (contact.py's layout, for J_c, u_c, d and
+    v_max), row i of ``rows`` the columns C_* above. A row that is not refreshed keeps its
+    values, a and b included, from the cycle it was (a constraint one cycle old)."""
+
+    __slots__ = ("contacts", "rows")
+
+    def __init__(self, n: int):
+        self.contacts = np.zeros((CONSTRAINT_ROWS, packed_size(n)))
+        self.rows = np.zeros((CONSTRAINT_ROWS, C_SELF_MOTION_SPEED + 1))
+
+    def refresh(self, row: int, contact) -> None:
+        """Row ``row`` is ``contact`` (a ``Contact``), its a and b computed this cycle."""
+        self.contacts[row] = contact.packed
+        self.rows[row, C_ACTIVE] = self.rows[row, C_FRESH] = 1.0
+
+    def keep(self, row: int, active: bool) -> None:
+        """Row ``row`` keeps its values; ``active``: it is a constraint this cycle."""
+        self.rows[row, C_ACTIVE], self.rows[row, C_FRESH] = (1.0 if active else 0.0), 0.0
+
+
+# --- the governed cycle, compiled ------------------------------------------------------------
+# the sub-task g of ``governed_cycle``: none needed, given (in ``cycle[V_G…]``), or the compiled
+# force objective's (objectives.py), evaluated in the kernel
+SUBTASK_NONE, SUBTASK_GIVEN, SUBTASK_FORCE_MEASURE = 0, 1, 2
+# ``settings`` of ``governed_cycle``
+(K_SIGNED_GAIN, K_SIGMA_THRESHOLD, K_LAMBDA_MAX, K_SAFETY_FACTOR, K_PFL_DISTANCE, K_RATE_LIMIT,
+ K_ACCELERATION_LIMIT) = range(7)
+# the ``cycle`` array of ``governed_cycle`` (in and out): scalars, then ẋ_d, ẍ_d, g, ġ
+(V_SIGMA, V_SIGMA_RATE, V_SCALE, V_SCALE_RATE, V_DT, V_PATH_TARGET, V_SELF_TARGET, V_PREDICTED,
+ V_BUDGET, V_VALUE) = range(10)
+V_XD, V_XDD, V_G = 10, 13, 16
+
+
+def cycle_size(n: int) -> int:
+    return V_G + 2 * n
+
+
+@jit
+def governed_cycle(state, u_in, u_rate, settings, subtask, contacts, rows, constrained, x_prime,
+                   x_second, cycle):
+    """One governor cycle (module docstring) in ``cycle``; returns whether g and ġ were scaled.
+
+    state: ``ArmState.values``; u_in (not yet unit), u̇ [1/s]: the force direction, for the
+    compiled force objective; settings: the K_* values; subtask: SUBTASK_*; contacts, rows: a
+    ``ConstraintTable`` (its fresh rows get d, v_max, a, b here); constrained: the targets are
+    the table's, else ``cycle[V_PATH_TARGET]``, ``cycle[V_SELF_TARGET]`` as given; x′ [m/s],
+    x″ [m/s²] of the trajectory at τ. ``cycle`` in: σ, σ̇, s, ṡ, dt [s] (and the given targets,
+    g, ġ); out: σ, σ̇, s, ṡ, σ*, s*, the prediction σa + s·b and V of row 0 (NaN unless
+    constrained), f, ẋ_d = σx′, ẍ_d = σ²x″ + σ̇x′, and g ← s g, ġ ← s ġ + ṡ g when scaled.
+    """
+    n = state.shape[1]
+    g, g_rate = cycle[V_G:V_G + n], cycle[V_G + n:V_G + 2 * n]
+    if subtask == SUBTASK_FORCE_MEASURE:     # u normalised as the controller's kernel does
+        u_norm = math.sqrt(dot(u_in, u_in))
+        u = u_in / u_norm
+        cycle[V_VALUE] = force_measure_terms(state[J_ROWS:J_ROWS + 3], state[JDOT_ROWS:JDOT_ROWS + 3],
+                                             state[AXES_ROWS:AXES_ROWS + 3],
+                                             state[AXES_RATE_ROWS:AXES_RATE_ROWS + 3], u, u_rate,
+                                             g, g_rate)
+        gain = settings[K_SIGNED_GAIN]
+        for i in range(n):
+            g[i] *= gain
+            g_rate[i] *= gain
+    cycle[V_PREDICTED] = cycle[V_BUDGET] = math.nan
+    if constrained:
+        J = state[J_ROWS:J_ROWS + 3]
+        m = J.shape[0]
+        J_pinv, A_inv, N = np.empty((n, m)), np.empty((m, m)), np.empty((n, n))
+        pseudo_inverse_into(J, settings[K_SIGMA_THRESHOLD], settings[K_LAMBDA_MAX], J_pinv, A_inv, N)
+        w = np.empty(n)
+        for i in range(rows.shape[0]):
+            if rows[i, C_ACTIVE] == 0.0 or rows[i, C_FRESH] == 0.0:
+                continue
+            packed = contacts[i]
+            for j in range(n):               # w = J_cᵀu_c, summed as mat_t_vec does
+                total = 0.0
+                for c in range(3):
+                    total += packed[P_JACOBIAN + c * n + j] * packed[P_DIRECTION + c]
+                w[j] = total
+            a, b = _approach_speeds_of(w, J_pinv, N, x_prime, g)
+            rows[i, C_DISTANCE] = packed[P_DISTANCE]
+            rows[i, C_PERMISSIBLE_SPEED] = packed[P_PERMISSIBLE_SPEED]
+            rows[i, C_PATH_SPEED], rows[i, C_SELF_MOTION_SPEED] = a, b
+        cycle[V_PATH_TARGET], cycle[V_SELF_TARGET] = constraint_targets(
+            rows, settings[K_SAFETY_FACTOR], settings[K_PFL_DISTANCE], cycle[V_SCALE])
+        cycle[V_BUDGET] = settings[K_SAFETY_FACTOR] * rows[0, C_PERMISSIBLE_SPEED]
+    dt, rate_limit, acceleration_limit = cycle[V_DT], settings[K_RATE_LIMIT], settings[K_ACCELERATION_LIMIT]
+    s, s_rate = follow(cycle[V_SCALE], cycle[V_SCALE_RATE], cycle[V_SELF_TARGET], dt, rate_limit,
+                       acceleration_limit)
+    sigma, sigma_rate = follow(cycle[V_SIGMA], cycle[V_SIGMA_RATE], cycle[V_PATH_TARGET], dt,
+                               rate_limit, acceleration_limit)
+    cycle[V_SIGMA], cycle[V_SIGMA_RATE], cycle[V_SCALE], cycle[V_SCALE_RATE] = sigma, sigma_rate, s, s_rate
+    if constrained:
+        cycle[V_PREDICTED] = sigma * rows[0, C_PATH_SPEED] + s * rows[0, C_SELF_MOTION_SPEED]
+    for c in range(3):
+        cycle[V_XD + c] = sigma * x_prime[c]
+        cycle[V_XDD + c] = (sigma * sigma) * x_second[c] + sigma_rate * x_prime[c]
+    if subtask == SUBTASK_NONE or (s == 1.0 and s_rate == 0.0):
+        return False
+    for i in range(n):                       # eq. (4) consistent with the g applied (limits.py)
+        g_rate[i] = s * g_rate[i] + s_rate * g[i]
+        g[i] = s * g[i]
+    return True
 
 
 @dataclass(slots=True)
@@ -225,6 +394,8 @@ class SpeedGovernor:
         self.lag = 0.0              # ∫(1 − σ) dt [s]: τ = elapsed time − lag
         self._ceiling = None        # σ and s held when the person went stale
         self._last_time = None
+        self._cycle = self._idle_table = None            # ``govern``'s work arrays
+        self._settings_key = self._settings_values = None
 
     def restart(self) -> None:
         """A new episode (trajectory restarted): τ from 0; σ and s keep their values, at rest."""
@@ -241,44 +412,45 @@ class SpeedGovernor:
             self.lag += (1.0 - self.path.value) * dt
         return dt
 
+    def _status_targets(self, status: str):
+        """(σ*, s*, reason) when the person ``status`` (``person.py``) decides alone — no person,
+        or stale (σ* = s* = min(stale_scaling, the values held when it went stale)) — else
+        None: a fresh person, the constraints decide."""
+        if status == PERSON_STALE:
+            if self._ceiling is None:
+                self._ceiling = (self.path.value, self.self_motion.value)
+            stale = self.settings.stale_scaling
+            return min(stale, self._ceiling[0]), min(stale, self._ceiling[1]), STALE
+        self._ceiling = None
+        if status != PERSON_FRESH:
+            return 1.0, 1.0, NO_PERSON
+        return None
+
     def targets(self, status: str, constraints):
         """(σ*, s*, reason, V of the first constraint) for the person ``status`` (``person.py``)
         and ``constraints``: (contact, a, b) per arm point near the person — the closest pair
         first, then e.g. its neighbours on the adjacent links — with the approach speeds a, b
         [m/s] of ``approach_speeds``. The targets are the smallest over the constraints, so
         a switch of the closest pair between them is no jump of σ*."""
-        from .person import PERSON_FRESH, PERSON_STALE
-        settings = self.settings
-        if status == PERSON_STALE:
-            if self._ceiling is None:
-                self._ceiling = (self.path.value, self.self_motion.value)
-            stale = settings.stale_scaling
-            return min(stale, self._ceiling[0]), min(stale, self._ceiling[1]), STALE, math.nan
-        self._ceiling = None
-        if status != PERSON_FRESH:
-            return 1.0, 1.0, NO_PERSON, math.nan
+        decided = self._status_targets(status)
+        if decided is not None:
+            return (*decided, math.nan)
         if not constraints:          # fresh, but no arm point within pfl_distance
             return 1.0, 1.0, FAR, math.nan
-        path_target = self_target = 1.0
-        first_budget = math.nan
-        for contact, a, b in constraints:
-            if contact.distance > settings.pfl_distance:
-                continue
-            budget = settings.safety_factor * contact.permissible_speed
-            if first_budget != first_budget and contact is constraints[0][0]:
-                first_budget = budget
-            if b > budget:
-                self_target = min(self_target, budget / b)
-            remaining = budget - self.self_motion.value * max(b, 0.0)
-            if a > 0.0:
-                path_target = min(path_target, min(max(remaining / a, 0.0), 1.0))
-        if constraints[0][0].distance > settings.pfl_distance:
+        settings = self.settings
+        rows = np.array([(1.0, 0.0, contact.distance, contact.permissible_speed, a, b)
+                         for contact, a, b in constraints], dtype=float)
+        path_target, self_target = constraint_targets(rows, settings.safety_factor,
+                                                      settings.pfl_distance, self.self_motion.value)
+        first = constraints[0][0]
+        if first.distance > settings.pfl_distance:
             return path_target, self_target, FAR, math.nan
-        return path_target, self_target, LIMITED, first_budget
+        return path_target, self_target, LIMITED, settings.safety_factor * first.permissible_speed
 
     def update(self, dt: float, path_time: float, status: str, constraints=()) -> GovernorState:
-        """One cycle: new targets, σ and s advanced by dt [s]; ``path_time`` τ [s] is reported;
-        the prediction σa + s·b is that of the first (closest) constraint."""
+        """One cycle in Python, from ``targets``: σ and s advanced by dt [s]; ``path_time`` τ [s]
+        is reported; the prediction σa + s·b is that of the first (closest) constraint.
+        ``govern`` is the same cycle compiled, as the session runs it."""
         path_target, self_target, reason, budget = self.targets(status, constraints)
         self.self_motion.step(self_target, dt)
         sigma = self.path.step(path_target, dt)
@@ -289,3 +461,77 @@ class SpeedGovernor:
             predicted = sigma * a + s * b
         return GovernorState(sigma, self.path.rate, path_time, s, self.self_motion.rate,
                              path_target, reason, predicted, budget)
+
+    def govern(self, dt: float, path_time: float, status: str, state, x_prime, x_second, damping,
+               table: ConstraintTable | None = None, subtask=None, force_objective=None):
+        """One cycle in one kernel call (``governed_cycle``): the targets from the fresh and
+        kept rows of ``table`` (None: no arm point within pfl_distance; the person ``status``
+        decides), σ and s advanced by dt [s], and the scaled reference.
+
+        Args:
+            state: the cycle's ``ArmState``; x_prime, x_second: x′ [m/s], x″ [m/s²] at τ.
+            damping: the controller's ``DampingSettings`` (J⁺ and N as in eq. (2)–(4)).
+            subtask: (f, g [rad/s], ġ [rad/s²]) of the self-motion, or None; else
+            force_objective: (signed gain ±k, u, u̇ [1/s]) to evaluate the compiled force
+                objective's g (objectives.py) in the kernel, as the controller's would.
+        Returns (``GovernorState``, ẋ_d [m/s], ẍ_d [m/s²], the sub-task for the controller:
+        g ← s g and ġ ← s ġ + ṡ g when s is not at rest at 1, else ``subtask`` as given,
+        None for the force objective: the controller's kernel evaluates the same g). The
+        arrays are the governor's work arrays, overwritten by the next cycle.
+        """
+        n = state.values.shape[1]
+        cycle = self._cycle
+        if cycle is None or cycle.shape[0] != cycle_size(n):
+            cycle = self._cycle = np.zeros(cycle_size(n))
+            self._idle_table = ConstraintTable(n)
+        cycle[V_SIGMA], cycle[V_SIGMA_RATE], cycle[V_DT] = self.path.value, self.path.rate, dt
+        cycle[V_SCALE], cycle[V_SCALE_RATE] = self.self_motion.value, self.self_motion.rate
+        if table is None:
+            decided = self._status_targets(status)
+            if decided is None:      # fresh, but no arm point within pfl_distance
+                decided = (1.0, 1.0, FAR)
+            cycle[V_PATH_TARGET], cycle[V_SELF_TARGET], reason = decided
+        else:
+            self._ceiling, reason = None, LIMITED
+        gain, u, u_rate = 0.0, _NO_VECTOR, _NO_VECTOR
+        if subtask is not None:
+            kind = SUBTASK_GIVEN
+            cycle[V_VALUE] = subtask[0]
+            cycle[V_G:V_G + n], cycle[V_G + n:] = subtask[1], subtask[2]
+        elif force_objective is not None:
+            kind = SUBTASK_FORCE_MEASURE
+            gain, u, u_rate = force_objective
+            u, u_rate = kernel_vector(u, 3, "force direction u"), kernel_vector(u_rate, 3, "u_rate")
+        else:
+            kind = SUBTASK_NONE
+        key = self._settings_key
+        if key is None or key[0] is not self.settings or key[1] is not damping or key[2] != gain:
+            self._settings_values = self._pack_settings(damping, gain)
+            self._settings_key = (self.settings, damping, gain)
+        rows = table if table is not None else self._idle_table
+        scaled = governed_cycle(state.values, u, u_rate, self._settings_values, kind, rows.contacts,
+                                rows.rows, table is not None, kernel_vector(x_prime, 3, "x_prime"),
+                                kernel_vector(x_second, 3, "x_second"), cycle)
+        (sigma, sigma_rate, s, s_rate, _, path_target, _, predicted, budget,
+         value) = cycle[:V_XD].tolist()
+        self.path.value, self.path.rate = sigma, sigma_rate
+        self.self_motion.value, self.self_motion.rate = s, s_rate
+        if scaled:
+            subtask = (value, cycle[V_G:V_G + n], cycle[V_G + n:])
+        return (GovernorState(sigma, sigma_rate, path_time, s, s_rate, path_target, reason,
+                              predicted, budget),
+                cycle[V_XD:V_XD + 3], cycle[V_XDD:V_XDD + 3], subtask)
+
+    def _pack_settings(self, damping, gain: float) -> np.ndarray:
+        """``governed_cycle``'s settings (K_*) from the governor's, the damping and ±k."""
+        values = np.empty(K_ACCELERATION_LIMIT + 1)
+        values[K_SIGNED_GAIN] = gain
+        values[K_SIGMA_THRESHOLD], values[K_LAMBDA_MAX] = damping.sigma_threshold, damping.lambda_max
+        values[K_SAFETY_FACTOR] = self.settings.safety_factor
+        values[K_PFL_DISTANCE] = self.settings.pfl_distance
+        values[K_RATE_LIMIT], values[K_ACCELERATION_LIMIT] = (self.path.rate_limit,
+                                                              self.path.acceleration_limit)
+        return values
+
+
+_NO_VECTOR = np.zeros(3)   # u, u̇ when the kernel evaluates no force objective

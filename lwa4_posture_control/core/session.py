@@ -45,8 +45,9 @@ from .contact import Contact, ContactMonitor
 from .contact_objective import ContactSubtask
 from .controller import ControlOutput, PostureController, unit_direction
 from .force_direction import ForceDirection, HumanCheck
-from .governor import GovernorState, SpeedGovernor, approach_speeds, scaled_reference
+from .governor import ConstraintTable, GovernorState, SpeedGovernor
 from .model import ArmModel, ArmState
+from .objectives import FORCE_MEASURE
 from .person import NO_PERSON, PersonInput
 
 
@@ -100,7 +101,8 @@ class ControlSession:
         self.governor = SpeedGovernor(config.governor)
         self._governor_config = config
         self._governor_cycle = 0           # governed cycles with a near person (neighbour turns)
-        self._neighbour_constraints = {}   # side (0: link − 1, 1: link + 1) -> (key, cycle, constraint)
+        self._neighbour_constraints = {}   # side (0: link − 1, 1: link + 1) -> (key, cycle, within)
+        self._constraint_table = None      # the governor's rows (``_governor_constraints``)
 
     def _new_direction(self) -> ForceDirection:
         c = self.config
@@ -186,18 +188,24 @@ class ControlSession:
         contact_subtask.objective, contact_subtask.gain = self.controller.objective, self.controller.gains.k
         return contact_subtask.subtask(state, contact, t)
 
-    def _governor_constraints(self, state, contact, approach):
-        """(pair, a, b) of the closest pair and of the closest pairs of the adjacent links to
-        the same body point within pfl_distance (the closest pair often switches between
-        neighbouring links, and the governor's target must not jump when it does).
-        ``approach(pair)`` gives (a, b). The two neighbours are evaluated on alternate cycles
-        (each costs a contact evaluation); the other's constraint is then one cycle old, a
-        change of a, b and v_max far below the governor's tolerance at 1 kHz."""
-        constraints = [(contact, *approach(contact))]
+    def _governor_constraints(self, state, contact) -> ConstraintTable:
+        """The governor's constraints (governor.ConstraintTable): row 0 the closest pair, rows
+        1 and 2 the closest pairs of the adjacent links to the same body point within
+        pfl_distance (the closest pair often switches between neighbouring links, and the
+        governor's target must not jump when it does). The two neighbours are evaluated on
+        alternate cycles (each costs a contact evaluation); the other's row, a and b included,
+        is then one cycle old, a change of a, b and v_max far below the governor's tolerance
+        at 1 kHz."""
+        table = self._constraint_table
+        if table is None:
+            table = self._constraint_table = ConstraintTable(self.model.n)
+        table.refresh(0, contact)
         monitor, cache = self.contact_monitor, self._neighbour_constraints
         self._governor_cycle += 1
         for side, link in enumerate((contact.link_index - 1, contact.link_index + 1)):
+            row = 1 + side
             if not 0 <= link < len(monitor.link_names):
+                table.keep(row, False)
                 continue
             key = (link, contact.body_index)
             cached = cache.get(side)
@@ -206,14 +214,18 @@ class ControlSession:
                 try:
                     other = monitor.pair_contact(state, link, contact.body_index)
                 except InvalidInput:     # a link without collision pairs
-                    cache[side] = (key, self._governor_cycle, None)
+                    cache[side] = (key, self._governor_cycle, False)
+                    table.keep(row, False)
                     continue
                 within = other.distance <= self.governor.settings.pfl_distance
-                cached = cache[side] = (key, self._governor_cycle,
-                                        (other, *approach(other)) if within else None)
-            if cached[2] is not None:
-                constraints.append(cached[2])
-        return constraints
+                cache[side] = (key, self._governor_cycle, within)
+                if within:
+                    table.refresh(row, other)
+                else:
+                    table.keep(row, False)
+            else:
+                table.keep(row, cached[2])
+        return table
 
     def _governed_step(self, state, t, u, u_rate, restarted, check, contact, person, points_check):
         """``step`` with the speed governor (module docstring; governor.py)."""
@@ -229,22 +241,17 @@ class ControlSession:
         subtask = self._contact_point_subtask(state, contact, t)
         near = contact is not None and contact.distance <= governor.settings.pfl_distance
         scaling = governor.self_motion
+        force_objective = None
         if subtask is None and (near or scaling.value != 1.0 or scaling.rate != 0.0):
-            subtask = controller.objective.subtask(state, unit_direction(u), u_rate, controller.gains.k)
-        constraints = []
-        if near:
-            damping = controller.damping
-            g = np.asarray(subtask[1], dtype=float)
-            threshold, lambda_max = float(damping.sigma_threshold), float(damping.lambda_max)
-            constraints = self._governor_constraints(state, contact, lambda pair: approach_speeds(
-                state.J, threshold, lambda_max, pair.jacobian, pair.direction, x_prime, g))
-        cycle = governor.update(dt, path_time, person, constraints)
-        x_d, xd_d, xdd_d = scaled_reference(cycle.speed_scaling, cycle.speed_scaling_rate, x_d,
-                                            x_prime, x_second)
-        s, s_rate = cycle.self_motion_scale, cycle.self_motion_scale_rate
-        if subtask is not None and (s != 1.0 or s_rate != 0.0):
-            value, g, g_rate = subtask     # eq. (4) consistent with the g applied (limits.py)
-            subtask = (value, s * g, s * g_rate + s_rate * g)
+            objective, k = controller.objective, controller.gains.k
+            if objective.kernel_objective == FORCE_MEASURE:   # g evaluated in the kernel
+                force_objective = (float(k) if objective.ascend else -float(k), u, u_rate)
+            else:
+                subtask = objective.subtask(state, unit_direction(u), u_rate, k)
+        table = self._governor_constraints(state, contact) if near else None
+        cycle, xd_d, xdd_d, subtask = governor.govern(
+            dt, path_time, person, state, x_prime, x_second, controller.damping, table, subtask,
+            force_objective)
         out = controller.compute_from_state(state, x_d, xd_d, xdd_d, u, u_rate, subtask)
         return Step(state, out, restarted, check, contact, person, points_check,
                     cycle.speed_scaling, path_time, cycle)

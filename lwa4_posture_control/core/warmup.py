@@ -116,6 +116,8 @@ def _run_each_kernel() -> None:
     with_person = preset("default", duration=0.003, human=(0.0, -0.5, 0.6))   # contact monitor
     run_experiment(replace(with_person, controller=with_person.controller.with_changes(
         objective_point="contact")), model)
+    run_experiment(replace(with_person, controller=with_person.controller.with_changes(
+        speed_governor="iso_ts_15066", pfl_distance=2.0)), model)    # the governor's cycle
     q = np.array(PAPER_Q0)
     q[2] = model.limits.upper[2] - 0.05                            # inside the avoidance margin
     state = model.state(q, np.full(model.n, 0.5))
