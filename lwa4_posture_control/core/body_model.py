@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import yaml
@@ -64,16 +65,21 @@ class BodyModel:
     source: str = ""
     path: str = ""
 
-    @property
+    @cached_property
     def names(self) -> tuple:
-        """Region names in file order (index = ``body_region`` on the contact topic)."""
+        """Region names in file order (index = ``body_region`` on the contact topic); built
+        once (the contact monitor asks for them at every person update)."""
         return tuple(region.name for region in self.regions)
+
+    @cached_property
+    def _indices(self) -> dict:
+        return {name: i for i, name in enumerate(self.names)}
 
     def index(self, name: str) -> int:
         """Index of region ``name``; ``InvalidInput`` listing the accepted names."""
         try:
-            return self.names.index(name)
-        except ValueError:
+            return self._indices[name]
+        except KeyError:
             raise InvalidInput(f"unknown body region {name!r}; accepted: "
                                f"{', '.join(self.names)}") from None
 
