@@ -55,6 +55,7 @@ from .model import M_ROW, ArmModel, ArmState
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: below this u_cᵀJ_cM⁻¹J_cᵀu_c [1/kg] the contact point cannot move along u_c: m_R = ∞
 MIN_INVERSE_MASS = 1e-12
+_IDENTITY = np.eye(3)     # the spheres' orientation (pin.SE3 copies it)
 
 
 def _skew(v: np.ndarray) -> np.ndarray:
@@ -189,22 +190,24 @@ class Contact:
 
 
 @jit
-def contact_kernel(J6, J6dot, joint_placement, points, state, base, region, indices, out):
+def contact_kernel(J6, J6dot, joint_placement, points, state, base, regions, region_index,
+                   link, body_index, joint_id, signed, out):
     """Fill ``out`` (``packed_size(n)``) at the contact point (see the module docstring).
 
     J6, J6dot: 6×n Jacobian of the link's joint and its time variation (world-aligned, at
-    the joint origin); joint_placement: 4×3, the joint frame's rotation (rows 0–2) and
-    origin (row 3) in the world; points: 4×3 world points p_c, body point, sphere centre c,
-    coal's normal; state: ``ArmState.values``; base: 4×3 base frame (as ``pack_state``);
-    region: (F_T [N], m_H [kg], k [N/m], signed distance [m]); indices: (link, region, body
-    point, joint id).
+    the joint origin); joint_placement: 4×4 homogeneous placement of the joint frame in the
+    world (rotation [:3, :3], origin [:3, 3]); points: 4×3 world points p_c, body point,
+    sphere centre c, coal's normal; state: ``ArmState.values``; base: 4×3 base frame (as
+    ``pack_state``); regions: (F_T [N], m_H [kg], k [N/m]) per body region, the contact's
+    row ``region_index``; link, body_index, joint_id: the pair's indices; signed: coal's
+    signed distance [m].
     """
     n = J6.shape[1]
     qd = state[M_ROW + 2 * n + 2]
     M_inv = state[M_ROW + n:M_ROW + 2 * n]
     r = np.empty(3)
     for c in range(3):
-        r[c] = points[0, c] - joint_placement[3, c]
+        r[c] = points[0, c] - joint_placement[c, 3]
     omega = np.zeros(3)
     for j in range(n):
         for c in range(3):
@@ -266,7 +269,7 @@ def contact_kernel(J6, J6dot, joint_placement, points, state, base, region, indi
         for j in range(n):
             inverse_mass += w[i] * M_inv[i, j] * w[j]
     m_R = 1.0 / inverse_mass if inverse_mass > MIN_INVERSE_MASS else math.inf
-    force_limit, m_H, stiffness, signed = region[0], region[1], region[2], region[3]
+    force_limit, m_H, stiffness = regions[region_index, 0], regions[region_index, 1], regions[region_index, 2]
     mu = 1.0 / (1.0 / m_H + 1.0 / m_R)
     root = math.sqrt(mu * stiffness)
     v_max = force_limit / root
@@ -276,7 +279,7 @@ def contact_kernel(J6, J6dot, joint_placement, points, state, base, region, indi
     out[P_DISTANCE] = max(signed, 0.0)
     out[P_SIGNED_DISTANCE] = signed
     out[P_LINK], out[P_REGION], out[P_BODY_INDEX], out[P_JOINT_ID] = (
-        indices[0], indices[1], indices[2], indices[3])
+        link, region_index, body_index, joint_id)
     out[P_REFLECTED_MASS] = m_R
     out[P_APPROACH_SPEED] = v_c
     out[P_PERMISSIBLE_SPEED] = v_max
@@ -316,9 +319,8 @@ class ContactMonitor:
         self._object_link = [names.index(frames[obj.parentFrame].name) for obj in self._arm_objects]
         self._object_joint = [int(obj.parentJoint) for obj in self._arm_objects]
         self._R_base, self._p_base, self._base = model._R_base, model._p_base, model._base
-        self._points_work, self._joint_work = np.empty((4, 3)), np.empty((4, 3))
-        self._region_work = np.array([(r.force_limit, r.mass, r.stiffness, 0.0)
-                                      for r in body_model.regions])
+        self._points_work = np.empty((4, 3))
+        self._regions = np.array([(r.force_limit, r.mass, r.stiffness) for r in body_model.regions])
         self._packed_size = packed_size(model.n)
         self.penetrations = 0
         self._points = None
@@ -361,7 +363,7 @@ class ContactMonitor:
         n_arm = len(self._arm_objects)
         world = body_points.points @ self._R_base.T + self._p_base
         for s, centre in enumerate(world):
-            self._geometry.geometryObjects[n_arm + s].placement = pin.SE3(np.eye(3), centre)
+            self._geometry.geometryObjects[n_arm + s].placement = pin.SE3(_IDENTITY, centre)
         self._world_centres = world
         self._region_indices = [self.body_model.index(r) for r in body_points.regions]
         self._points = body_points
@@ -432,9 +434,9 @@ class ContactMonitor:
         if not pairs:
             raise InvalidInput(f"no collision pair for link {link_index} and body point {body_index}")
         results = self._geometry_data.distanceResults
-        best_pair = min(pairs, key=lambda pair: results[pair].min_distance)
-        best = results[best_pair].min_distance
+        best_pair = pairs[0] if len(pairs) == 1 else min(pairs, key=lambda pair: results[pair].min_distance)
         result = results[best_pair]
+        best = result.min_distance
         points = self._points_work
         points[0] = result.getNearestPoint1()
         points[1] = result.getNearestPoint2()
@@ -467,16 +469,10 @@ class ContactMonitor:
     def _pack(self, state: ArmState, joint_id: int, link: int, body_index: int, signed: float) -> Contact:
         """Run ``contact_kernel`` for the points in ``_points_work`` (world frame)."""
         model, data = self._pin_model, self._data
-        placement = data.oMi[joint_id]
-        joint_placement = self._joint_work
-        joint_placement[:3] = placement.rotation
-        joint_placement[3] = placement.translation
         region_index = self._region_indices[body_index]
-        region_data = self._region_work[region_index]
-        region_data[3] = signed
         packed = np.empty(self._packed_size)
         contact_kernel(pin.getJointJacobian(model, data, joint_id, _LWA),
                        pin.getJointJacobianTimeVariation(model, data, joint_id, _LWA),
-                       joint_placement, self._points_work, state.values, self._base, region_data,
-                       np.array((link, region_index, body_index, joint_id), dtype=float), packed)
+                       data.oMi[joint_id].homogeneous, self._points_work, state.values, self._base,
+                       self._regions, region_index, link, body_index, joint_id, float(signed), packed)
         return Contact(packed, self.link_names[link], self.body_model.regions[region_index].name)
