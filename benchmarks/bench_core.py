@@ -9,7 +9,8 @@
    cycle, the baseline), with 1 body point and with 15 body points, interleaved in blocks so
    all see the same machine. The person is re-sent every ``--person-every`` cycles (33: a
    30 Hz tracker at 1 kHz), as the node offers a PoseArray only when one arrives. The same
-   with the speed governor acting every cycle (issue 9 target: median ≤ 80 µs, 1 body point).
+   with the speed governor acting every cycle (issue 9 target: median ≤ 80 µs, 1 body point),
+   and with the governor on but the person beyond ``pfl_distance`` (0 m: σ = 1, nothing limits).
 3. Offline experiment speed: simulated seconds per wall second at 1 kHz (full 20 s run), and
    the share of it spent in the simulator.
 
@@ -114,13 +115,15 @@ def contact_benchmark(model, states, person_every: int) -> None:
     """``ControlSession.step`` without a person, with 1 and with 15 body points (module doc)."""
     rng = np.random.default_rng(1)
     config = ControllerConfig.from_parameters({})
-    # the speed governor acting every cycle (pfl_distance beyond the person): its worst case
+    # the speed governor acting every cycle (pfl_distance beyond the person): its worst case;
+    # and on, but with the person beyond pfl_distance (0 m): the cycle while nothing limits
     governed = config.with_changes(speed_governor="iso_ts_15066", pfl_distance=2.0)
-    cases = {"no person (today's cycle)": None, "1 body point": 1, "15 body points": 15,
-             "governor, 1 body point": 1}
-    sessions = {name: ControlSession(model, governed if name.startswith("governor") else config)
-                for name in cases}
-    people = {name: [person(n, rng) for _ in range(8)] if n else None for name, n in cases.items()}
+    governor_far = config.with_changes(speed_governor="iso_ts_15066", pfl_distance=0.0)
+    cases = {"no person (today's cycle)": (None, config), "1 body point": (1, config),
+             "15 body points": (15, config), "governor, 1 body point": (1, governed),
+             "governor on, person far": (1, governor_far)}
+    sessions = {name: ControlSession(model, case_config) for name, (_, case_config) in cases.items()}
+    people = {name: [person(n, rng) for _ in range(8)] if n else None for name, (n, _) in cases.items()}
     clock = {name: 0 for name in cases}
 
     def stepper(name):

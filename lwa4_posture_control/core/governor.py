@@ -477,20 +477,26 @@ class SpeedGovernor:
         Returns (``GovernorState``, ẋ_d [m/s], ẍ_d [m/s²], the sub-task for the controller:
         g ← s g and ġ ← s ġ + ṡ g when s is not at rest at 1, else ``subtask`` as given,
         None for the force objective: the controller's kernel evaluates the same g). The
-        arrays are the governor's work arrays, overwritten by the next cycle.
+        arrays are the governor's work arrays, overwritten by the next cycle — or x′ and x″
+        themselves while σ and s rest at 1 with targets of 1 (no kernel call: the same
+        numbers).
         """
+        path, self_motion = self.path, self.self_motion
+        if table is None:
+            path_target, self_target, reason = self._status_targets(status) or (1.0, 1.0, FAR)
+            if (path_target == self_target == path.value == self_motion.value == 1.0
+                    and path.rate == self_motion.rate == 0.0):   # at rest at full speed
+                return (GovernorState(1.0, 0.0, path_time, 1.0, 0.0, 1.0, reason), x_prime,
+                        x_second, subtask)
         n = state.values.shape[1]
         cycle = self._cycle
         if cycle is None or cycle.shape[0] != cycle_size(n):
             cycle = self._cycle = np.zeros(cycle_size(n))
             self._idle_table = ConstraintTable(n)
-        cycle[V_SIGMA], cycle[V_SIGMA_RATE], cycle[V_DT] = self.path.value, self.path.rate, dt
-        cycle[V_SCALE], cycle[V_SCALE_RATE] = self.self_motion.value, self.self_motion.rate
-        if table is None:
-            decided = self._status_targets(status)
-            if decided is None:      # fresh, but no arm point within pfl_distance
-                decided = (1.0, 1.0, FAR)
-            cycle[V_PATH_TARGET], cycle[V_SELF_TARGET], reason = decided
+        cycle[V_SIGMA], cycle[V_SIGMA_RATE], cycle[V_DT] = path.value, path.rate, dt
+        cycle[V_SCALE], cycle[V_SCALE_RATE] = self_motion.value, self_motion.rate
+        if table is None:            # (FAR: a fresh person, but no arm point within pfl_distance)
+            cycle[V_PATH_TARGET], cycle[V_SELF_TARGET] = path_target, self_target
         else:
             self._ceiling, reason = None, LIMITED
         gain, u, u_rate = 0.0, _NO_VECTOR, _NO_VECTOR
@@ -514,8 +520,8 @@ class SpeedGovernor:
                                 kernel_vector(x_second, 3, "x_second"), cycle)
         (sigma, sigma_rate, s, s_rate, _, path_target, _, predicted, budget,
          value) = cycle[:V_XD].tolist()
-        self.path.value, self.path.rate = sigma, sigma_rate
-        self.self_motion.value, self.self_motion.rate = s, s_rate
+        path.value, path.rate = sigma, sigma_rate
+        self_motion.value, self_motion.rate = s, s_rate
         if scaled:
             subtask = (value, cycle[V_G:V_G + n], cycle[V_G + n:])
         return (GovernorState(sigma, sigma_rate, path_time, s, s_rate, path_target, reason,
