@@ -70,7 +70,8 @@ J⁺ and N once, a and b of every constraint refreshed this cycle (a ``Constrain
 contacts' packed values, contact.py's layout), the targets, both followers and the scaled
 reference and g. Its parts are the same kernels the Python API uses (``follow``,
 ``constraint_targets``, ``approach_speeds``): one implementation of each rule, tested against
-the plain-Python composition (test/core/test_governor_cycle.py).
+the plain-Python composition (test/core/test_governor_cycle.py). While σ and s rest at 1 with
+targets of 1 (no person, or none within pfl_distance) nothing is called: the same numbers.
 """
 
 from __future__ import annotations
