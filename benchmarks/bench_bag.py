@@ -8,6 +8,10 @@
    CPU over the same wall time.
 
     .venv/bin/python benchmarks/bench_bag.py [--duration 10] [--topics 4] [--burst 5]
+        [--older-layout]
+
+The bag has today's controller layout (auxiliary topics at 100 Hz, their values in the
+diagnostics) unless ``--older-layout``.
 """
 
 from __future__ import annotations
@@ -31,7 +35,7 @@ def _cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def bench_analysis(duration: float, tmp: Path) -> None:
+def bench_analysis(duration: float, tmp: Path, older_layout: bool = False) -> None:
     from rosbags.rosbag2 import Reader
     from lwa4_posture_control.analysis.bag import load_run, typestore
     from lwa4_posture_control.analysis.log_bag import write_log_bag
@@ -41,7 +45,10 @@ def bench_analysis(duration: float, tmp: Path) -> None:
     model = ArmModel()
     log = run_experiment(preset("default", duration=duration), model)
     bag = tmp / "bag"
-    counts = write_log_bag(log, bag, human_position=(-0.2, 0.3, 0.6))
+    # today's controller layout (the auxiliary topics thinned to 100 Hz, layout.py); the older
+    # layout, every topic every cycle, with --older-layout
+    counts = write_log_bag(log, bag, human_position=(-0.2, 0.3, 0.6),
+                           auxiliary_rate=None if older_layout else 100.0)
     total = sum(counts.values())
     store = typestore()
 
@@ -126,9 +133,12 @@ def main() -> int:
     parser.add_argument("--duration", type=float, default=10.0, help="offline run length [s]")
     parser.add_argument("--topics", type=int, default=4, help="1 kHz topics for the recorder")
     parser.add_argument("--burst", type=float, default=5.0, help="recording burst length [s]")
+    parser.add_argument("--older-layout", action="store_true",
+                        help="the bag as controllers before the auxiliary thinning wrote it "
+                             "(tip, desired tip, direction every cycle)")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="lwa4-bench-bag-") as tmp:
-        bench_analysis(args.duration, Path(tmp))
+        bench_analysis(args.duration, Path(tmp), args.older_layout)
         bench_recorder(args.topics, args.burst, Path(tmp))
     return 0
 
