@@ -337,9 +337,10 @@ def report(summary: dict) -> tuple[bool, list[str]]:
     lines = []
     libraries = ", ".join(f"{k} {v}" for k, v in summary["libraries"].items())
     lines.append(f"Foxglove client libraries: {libraries}")
-    for protocol, result in summary["subprotocols"].items():
-        lines.append(f"subprotocol {protocol}: " + ("accepted" if result["accepted"]
-                                                    else f"refused ({result['reason']})"))
+    for offer, result in summary["subprotocols"].items():
+        lines.append(f"offering {offer}: " + (f"accepted ({result['negotiated']})"
+                                               if result["accepted"]
+                                               else f"refused ({result['reason']})"))
     info = summary["server_info"] or {}
     lines.append(f"server {info.get('name')} ({(info.get('metadata') or {}).get('fg-library')}),"
                  f" capabilities {info.get('capabilities')}")

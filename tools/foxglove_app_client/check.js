@@ -365,10 +365,10 @@ function parseUrdf(text) {
 
 // ------------------------------------------------------------------------------- connecting
 
-/** Opens a WebSocket offering one subprotocol: {accepted, negotiated} or {accepted: false, reason}. */
-function probeSubprotocol(url, subprotocol, timeoutS) {
+/** Opens a WebSocket offering these subprotocols: {accepted, negotiated} or {accepted: false, reason}. */
+function probeSubprotocol(url, offer, timeoutS) {
   return new Promise((resolve) => {
-    const ws = new WebSocket(url, [subprotocol]);
+    const ws = new WebSocket(url, offer);
     const timer = setTimeout(() => { ws.terminate(); resolve({ accepted: false, reason: "timeout" }); },
       timeoutS * 1000);
     const done = (result) => { clearTimeout(timer); resolve(result); };
@@ -393,12 +393,13 @@ async function main() {
   const wanted = new Set([...Object.values(panels).flatMap((p) => p.topics), ...args.also]);
 
   // The library's own subprotocol (what Foxglove's ws-protocol clients offer), then the SDK's.
+  // Both alone, then both offered (the library's first), as a client speaking either would.
   const legacy = FoxgloveClient.SUPPORTED_SUBPROTOCOL;
-  const subprotocols = { [legacy]: await probeSubprotocol(args.url, legacy, args.timeout) };
-  if (!subprotocols[legacy].accepted) {
-    subprotocols[SDK_SUBPROTOCOL] = await probeSubprotocol(args.url, SDK_SUBPROTOCOL, args.timeout);
+  const subprotocols = {};
+  for (const offer of [[legacy], [SDK_SUBPROTOCOL], [legacy, SDK_SUBPROTOCOL]]) {
+    subprotocols[offer.join(", ")] = await probeSubprotocol(args.url, offer, args.timeout);
   }
-  const used = Object.keys(subprotocols).find((p) => subprotocols[p].accepted);
+  const used = [legacy, SDK_SUBPROTOCOL].find((p) => subprotocols[p].accepted);
   if (!used) fail(`${args.url} refused every subprotocol: ${JSON.stringify(subprotocols)}`);
 
   const ws = new WebSocket(args.url, [used]);
