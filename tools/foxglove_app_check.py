@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import ipaddress
 import json
 import math
 import os
@@ -356,6 +357,23 @@ def report(summary: dict) -> tuple[bool, list[str]]:
 
 # --------------------------------------------------------------------------- main
 
+def _loopback_url(url: str) -> bool:
+    from urllib.parse import urlsplit
+    try:
+        parts = urlsplit(url)
+        host, _ = parts.hostname, parts.port       # a bad port raises ValueError
+    except ValueError:
+        return False
+    if parts.scheme != "ws" or not host:
+        return False
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
 def parse_args(argv):
     parser = argparse.ArgumentParser(
         prog="foxglove_app_check",
@@ -373,6 +391,9 @@ def parse_args(argv):
     args = parser.parse_args(argv)
     if not (math.isfinite(args.seconds) and 0 < args.seconds <= 600):
         parser.error(f"--seconds must be in (0, 600], got {args.seconds:g}")
+    if args.url is not None and not _loopback_url(args.url):
+        parser.error(f"--url {args.url}: give a ws:// address on this machine "
+                     "(ws://127.0.0.1:PORT); this check reaches no other host")
     if args.layout is not None and not args.layout.is_file():
         parser.error(f"--layout {args.layout}: no such file")
     return args

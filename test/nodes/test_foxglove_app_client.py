@@ -179,3 +179,11 @@ def test_a_damaged_path_fails_its_panel_and_the_tab_that_shows_it(damage, expect
     verdicts = check.panel_verdicts(summary)
     assert not verdicts["Plot!force"][0] and expected in verdicts["Plot!force"][1], verdicts
     assert not verdicts["Tab!t"][0]
+
+
+@pytest.mark.parametrize("url, ok", [("ws://127.0.0.1:8765", True), ("ws://localhost:8765", True),
+                                     ("ws://[::1]:8765", True), ("ws://10.0.0.1:8765", False),
+                                     ("ws://example.org:8765", False),
+                                     ("http://127.0.0.1:8765", False)])
+def test_the_check_reaches_only_this_machine(url, ok):
+    assert check._loopback_url(url) is ok

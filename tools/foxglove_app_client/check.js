@@ -22,6 +22,7 @@
 "use strict";
 
 const fs = require("node:fs");
+const path = require("node:path");
 const { parseArgs } = require("node:util");
 const WebSocket = require("ws");
 const { FoxgloveClient } = require("@foxglove/ws-protocol");
@@ -68,25 +69,21 @@ function options() {
 }
 
 function versions() {
-  const found = {};
+  const found = { node: process.version };
   for (const name of LIBRARIES) {
-    try {
-      found[name] = require(`${name}/package.json`).version;
-    } catch {
-      found[name] = JSON.parse(fs.readFileSync(require.resolve(name).replace(
-        /(node_modules\/(@[^/]+\/)?[^/]+)\/.*$/, "$1/package.json"), "utf8")).version;
-    }
+    const manifest = path.join(__dirname, "node_modules", ...name.split("/"), "package.json");
+    found[name] = JSON.parse(fs.readFileSync(manifest, "utf8")).version;
   }
-  return { node: process.version, ...found };
+  return found;
 }
 
 // ------------------------------------------------------------------------------- the layout
 
 /** A message path of the Foxglove app's syntax, the subset of plain fields and indices:
  *  /topic.field[3].sub -> {topic, tokens: ["field", 3, "sub"]}; anything else is unsupported. */
-function parseMessagePath(path) {
-  const match = /^(\/[^.[\]{}@]+)(.*)$/.exec(path);
-  if (!match) return { topic: null, tokens: [], error: `no topic in ${JSON.stringify(path)}` };
+function parseMessagePath(messagePath) {
+  const match = /^(\/[^.[\]{}@]+)(.*)$/.exec(messagePath);
+  if (!match) return { topic: null, tokens: [], error: `no topic in ${JSON.stringify(messagePath)}` };
   const tokens = [];
   const rest = match[2];
   const token = /\.([A-Za-z_][A-Za-z0-9_]*)|\[(\d+)\]/y;
