@@ -48,7 +48,7 @@ NPM_TIMEOUT_S = 300.0
 MIN_MESSAGES = 5                         # per panel topic within the window (markers: 10 Hz)
 EXACT = 1e-9                             # m / rad: what the URDF layer draws vs the URDF
 MOVED_RAD = 1e-3                         # a revolute joint whose frame turned this far moved
-STAMP_SLACK_S = 1.0                      # markers' stamps within the transforms' span ± this
+STAMP_SLACK_S = 1.0                      # newest marker stamp vs newest transform stamp
 RECEIVE_SLACK_S = 5.0                    # |client clock - log time|: plots use receive time
 # CDR readers ignore bytes after the last field. Up to 3 are the writer's 4-byte padding, and
 # rclpy's serialize_message (rmw_fastrtps: what the controller's templates and the raw
@@ -260,11 +260,11 @@ def arm_problems(summary: dict, panel: dict) -> list[str]:
         if extra:
             problems.append(f"{topic}: frames {sorted(extra)} are not in the transform tree")
         stamps = channel["header_stamp_s"] if channel else None
-        if tf_stamps and stamps and stamps["count"] and (
-                stamps["min"] < min(s["min"] for s in tf_stamps) - STAMP_SLACK_S
-                or stamps["max"] > max(s["max"] for s in tf_stamps) + STAMP_SLACK_S):
-            problems.append(f"{topic}: stamps {_range_text(stamps)} s outside the transforms' "
-                            "time base")
+        # the newest of each: the first ones depend on when DDS matched each subscription
+        if tf_stamps and stamps and stamps["count"] and \
+                abs(stamps["max"] - max(s["max"] for s in tf_stamps)) > STAMP_SLACK_S:
+            problems.append(f"{topic}: newest stamp {stamps['max']:.3f} s, the transforms' "
+                            f"{max(s['max'] for s in tf_stamps):.3f} s: not one clock")
     if urdf["meshes"]:
         problems.append(f"mesh visuals need assets the server does not serve: {urdf['meshes']}")
     return problems
