@@ -10,12 +10,13 @@ on /tf) and @foxglove/schemas (their published fields). Steps:
 
 1. ``npm ci`` in tools/foxglove_app_client (once per package-lock.json; quiet);
 2. ``lwa4 demo --live --port P`` with P a free port on 127.0.0.1 (its own session);
-3. ``node check.js`` for ``--seconds`` s: it subscribes to every topic the layout's panels use
-   (and /joint_states), decodes what arrives and prints a JSON summary;
+3. ``node check.js``: it subscribes to every topic the layout's panels use (and /joint_states),
+   waits for each one's first message (the server subscribes on DDS only then), watches
+   ``--seconds`` s more, decodes what arrives and prints a JSON summary;
 4. one verdict line per layout panel (and for the channels), judged here from that summary;
 5. the demo is stopped (Ctrl-C, as a user would), whatever happened.
 
-    .venv/bin/python tools/foxglove_app_check.py [--seconds 10] [--json out.json]
+    .venv/bin/python tools/foxglove_app_check.py [--seconds 10] [--json out.json | --json -]
 
 Exit code 0: every verdict PASS; 1: a verdict FAIL (or the system did not come up);
 2: no node/npm, the install failed or bad arguments. This checks a simulation's live view;
@@ -347,8 +348,17 @@ def report(summary: dict) -> tuple[bool, list[str]]:
                  f" capabilities {info.get('capabilities')}")
     verdicts = panel_verdicts(summary)
     verdicts["channels"] = list(channel_verdict(summary))
+    firsts = {t: c["first_message_after_subscribe_s"] for t, c in summary["channels"].items()
+              if c["subscribed"] and c["first_message_after_subscribe_s"] is not None}
+    slowest = max(firsts, key=firsts.get) if firsts else None
+    lines.append(f"first message on every subscribed channel after "
+                 f"{summary['first_messages_after_s']:.2f} s"
+                 + (f" (slowest {slowest})" if slowest else "")
+                 + (f"; silent: {summary['silent_at_window_start']}"
+                    if summary["silent_at_window_start"] else ""))
     joint_states = summary["channels"].get("/joint_states", {}).get("messages", 0)
-    lines.append(f"/joint_states: {joint_states} messages decoded in {summary['seconds']:g} s")
+    lines.append(f"/joint_states: {joint_states} messages decoded (window {summary['seconds']:g}"
+                 " s after the first messages)")
     for pid, (ok, text) in verdicts.items():
         lines.append(f"{'PASS' if ok else 'FAIL'} {pid}: {text}")
     summary["verdicts"] = verdicts
@@ -384,7 +394,8 @@ def parse_args(argv):
     parser.add_argument("--layout", type=Path, default=None,
                         help="layout file (default: the one lwa4 demo --live prints)")
     parser.add_argument("--json", type=Path, default=None,
-                        help="write the client's summary with the verdicts to this file")
+                        help="write the client's JSON summary with the verdicts to this file "
+                             "(- : print it before the verdict lines)")
     parser.add_argument("--url", default=None,
                         help="watch a server that is already running instead of starting the "
                              "demo (e.g. ws://127.0.0.1:8765)")
@@ -434,7 +445,9 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:   # the demo was stopped on the way out (check's finally)
         print("foxglove_app_check: interrupted", file=sys.stderr)
         return 130
-    if args.json is not None:
+    if args.json == Path("-"):
+        print(json.dumps(summary, indent=1))
+    elif args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(summary, indent=1) + "\n")
     print("\n".join(lines))

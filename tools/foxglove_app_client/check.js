@@ -14,9 +14,10 @@
 //                                   browser's; its own URDF parser is not published on npm)
 //
 // It reads the layout (config/foxglove_layout.json), subscribes to every topic its panels use,
-// the transform channels the 3D panel reads and the --also topics, collects for --seconds and
-// prints ONE JSON summary on stdout (the judging is the Python wrapper's,
-// tools/foxglove_app_check.py). Bad usage or no connection: one line on stderr, exit 2.
+// the transform channels the 3D panel reads and the --also topics, waits (up to --timeout) for
+// each one's first message, collects --seconds more and prints ONE JSON summary on stdout
+// (the judging is the Python wrapper's, tools/foxglove_app_check.py). Bad usage or no
+// connection: one line on stderr, exit 2.
 //
 //   node check.js --url ws://127.0.0.1:8765 --layout ../../config/foxglove_layout.json
 "use strict";
@@ -432,12 +433,14 @@ async function main() {
       if ((wanted.has(channel.topic) || transforms) && !decoder.error) {
         state.subscriptions.set(client.subscribe(channel.id), entry);
         entry.subscribed = true;
+        entry.subscribedAt = Date.now();
       }
     }
   });
   client.on("message", ({ subscriptionId, timestamp, data }) => {
     const entry = state.subscriptions.get(subscriptionId);
     if (!entry) return;
+    if (entry.messages === 0) entry.firstAfterS = (Date.now() - entry.subscribedAt) / 1e3;
     entry.messages += 1;
     const logTime = Number(timestamp);
     entry.logTime.add(logTime / 1e9);
@@ -466,6 +469,15 @@ async function main() {
     await new Promise((resolve) => setTimeout(resolve, 20));
   }
   if (!state.connected) fail(`no connection to ${args.url} within ${args.timeout} s (${state.errors.join("; ")})`);
+  // The window opens once every subscribed channel has sent its first message (the server
+  // subscribes on DDS only now, and discovery takes its time) or after --timeout.
+  const opened = Date.now();
+  const silent = () => [...state.subscriptions.values()].filter((e) => e.messages === 0);
+  while ((state.subscriptions.size === 0 || silent().length) && Date.now() - opened < args.timeout * 1000) {
+    await new Promise((resolve) => setTimeout(resolve, 20));
+  }
+  state.firstMessagesAfterS = (Date.now() - opened) / 1e3;
+  state.silent = silent().map((e) => e.channel.topic);
   await new Promise((resolve) => setTimeout(resolve, args.seconds * 1000));
   client.close();
   process.stdout.write(JSON.stringify(summary(args, used, subprotocols, panels, state), null, 1) + "\n");
@@ -516,7 +528,8 @@ function channelSummary(entry) {
   return { id: c.id, schema_name: c.schemaName, encoding: c.encoding, schema_encoding: c.schemaEncoding,
     schema_parsed: !entry.decoder.error, schema_error: entry.decoder.error ?? null,
     schema_fields_missing: entry.schemaFieldsMissing ?? null,
-    subscribed: entry.subscribed, messages: entry.messages, decode_errors: entry.decodeErrors,
+    subscribed: entry.subscribed, first_message_after_subscribe_s: entry.firstAfterS ?? null,
+    messages: entry.messages, decode_errors: entry.decodeErrors,
     trailing_bytes: { messages: entry.trailing.messages, max_bytes: entry.trailing.maxBytes,
       non_zero: entry.trailing.nonZero }, log_time_s: entry.logTime.json(),
     log_time_backwards: entry.logTimeBackwards, receive_minus_log_time_s: entry.receiveOffset.json(),
@@ -628,7 +641,8 @@ function summary(args, used, subprotocols, panels, state) {
   const channels = {};
   for (const entry of state.channels.values()) channels[entry.channel.topic] = channelSummary(entry);
   return { url: args.url, libraries: versions(), subprotocols, subprotocol_used: used,
-    seconds: args.seconds,
+    seconds: args.seconds, first_messages_after_s: state.firstMessagesAfterS,
+    silent_at_window_start: state.silent,
     server_info: state.serverInfo && { name: state.serverInfo.name, capabilities: state.serverInfo.capabilities,
       supported_encodings: state.serverInfo.supportedEncodings ?? null, metadata: state.serverInfo.metadata ?? null },
     client_errors: state.errors.slice(0, 10), statuses: state.statuses.slice(0, 10), channels,
