@@ -55,7 +55,6 @@ from .model import M_ROW, ArmModel, ArmState
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: below this u_cᵀJ_cM⁻¹J_cᵀu_c [1/kg] the contact point cannot move along u_c: m_R = ∞
 MIN_INVERSE_MASS = 1e-12
-_IDENTITY = np.eye(3)     # the spheres' orientation (pin.SE3 copies it)
 
 
 def _skew(v: np.ndarray) -> np.ndarray:
@@ -344,6 +343,10 @@ class ContactMonitor:
                 geometry.addCollisionPair(pin.CollisionPair(a, n_arm + s))
                 pairs.append((a, s))
         self._geometry, self._geometry_data = geometry, pin.GeometryData(geometry)
+        # the spheres' placements, by reference into the model (it is not resized after this):
+        # a person update then writes 15 translations in ~4 µs instead of ~45 µs of SE3s
+        self._sphere_placements = [geometry.geometryObjects[n_arm + s].placement
+                                   for s in range(len(body_points))]
         self._moved_geometry_data = pin.GeometryData(geometry)   # for pair_point_jacobian
         self._pairs = pairs
         self._pairs_of = {}          # (link index, body index) -> pair indices
@@ -360,10 +363,9 @@ class ContactMonitor:
                                f"{', '.join(self.body_model.names)}")
         if self._radii_key != tuple(body_points.radii.tolist()):
             self._build(body_points)
-        n_arm = len(self._arm_objects)
         world = body_points.points @ self._R_base.T + self._p_base
-        for s, centre in enumerate(world):
-            self._geometry.geometryObjects[n_arm + s].placement = pin.SE3(_IDENTITY, centre)
+        for placement, centre in zip(self._sphere_placements, world):
+            placement.translation = centre          # rotation stays the identity
         self._world_centres = world
         self._region_indices = [self.body_model.index(r) for r in body_points.regions]
         self._points = body_points
