@@ -110,6 +110,7 @@ class SerializedMessage:
         offsets = [unique(struct.pack(f"<{len(run)}d", *run)) for run in sentinels if run]
         self._text_at = unique(label) if self._text is not None else -1
         self._buffer = bytearray(data)
+        self._clear_tail()
         views = iter(np.frombuffer(self._buffer, dtype="<f8", count=c, offset=o)
                      for c, o in zip([c for c in self._counts if c], offsets))
         self._set_runs([next(views) if c else np.zeros(0) for c in self._counts])
@@ -129,6 +130,24 @@ class SerializedMessage:
                 deserialize_message(expected, type(self._msg)):
             self.raw = False
             self.fallback_reason = "patched bytes differ from the normal serialization"
+
+    def _clear_tail(self) -> None:
+        """Zero the bytes after the message's last field. rclpy's ``serialize_message``
+        returns a buffer up to 8 bytes longer than the CDR data, and those bytes are whatever
+        the allocator left there; readers ignore them, but a template sent at 1 kHz should
+        not carry stray process memory. The end is the shortest prefix that deserializes
+        (a shorter one runs out of data), found by bisection."""
+        kind, data = type(self._msg), bytes(self._buffer)
+        low, high = 0, len(data)                    # data[:high] deserializes; data[:low] not
+        while high - low > 1:
+            middle = (low + high) // 2
+            try:
+                deserialize_message(data[:middle], kind)
+            except Exception:   # rclpy raises RuntimeError/others on truncated CDR
+                low = middle
+            else:
+                high = middle
+        self._buffer[high:] = bytes(len(data) - high)
 
     def set_stamp(self, sec: int, nanosec: int) -> None:
         if self.raw:

@@ -151,3 +151,21 @@ def test_parse_command_equals_rclpy_deserialization():
         np.testing.assert_array_equal(parsed, np.asarray(msg.data))
         for cut in (0, 5, len(data) // 2, len(data) - 1):
             assert serialized.parse_command(data[:cut]) is None
+
+
+def test_template_bytes_after_the_last_field_are_zero():
+    """rclpy's serialize_message returns a few bytes beyond the CDR data, left as the
+    allocator had them; the template zeroes them. The CDR size of this JointState, counted by
+    hand: encapsulation 4, stamp 8, frame_id 4 + 2 ("x\\0") + 2 padding, name: count 4, one
+    string 4 + 2 + 2 padding, position: count 4, 4 padding to align the double, 8, velocity
+    and effort counts 4 + 4 = 52 bytes."""
+    from sensor_msgs.msg import JointState
+    msg = JointState(name=["a"])
+    msg.header.frame_id = "x"
+    raw = serialized.SerializedMessage(msg, serialized.fill_position, 1)
+    assert raw.raw, raw.fallback_reason
+    raw.values[:] = [1.0]
+    payload = raw.payload()
+    assert len(payload) >= 52
+    assert payload[52:] == bytes(len(payload) - 52)
+    assert list(deserialize_message(payload, JointState).position) == [1.0]
