@@ -143,7 +143,7 @@ from . import common
 from . import cpu_latency
 from . import scheduling
 from .serialized import (SerializedMessage, fill_data, fill_point, fill_position, fill_vector,
-                         parse_joint_state, set_label)
+                         parse_joint_state, parse_point_stamped, parse_pose_array, set_label)
 
 NODE_NAME = "posture_controller"
 FRAME = "arm_base_link"
@@ -288,8 +288,10 @@ class PostureControllerNode(Node):
                                        self._speed_scaling_pub)]
         self._gate_timer = None
         self._person_topics_heard = set()   # person topics whose first message was logged
-        self.create_subscription(PointStamped, common.HUMAN_POSITION_TOPIC, self._on_human, 10)
-        self.create_subscription(PoseArray, common.HUMAN_BODY_POINTS_TOPIC, self._on_body_points, 10)
+        self.create_subscription(PointStamped, common.HUMAN_POSITION_TOPIC, self._on_human, 10,
+                                 raw=True)
+        self.create_subscription(PoseArray, common.HUMAN_BODY_POINTS_TOPIC, self._on_body_points,
+                                 10, raw=True)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._marker_timer = self.create_timer(MARKER_PERIOD, self._publish_markers,
                                                clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -418,8 +420,29 @@ class PostureControllerNode(Node):
         return command
 
     # --- human ---------------------------------------------------------------------------
-    def _on_human(self, msg: PointStamped) -> None:
-        frame = msg.header.frame_id
+    def _person_message(self, data, parse, kind, topic: str):
+        """A person message taken raw: ``parse(data)`` (frame, values), or rclpy's
+        deserialization for anything the reader does not take (None: undecodable, warned)."""
+        parsed = parse(data) if isinstance(data, bytes) else None
+        if parsed is not None:
+            return parsed
+        try:
+            msg = deserialize_message(data, kind) if isinstance(data, bytes) else data
+        except Exception as exc:   # not a message of this type at all
+            self.get_logger().warning(f"undecodable message on {topic} ({exc}): ignored",
+                                      throttle_duration_sec=2.0)
+            return None
+        if kind is PointStamped:
+            return msg.header.frame_id, (msg.point.x, msg.point.y, msg.point.z)
+        return msg.header.frame_id, np.array(
+            [(p.position.x, p.position.y, p.position.z) for p in msg.poses], dtype=float).reshape(-1, 3)
+
+    def _on_human(self, data) -> None:
+        message = self._person_message(data, parse_point_stamped, PointStamped,
+                                       common.HUMAN_POSITION_TOPIC)
+        if message is None:
+            return
+        frame, point = message
         if not frame:  # its own call site, so it is not throttled together with other frames
             self.get_logger().warning(
                 f"/human/position with an empty frame_id ignored: it must be {FRAME!r} (no tf is "
@@ -432,12 +455,16 @@ class PostureControllerNode(Node):
             return
         if common.HUMAN_POSITION_TOPIC not in self._person_topics_heard:
             self._log_first_person_message(common.HUMAN_POSITION_TOPIC)
-        self._pending_human = (msg.point.x, msg.point.y, msg.point.z)
+        self._pending_human = point
 
-    def _on_body_points(self, msg: PoseArray) -> None:
+    def _on_body_points(self, data) -> None:
         """Positions of a PoseArray (orientations ignored), offered at the next cycle; the
         core checks count, finiteness and range (``core.person``)."""
-        frame = msg.header.frame_id
+        message = self._person_message(data, parse_pose_array, PoseArray,
+                                       common.HUMAN_BODY_POINTS_TOPIC)
+        if message is None:
+            return
+        frame, points = message
         if frame != FRAME:
             self.get_logger().warning(
                 f"{common.HUMAN_BODY_POINTS_TOPIC} in frame {frame!r} ignored: it must be "
@@ -446,8 +473,7 @@ class PostureControllerNode(Node):
             return
         if common.HUMAN_BODY_POINTS_TOPIC not in self._person_topics_heard:
             self._log_first_person_message(common.HUMAN_BODY_POINTS_TOPIC)
-        self._pending_body_points = np.array(
-            [(p.position.x, p.position.y, p.position.z) for p in msg.poses], dtype=float).reshape(-1, 3)
+        self._pending_body_points = points
 
     def _log_first_person_message(self, topic: str) -> None:
         """Once per person topic, for its first message in frame: ``lwa4 demo`` waits for

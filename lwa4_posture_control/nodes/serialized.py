@@ -9,7 +9,9 @@ JointState into its C struct and serializes it in ~20 µs, takes and converts on
   and an optional fixed-length string in place; ``Publisher.publish(bytes)`` sends it
   (~3–4 µs instead of ~10–20 µs);
 - ``parse_joint_state`` and ``parse_command`` read a serialized JointState / Float64MultiArray
-  taken with ``raw=True`` into numpy views; anything unusual returns None and the caller
+  taken with ``raw=True`` into numpy views, ``parse_point_stamped`` and ``parse_pose_array``
+  the person's PointStamped / PoseArray (the controller's 30 Hz inputs: rclpy builds a Python
+  object per Pose, Point and Quaternion); anything unusual returns None and the caller
   deserializes the normal way, so the checks downstream see the same message either way.
 
 Both sides are checked against rclpy's own (de)serialization in test/nodes (field for field)
@@ -26,6 +28,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 _U32 = struct.Struct("<I")
 _STAMP = struct.Struct("<iI")
+_POINT = struct.Struct("<3d")
 NAMES_CACHE_SIZE = 8
 
 
@@ -297,3 +300,46 @@ def parse_command(data: bytes):
         return (labels, values) if pos == end else None
     except (struct.error, ValueError):
         return None
+
+
+def parse_point_stamped(data: bytes):
+    """(frame_id, (x, y, z)) of a serialized geometry_msgs/PointStamped, or None if it is not
+    plain little-endian CDR of exactly that layout (the caller then deserializes it)."""
+    try:
+        frame, pos, end = _header_frame(data)
+        pos = _align(pos, 8)
+        if pos + 24 > end:          # (trailing bytes beyond the point are ignored)
+            return None
+        return frame, _POINT.unpack_from(data, pos)
+    except (struct.error, ValueError):
+        return None
+
+
+def parse_pose_array(data: bytes):
+    """(frame_id, positions N×3) of a serialized geometry_msgs/PoseArray (orientations
+    skipped), or None if it is not plain little-endian CDR of exactly that layout (the caller
+    then deserializes it). The positions are a new array (the message buffer is not kept)."""
+    try:
+        frame, pos, end = _header_frame(data)
+        pos = _align(pos, 4)
+        count = _U32.unpack_from(data, pos)[0]
+        if count == 0:                    # (no alignment padding before no element)
+            return frame, np.empty((0, 3))
+        pos = _align(pos + 4, 8)
+        if pos + 56 * count > end:       # a Pose is 7 float64: position, orientation
+            return None
+        poses = np.frombuffer(data, dtype="<f8", count=7 * count, offset=pos).reshape(count, 7)
+        return frame, poses[:, :3].copy()
+    except (struct.error, ValueError):
+        return None
+
+
+def _header_frame(data: bytes):
+    """(frame_id, position after it, end) of a message that starts with a std_msgs/Header."""
+    end = len(data)
+    if end < 16 or data[0] != 0 or data[1] != 1:
+        raise ValueError("not little-endian CDR")
+    length = _U32.unpack_from(data, 12)[0]          # frame_id, counting its NUL
+    if length == 0 or 16 + length > end:
+        raise ValueError("truncated")
+    return data[16:15 + length].decode(), 16 + length, end

@@ -169,3 +169,36 @@ def test_template_bytes_after_the_last_field_are_zero():
     assert len(payload) >= 52
     assert payload[52:] == bytes(len(payload) - 52)
     assert list(deserialize_message(payload, JointState).position) == [1.0]
+
+
+def test_person_readers_equal_rclpy_deserialization():
+    """parse_point_stamped / parse_pose_array against rclpy's deserialization of the same
+    bytes (frames of several lengths, 0–15 poses); other layouts give None (the caller's
+    normal path)."""
+    from geometry_msgs.msg import Point, Pose, PoseArray, PointStamped, Quaternion
+    rng = np.random.default_rng(11)
+    for frame in ("", "a", "arm_base_link", "map_frame"):
+        point = PointStamped()
+        point.header.frame_id = frame
+        point.header.stamp.sec, point.header.stamp.nanosec = 12, 345
+        point.point = Point(**dict(zip("xyz", rng.normal(size=3).tolist())))
+        data = serialize_message(point)
+        expected = deserialize_message(data, PointStamped)
+        assert serialized.parse_point_stamped(data) == (
+            expected.header.frame_id, (expected.point.x, expected.point.y, expected.point.z))
+        for count in (0, 1, 4, 15):
+            poses = PoseArray()
+            poses.header.frame_id = frame
+            poses.poses = [Pose(position=Point(**dict(zip("xyz", rng.normal(size=3).tolist()))),
+                                orientation=Quaternion(**dict(zip("xyzw", rng.normal(size=4).tolist()))))
+                           for _ in range(count)]
+            data = serialize_message(poses)
+            expected = deserialize_message(data, PoseArray)
+            got_frame, got = serialized.parse_pose_array(data)
+            assert got_frame == expected.header.frame_id
+            assert got.shape == (count, 3)
+            assert got.tolist() == [[p.position.x, p.position.y, p.position.z]
+                                    for p in expected.poses]
+    assert serialized.parse_pose_array(serialize_message(point)) is None   # too short for its count
+    assert serialized.parse_point_stamped(b"\x01\x00\x00\x00" + bytes(40)) is None  # big endian
+    assert serialized.parse_point_stamped(serialize_message(point)[:30]) is None    # truncated
