@@ -94,7 +94,10 @@ def test_demo_has_the_person_in_the_controller_from_the_first_cycle(tmp_path, mo
     assert run.human.values[0] == pytest.approx(path.at(0.0), abs=1e-12)
     assert run.body_points.points[0] == pytest.approx(
         WalkingPerson(path, p["reach_distance"]).at(0.0), abs=1e-12)
-    assert np.count_nonzero(run.human.stamp_ns == 0) == 1       # sent once
+    # repeated until human_publisher had /clock: every stamp-0 sample is the path's start
+    held = run.human.stamp_ns == 0
+    assert np.count_nonzero(held) >= 1
+    assert np.allclose(run.human.values[held], path.at(0.0), atol=1e-12)
 
 
 def test_demo_node_failing_to_start_is_named_and_leaves_nothing(tmp_path):

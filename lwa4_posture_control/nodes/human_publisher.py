@@ -24,7 +24,12 @@ sim_arm's 1 kHz messages (nodes/common.py).
 The start sample (``wait_for_subscribers`` > 0, simulated time only): before /clock nothing is
 timed, so the node holds the path's t = 0 sample (stamp 0) until each of its topics has
 ``wait_for_subscribers`` matched subscriptions (``lwa4 demo``: the controller and the
-recorder), then publishes it once. A volatile, reliable sample published after the writer
+recorder), then publishes it, and again at ``rate`` (wall clock) until the first /clock
+arrives: the person stands at the path's start until this node knows the simulated time. Once
+sim_arm runs, its /clock may take a few hundred ms of wall time to reach this node (its
+subscription matches sim_arm's publisher after sim_arm has matched it); a lockstep simulation
+advances ~3× faster than that, and a single sample would go stale (``human_timeout``) before
+the walk's first one. A volatile, reliable sample published after the writer
 matched a reader reaches that reader even if the reader matches the writer later, so the
 controller has the person before sim_arm's state 0 (the demo waits for its ``first message
 on`` lines). The QoS stays volatile: a transient-local subscriber would not match the
@@ -39,6 +44,7 @@ one line ``human_publisher: error: parameter ...`` on stderr and exit code 2.
 from __future__ import annotations
 
 import sys
+import time
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose, PoseArray, PointStamped
@@ -108,6 +114,9 @@ class HumanPublisherNode(Node):
         # spin loop polls the newest one instead of waking for each (nodes/common.py _spin)
         self.clock_poll_period = min(CLOCK_POLL_PERIOD, 0.5 / rate)
         self._start_ns = None
+        self._hold_period = 1.0 / rate
+        self._next_hold = None          # time.monotonic() of the next repeated start sample
+        self._held = 0                  # start samples sent
         self._msg = PointStamped()
         self._msg.header.frame_id = self.frame_id
         self._publisher = self.create_publisher(PointStamped, common.HUMAN_POSITION_TOPIC, 10)
@@ -141,17 +150,27 @@ class HumanPublisherNode(Node):
         self._publish(self.path_time(now_ns), now.to_msg())
 
     def _start_sample(self) -> None:
-        """The t = 0 sample, once each topic has its subscribers (module docstring)."""
+        """The t = 0 sample once each topic has its subscribers, repeated at ``rate`` until
+        /clock arrives (module docstring)."""
         if self.get_clock().now().nanoseconds != 0:
-            self._end_start_wait("no start sample: /clock came first")
+            self._end_start_wait(f"/clock arrived after {self._held} start sample(s): the walk "
+                                 "follows /clock" if self._held else
+                                 "no start sample: /clock came first")
             return
-        publishers = [p for p in (self._publisher, self._body_publisher) if p is not None]
-        if any(p.get_subscription_count() < self.start_subscribers for p in publishers):
-            return
-        self._publish(0.0, Time())
-        self._end_start_wait(f"start sample published (path time 0, stamp 0) to "
-                             f"{self.start_subscribers} subscriber(s) of "
-                             + ", ".join(p.topic_name for p in publishers))
+        now = time.monotonic()
+        if self._next_hold is None:
+            publishers = [p for p in (self._publisher, self._body_publisher) if p is not None]
+            if any(p.get_subscription_count() < self.start_subscribers for p in publishers):
+                return
+            self.get_logger().info(f"start sample published (path time 0, stamp 0) to "
+                                   f"{self.start_subscribers} subscriber(s) of "
+                                   + ", ".join(p.topic_name for p in publishers)
+                                   + f"; repeated at {1.0 / self._hold_period:g} Hz until /clock")
+            self._next_hold = now
+        if now >= self._next_hold:
+            self._publish(0.0, Time())
+            self._held += 1
+            self._next_hold = max(self._next_hold + self._hold_period, now)   # no catch-up burst
 
     def _end_start_wait(self, line: str) -> None:
         self.destroy_timer(self._start_timer)

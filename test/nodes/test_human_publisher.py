@@ -110,10 +110,11 @@ def _publish_clock_until(clock, from_s, done, what, proc):
     wait_until(advanced, WAIT, f"{what}\n{proc.output()}", interval=0.01)
 
 
-def test_start_sample_is_held_until_every_subscriber_matched_then_sent_once(tmp_path):
+def test_start_sample_is_held_until_every_subscriber_matched_then_repeated_until_clock(tmp_path):
     """wait_for_subscribers: 2 and no /clock: the path's t = 0 sample (stamp 0) goes out once
     the second subscriber matched. That subscriber joins after the first and its QoS is
-    volatile, so it receives the sample only if the node held it until then."""
+    volatile, so it receives the sample only if the node held it until then. It is repeated
+    (the same sample) until /clock comes; then the walk follows /clock and it stops."""
     from geometry_msgs.msg import PointStamped, PoseArray
     from rosgraph_msgs.msg import Clock
     domain = domain_id()
@@ -142,14 +143,23 @@ def test_start_sample_is_held_until_every_subscriber_matched_then_sent_once(tmp_
                 chest, points = _person_at(msg, body_msg)
                 assert chest == pytest.approx(path.at(0.0), abs=1e-12)
                 assert points == pytest.approx(person.at(0.0), abs=1e-12)
-            # then the walk follows /clock, and the start sample is never sent again
+            for collector in first:   # repeated while no /clock: the person stands at the start
+                collector.wait_for(3, WAIT, f"the repeated start sample\n{proc.output()}")
+            # then the walk follows /clock, and the start sample is not sent again
             clock = probe.publisher("/clock", Clock)
             probe.wait_for_subscribers(clock, 1, WAIT)
-            _publish_clock_until(clock, 3.0, lambda: all(len(c) >= 4 for c in first + late),
-                                 "positions on /clock time", proc)
+            _publish_clock_until(clock, 3.0, lambda: all(
+                sum(common.stamp_to_nanoseconds(m.header.stamp) > 0 for m in c.messages) >= 4
+                for c in first + late), "positions on /clock time", proc)
+            wait_until(lambda: "/clock arrived after" in proc.stderr, WAIT,
+                       f"the node's '/clock arrived' line\n{proc.output()}")
             for collector in first + late:
                 stamps = [common.stamp_to_nanoseconds(m.header.stamp) for m in collector.messages]
-                assert stamps[0] == 0 and all(s >= 3_000_000_000 for s in stamps[1:]), stamps
+                held = stamps.index(next(s for s in stamps if s != 0))
+                assert held >= 1 and all(s >= 3_000_000_000 for s in stamps[held:]), stamps
+            for held_msg in first[0].messages[:3]:   # the same sample each time
+                assert _person_at(held_msg, first[1].messages[0])[0] == pytest.approx(
+                    path.at(0.0), abs=1e-12)
     finally:
         assert stop_process(proc) == 0, proc.output()
 
