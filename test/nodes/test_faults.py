@@ -402,18 +402,28 @@ def test_recorder_killed_then_restarted_first_bag_readable_up_to_the_kill(probe,
     # first message, then for flushed data on disk
     wait_until(lambda: all(f"first message on {t}" in first.stderr for t in topics), WAIT,
                f"the recorder receiving every topic\n{first.output()}")
-    time.sleep(2.0)
-    wait_until(lambda: sum(f.stat().st_size for f in first_bag.glob("*.mcap")) > 100_000, WAIT,
+
+    def flushed(bag):
+        """Messages per topic as of the recorder's last flush (its recorder_counts.json)."""
+        try:
+            live = json.loads((bag / "recorder_counts.json").read_text())["topics"]
+        except (OSError, ValueError, KeyError):
+            return {}
+        return {t: v.get("received", 0) for t, v in live.items()}
+
+    # flushed, not just received: a second of states and some commands on disk (an event of the
+    # recorder, not a sleep, so a lagging recorder on a loaded machine just takes longer)
+    wait_until(lambda: flushed(first_bag).get("/joint_states", 0) >= 1000
+               and flushed(first_bag).get("/effort_controller/commands", 0) > 100, WAIT,
                f"the first recorder flushing data\n{first.output()}")
+    before_kill = flushed(first_bag)
     signal_group(first, signal.SIGKILL)
-    killed_at = _ns(states.messages[-1])
     assert first.popen.wait(5) == -signal.SIGKILL
     second = procs.start("recorder", {"output": str(second_bag), "topics": topics}, log="rec2")
     second.wait_ready()
     wait_until(lambda: all(f"first message on {t}" in second.stderr for t in topics), WAIT,
                f"the second recorder receiving every topic\n{second.output()}")
-    time.sleep(1.5)
-    wait_until(lambda: sum(f.stat().st_size for f in second_bag.glob("*.mcap")) > 100_000, WAIT,
+    wait_until(lambda: flushed(second_bag).get("/joint_states", 0) >= 1000, WAIT,
                f"the second recorder flushing data\n{second.output()}")
     assert stop_process(second) == 0, second.output()
 
@@ -431,9 +441,11 @@ def test_recorder_killed_then_restarted_first_bag_readable_up_to_the_kill(probe,
     killed = read_bag(first_bag, decode=("/joint_states",))
     assert killed.reader == "mcap-stream" and killed.warnings, killed.warnings
     stamps = contiguous_states(killed)
-    # everything up to about one flush period (0.5 s) before the kill is in the bag
-    assert (killed_at - stamps[-1]) / 1e9 <= 0.5 + 0.5, (killed_at - stamps[-1]) / 1e9
-    assert killed.topics["/effort_controller/commands"].count > 100
+    # everything the recorder had flushed before the kill is in the bag (what it received in
+    # the last flush period, 0.5 s, may be lost: the promise of nodes/recorder.py)
+    for topic in topics:
+        assert killed.topics[topic].count >= before_kill[topic], (topic, before_kill)
+    assert stamps.size >= before_kill["/joint_states"]
 
     closed = read_bag(second_bag, decode=("/joint_states",))
     assert closed.reader == "rosbags" and not closed.warnings, closed.warnings
