@@ -354,6 +354,11 @@ class ContactMonitor:
             self._pairs_of.setdefault((self._object_link[a], body), []).append(pair)
         self._radii_key = tuple(body_points.radii.tolist())
 
+    def place_person(self, body_points: BodyPoints) -> None:
+        """Place ``body_points``' spheres now (``evaluate`` then finds them placed); for a caller
+        that updates the person between two cycles (``ControlSession.offer_person``)."""
+        self._set_person(body_points)
+
     def _set_person(self, body_points: BodyPoints) -> None:
         if body_points.same_as(self._points):
             return

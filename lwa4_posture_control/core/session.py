@@ -90,6 +90,7 @@ class ControlSession:
         self.trajectory = None
         self.t_start = None
         self.last_time = None
+        self._last_state = None             # the last step's ArmState (offer_person's tip)
         self.episode = 0                # incremented whenever the trajectory is (re-)anchored
         self.held_time = 0.0            # s of trajectory time skipped while holding
         self.holding = False
@@ -152,7 +153,7 @@ class ControlSession:
             self.held_time += t - self.last_time
         if self.config is not self._contact_config:   # runtime parameters changed
             self._apply_contact_config()
-        self.last_time = t
+        self.last_time, self._last_state = t, state
         check = None if human is None else self.direction.offer_human(human, t, state.x)
         points_check = None if body_points is None else self.person.offer_body_points(body_points, t)
         if human is not None:
@@ -170,6 +171,26 @@ class ControlSession:
         subtask = self._contact_point_subtask(state, contact, t)
         out = self.controller.compute_from_state(state, x_d, xd_d, xdd_d, u, u_rate, subtask)
         return Step(state, out, restarted, check, contact, person, points_check, 1.0, path_time)
+
+    def offer_person(self, human=None, body_points=None):
+        """The person inputs of ``step``, offered between two cycles instead (a node calls this
+        in the gap after a control callback, so that the next cycle does not pay for them): the
+        same checks as in ``step``, at the last step's time and against its tip, and the contact
+        monitor places the new spheres now; the next ``step`` without new inputs then only
+        evaluates. Returns (human check, body points check) as ``Step.human`` and
+        ``Step.body_points`` (None where nothing was offered), or None before the first step
+        (no time and tip yet: offer them to ``step``)."""
+        if self._last_state is None:
+            return None
+        t, tip = self.last_time, self._last_state.x
+        check = None if human is None else self.direction.offer_human(human, t, tip)
+        points_check = None if body_points is None else self.person.offer_body_points(body_points, t)
+        if human is not None:
+            self.person.offer_point(human, t)
+        person_points, _ = self.person.current(t)
+        if person_points is not None:
+            self.contact_monitor.place_person(person_points)
+        return check, points_check
 
     def _update_hold(self, x_d, state) -> bool:
         """Whether the trajectory waits this cycle (``trajectory_hold_error``, module doc)."""

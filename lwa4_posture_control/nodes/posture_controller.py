@@ -56,8 +56,10 @@ QoS and timing
 Behaviour (README "Safety behaviour" copies this list)
     - Time: the controller's time is the joint-state stamp (simulated time from sim_arm). The
       trajectory starts at the tip position of the FIRST joint state (its stamp is t = 0 of
-      the trajectory). Human positions are used with the time of the joint state being
-      answered, not their own stamp (the publisher may run on another clock).
+      the trajectory). Person inputs are used with the time of the last joint state answered
+      when they arrive (before the first state: the first state's), not their own stamp (the
+      publisher may run on another clock); they are checked and placed on arrival, between
+      two control cycles, not in the next one.
     - Joint states are matched by joint NAME; extra joints are ignored. A state that lacks a
       controlled joint, whose position/velocity arrays do not match its names, or that the
       core refuses (e.g. non-finite q from a broken simulator) gets NO command and a
@@ -456,6 +458,7 @@ class PostureControllerNode(Node):
         if common.HUMAN_POSITION_TOPIC not in self._person_topics_heard:
             self._log_first_person_message(common.HUMAN_POSITION_TOPIC)
         self._pending_human = point
+        self._offer_pending_person()
 
     def _on_body_points(self, data) -> None:
         """Positions of a PoseArray (orientations ignored), offered at the next cycle; the
@@ -474,6 +477,7 @@ class PostureControllerNode(Node):
         if common.HUMAN_BODY_POINTS_TOPIC not in self._person_topics_heard:
             self._log_first_person_message(common.HUMAN_BODY_POINTS_TOPIC)
         self._pending_body_points = points
+        self._offer_pending_person()
 
     def _log_first_person_message(self, topic: str) -> None:
         """Once per person topic, for its first message in frame: ``lwa4 demo`` waits for
@@ -553,7 +557,18 @@ class PostureControllerNode(Node):
                     "restart at the current tip")
             self._source = None
         self._last_stamp_ns = stamp_ns
-        check = step.human
+        self._person_checks(human, step.human, body_points, step.body_points)
+        if self.session.direction.source != self._source:
+            self._log_source_change(self.session.direction.source)
+        if step.person != self._person:
+            self._log_person_change(step.person)
+        self._contact = step.contact
+        self._governor = (step.speed_scaling, step.path_time)
+        self._latest = (step.state, step.output, stamp_ns, step.contact)
+        return step.output
+
+    def _person_checks(self, human, check, body_points, points_check) -> None:
+        """Warnings (rate-limited) for refused person inputs; the accepted ones for the markers."""
         if check is not None:
             if check.accepted:
                 self._human_point = human
@@ -563,20 +578,25 @@ class PostureControllerNode(Node):
             else:
                 self.get_logger().warning(f"human position ignored: {check.reason}; u keeps its "
                                           "last valid value", throttle_duration_sec=2.0)
-        if self.session.direction.source != self._source:
-            self._log_source_change(self.session.direction.source)
-        if step.body_points is not None:
-            if step.body_points.accepted:
+        if points_check is not None:
+            if points_check.accepted:
                 self._body_points = body_points
             else:
-                self.get_logger().warning(f"{step.body_points.reason}; the previous body points "
+                self.get_logger().warning(f"{points_check.reason}; the previous body points "
                                           "are kept", throttle_duration_sec=2.0)
-        if step.person != self._person:
-            self._log_person_change(step.person)
-        self._contact = step.contact
-        self._governor = (step.speed_scaling, step.path_time)
-        self._latest = (step.state, step.output, stamp_ns, step.contact)
-        return step.output
+
+    def _offer_pending_person(self) -> None:
+        """When a person message arrives (between two control callbacks): it is checked and
+        its spheres placed now (``ControlSession.offer_person``), at the last answered state's
+        time, so the next state's callback does not pay for it (the person's 30 Hz phase held
+        ~23 % of the late answers in bench_system). Before the first state it stays pending
+        and the first cycle takes it."""
+        human, body_points = self._pending_human, self._pending_body_points
+        checks = self.session.offer_person(human, body_points)
+        if checks is None:       # before the first cycle: the next step takes them
+            return
+        self._pending_human = self._pending_body_points = None
+        self._person_checks(human, checks[0], body_points, checks[1])
 
     def _log_person_change(self, person: str) -> None:
         if person == PERSON_FRESH:

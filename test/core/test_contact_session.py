@@ -114,3 +114,36 @@ def test_runtime_parameters_apply_at_once_and_keep_the_person(model, q0, tmp_pat
     step = session.step(q0, zero, 1.1, human=PERSON)
     assert session.body_model.names == ("face", "chest") and step.contact.region_index == 0
     assert session.step(q0, zero, 5.0).person == PERSON_STALE
+
+
+def test_person_offered_between_cycles_gives_the_steps_of_person_offered_in_them(model, q0):
+    """offer_person (a node's person callback between two cycles) against passing the same
+    inputs to the next step: the same contact, torques and direction at every later cycle
+    (while the person is fresh the 1 ms earlier offer time does not matter); before the first
+    step it declines; a refused input is reported the same way."""
+    config = ControllerConfig.from_parameters({"human_timeout": 0.5, "objective_point": "contact"})
+    ahead, inside = ControlSession(model, config), ControlSession(model, config)
+    assert ahead.offer_person(human=PERSON) is None          # no state yet: step takes it
+    rng = np.random.default_rng(3)
+    q, qd = q0.copy(), np.zeros(7)
+    body = np.array([PERSON, PERSON + 0.1, PERSON + 0.2, PERSON + 0.3])
+    inputs = {3: (PERSON, None), 10: (None, body), 20: (PERSON + 0.05, body + 0.02),
+              30: ([np.nan, 0.0, 0.0], None)}
+    for k in range(40):
+        t = 0.001 * k
+        q = q + 0.001 * rng.normal(size=7) * 0.1
+        human, points = inputs.get(k, (None, None))
+        if human is not None or points is not None:
+            checks = ahead.offer_person(human=human, body_points=points)
+            a = ahead.step(q, qd, t)
+            b = inside.step(q, qd, t, human=human, body_points=points)
+            assert [c is not None and c.accepted for c in checks] == [
+                c is not None and c.accepted for c in (b.human, b.body_points)], k
+        else:
+            a, b = ahead.step(q, qd, t), inside.step(q, qd, t)
+        assert np.array_equal(a.output.tau, b.output.tau), k
+        assert np.array_equal(a.output.u, b.output.u), k
+        assert (a.contact is None) == (b.contact is None), k
+        if a.contact is not None:
+            assert np.array_equal(a.contact.values, b.contact.values), k
+    assert a.contact is not None
