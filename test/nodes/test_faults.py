@@ -325,9 +325,9 @@ def test_burst_of_malformed_commands_is_rejected_and_does_not_change_the_motion(
                                                                                tmp_path):
     """Lockstep, so that 'unaffected' is exact: the states equal the offline run's.
 
-    Every malformed command sim_arm receives is counted, also while sim_arm gets no CPU: half
-    of the burst is sent while it is stopped (SIGSTOP), as a loaded machine may do to it for
-    a while. (Its command queue used to be keep-last 1000, which overwrote untaken commands
+    Every malformed command sim_arm receives is counted, also while sim_arm gets no CPU: the
+    last ``stopped_part`` of the burst is sent while it is stopped (SIGSTOP), as a loaded
+    machine may do to it for a while. (Its command queue used to be keep-last 1000, which overwrote untaken commands
     then: 1000 of 1200 counted.) The run is ended (SIGINT) only once sim_arm acknowledged the
     whole burst, so every command was received before the end; commands still queued then are
     checked and counted at exit."""
@@ -336,6 +336,13 @@ def test_burst_of_malformed_commands_is_rejected_and_does_not_change_the_motion(
     from rclpy.duration import Duration
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     total, batch = 1200, 20
+    # Sent while sim_arm is stopped: fewer than Fast DDS's shared-memory port queue holds (512
+    # messages by default). Beyond it the middleware drops deliveries to the stopped reader,
+    # the controller's answer among them, and reliability resends them only after a heartbeat
+    # (seconds): sim_arm then brakes on its command timeout, the safe behaviour, but not what
+    # this test examines (the likely cause of one failure in a suite run with 600 stopped:
+    # timeouts 1 and stale 1, i.e. the answer came after the brake).
+    stopped_part = 400
     states = probe.subscribe(common.JOINT_STATES_TOPIC, JointState, common.stream_qos(1000))
     bad = probe.publisher(common.COMMANDS_TOPIC, Float64MultiArray,
                           QoSProfile(depth=total, reliability=ReliabilityPolicy.RELIABLE))
@@ -349,7 +356,7 @@ def test_burst_of_malformed_commands_is_rejected_and_does_not_change_the_motion(
     sent = 0
     try:
         while sent < total:                       # bursts of 20 back to back, ~2 kHz on average
-            if sent == total // 2:
+            if sent == total - stopped_part:
                 signal_group(sim, signal.SIGSTOP)   # starved: nothing is taken meanwhile
             stamp = _ns(states.messages[-1])
             for _ in range(batch):
