@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import signal
 import sys
 
 from .errors import Lwa4Error
@@ -47,6 +48,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    # SIGINT (Ctrl-C, or `kill -INT` as the tests and launchers send it) always stops a run
+    # cleanly: Python raises KeyboardInterrupt only if SIGINT was not ignored when it started,
+    # and a command started in the background by a non-interactive shell (a script, a CI job:
+    # `lwa4 demo --live &`) inherits SIGINT ignored, so --live ran on after Ctrl-C
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     args = build_parser().parse_args(argv)
     if args._run is None:
         print(f"lwa4 {args.command}: not available: {args._import_error}", file=sys.stderr)

@@ -384,9 +384,12 @@ def test_binds_localhost_by_default_and_a_port_in_use_is_one_line_exit_2(system,
 
 def test_demo_live_prints_the_address_streams_and_leaves_nothing_after_ctrl_c(tmp_path):
     port, marker = free_port(), f"live-{time.monotonic_ns()}"
-    demo = start_command([executable("lwa4"), "demo", "--live", "--port", str(port),
-                          "--out", str(tmp_path / "live")], "lwa4_live", domain=domain_id() + 1,
-                         env={"LWA4_TEST_MARKER": marker}, log_dir=tmp_path)
+    # started with SIGINT ignored, as a non-interactive shell starts a background command
+    # (`lwa4 demo --live &` in a script, a CI job): Ctrl-C must stop it all the same
+    argv = [executable("lwa4"), "demo", "--live", "--port", str(port), "--out", str(tmp_path / "live")]
+    demo = start_command(["sh", "-c", "trap '' INT; exec \"$@\"", "sh", *argv], "lwa4_live",
+                         domain=domain_id() + 1, env={"LWA4_TEST_MARKER": marker},
+                         log_dir=tmp_path)
     try:
         wait_until(lambda: "layout:" in demo.stdout or demo.poll() is not None, 3 * TIMEOUT,
                    "lwa4 demo --live's address and layout lines")
