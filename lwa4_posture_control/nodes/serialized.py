@@ -138,18 +138,26 @@ class SerializedMessage:
         """Zero the bytes after the message's last field. rclpy's ``serialize_message``
         returns a buffer up to 8 bytes longer than the CDR data, and those bytes are whatever
         the allocator left there; readers ignore them, but a template sent at 1 kHz should
-        not carry stray process memory. The end is the shortest prefix that deserializes
-        (a shorter one runs out of data), found by bisection."""
+        not carry stray process memory. Found by bisection: the smallest L such that the
+        buffer with bytes L… zeroed still deserializes to the same message (never a shorter
+        buffer: a truncated one makes the type support print errors on stderr)."""
         kind, data = type(self._msg), bytes(self._buffer)
-        low, high = 0, len(data)                    # data[:high] deserializes; data[:low] not
+        expected = deserialize_message(data, kind)
+
+        def same(length: int) -> bool:
+            try:
+                return deserialize_message(data[:length] + bytes(len(data) - length),
+                                           kind) == expected
+            except Exception:   # a zeroed field the type support refuses
+                return False
+
+        low, high = 0, len(data)                    # same(high) holds
         while high - low > 1:
             middle = (low + high) // 2
-            try:
-                deserialize_message(data[:middle], kind)
-            except Exception:   # rclpy raises RuntimeError/others on truncated CDR
-                low = middle
-            else:
+            if same(middle):
                 high = middle
+            else:
+                low = middle
         self._buffer[high:] = bytes(len(data) - high)
 
     def set_stamp(self, sec: int, nanosec: int) -> None:
