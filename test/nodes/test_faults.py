@@ -337,19 +337,24 @@ def test_burst_of_malformed_commands_is_rejected_and_does_not_change_the_motion(
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     total, batch = 1200, 20
     # Sent while sim_arm is stopped: fewer than Fast DDS's shared-memory port queue holds (512
-    # messages by default). Beyond it the middleware drops deliveries to the stopped reader,
-    # the controller's answer among them, and reliability resends them only after a heartbeat
-    # (seconds): sim_arm then brakes on its command timeout, the safe behaviour, but not what
-    # this test examines (the likely cause of one failure in a suite run with 600 stopped:
-    # timeouts 1 and stale 1, i.e. the answer came after the brake).
+    # messages by default), so that the stop itself does not make the middleware drop
+    # deliveries to sim_arm.
     stopped_part = 400
+    # The lockstep command timeout (wall time) is 30 s, not 5: under the flood a command of the
+    # controller was delivered only after more than 5 s twice (timeouts 1 and stale 1: sim_arm
+    # braked, then the late answer came), once with 600 commands sent during the stop and once
+    # on an idle machine with 400, before the stop (at simulated 0.475 s). A reliable sample
+    # the middleware dropped is resent after a heartbeat (Fast DDS: 3 s by default) or later.
+    # That recovery time is not what this test examines (counting, and the motion unchanged);
+    # lockstep has no deadline, and a dead controller is the controller-killed test's.
+    lockstep_timeout = 30.0
     states = probe.subscribe(common.JOINT_STATES_TOPIC, JointState, common.stream_qos(1000))
     bad = probe.publisher(common.COMMANDS_TOPIC, Float64MultiArray,
                           QoSProfile(depth=total, reliability=ReliabilityPolicy.RELIABLE))
     log = tmp_path / "burst.npz"
     controller = procs.start("posture_controller")
     sim = procs.start("sim_arm", {"mode": "lockstep", "state_log": str(log),
-                                  "command_timeout": 5.0, "wait_for_subscribers": 2})
+                                  "command_timeout": lockstep_timeout, "wait_for_subscribers": 2})
     procs.ready()
     probe.wait_for_subscribers(bad, 1, WAIT)      # sim_arm
     states.wait_for(10, WAIT, f"the run to start\n{sim.output()}")
