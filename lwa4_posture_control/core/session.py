@@ -154,10 +154,7 @@ class ControlSession:
         if self.config is not self._contact_config:   # runtime parameters changed
             self._apply_contact_config()
         self.last_time, self._last_state = t, state
-        check = None if human is None else self.direction.offer_human(human, t, state.x)
-        points_check = None if body_points is None else self.person.offer_body_points(body_points, t)
-        if human is not None:
-            self.person.offer_point(human, t)
+        check, points_check = self._offer_inputs(human, body_points, t, state.x)
         person_points, person = self.person.current(t)
         contact = None if person_points is None else self.contact_monitor.evaluate(state, person_points)
         u, u_rate = self.direction.update(state.x, t)
@@ -182,14 +179,20 @@ class ControlSession:
         (no time and tip yet: offer them to ``step``)."""
         if self._last_state is None:
             return None
-        t, tip = self.last_time, self._last_state.x
+        t = self.last_time
+        checks = self._offer_inputs(human, body_points, t, self._last_state.x)
+        person_points, _ = self.person.current(t)
+        if person_points is not None:
+            self.contact_monitor.place_person(person_points)
+        return checks
+
+    def _offer_inputs(self, human, body_points, t: float, tip):
+        """The new person inputs offered at time t [s] with the tip at ``tip`` [m]: (human
+        check, body points check), None where nothing was offered."""
         check = None if human is None else self.direction.offer_human(human, t, tip)
         points_check = None if body_points is None else self.person.offer_body_points(body_points, t)
         if human is not None:
             self.person.offer_point(human, t)
-        person_points, _ = self.person.current(t)
-        if person_points is not None:
-            self.contact_monitor.place_person(person_points)
         return check, points_check
 
     def _update_hold(self, x_d, state) -> bool:
