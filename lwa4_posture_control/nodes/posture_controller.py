@@ -33,7 +33,7 @@ Topics
     then ``layout.TIP_DIAGNOSTICS`` (tip x, desired tip x_d [m], u).
 
 QoS and timing
-    - /joint_states is subscribed reliable, keep-last depth 1 (the publishers keep depth 100).
+    - /joint_states is subscribed reliable, keep-last depth 1 (the publishers keep ``common.STREAM_DEPTH``, 1000).
       The controller thus always answers the NEWEST state: if it falls behind (a loaded
       machine), older queued states are replaced, not answered late one by one (a depth-100
       queue turned a short stall into a standing backlog of up to 100 ms). In lockstep only

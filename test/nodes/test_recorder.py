@@ -26,20 +26,54 @@ TOPICS = ["/joint_states", "/effort_controller/commands", "/robot_description", 
 NAMES = [f"arm_{i}_joint" for i in range(1, 8)]
 
 
+def _ranges(values):
+    """[3, 4, 5, 9] -> '3-5, 9'."""
+    runs = []
+    for v in values:
+        if runs and v == runs[-1][1] + 1:
+            runs[-1][1] = v
+        else:
+            runs.append([v, v])
+    return ", ".join(f"{a}-{b}" if a != b else f"{a}" for a, b in runs) or "none"
+
+
+def _stream_qos(depth=None):
+    """The product's stream QoS (reliable, keep-last ``common.STREAM_DEPTH``, 1 s at 1 kHz): the
+    publishers' history is what a reliable reader stalled on a loaded machine recovers from."""
+    from lwa4_posture_control.nodes import common
+    return common.stream_qos() if depth is None else common.stream_qos(depth)
+
+
+def _wait_recorded(bag, expected, rec, timeout=20.0):
+    """Wait (bounded) until the recorder's flushed counts reach ``expected`` {topic: n}, an
+    event of the recorder rather than a sleep: a reader stalled on a loaded machine recovers
+    the missed samples from the publishers' history only after a heartbeat. Returns quietly on
+    timeout; the caller's count assertion then names what is missing."""
+    def done():
+        try:
+            live = json.loads((bag / "recorder_counts.json").read_text())["topics"]
+        except (OSError, ValueError, KeyError):
+            return False
+        return all(live.get(t, {}).get("received", 0) >= n for t, n in expected.items())
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and rec.poll() is None and not done():
+        time.sleep(0.05)
+
+
 def _recorder(output, log_dir, topics=TOPICS):
     return start_node("recorder", {"output": str(output), "topics": topics, "poll_period": 0.1,
                                    "flush_period": 0.2}, domain=domain_id(), log_dir=log_dir)
 
 
-def _publish_burst(probe, count, rate=1000.0, with_extras=True):
+def _publish_burst(probe, count, rate=1000.0, with_extras=True, on_step=None):
     """Publish ``count`` JointStates and commands at ``rate`` (and a best-effort
     /human/position every 20th step if ``with_extras``), once the recorder subscribed."""
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from geometry_msgs.msg import PointStamped
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
-    states = probe.publisher("/joint_states", JointState)
-    commands = probe.publisher("/effort_controller/commands", Float64MultiArray)
+    states = probe.publisher("/joint_states", JointState, _stream_qos())
+    commands = probe.publisher("/effort_controller/commands", Float64MultiArray, _stream_qos())
     publishers = [states, commands]
     if with_extras:
         human = probe.publisher("/human/position", PointStamped,
@@ -56,6 +90,8 @@ def _publish_burst(probe, count, rate=1000.0, with_extras=True):
         commands.publish(Float64MultiArray(data=[float(k)] * 7))
         if with_extras and k % 20 == 0:
             human.publish(PointStamped())
+        if on_step is not None:
+            on_step(k)
         while time.perf_counter() < start + (k + 1) / rate:
             time.sleep(0.0002)
 
@@ -77,7 +113,7 @@ def test_burst_recorded_completely_and_sigterm_closes(latched_description, tmp_p
     rec = _recorder(bag, tmp_path / "logs")
     try:
         _publish_burst(latched_description, BURST)
-        time.sleep(0.3)
+        _wait_recorded(bag, {"/joint_states": BURST, "/effort_controller/commands": BURST}, rec)
         os.killpg(rec.pgid, signal.SIGTERM)
         assert rec.wait(20.0) == 0, rec.output()
     finally:
@@ -116,6 +152,41 @@ def test_burst_recorded_completely_and_sigterm_closes(latched_description, tmp_p
     assert decoded == [float(k) for k in range(BURST)]
 
 
+def test_recorder_stopped_for_300_ms_mid_burst_loses_no_reliable_message(latched_description,
+                                                                         tmp_path):
+    """The recorder may lag, it must not lose: a whole-process stall (SIGSTOP, as a loaded
+    machine can give it: CI once saw ~250 ms) is recovered from the publishers' history
+    (``common.STREAM_DEPTH``, 1 s at 1 kHz) by the reliable protocol."""
+    bag = tmp_path / "bag"
+    rec = _recorder(bag, tmp_path / "logs")
+    stalled = []
+
+    def stall(k):
+        if k == 200:
+            os.killpg(rec.pgid, signal.SIGSTOP)
+            stalled.append(time.perf_counter())
+        elif k == 500:
+            os.killpg(rec.pgid, signal.SIGCONT)
+            stalled.append(time.perf_counter())
+    try:
+        _publish_burst(latched_description, BURST, with_extras=False, on_step=stall)
+        _wait_recorded(bag, {"/joint_states": BURST, "/effort_controller/commands": BURST}, rec)
+        os.killpg(rec.pgid, signal.SIGINT)
+        assert rec.wait(20.0) == 0, rec.output()
+    finally:
+        if rec.poll() is None:
+            os.killpg(rec.pgid, signal.SIGCONT)
+        stop_process(rec)
+    assert stalled[1] - stalled[0] >= 0.25      # the stall happened as meant
+    from lwa4_posture_control.analysis.bag import read_bag
+    steps = [int(m.position[0]) for m in read_bag(bag).messages("/joint_states")]
+    assert steps == list(range(BURST)), (
+        f"/joint_states steps missing: {_ranges(sorted(set(range(BURST)) - set(steps)))}\n"
+        f"{rec.output()}")
+    counts = json.loads((bag / "recorder_counts.json").read_text())["topics"]
+    assert counts["/effort_controller/commands"]["received"] == BURST, rec.output()
+
+
 def test_recorder_started_first_records_from_the_first_message(tmp_path):
     """As in `lwa4 demo`: the publishers start after the recorder; /joint_states is sent once
     it has its subscriber (sim_arm's wait_for_subscribers); /clock and the diagnostics are
@@ -131,6 +202,9 @@ def test_recorder_started_first_records_from_the_first_message(tmp_path):
     topics = ["/joint_states", "/clock", "/posture_controller/diagnostics", "/robot_description",
               "/human/position", "/user/extra"]
     count = 500
+    expected = {"/joint_states": count, "/clock": count,
+                "/posture_controller/diagnostics": count, "/robot_description": 1,
+                "/human/position": count // 10, "/user/extra": count // 10}
     rec = _recorder(bag, tmp_path / "logs", topics=topics)
     try:
         wait_until(lambda: "recording /joint_states" in rec.stderr + rec.stdout, 30.0,
@@ -141,15 +215,15 @@ def test_recorder_started_first_records_from_the_first_message(tmp_path):
             description.publish(String(data="<robot name='first'/>"))
             human = probe.publisher("/human/position", PointStamped, QoSProfile(
                 depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
-            extra = probe.publisher("/user/extra", String, QoSProfile(depth=10))
-            states = probe.publisher("/joint_states", JointState, QoSProfile(depth=100))
+            extra = probe.publisher("/user/extra", String, _stream_qos(100))
+            states = probe.publisher("/joint_states", JointState, _stream_qos())
             for pub in (human, extra, states):
                 probe.wait_for_subscribers(pub, timeout=15.0)
             # Created now and used at once, never waited for (the recorder is known already,
             # so they match its start-up subscriptions on creation).
-            clock = probe.publisher("/clock", Clock, QoSProfile(depth=100))
+            clock = probe.publisher("/clock", Clock, _stream_qos())
             diagnostics = probe.publisher("/posture_controller/diagnostics", JointState,
-                                          QoSProfile(depth=100))
+                                          _stream_qos())
             msg = JointState(name=NAMES, position=[0.0] * 7, velocity=[0.0] * 7,
                              effort=[0.0] * 7)
             diag = JointState(name=["objective"], position=[0.0])
@@ -166,16 +240,26 @@ def test_recorder_started_first_records_from_the_first_message(tmp_path):
                     extra.publish(String(data=str(k)))
                 while time.perf_counter() < start + (k + 1) / 1000.0:
                     time.sleep(0.0002)
-            time.sleep(0.3)
+            _wait_recorded(bag, {t: n for t, n in expected.items() if t != "/human/position"},
+                           rec)
             os.killpg(rec.pgid, signal.SIGINT)
             assert rec.wait(20.0) == 0, rec.output()
     finally:
         stop_process(rec)
     summary = json.loads((bag / "recorder_counts.json").read_text())
     received = {t: v["received"] for t, v in summary["topics"].items()}
-    assert received == {"/joint_states": count, "/clock": count,
-                        "/posture_controller/diagnostics": count, "/robot_description": 1,
-                        "/human/position": count // 10, "/user/extra": count // 10}, rec.output()
+    # Best effort promises no delivery: a reader starved on a loaded machine may miss some of
+    # them (CI once recorded 33 of 50 after a stall of the recorder). Recorded, with the adapted
+    # QoS, is what this test asks of it; every reliable message is counted exactly.
+    best_effort = received.get("/human/position", 0)
+    assert 1 <= best_effort <= count // 10, rec.output()
+    expected["/human/position"] = best_effort
+    if received != expected:
+        from lwa4_posture_control.analysis.bag import read_bag
+        steps = [int(m.position[0]) for m in read_bag(bag).messages("/joint_states")]
+        missing = sorted(set(range(count)) - set(steps))
+        pytest.fail(f"recorded {received}, expected {expected}; /joint_states steps missing: "
+                    f"{_ranges(missing)}\n{rec.output()}")
     assert summary["topics"]["/human/position"]["reliability"] == "best_effort"
     assert summary["topics"]["/robot_description"]["durability"] == "transient_local"
     assert summary["topics"]["/joint_states"]["reliability"] == "reliable"
