@@ -133,6 +133,7 @@ from std_msgs.msg import ColorRGBA, Float64, Float64MultiArray, MultiArrayDimens
 from visualization_msgs.msg import Marker, MarkerArray
 
 from ..core.config import ControllerConfig, default_controller_parameters
+from ..core.control_output import output_layout
 from ..core.controller import COMPENSATIONS
 from ..core.force_direction import HUMAN
 from ..core.person import PERSON_FRESH, PERSON_STALE
@@ -150,7 +151,33 @@ from .serialized import (SerializedMessage, fill_data, fill_point, fill_position
 NODE_NAME = "posture_controller"
 FRAME = "arm_base_link"
 DIAGNOSTIC_NAMES = list(common.DIAGNOSTIC_NAMES)
-_TIP = DIAGNOSTIC_NAMES.index("tip_x")      # tip, desired tip, u: 9 values from here (layout)
+#: diagnostics copied from the core's packed output (name -> ControlOutput field[, element]);
+#: the others (direction_from_human, speed_scaling, path_time) are the session's
+DIAGNOSTICS_FROM_OUTPUT = {
+    "objective": "objective", "force_measure": "force_measure",
+    "force_transmission_ratio": "force_transmission_ratio", "effective_mass": "effective_mass",
+    "tip_error_norm": "tip_error_norm", "subtask_error_norm": "subtask_error_norm",
+    "sigma_min": "sigma_min", "damping_squared": "damping_squared",
+    "saturated_joints": "saturated_count", "null_space_scale": "null_space_scale",
+    "task_exceeds_speed_limit": "task_exceeds_speed_limit",
+    **{f"tip_{a}": ("x", i) for i, a in enumerate("xyz")},
+    **{f"tip_desired_{a}": ("x_desired", i) for i, a in enumerate("xyz")},
+    **{f"force_direction_{a}": ("u", i) for i, a in enumerate("xyz")}}
+_FROM_HUMAN = DIAGNOSTIC_NAMES.index("direction_from_human")
+_SIGMA = DIAGNOSTIC_NAMES.index("speed_scaling")     # σ, then path_time τ
+
+
+def diagnostics_gather(n: int):
+    """(destination, source) index arrays: ``diagnostics[destination] = output.values[source]``
+    fills every ``DIAGNOSTICS_FROM_OUTPUT`` entry in one numpy call (``output_layout(n)``)."""
+    layout = output_layout(n)
+    destination, source = [], []
+    for name, field in DIAGNOSTICS_FROM_OUTPUT.items():
+        field, element = (field, None) if isinstance(field, str) else field
+        at = layout[field]
+        destination.append(DIAGNOSTIC_NAMES.index(name))
+        source.append(at if element is None else at.start + element)
+    return np.array(destination), np.array(source)
 RUNTIME_PARAMETERS = ("objective", "compensation", "kp", "kv", "kn", "k", "default_direction",
                       "joint_limit_margin", "joint_limit_gain", "speed_limit_fraction",
                       "speed_governor", "safety_factor", "pfl_distance", "stale_scaling")
@@ -331,6 +358,9 @@ class PostureControllerNode(Node):
                                     integer=True, unit="subscriptions of each diagnostics topic")
         return commands, diagnostics
 
+    #: taken first after each wake-up (common.run_node's spin): the state before the person
+    spin_first_topics = (common.JOINT_STATES_TOPIC,)
+
     def _open_gate(self) -> bool:
         """Subscribe /joint_states once every output has its wanted readers; True when open."""
         if any(pub.get_subscription_count() < n for pub, n in self._wanted_readers):
@@ -409,6 +439,7 @@ class PostureControllerNode(Node):
         self._desired_msg = SerializedMessage(desired, fill_point, 3)
         self._direction_msg = SerializedMessage(direction, fill_vector, 3)
         self._diagnostics = SerializedMessage(diagnostics, fill_position, len(DIAGNOSTIC_NAMES))
+        self._diagnostics_to, self._diagnostics_from = diagnostics_gather(n)
         self._contact_msg = SerializedMessage(contact, fill_position, len(common.CONTACT_NAMES))
         self._speed_scaling_msg = SerializedMessage(Float64(), _fill_float64, 1, stamp_of=None)
 
@@ -557,7 +588,8 @@ class PostureControllerNode(Node):
                     "restart at the current tip")
             self._source = None
         self._last_stamp_ns = stamp_ns
-        self._person_checks(human, step.human, body_points, step.body_points)
+        if human is not None or body_points is not None:
+            self._person_checks(human, step.human, body_points, step.body_points)
         if self.session.direction.source != self._source:
             self._log_source_change(self.session.direction.source)
         if step.person != self._person:
@@ -628,17 +660,9 @@ class PostureControllerNode(Node):
 
         diagnostics = self._diagnostics
         values = diagnostics.values
-        values[0], values[1] = out.objective, out.force_measure
-        values[2], values[3] = out.force_transmission_ratio, out.effective_mass
-        values[4], values[5] = out.tip_error_norm, out.subtask_error_norm
-        values[6], values[7] = out.sigma_min, out.damping_squared
-        values[8] = np.count_nonzero(out.saturated)
-        values[9] = 1.0 if self.session.direction.source == HUMAN else 0.0
-        values[10] = out.null_space_scale
-        values[11] = 1.0 if out.task_exceeds_speed_limit else 0.0
-        values[12], values[13] = self._governor     # speed_scaling σ, path_time τ [s]
-        values[_TIP:_TIP + 3], values[_TIP + 3:_TIP + 6] = out.x, out.x_desired
-        values[_TIP + 6:_TIP + 9] = out.u
+        values[self._diagnostics_to] = out.values[self._diagnostics_from]
+        values[_FROM_HUMAN] = 1.0 if self.session.direction.source == HUMAN else 0.0
+        values[_SIGMA], values[_SIGMA + 1] = self._governor     # σ, path_time τ [s]
         diagnostics.set_stamp(sec, nanosec)
         self._diagnostics_pub.publish(diagnostics.payload())
         if self._contact is not None:

@@ -162,6 +162,12 @@ def test_first_command_matches_the_offline_controller_bit_for_bit(sim, model):
     assert diag["sigma_min"] == out.sigma_min
     assert diag["tip_error_norm"] == out.tip_error_norm          # bit for bit
     assert diag["subtask_error_norm"] == out.subtask_error_norm
+    # every diagnostic named by its ControlOutput field (the node gathers them by index)
+    for name in ("objective", "force_measure", "force_transmission_ratio", "effective_mass",
+                 "damping_squared"):
+        assert diag[name] == getattr(out, name), name
+    assert diag["saturated_joints"] == np.count_nonzero(out.saturated)
+    assert [diag[f"force_direction_{a}"] for a in "xyz"] == out.u.tolist()
 
 
 
