@@ -224,8 +224,9 @@ def parse_joint_state(data: bytes, names_cache: dict):
 
     Taking the message raw and reading it here costs ~15–30 µs less per cycle than rclpy's
     deserialization into Python objects (names, three arrays). The names are decoded once per
-    distinct byte pattern (``names_cache``: bytes -> list, the same list object each time);
-    position and velocity are read-only numpy views into ``data``.
+    distinct byte pattern (``names_cache``: bytes -> list, the same list object each time) and
+    not even walked when they are the previous message's (``names_cache[None]``); position and
+    velocity are read-only numpy views into ``data``.
     """
     try:
         return _parse_joint_state(data, names_cache)
@@ -254,14 +255,35 @@ def _parse_joint_state(data: bytes, names_cache: dict):
     sec, nanosec = _STAMP.unpack_from(data, 4)
     names_start = pos = (16 + _U32.unpack_from(data, 12)[0] + 3) & ~3   # after frame_id
     count = _U32.unpack_from(data, pos)[0]
-    pos += 4
+    last = names_cache.get(None)          # (start, end, bytes, names) of the previous message
+    if last is not None and last[0] == names_start and data[names_start:last[1]] == last[2]:
+        names, pos = last[3], last[1]     # the same names as last time: no walk through them
+    else:
+        names, pos = _names(data, names_start, count, end, names_cache)
+        if names is None:
+            return None
+    arrays = []
+    for _ in range(2):                                # position, velocity
+        pos = (pos + 3) & ~3
+        if pos + 4 > end or _U32.unpack_from(data, pos)[0] != count or count == 0:
+            return None
+        values, pos = _doubles(data, pos, end)
+        arrays.append(values)
+    return sec, nanosec, names, arrays[0], arrays[1]
+
+
+def _names(data: bytes, names_start: int, count: int, end: int, names_cache: dict):
+    """(names, position after them) of the sequence<string> at ``names_start``, decoded once
+    per distinct byte pattern; (None, 0) if truncated. Remembers them as the previous names
+    (``names_cache[None]``)."""
+    pos = names_start + 4
     for _ in range(count):
         pos = (pos + 3) & ~3
         if pos + 4 > end:
-            return None
+            return None, 0
         pos += 4 + _U32.unpack_from(data, pos)[0]
     if pos > end:
-        return None
+        return None, 0
     key = data[names_start:pos]
     names = names_cache.get(key)
     if names is None:
@@ -274,14 +296,8 @@ def _parse_joint_state(data: bytes, names_cache: dict):
         if len(names_cache) >= NAMES_CACHE_SIZE:
             names_cache.clear()
         names_cache[key] = names
-    arrays = []
-    for _ in range(2):                                # position, velocity
-        pos = (pos + 3) & ~3
-        if pos + 4 > end or _U32.unpack_from(data, pos)[0] != count or count == 0:
-            return None
-        values, pos = _doubles(data, pos, end)
-        arrays.append(values)
-    return sec, nanosec, names, arrays[0], arrays[1]
+    names_cache[None] = (names_start, pos, key, names)
+    return names, pos
 
 
 def parse_command(data: bytes):

@@ -126,6 +126,17 @@ def test_parse_joint_state_equals_rclpy_deserialization():
     data = serialize_message(JointState(name=JOINTS, position=[0.1] * 7, velocity=[0.0] * 7))
     for cut in (0, 3, 17, 40, len(data) - 9):
         assert parse(data[:cut], cache) is None
+        # ... also right after the same names were read whole (the previous-names fast path)
+        assert parse(data, cache)[2] == JOINTS
+        assert parse(data[:cut], cache) is None
+    # the fast path for repeated names: a renamed joint of the same length, other positions
+    renamed = [*JOINTS[:-1], JOINTS[-1][:-1] + "X"]
+    for names, position in ((JOINTS, 0.1), (renamed, 0.2), (JOINTS, 0.3), (JOINTS, 0.4)):
+        got = parse(serialize_message(JointState(name=names, position=[position] * 7,
+                                                 velocity=[0.0] * 7)), cache)
+        assert got[2] == names and got[3].tolist() == [position] * 7
+    assert parse(serialize_message(JointState(name=JOINTS, position=[0.1] * 6,
+                                              velocity=[0.0] * 7)), cache) is None
     assert parse(b"\x00\x01\x00\x00" + b"\xff" * 60, cache) is None
 
 
