@@ -307,6 +307,10 @@ def _spin(node, stop: threading.Event) -> int:
     run in this thread, one at a time, as with the executor. Coroutine callbacks are not
     supported on the fast path.
 
+    A node with ``spin_first_topics`` (topic names) has those subscriptions taken first after
+    each wake-up: the controller's state is answered before the person's topics are even
+    looked at (each empty take costs a few µs on the path from state to command).
+
     A node with ``clock_poll_period`` (s, wall) set reads its /clock subscription (rclpy's
     TimeSource on ``use_sim_time``) by polling instead of waking on every message: at most
     every ``clock_poll_period`` the newest /clock is taken (older ones are dropped, the
@@ -333,6 +337,8 @@ def _spin(node, stop: threading.Event) -> int:
                 entities = (subs, timers, services)
                 wait_set = _rclpy.WaitSet(len(subs), 0, len(timers), 0, len(services), 0,
                                           node.context.handle)
+                first = getattr(node, "spin_first_topics", ())
+                subs = sorted(subs, key=lambda sub: sub.topic_name not in first)   # stable
                 takes = [(sub.handle, sub.msg_type, sub.raw, sub.callback,
                           sub._callback_type is Subscription.CallbackType.MessageOnly)
                          for sub in subs]

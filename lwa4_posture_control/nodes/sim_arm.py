@@ -315,7 +315,8 @@ def _make_node_class():
                                           throttle_duration_sec=2.0)
                 return None
             data = command[0]
-            data = np.frombuffer(data, dtype=float) if len(data) else np.empty(0)
+            if type(data) is not np.ndarray:       # rclpy's array.array (the fallback path)
+                data = np.frombuffer(data, dtype=float) if len(data) else np.empty(0)
             if data.size != self.n:
                 reason = f"{data.size} values, expected {self.n} ({', '.join(self.settings.joints)})"
             elif not np.isfinite(data).all():
