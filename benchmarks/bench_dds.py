@@ -1,6 +1,7 @@
 """DDS figures of the sim_arm <-> posture_controller loop (prints a table, asserts nothing).
 
     python benchmarks/bench_dds.py [--seconds 60] [--lockstep-seconds 5] [--pingpong-seconds 5]
+                                   [--rounds 3]
                                    [--body-points 15 [--body-rate 30]] [--live-view]
 
 1. Baseline, measured in the same run: a bare rclpy ping-pong of the same message types
@@ -8,6 +9,11 @@
    subscription callback that publishes; the pinger spins until the answer arrives).
 2. Lockstep: sim_arm (mode lockstep) + posture_controller processes; cycles per wall second
    between sim_arm's "commands received" and "duration reached" log lines; ratio to (1).
+   (1) and (2) alternate ``--rounds`` times; the ratio printed is the median of each lockstep
+   run against the ping-pong run right before it (issue 13's target: >= 150 %). Each round
+   also runs the same round trip the nodes' way with nothing computed (serialized messages, a
+   reusable wait set, direct takes): the floor of lockstep's transport path, so the bench
+   prints how much of the lockstep cycle is the two nodes' own work.
 3. Realtime at 1 kHz for --seconds: sim_arm's own timing log (state_log: wall time of each
    published state, latency until the command answering it arrived) -> control period and
    state->command latency (p50, p99, max) and the fraction of cycles whose command came late
@@ -98,6 +104,71 @@ while time.perf_counter() - start < seconds:
 print(f"ROUNDTRIPS {n} {time.perf_counter() - start}")
 '''
 
+# The same round trip the way our nodes do it (serialized messages, a reusable wait set and
+# direct takes, no executor) with nothing computed: the floor of the transport path that
+# lockstep runs on, so that lockstep's own share of its cycle shows.
+RAW_PONG = r'''
+import rclpy
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+rclpy.init()
+node = rclpy.create_node("raw_pong")
+qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+pub = node.create_publisher(Float64MultiArray, "/bench/raw_commands", qos)
+sub = node.create_subscription(JointState, "/bench/raw_joint_states", lambda m: None, qos, raw=True)
+answer = serialize_message(Float64MultiArray(data=[0.0] * 7))
+wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, node.context.handle)
+try:
+    while True:
+        if sub.handle.take_message(JointState, True) is None:
+            wait_set.clear_entities()
+            wait_set.add_subscription(sub.handle)
+            wait_set.wait(100_000_000)
+            continue
+        pub.publish(answer)
+except BaseException:
+    pass
+'''
+
+RAW_PING = r'''
+import sys, time
+import rclpy
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+seconds = float(sys.argv[1])
+rclpy.init()
+node = rclpy.create_node("raw_ping")
+qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+pub = node.create_publisher(JointState, "/bench/raw_joint_states", qos)
+sub = node.create_subscription(Float64MultiArray, "/bench/raw_commands", lambda m: None, qos,
+                               raw=True)
+while pub.get_subscription_count() < 1 or sub.get_publisher_count() < 1:
+    time.sleep(0.05)
+time.sleep(0.5)
+state = serialize_message(JointState(name=[f"arm_{i}_joint" for i in range(1, 8)],
+                                     position=[0.1] * 7, velocity=[0.0] * 7, effort=[0.0] * 7))
+wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, node.context.handle)
+def round_trip():
+    pub.publish(state)
+    while sub.handle.take_message(Float64MultiArray, True) is None:
+        wait_set.clear_entities()
+        wait_set.add_subscription(sub.handle)
+        wait_set.wait(1_000_000_000)
+for _ in range(200):
+    round_trip()
+n, start = 0, time.perf_counter()
+while time.perf_counter() - start < seconds:
+    round_trip()
+    n += 1
+print(f"ROUNDTRIPS {n} {time.perf_counter() - start}")
+'''
+
 PERSON = r'''
 import sys
 import numpy as np
@@ -137,10 +208,13 @@ def person_parameters(count: int) -> dict:
 _STAMP = re.compile(r"\[(\d+\.\d+)\] \[sim_arm\]: (.*)")
 
 
-def pingpong(seconds: float, log_dir: Path) -> float:
-    pong = start_command([sys.executable, "-c", PONG], "pong", domain=DOMAIN, log_dir=log_dir)
-    ping = start_command([sys.executable, "-c", PING, str(seconds)], "ping", domain=DOMAIN,
-                         log_dir=log_dir)
+def pingpong(seconds: float, log_dir: Path, raw: bool = False) -> float:
+    """Round trips per second of the bare rclpy ping-pong (``raw``: the raw wait-set floor)."""
+    name = "raw_" if raw else ""
+    pong = start_command([sys.executable, "-c", RAW_PONG if raw else PONG], f"{name}pong",
+                         domain=DOMAIN, log_dir=log_dir)
+    ping = start_command([sys.executable, "-c", RAW_PING if raw else PING, str(seconds)],
+                         f"{name}ping", domain=DOMAIN, log_dir=log_dir)
     try:
         ping.wait(seconds + 60)
     finally:
@@ -317,6 +391,10 @@ def main(argv=None) -> int:
     parser.add_argument("--lockstep-seconds", type=float, default=5.0,
                         help="simulated seconds of the lockstep run (default 5)")
     parser.add_argument("--pingpong-seconds", type=float, default=5.0)
+    parser.add_argument("--rounds", type=int, default=3,
+                        help="alternating ping-pong and lockstep runs; the ratio is the median "
+                             "of each lockstep run against the ping-pong run before it "
+                             "(default 3)")
     parser.add_argument("--cpu-latency", type=int, default=0,
                         help="µs of CPU wake-up latency held for the whole run and passed to the "
                              "nodes as cpu_dma_latency (-1: system setting; default 0)")
@@ -343,22 +421,33 @@ def main(argv=None) -> int:
     print(f"sim_arm and posture_controller: realtime_priority {PRIORITY}"
           + (" (normal scheduling)" if PRIORITY == 0 else " (SCHED_FIFO)"), flush=True)
 
-    baseline = pingpong(args.pingpong_seconds, log_dir)
-    print(f"bare rclpy ping-pong: {baseline:.0f} round trips/s", flush=True)
-
     if args.body_points > 0:
         print(f"person: {args.body_points} body points at {args.body_rate:g} Hz on "
               "/human/body_points (contact monitor on)", flush=True)
-    text, _, ctl_text = closed_loop("lockstep", args.lockstep_seconds, log_dir, args.cpu_latency,
-                                    *person)
-    times = _sim_log_times(text)
-    summary = _summary(text)
-    steps = _counter(summary, "steps")
-    wall = times.get("duration", np.nan) - times.get("commands received", np.nan)
-    lockstep_rate = steps / wall if wall > 0 else float("nan")
-    print(f"lockstep: {steps} cycles in {wall:.2f} s -> {lockstep_rate:.0f} cycles/s; {summary}",
-          flush=True)
-    ctl_timing = [line.split("]: ", 1)[1] for line in ctl_text.splitlines() if "callback" in line]
+    # Ping-pong and lockstep alternate (--rounds): on a shared VM the rate of either drifts
+    # by tens of % within a minute, so each lockstep run is compared with the ping-pong run
+    # right before it, and the median of those ratios is the figure.
+    baselines, floors, rates, ctl_timing = [], [], [], []
+    for round_ in range(args.rounds):
+        baselines.append(pingpong(args.pingpong_seconds, log_dir))
+        floors.append(pingpong(args.pingpong_seconds, log_dir, raw=True))
+        print(f"round {round_ + 1}/{args.rounds}: bare rclpy ping-pong: {baselines[-1]:.0f} "
+              f"round trips/s; raw wait-set echo (the transport floor): {floors[-1]:.0f}",
+              flush=True)
+        text, _, ctl_text = closed_loop("lockstep", args.lockstep_seconds,
+                                        log_dir / f"round{round_ + 1}", args.cpu_latency, *person)
+        times = _sim_log_times(text)
+        summary = _summary(text)
+        steps = _counter(summary, "steps")
+        wall = times.get("duration", np.nan) - times.get("commands received", np.nan)
+        rates.append(steps / wall if wall > 0 else float("nan"))
+        print(f"round {round_ + 1}/{args.rounds}: lockstep: {steps} cycles in {wall:.2f} s -> "
+              f"{rates[-1]:.0f} cycles/s ({100 * rates[-1] / baselines[-1]:.1f} % of the ping-pong "
+              f"before it); {summary}", flush=True)
+        ctl_timing += [line.split("]: ", 1)[1] for line in ctl_text.splitlines()
+                       if "callback" in line]
+    ratios = 100 * np.array(rates) / np.array(baselines)
+    baseline, lockstep_rate = float(np.median(baselines)), float(np.median(rates))
 
     text, log, ctl_text_rt = closed_loop("realtime", args.seconds, log_dir, args.cpu_latency,
                                          *person)
@@ -379,9 +468,18 @@ def main(argv=None) -> int:
     print("=" * 78)
     print(f"{'figure':<44} {'value':>32}")
     print("-" * 78)
-    print(f"{'bare rclpy ping-pong (round trips/s)':<44} {baseline:>32.0f}")
-    print(f"{'lockstep sim_arm<->posture_controller (/s)':<44} {lockstep_rate:>32.0f}")
-    print(f"{'lockstep / ping-pong (target >= 75 %)':<44} {100 * lockstep_rate / baseline:>31.1f}%")
+    print(f"{'bare rclpy ping-pong (round trips/s, median)':<44} "
+          f"{f'{baseline:.0f} ({min(baselines):.0f}-{max(baselines):.0f})':>32}")
+    print(f"{'lockstep sim_arm<->posture_controller (/s)':<44} "
+          f"{f'{lockstep_rate:.0f} ({min(rates):.0f}-{max(rates):.0f})':>32}")
+    print(f"{'lockstep / ping-pong (target >= 150 %)':<44} "
+          f"{f'median {np.median(ratios):.1f}% (' + ', '.join(f'{r:.0f}' for r in ratios) + ')':>32}")
+    floor_ratios = 100 * np.array(floors) / np.array(baselines)
+    print(f"{'raw wait-set echo / ping-pong (the floor)':<44} "
+          f"{f'median {np.median(floor_ratios):.1f}% (' + ', '.join(f'{r:.0f}' for r in floor_ratios) + ')':>32}")
+    own = 1e6 * (1 / np.array(rates) - 1 / np.array(floors))
+    print(f"{'lockstep cycle beyond the floor (µs)':<44} "
+          f"{f'median {np.median(own):.0f} (' + ', '.join(f'{v:.0f}' for v in own) + ')':>32}")
     print(f"{'realtime run: cycles, rate (Hz)':<44} "
           f"{f'{steps_rt}, {(len(wall) - 1) / (wall[-1] - wall[0]):.1f}':>32}")
     print(f"{'realtime control period (ms)':<44} {_pct(period):>32}")
