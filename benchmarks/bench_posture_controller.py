@@ -3,9 +3,10 @@
 
 Runs the node in this process (isolated DDS domain, localhost only) and calls its joint-state
 callback directly on prepared JointState messages, serialized as the raw subscription
-delivers them: the full cycle (reading the message, name match, core call, command + 4
-diagnostics messages filled and published). Baseline in the same run: the bare
-core call (``ArmModel.state`` + ``compute_from_state``) on the same states. Prints the median
+delivers them: the full cycle (reading the message, name match, core call, the command and
+the diagnostics filled and published, the auxiliary topics every 10th cycle). Baseline in the same run: the bare
+core call (``ArmModel.state`` + ``compute_from_state``) on the same states, in blocks of 100
+cycles alternating with the callback's. Prints the median
 and p99 of both and their ratio; ``--profile`` adds a cProfile listing of the callback.
 
 ``--gap-us G`` sleeps G µs between calls (both loops), as a real process waits for the next
@@ -23,6 +24,7 @@ import time
 
 import numpy as np
 
+BLOCK = 100   # cycles per block; the core loop and the callback loop alternate by block
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -62,26 +64,35 @@ def main() -> None:
             time.sleep(gap)
 
     core = np.empty(args.cycles)
-    for k, msg in enumerate(messages):
-        pause()
-        t0 = time.perf_counter()
-        state = model.state(np.asarray(msg.position), np.asarray(msg.velocity))
-        controller.compute_from_state(state, *trajectory.sample(k * 1e-3), u, u_rate)
-        core[k] = time.perf_counter() - t0
     full = np.empty(args.cycles)
     payloads = [serialize_message(msg) for msg in messages]
+    profiler = None
     if args.profile:
         import cProfile
         import pstats
         profiler = cProfile.Profile()
-        profiler.enable()
-    for k, msg in enumerate(payloads):
-        pause()
-        t0 = time.perf_counter()
-        node._on_joint_state(msg)
-        full[k] = time.perf_counter() - t0
-    if args.profile:
-        profiler.disable()
+    # The two loops alternate in blocks of BLOCK cycles, so that a drift of the shared machine
+    # during the run affects both alike (one loop after the other gave 2.6x and 3.3x in
+    # consecutive runs).
+    for start in range(0, args.cycles, BLOCK):
+        block = range(start, min(start + BLOCK, args.cycles))
+        for k in block:
+            msg = messages[k]
+            pause()
+            t0 = time.perf_counter()
+            state = model.state(np.asarray(msg.position), np.asarray(msg.velocity))
+            controller.compute_from_state(state, *trajectory.sample(k * 1e-3), u, u_rate)
+            core[k] = time.perf_counter() - t0
+        if profiler is not None:
+            profiler.enable()
+        for k in block:
+            pause()
+            t0 = time.perf_counter()
+            node._on_joint_state(payloads[k])
+            full[k] = time.perf_counter() - t0
+        if profiler is not None:
+            profiler.disable()
+    if profiler is not None:
         pstats.Stats(profiler).sort_stats("tottime").print_stats(25)
     cpu_us = node.timing_summary()["cpu_median_us"]
     node.destroy_node()
