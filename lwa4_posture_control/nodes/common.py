@@ -31,6 +31,7 @@ Stamps and the command label:
 
 from __future__ import annotations
 
+import gc
 import math
 import signal
 import sys
@@ -238,6 +239,8 @@ def run_node(node_factory: Callable[[], Any], node_name: str, args: Sequence[str
       ``_spin``); services and other entities every ``SLOW_PATH_PERIOD_S``.
     - ``node_factory()`` builds the node; ``StartupError`` -> its one line, exit 2; any other
       ``Lwa4Error`` (or a malformed ``--ros-args``) -> ``<node>: error: <message>``, exit 2.
+    - Then the start-up objects are frozen for the garbage collector
+      (``freeze_startup_objects``: no 45 ms full collection in the loop).
     - If the node has ``run(stop_event) -> int | None`` it is called (its own loop; it must
       return soon after ``stop_event`` is set). Otherwise the node is spun (``_spin``) until a
       signal or until it sets ``node.exit_code``.
@@ -273,6 +276,7 @@ def run_node(node_factory: Callable[[], Any], node_name: str, args: Sequence[str
         except Lwa4Error as exc:
             print(f"{node_name}: error: {_one_line(exc)}", file=sys.stderr)
             return 2
+        freeze_startup_objects()
         if hasattr(node, "run"):
             code = node.run(stop)
         else:
@@ -293,6 +297,17 @@ def run_node(node_factory: Callable[[], Any], node_name: str, args: Sequence[str
 
 
 SLOW_PATH_PERIOD_S = 1.0   # guard conditions, QoS events, waitables: via the executor
+
+
+def freeze_startup_objects() -> int:
+    """Collect once, then move every object made so far (the loaded libraries, the node) out
+    of the cyclic garbage collector's reach (``gc.freeze``); returns how many were frozen.
+    A full collection otherwise scans them all: ~127 000 objects in the controller, ~45 ms
+    here, a pause of 45 control periods whenever the collector decides on one. With them
+    frozen it scans only what the run made (~0.03 ms)."""
+    gc.collect()
+    gc.freeze()
+    return gc.get_freeze_count()
 
 
 def _spin(node, stop: threading.Event) -> int:
