@@ -41,6 +41,7 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from ..errors import Lwa4Error
+from . import timer_slack
 
 # Topic names, the diagnostics' names and the command label live in the ROS-free
 # ``layout`` module (the analysis reads them too); re-exported here for the nodes.
@@ -230,13 +231,17 @@ def text(params: Mapping[str, Any], name: str) -> str:
 
 # --------------------------------------------------------------------------- main wrapper
 
-def run_node(node_factory: Callable[[], Any], node_name: str, args: Sequence[str] | None = None) -> int:
+def run_node(node_factory: Callable[[], Any], node_name: str, args: Sequence[str] | None = None,
+             timer_slack_ns: int | None = None) -> int:
     """Run one node process; returns the exit code (use ``sys.exit(run_node(...))``).
 
     - ``rclpy.init(args)`` with rclpy's own signal handlers disabled; SIGINT/SIGTERM set a
       ``threading.Event`` (a second signal raises KeyboardInterrupt).
       The default spin serves subscriptions and timers through a reusable wait set (see
       ``_spin``); services and other entities every ``SLOW_PATH_PERIOD_S``.
+    - ``timer_slack_ns`` (the 1 kHz loops: ``timer_slack.LOOP_SLACK_NS``): the main thread's
+      timer slack, set before ``rclpy.init`` so the middleware's threads inherit it, and
+      logged by the node once it exists (nodes/timer_slack.py).
     - ``node_factory()`` builds the node; ``StartupError`` -> its one line, exit 2; any other
       ``Lwa4Error`` (or a malformed ``--ros-args``) -> ``<node>: error: <message>``, exit 2.
     - Then the start-up objects are frozen for the garbage collector
@@ -261,6 +266,9 @@ def run_node(node_factory: Callable[[], Any], node_name: str, args: Sequence[str
     for sig in (signal.SIGINT, signal.SIGTERM):
         previous[sig] = signal.signal(sig, _handler)
     node = None
+    slack = None
+    if timer_slack_ns is not None:
+        slack = timer_slack.set_timer_slack(timer_slack_ns)
     try:
         try:
             rclpy.init(args=list(sys.argv if args is None else args),
@@ -276,6 +284,8 @@ def run_node(node_factory: Callable[[], Any], node_name: str, args: Sequence[str
         except Lwa4Error as exc:
             print(f"{node_name}: error: {_one_line(exc)}", file=sys.stderr)
             return 2
+        if slack is not None:
+            node.get_logger().info(timer_slack.describe(*slack))
         freeze_startup_objects()
         if hasattr(node, "run"):
             code = node.run(stop)

@@ -145,6 +145,7 @@ from ..errors import InvalidInput, Lwa4Error, ModelError, UnknownObjective
 from . import common
 from . import cpu_latency
 from . import scheduling
+from . import timer_slack
 from .serialized import (SerializedMessage, fill_data, fill_point, fill_position, fill_vector,
                          parse_joint_state, parse_point_stamped, parse_pose_array, set_label)
 
@@ -885,7 +886,8 @@ class PostureControllerNode(Node):
 
 
 def main(args=None) -> int:
-    code = common.run_node(PostureControllerNode, NODE_NAME, args)
+    code = common.run_node(PostureControllerNode, NODE_NAME, args,
+                           timer_slack_ns=timer_slack.LOOP_SLACK_NS)
     sys.exit(code)
 
 

@@ -5,7 +5,7 @@ Why: on a 2-core machine the loop shares the CPUs with the recorder, the person 
 view. Under CFS every wake-up of the loop (a state, a command) can wait behind them, and every
 publish wakes a reader that may preempt the publisher mid-cycle. SCHED_FIFO makes the loop run
 as soon as it is runnable; the recorder and the viewers run in the gaps (the recorder may lag,
-its history of 1000 messages per topic and the publishers' 1000 cover 1 s). Measured with
+its history of 5000 messages per topic covers 5 s, the publishers' 1000 one second). Measured with
 ``benchmarks/bench_system.py`` (README "Benchmarks").
 
 What ros2_control does (controller_manager, ``ros2_control_node``): its update thread asks for

@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import common, cpu_latency, scheduling
+from . import common, cpu_latency, scheduling, timer_slack
 from ..errors import InvalidInput, ModelError
 from ..progress import PROGRESS_PREFIX
 
@@ -559,7 +559,8 @@ def _make_node_class():
 
 
 def main(args=None) -> int:
-    code = common.run_node(lambda: _make_node_class()(), NODE_NAME, args)
+    code = common.run_node(lambda: _make_node_class()(), NODE_NAME, args,
+                           timer_slack_ns=timer_slack.LOOP_SLACK_NS)
     sys.exit(code)
 
 
