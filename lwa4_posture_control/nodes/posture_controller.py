@@ -879,8 +879,10 @@ class PostureControllerNode(Node):
                 f"control callback over the last {min(s['cycles'], TIMING_SAMPLES)} of "
                 f"{s['cycles']} cycles: median {s['median_us']:.0f} us, p99 {s['p99_us']:.0f} us, "
                 f"max {s['max_us']:.0f} us (wall); thread CPU time median "
-                f"{s['cpu_median_us']:.0f} us "
-                "(wall >> CPU: the process waited for a core), of it core step CPU median "
+                f"{s['cpu_median_us']:.0f} us"
+                + (" (wall >> CPU: the process waited for a core)"
+                   if s["median_us"] > 1.5 * s["cpu_median_us"] else "")
+                + ", of it core step CPU median "
                 f"{s['core_cpu_median_us']:.0f} us (ControlSession.step); {s['auxiliary']} "
                 "messages on each auxiliary topic (auxiliary_rate)")
 
