@@ -54,14 +54,35 @@ from lwa4_posture_control.nodes.cpu_latency import CpuLatencyRequest  # noqa: E4
 
 DOMAIN = 1 + (12345 + __import__("os").getpid()) % 101
 
-PONG = r'''
+# The scripts of the two round trips share their set-up: rclpy, the message types, a reliable
+# QoS of depth 100 (run as ``python -c SCRIPT``).
+_ROUND_TRIP_SETUP = r'''
+import sys, time
 import rclpy
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 rclpy.init()
-node = rclpy.create_node("pong")
 qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+STATE = JointState(name=[f"arm_{i}_joint" for i in range(1, 8)], position=[0.1] * 7,
+                   velocity=[0.0] * 7, effort=[0.0] * 7)
+'''
+
+# The pinger's measurement loop, after ``round_trip()`` is defined.
+_ROUND_TRIP_COUNT = r'''
+for _ in range(200):
+    round_trip()
+n, start = 0, time.perf_counter()
+while time.perf_counter() - start < float(sys.argv[1]):
+    round_trip()
+    n += 1
+print(f"ROUNDTRIPS {n} {time.perf_counter() - start}")
+'''
+
+PONG = _ROUND_TRIP_SETUP + r'''
+node = rclpy.create_node("pong")
 pub = node.create_publisher(Float64MultiArray, "/bench/commands", qos)
 def answer(msg):
     pub.publish(Float64MultiArray(data=list(msg.effort)))
@@ -72,51 +93,26 @@ except BaseException:
     pass
 '''
 
-PING = r'''
-import sys, time
-import rclpy
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
-seconds = float(sys.argv[1])
-rclpy.init()
+PING = _ROUND_TRIP_SETUP + r'''
 node = rclpy.create_node("ping")
-qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 pub = node.create_publisher(JointState, "/bench/joint_states", qos)
 got = []
 node.create_subscription(Float64MultiArray, "/bench/commands", lambda m: got.append(1), qos)
 while pub.get_subscription_count() < 1 or node.count_publishers("/bench/commands") < 1:
     rclpy.spin_once(node, timeout_sec=0.05)
 time.sleep(0.5)
-msg = JointState(name=[f"arm_{i}_joint" for i in range(1, 8)], position=[0.1] * 7,
-                 velocity=[0.0] * 7, effort=[0.0] * 7)
 def round_trip():
     got.clear()
-    pub.publish(msg)
+    pub.publish(STATE)
     while not got:
         rclpy.spin_once(node, timeout_sec=1.0)
-for _ in range(200):
-    round_trip()
-n, start = 0, time.perf_counter()
-while time.perf_counter() - start < seconds:
-    round_trip()
-    n += 1
-print(f"ROUNDTRIPS {n} {time.perf_counter() - start}")
-'''
+''' + _ROUND_TRIP_COUNT
 
 # The same round trip the way our nodes do it (serialized messages, a reusable wait set and
 # direct takes, no executor) with nothing computed: the floor of the transport path that
 # lockstep runs on, so that lockstep's own share of its cycle shows.
-RAW_PONG = r'''
-import rclpy
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rclpy.serialization import serialize_message
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
-rclpy.init()
+RAW_PONG = _ROUND_TRIP_SETUP + r'''
 node = rclpy.create_node("raw_pong")
-qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 pub = node.create_publisher(Float64MultiArray, "/bench/raw_commands", qos)
 sub = node.create_subscription(JointState, "/bench/raw_joint_states", lambda m: None, qos, raw=True)
 answer = serialize_message(Float64MultiArray(data=[0.0] * 7))
@@ -133,26 +129,15 @@ except BaseException:
     pass
 '''
 
-RAW_PING = r'''
-import sys, time
-import rclpy
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rclpy.serialization import serialize_message
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
-seconds = float(sys.argv[1])
-rclpy.init()
+RAW_PING = _ROUND_TRIP_SETUP + r'''
 node = rclpy.create_node("raw_ping")
-qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 pub = node.create_publisher(JointState, "/bench/raw_joint_states", qos)
 sub = node.create_subscription(Float64MultiArray, "/bench/raw_commands", lambda m: None, qos,
                                raw=True)
 while pub.get_subscription_count() < 1 or sub.get_publisher_count() < 1:
     time.sleep(0.05)
 time.sleep(0.5)
-state = serialize_message(JointState(name=[f"arm_{i}_joint" for i in range(1, 8)],
-                                     position=[0.1] * 7, velocity=[0.0] * 7, effort=[0.0] * 7))
+state = serialize_message(STATE)
 wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, node.context.handle)
 def round_trip():
     pub.publish(state)
@@ -160,14 +145,7 @@ def round_trip():
         wait_set.clear_entities()
         wait_set.add_subscription(sub.handle)
         wait_set.wait(1_000_000_000)
-for _ in range(200):
-    round_trip()
-n, start = 0, time.perf_counter()
-while time.perf_counter() - start < seconds:
-    round_trip()
-    n += 1
-print(f"ROUNDTRIPS {n} {time.perf_counter() - start}")
-'''
+''' + _ROUND_TRIP_COUNT
 
 PERSON = r'''
 import sys
