@@ -212,6 +212,9 @@ def test_sim_arm_restart_controller_waits_warns_once_and_resumes_without_torque_
     sim = procs.start("sim_arm", {**lockstep, "duration": 0.5}, log="sim_a")
     sim.wait_ready()
     assert sim.wait(60) == 0, sim.output() + controller.output()
+    # sim_arm had every answer when it exited; the probe, another reader, may still be taking
+    # them (CI once had 255 of 300 at this point): wait for them, then count exactly
+    commands.wait_for(500, WAIT, f"commands of the first run at the probe\n{controller.output()}")
     before = len(commands)
     assert before == 500 and np.any(np.array(states.messages[-1].position) != PAPER_Q0)
 
@@ -225,6 +228,8 @@ def test_sim_arm_restart_controller_waits_warns_once_and_resumes_without_torque_
                                   "state_log": str(log)}, log="sim_b")
     sim.wait_ready()
     assert sim.wait(60) == 0, sim.output() + controller.output()
+    commands.wait_for(before + 300, WAIT, f"commands (with the restart's) at the probe\n"
+                                          f"{controller.output()}")
     assert len(commands) == before + 300
     counters = sim_summary(sim.stderr)
     assert counters["accepted"] == 300 and counters["timeouts"] == 0 and counters["rejected"] == 0
