@@ -93,12 +93,11 @@ def cpu_seconds(pid: int) -> float | None:
 
 
 def received_total(bag: Path) -> int | None:
-    """Messages the recorder received so far (its live ``recorder_counts.json``)."""
-    try:
-        topics = json.loads((bag / "recorder_counts.json").read_text())["topics"]
-    except (OSError, ValueError, KeyError):
-        return None
-    return sum(v.get("received", 0) for v in topics.values())
+    """Messages the recorder received so far (its live ``recorder_counts.json``); None before
+    it wrote one."""
+    from lwa4_posture_control.nodes.recorder import received_counts
+    counts = received_counts(bag)
+    return sum(counts.values()) if counts else None
 
 
 def wait_for(predicate, procs, timeout: float, what: str) -> None:

@@ -280,16 +280,12 @@ def wait_for_complete_bag(bag: Path, expected: dict, timeout: float) -> None:
     recorder lags, and DDS delivers what it dropped on the way only by resending, which needs
     the publisher alive (until its next heartbeat, up to ~3 s): stopping the nodes at once lost
     the last ~0.3 s of several topics. Bounded; a shortfall is a warning."""
-    from .nodes.recorder import COUNTS_FILE
+    from .nodes.recorder import received_counts
     deadline = time.monotonic() + timeout
     missing = dict(expected)
     while missing and time.monotonic() < deadline:
-        try:
-            topics = json.loads((bag / COUNTS_FILE).read_text()).get("topics", {})
-        except (OSError, ValueError):
-            topics = {}
-        missing = {t: n for t, n in expected.items()
-                   if topics.get(t, {}).get("received", 0) < n}
+        received = received_counts(bag)
+        missing = {t: n for t, n in expected.items() if received.get(t, 0) < n}
         if missing:
             time.sleep(0.1)
     if missing:

@@ -83,6 +83,17 @@ DEFAULTS = {
 }
 
 
+def received_counts(output) -> dict:
+    """{topic: messages received} from the ``COUNTS_FILE`` in bag directory ``output``: as of
+    the recorder's last flush while it records, final once it closed; {} while there is none
+    (not started yet, or a replacement in progress is unreadable)."""
+    try:
+        topics = json.loads((Path(output) / COUNTS_FILE).read_text())["topics"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return {}
+    return {topic: entry.get("received", 0) for topic, entry in topics.items()}
+
+
 def default_output() -> str:
     return time.strftime("lwa4_%Y%m%d_%H%M%S")
 

@@ -420,13 +420,7 @@ def test_recorder_killed_then_restarted_first_bag_readable_up_to_the_kill(probe,
     wait_until(lambda: all(f"first message on {t}" in first.stderr for t in topics), WAIT,
                f"the recorder receiving every topic\n{first.output()}")
 
-    def flushed(bag):
-        """Messages per topic as of the recorder's last flush (its recorder_counts.json)."""
-        try:
-            live = json.loads((bag / "recorder_counts.json").read_text())["topics"]
-        except (OSError, ValueError, KeyError):
-            return {}
-        return {t: v.get("received", 0) for t, v in live.items()}
+    from lwa4_posture_control.nodes.recorder import received_counts as flushed
 
     # flushed, not just received: a second of states and some commands on disk (an event of the
     # recorder, not a sleep, so a lagging recorder on a loaded machine just takes longer)

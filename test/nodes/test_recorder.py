@@ -44,20 +44,14 @@ def _stream_qos(depth=None):
     return common.stream_qos() if depth is None else common.stream_qos(depth)
 
 
-def _wait_recorded(bag, expected, rec, timeout=20.0):
-    """Wait (bounded) until the recorder's flushed counts reach ``expected`` {topic: n}, an
-    event of the recorder rather than a sleep: a reader stalled on a loaded machine recovers
-    the missed samples from the publishers' history only after a heartbeat. Returns quietly on
-    timeout; the caller's count assertion then names what is missing."""
-    def done():
-        try:
-            live = json.loads((bag / "recorder_counts.json").read_text())["topics"]
-        except (OSError, ValueError, KeyError):
-            return False
-        return all(live.get(t, {}).get("received", 0) >= n for t, n in expected.items())
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline and rec.poll() is None and not done():
-        time.sleep(0.05)
+def _wait_recorded(bag, expected):
+    """Wait (bounded, 20 s) until the recorder's flushed counts reach ``expected`` {topic: n}:
+    an event of the recorder rather than a sleep, since a reader stalled on a loaded machine
+    recovers missed samples from the publishers' history only after a heartbeat. The same
+    wait as ``lwa4 demo``'s before it stops the nodes; on a timeout the caller's count
+    assertion names what is missing."""
+    from lwa4_posture_control.demo import wait_for_complete_bag
+    wait_for_complete_bag(bag, expected, timeout=20.0)
 
 
 def _recorder(output, log_dir, topics=TOPICS):
@@ -113,7 +107,7 @@ def test_burst_recorded_completely_and_sigterm_closes(latched_description, tmp_p
     rec = _recorder(bag, tmp_path / "logs")
     try:
         _publish_burst(latched_description, BURST)
-        _wait_recorded(bag, {"/joint_states": BURST, "/effort_controller/commands": BURST}, rec)
+        _wait_recorded(bag, {"/joint_states": BURST, "/effort_controller/commands": BURST})
         os.killpg(rec.pgid, signal.SIGTERM)
         assert rec.wait(20.0) == 0, rec.output()
     finally:
@@ -170,7 +164,7 @@ def test_recorder_stopped_for_300_ms_mid_burst_loses_no_reliable_message(latched
             stalled.append(time.perf_counter())
     try:
         _publish_burst(latched_description, BURST, with_extras=False, on_step=stall)
-        _wait_recorded(bag, {"/joint_states": BURST, "/effort_controller/commands": BURST}, rec)
+        _wait_recorded(bag, {"/joint_states": BURST, "/effort_controller/commands": BURST})
         os.killpg(rec.pgid, signal.SIGINT)
         assert rec.wait(20.0) == 0, rec.output()
     finally:
@@ -240,8 +234,7 @@ def test_recorder_started_first_records_from_the_first_message(tmp_path):
                     extra.publish(String(data=str(k)))
                 while time.perf_counter() < start + (k + 1) / 1000.0:
                     time.sleep(0.0002)
-            _wait_recorded(bag, {t: n for t, n in expected.items() if t != "/human/position"},
-                           rec)
+            _wait_recorded(bag, {t: n for t, n in expected.items() if t != "/human/position"})
             os.killpg(rec.pgid, signal.SIGINT)
             assert rec.wait(20.0) == 0, rec.output()
     finally:
