@@ -70,7 +70,15 @@ STATE = JointState(name=[f"arm_{i}_joint" for i in range(1, 8)], position=[0.1] 
                    velocity=[0.0] * 7, effort=[0.0] * 7)
 '''
 
-# The pinger's measurement loop, after ``round_trip()`` is defined.
+# The pinger's measurement: once ``pub`` and ``sub`` have matched their peers (discovery runs
+# in the middleware's threads, so plain sleeps do), 200 warm-up round trips, then counted ones
+# (``round_trip()`` is defined after this part).
+_ROUND_TRIP_MATCH = r'''
+while pub.get_subscription_count() < 1 or sub.get_publisher_count() < 1:
+    time.sleep(0.05)
+time.sleep(0.5)
+'''
+
 _ROUND_TRIP_COUNT = r'''
 for _ in range(200):
     round_trip()
@@ -97,10 +105,8 @@ PING = _ROUND_TRIP_SETUP + r'''
 node = rclpy.create_node("ping")
 pub = node.create_publisher(JointState, "/bench/joint_states", qos)
 got = []
-node.create_subscription(Float64MultiArray, "/bench/commands", lambda m: got.append(1), qos)
-while pub.get_subscription_count() < 1 or node.count_publishers("/bench/commands") < 1:
-    rclpy.spin_once(node, timeout_sec=0.05)
-time.sleep(0.5)
+sub = node.create_subscription(Float64MultiArray, "/bench/commands", lambda m: got.append(1), qos)
+''' + _ROUND_TRIP_MATCH + r'''
 def round_trip():
     got.clear()
     pub.publish(STATE)
@@ -134,9 +140,7 @@ node = rclpy.create_node("raw_ping")
 pub = node.create_publisher(JointState, "/bench/raw_joint_states", qos)
 sub = node.create_subscription(Float64MultiArray, "/bench/raw_commands", lambda m: None, qos,
                                raw=True)
-while pub.get_subscription_count() < 1 or sub.get_publisher_count() < 1:
-    time.sleep(0.05)
-time.sleep(0.5)
+''' + _ROUND_TRIP_MATCH + r'''
 state = serialize_message(STATE)
 wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, node.context.handle)
 def round_trip():
