@@ -179,6 +179,8 @@ def diagnostics_gather(n: int):
         destination.append(DIAGNOSTIC_NAMES.index(name))
         source.append(at if element is None else at.start + element)
     return np.array(destination), np.array(source)
+
+
 RUNTIME_PARAMETERS = ("objective", "compensation", "kp", "kv", "kn", "k", "default_direction",
                       "joint_limit_margin", "joint_limit_gain", "speed_limit_fraction",
                       "speed_governor", "safety_factor", "pfl_distance", "stale_scaling")

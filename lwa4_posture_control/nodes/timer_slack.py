@@ -15,12 +15,14 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+from functools import lru_cache
 
 PR_SET_TIMERSLACK = 29
 PR_GET_TIMERSLACK = 30
 LOOP_SLACK_NS = 1     # the smallest the kernel takes (0 would mean "the default")
 
 
+@lru_cache(maxsize=1)
 def _prctl():
     try:
         libc = ctypes.CDLL(ctypes.util.find_library("c") or None, use_errno=True)
