@@ -188,6 +188,8 @@ JOINT_STATE_DEPTH = 1   # keep-last 1: always answer the newest state (module do
 WARNING_PERIOD = 2.0    # s (wall), rate limit of the per-cycle condition warnings
 # Optional trajectory keys (commented out in config/posture_controller.yaml): declared unset.
 OPTIONAL_PARAMETERS = ("trajectory.setpoint", "trajectory.waypoints", "trajectory.waypoint_times")
+# Parameters whose default is an empty list that holds integers (the others hold numbers).
+EMPTY_ARRAY_TYPES = {"cpu_affinity": Parameter.Type.INTEGER_ARRAY}
 ACCEPTED = {
     "kp": "a number > 0 (1/s²)", "kv": "a number > 0 (1/s)", "kn": "a number >= 0 (1/s)",
     "k": "a number >= 0", "damping_sigma_threshold": "a number >= 0 (m)",
@@ -206,6 +208,7 @@ ACCEPTED = {
     "objective_point": "tip, contact",
     "speed_governor": "off, iso_ts_15066", "safety_factor": "a number in (0, 1]",
     "pfl_distance": "a number >= 0 (m)", "stale_scaling": "a number in [0, 1]",
+    "cpu_affinity": scheduling.AFFINITY_ACCEPTED,
 }
 MARKER_PERIOD = 0.1      # s (wall): 10 Hz, as RViz users commonly publish heavy markers
 PATH_MARKER_EVERY = 10   # marker rounds (~1 s) between two copies of the static desired_path
@@ -252,6 +255,7 @@ class PostureControllerNode(Node):
         self.config = self._startup_config(self._params)
         latency = cpu_latency.parameter_value(self._params)
         priority = scheduling.parameter_value(self._params)
+        affinity = scheduling.affinity_parameter_value(self._params)
         gate = self._gate_parameters(self._params)
         rate = common.number(self._params, "auxiliary_rate", minimum=0,
                              unit="Hz of state stamps for the auxiliary topics; 0: every cycle")
@@ -329,6 +333,7 @@ class PostureControllerNode(Node):
                                                clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.cpu_latency = cpu_latency.hold(self, latency)   # last: nothing half-starts
         self.priority = scheduling.hold(self, priority)      # every DDS thread exists by now
+        self.affinity = scheduling.hold_affinity(self, affinity)
         if not self._open_gate():
             wanted = ", ".join(f"{n} of {pub.topic_name}" for pub, n in self._wanted_readers)
             self.get_logger().info(f"waiting for subscribers ({wanted}) before subscribing to "
@@ -382,15 +387,16 @@ class PostureControllerNode(Node):
         for name, default in default_controller_parameters().items():
             kind = _parameter_type(default)
             descriptor = ParameterDescriptor(read_only=name not in RUNTIME_PARAMETERS)
-            # an empty list has no element type for rclpy: declare it as an unset double array
-            initial = (Parameter.Type.DOUBLE_ARRAY if isinstance(default, (list, tuple)) and not default
+            # an empty list has no element type for rclpy: declare it as an unset array
+            initial = (EMPTY_ARRAY_TYPES.get(name, Parameter.Type.DOUBLE_ARRAY)
+                       if isinstance(default, (list, tuple)) and not default
                        else _typed_default(default, kind))
             try:
                 param = self.declare_parameter(name, initial, descriptor)
             except Exception as exc:  # InvalidParameterTypeException, malformed override
                 raise common.StartupError(
                     name, f"wrong type ({' '.join(str(exc).split())})",
-                    f"a value of type {kind.name.lower()} (e.g. {default!r})") from None
+                    ACCEPTED.get(name, f"a value of type {kind.name.lower()} (e.g. {default!r})")) from None
             value = default if param.value is None else param.value
             values[name] = value if not isinstance(value, tuple) else list(value)
         for name in OPTIONAL_PARAMETERS:

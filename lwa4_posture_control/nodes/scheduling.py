@@ -1,5 +1,6 @@
-"""Real-time priority for a 1 kHz loop process (sim_arm, posture_controller), as
-ros2_control gives its controller manager's update thread.
+"""Real-time priority and CPU affinity for a 1 kHz loop process (sim_arm, posture_controller),
+as ros2_control gives its controller manager's update thread (``thread_priority``,
+``cpu_affinity``).
 
 Why: on a 2-core machine the loop shares the CPUs with the recorder, the person and the live
 view. Under CFS every wake-up of the loop (a state, a command) can wait behind them, and every
@@ -17,6 +18,15 @@ threads included (they receive the states and commands the loop waits for).
 ``priority`` 0 leaves the process alone (the default of the nodes: lockstep runs, the tests);
 1-99 asks for SCHED_FIFO. Needs root, CAP_SYS_NICE, or an ``rtprio`` limit (limits.conf); without
 it the node logs one line saying so and runs as before.
+
+``cpu_affinity`` (CPU ids; empty, the default: every CPU) keeps every thread of the process on
+those CPUs. The two loops alternate (a state, then its command), so each one pinned to a CPU of
+its own finds its code and data still in that CPU's caches at every wake-up, and its DDS
+threads wake on the same CPU as the thread they hand the sample to. Lockstep here: medians of
+5855–5862 cycles/s pinned against 4060–4565 unpinned in the same runs (``benchmarks/bench_dds.py``,
+README "Benchmarks"); ``lwa4 demo`` pins its lockstep runs (``loop_cpus``). A CPU that
+is not there or not allowed (cgroup, ``taskset``) is dropped with a warning; when none is left
+the process runs unpinned, as before.
 """
 
 from __future__ import annotations
@@ -74,3 +84,82 @@ def hold(node, priority: int) -> RealtimePriority:
     log = node.get_logger()
     (log.warning if priority != OFF and not request.active else log.info)(request.describe())
     return request
+
+
+AFFINITY_ACCEPTED = "a list of CPU ids >= 0, e.g. [1]; [] = every CPU"
+
+
+class CpuAffinity:
+    """Every thread of this process kept on ``cpus`` (empty: nothing changed).
+
+    ``cpus`` holds what was granted (the requested CPUs this process may use), ``dropped`` the
+    requested ones it may not; ``reason`` says why nothing was pinned, if so.
+    """
+
+    def __init__(self, cpus, tasks_dir: str = "/proc/self/task"):
+        requested = tuple(dict.fromkeys(int(c) for c in cpus))
+        if any(c < 0 for c in requested):
+            raise ValueError(f"cpu_affinity takes CPU ids >= 0, got {list(requested)}")
+        self.requested, self.cpus, self.dropped, self.reason = requested, (), (), ""
+        if not requested:
+            return
+        allowed = os.sched_getaffinity(0)
+        self.dropped = tuple(c for c in requested if c not in allowed)
+        granted = tuple(c for c in requested if c in allowed)
+        if not granted:
+            self.reason = (f"none of CPUs {list(requested)} is available to this process "
+                           f"(it may use {sorted(allowed)})")
+            return
+        try:
+            for tid in [int(t) for t in os.listdir(tasks_dir)]:
+                os.sched_setaffinity(tid, granted)
+        except OSError as exc:
+            self.reason = exc.strerror or str(exc)
+            return
+        self.cpus = granted
+
+    def describe(self) -> str:
+        """One line for the node's start-up log."""
+        if not self.requested:
+            return "CPU affinity: every CPU (cpu_affinity [])"
+        if not self.cpus:
+            return f"CPU affinity {list(self.requested)} not applied ({self.reason}): running unpinned"
+        line = f"CPU affinity: every thread of this process on CPU {', '.join(map(str, self.cpus))}"
+        if self.dropped:
+            line += (f"; CPU {', '.join(map(str, self.dropped))} of cpu_affinity not available "
+                     "to this process, left out")
+        return line
+
+    @property
+    def complete(self) -> bool:
+        """Everything requested was granted (or nothing was requested)."""
+        return not self.reason and not self.dropped
+
+
+def affinity_parameter_value(params) -> tuple:
+    """The ``cpu_affinity`` parameter of a loop node (CPU ids), validated (``StartupError``)."""
+    from . import common
+    value = params.get("cpu_affinity", [])
+    if not isinstance(value, (list, tuple)) or not all(
+            isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in value):
+        raise common.StartupError("cpu_affinity", f"invalid value {value!r}", AFFINITY_ACCEPTED)
+    return tuple(value)
+
+
+def hold_affinity(node, cpus) -> CpuAffinity:
+    """Pin every thread of the process to ``cpus`` now; one log line (a warning when a CPU
+    was left out or nothing could be pinned)."""
+    request = CpuAffinity(cpus)
+    log = node.get_logger()
+    (log.info if request.complete else log.warning)(request.describe())
+    return request
+
+
+def loop_cpus(count: int = 2) -> list[tuple[int, ...]]:
+    """One CPU of its own for each of ``count`` loop processes (sim_arm, the controller), from
+    the CPUs this process may use: what ``lwa4 demo`` passes as their ``cpu_affinity``.
+    Empty tuples (unpinned) when there are fewer CPUs than loops."""
+    allowed = sorted(os.sched_getaffinity(0))
+    if len(allowed) < count:
+        return [()] * count
+    return [(cpu,) for cpu in allowed[:count]]

@@ -77,6 +77,7 @@ def default_parameters() -> dict:
         "cpu_dma_latency": 0,
         "progress_period": 0.0,
         "realtime_priority": 0,
+        "cpu_affinity": [],
     }
 
 
@@ -98,6 +99,7 @@ class Settings:
     cpu_dma_latency: int = 0
     progress_period: float = 0.0    # wall s between "progress:" lines on stdout (0 = none)
     realtime_priority: int = 0      # SCHED_FIFO priority of the process (0 = normal)
+    cpu_affinity: tuple = ()        # CPUs of every thread of the process (() = every CPU)
 
     @property
     def steps(self) -> int:
@@ -127,6 +129,7 @@ def read_settings(params: dict):
                                    unit="subscriptions of /clock to wait for before state 0")
     latency = cpu_latency.parameter_value(params)
     priority = scheduling.parameter_value(params)
+    affinity = scheduling.affinity_parameter_value(params)
     progress =  common.number(params, "progress_period", minimum=0.0,
                              unit="s of wall time between progress lines, 0 = none")
 
@@ -165,7 +168,7 @@ def read_settings(params: dict):
         raise common.StartupError("friction", "must be >= 0", "numbers >= 0 (N·m·s/rad)")
     settings = Settings(mode, rate, physics_dt, urdf_path, q0[to_model], timeout, joints, to_model,
                         friction, duration, state_log, wait_for, wait_for_clock, latency,
-                        progress, priority)
+                        progress, priority, affinity)
     return settings, model
 
 
@@ -281,6 +284,7 @@ def _make_node_class():
             self.cpu_latency = cpu_latency.hold(self, s.cpu_dma_latency)   # last: nothing half-starts
             # after every DDS entity (and its threads) exists, so all of them get the priority
             self.priority = scheduling.hold(self, s.realtime_priority)
+            self.affinity = scheduling.hold_affinity(self, s.cpu_affinity)
             self.description_pub.publish(String(data=s.urdf_path.read_text()))
             self.get_logger().info(
                 f"{s.mode} at {s.rate:g} Hz, physics dt {s.physics_dt:g} s, command timeout "
