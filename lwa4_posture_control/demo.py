@@ -39,6 +39,7 @@ from pathlib import Path
 
 from . import resources
 from .errors import Lwa4Error
+from .nodes import scheduling
 from .core.warmup import warm_up_if_needed
 from .output_paths import prepare_output_dir
 from .progress import ProgressFollower, RunsProgress
@@ -293,6 +294,11 @@ def wait_for_complete_bag(bag: Path, expected: dict, timeout: float) -> None:
               f"{', '.join(missing)}; the bag may miss the end of the run", file=sys.stderr)
 
 
+def pinned(cpus) -> dict:
+    """The ``cpu_affinity`` parameter for ``cpus`` (nothing when unpinned)."""
+    return {"cpu_affinity": list(cpus)} if cpus else {}
+
+
 def run_once(objective: str, args, env: dict, out: Path, record: bool,
              progress=None) -> RunResult:
     """One run; ``progress(objective, simulated_s)`` is fed from sim_arm's progress lines."""
@@ -328,7 +334,11 @@ def run_once(objective: str, args, env: dict, out: Path, record: bool,
         # realtime: the two loop processes at SCHED_FIFO (nodes/scheduling.py), unless --set
         # gives another realtime_priority; lockstep has no deadline to keep
         loop = {} if lockstep else {"realtime_priority": REALTIME_PRIORITY}
-        group.start("posture_controller", {**loop, **group.user_overrides.get("posture_controller", {}),
+        # lockstep: each loop on a CPU of its own (cpu_affinity, nodes/scheduling.py), unless
+        # --set gives another; the two alternate, so each finds its caches warm
+        sim_cpus, controller_cpus = scheduling.loop_cpus() if lockstep else ((), ())
+        group.start("posture_controller", {**loop, **pinned(controller_cpus),
+                                           **group.user_overrides.get("posture_controller", {}),
                                            "objective": objective,
                                            "wait_for_command_subscribers": 1 + int(record),
                                            "wait_for_diagnostics_subscribers": int(record)},
@@ -353,7 +363,7 @@ def run_once(objective: str, args, env: dict, out: Path, record: bool,
                                "the bag may miss the person's start")
         # /clock readers: the recorder and the person walking on simulated time
         clock_readers = int(record) + int(not args.no_human)
-        sim_overrides = {**loop, **group.user_overrides.get("sim_arm", {}),
+        sim_overrides = {**loop, **pinned(sim_cpus), **group.user_overrides.get("sim_arm", {}),
                          "mode": args.mode, "duration": float(args.duration),
                          "wait_for_subscribers": readers,
                          "wait_for_clock_subscribers": clock_readers,

@@ -14,6 +14,8 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from ros_helpers import domain_id, executable, processes_with_env, ros_env, wait_until  # noqa: E402
 
+from lwa4_posture_control.nodes import scheduling  # noqa: E402
+
 REPO = Path(__file__).resolve().parents[1]
 MARKER = "LWA4_TEST_DEMO_MARKER"
 
@@ -46,6 +48,13 @@ def test_demo_short_run_exits_0_with_summary_and_bags(tmp_path):
         progress = [float(line.split(":", 1)[1]) for line in
                     (logs / "sim_arm.log").read_text().splitlines() if line.startswith("progress: ")]
         assert progress and progress == sorted(progress) and 0.0 < progress[-1] <= 1.0, progress
+        # lockstep (the default mode): each loop on a CPU of its own, when there are two
+        sim_cpus, controller_cpus = scheduling.loop_cpus()
+        for name, cpus in (("sim_arm", sim_cpus), ("posture_controller", controller_cpus)):
+            log = (logs / f"{name}.log").read_text()
+            expected = (f"every thread of this process on CPU {cpus[0]}" if cpus
+                        else "CPU affinity: every CPU")
+            assert expected in log, f"{name}: no {expected!r} line"
         if (logs / "recorder.log").exists():
             assert (out / objective / "bag" / "metadata.yaml").is_file(), result.stdout
             # the contact monitor ran on the walking person's body points, recomputed offline
