@@ -10,10 +10,14 @@
 2. Lockstep: sim_arm (mode lockstep) + posture_controller processes; cycles per wall second
    between sim_arm's "commands received" and "duration reached" log lines; ratio to (1).
    (1) and (2) alternate ``--rounds`` times; the ratio printed is the median of each lockstep
-   run against the ping-pong run right before it (issue 13's target: >= 150 %). Each round
+   run against the ping-pong run of the same round (issue 13's target: >= 150 %). Each round
    also runs the same round trip the nodes' way with nothing computed (serialized messages, a
    reusable wait set, direct takes): the floor of lockstep's transport path, so the bench
-   prints how much of the lockstep cycle is the two nodes' own work.
+   prints how much of the lockstep cycle is the two nodes' own work. Every one of these runs
+   twice per round: pinned, one CPU per process (``cpu_affinity`` from
+   ``scheduling.loop_cpus``, as ``lwa4 demo`` runs lockstep), and unpinned. The target row
+   is lwa4 demo's lockstep against the plain idiom's ping-pong; the pinned ping-pong is
+   printed too, so the share of the gain that is pinning shows.
 3. Realtime at 1 kHz for --seconds: sim_arm's own timing log (state_log: wall time of each
    published state, latency until the command answering it arrived) -> control period and
    state->command latency (p50, p99, max) and the fraction of cycles whose command came late
@@ -50,14 +54,17 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
 from ros_helpers import start_command, start_node, stop_process  # noqa: E402
 
 from lwa4_posture_control import resources  # noqa: E402
+from lwa4_posture_control.nodes import scheduling  # noqa: E402
 from lwa4_posture_control.nodes.cpu_latency import CpuLatencyRequest  # noqa: E402
 
 DOMAIN = 1 + (12345 + __import__("os").getpid()) % 101
 
-# The scripts of the two round trips share their set-up: rclpy, the message types, a reliable
-# QoS of depth 100 (run as ``python -c SCRIPT``).
+# The scripts of the two round trips share their set-up: the CPU (``BENCH_CPU``, pinned runs),
+# rclpy, the message types, a reliable QoS of depth 100 (run as ``python -c SCRIPT``).
 _ROUND_TRIP_SETUP = r'''
-import sys, time
+import os, sys, time
+if os.environ.get("BENCH_CPU"):     # pinned before rclpy starts the middleware's threads
+    os.sched_setaffinity(0, {int(c) for c in os.environ["BENCH_CPU"].split(",")})
 import rclpy
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -190,13 +197,15 @@ def person_parameters(count: int) -> dict:
 _STAMP = re.compile(r"\[(\d+\.\d+)\] \[sim_arm\]: (.*)")
 
 
-def pingpong(seconds: float, log_dir: Path, raw: bool = False) -> float:
-    """Round trips per second of the bare rclpy ping-pong (``raw``: the raw wait-set floor)."""
+def pingpong(seconds: float, log_dir: Path, raw: bool = False, pinned: bool = False) -> float:
+    """Round trips per second of the bare rclpy ping-pong (``raw``: the raw wait-set floor);
+    ``pinned``: the pinger on sim_arm's CPU, the echo on the controller's (``BENCH_CPU``)."""
     name = "raw_" if raw else ""
+    ping_cpus, pong_cpus = scheduling.loop_cpus() if pinned else ((), ())
     pong = start_command([sys.executable, "-c", RAW_PONG if raw else PONG], f"{name}pong",
-                         domain=DOMAIN, log_dir=log_dir)
+                         domain=DOMAIN, log_dir=log_dir, env=_cpu_env(pong_cpus))
     ping = start_command([sys.executable, "-c", RAW_PING if raw else PING, str(seconds)],
-                         f"{name}ping", domain=DOMAIN, log_dir=log_dir)
+                         f"{name}ping", domain=DOMAIN, log_dir=log_dir, env=_cpu_env(ping_cpus))
     try:
         ping.wait(seconds + 60)
     finally:
@@ -206,6 +215,10 @@ def pingpong(seconds: float, log_dir: Path, raw: bool = False) -> float:
     if not match:
         raise RuntimeError(ping.output())
     return int(match.group(1)) / float(match.group(2))
+
+
+def _cpu_env(cpus) -> dict:
+    return {"BENCH_CPU": ",".join(map(str, cpus))}
 
 
 def _sim_log_times(text: str) -> dict:
@@ -235,15 +248,19 @@ PRIORITY = 0   # --priority: realtime_priority of sim_arm and the controller (0:
 
 
 def closed_loop(mode: str, seconds: float, log_dir: Path, cpu_latency: int,
-                body_points: int = 0, body_rate: float = 30.0):
+                body_points: int = 0, body_rate: float = 30.0, pinned: bool = False):
+    """One sim_arm + posture_controller run; ``pinned``: each loop on a CPU of its own
+    (``cpu_affinity`` from ``scheduling.loop_cpus``, as ``lwa4 demo`` sets them)."""
     state_log = log_dir / f"{mode}.npz"
     loop = {"cpu_dma_latency": cpu_latency, "realtime_priority": PRIORITY}
+    sim_cpus, controller_cpus = scheduling.loop_cpus() if pinned else ((), ())
     params = {"mode": mode, "duration": float(seconds), "state_log": str(state_log),
-              "wait_for_subscribers": 1, **loop}
+              "wait_for_subscribers": 1, **loop, "cpu_affinity": list(sim_cpus)}
     if mode == "lockstep":
         params["command_timeout"] = 5.0
     sim = start_node("sim_arm", params, domain=DOMAIN, log_dir=log_dir / mode)
-    controller = start_node("posture_controller", {**loop, **person_parameters(body_points)},
+    controller = start_node("posture_controller", {**loop, **person_parameters(body_points),
+                                                   "cpu_affinity": list(controller_cpus)},
                             domain=DOMAIN, log_dir=log_dir / mode)
     person = None
     if body_points > 0:
@@ -409,27 +426,42 @@ def main(argv=None) -> int:
     # Ping-pong and lockstep alternate (--rounds): on a shared VM the rate of either drifts
     # by tens of % within a minute, so each lockstep run is compared with the ping-pong run
     # right before it, and the median of those ratios is the figure.
-    baselines, floors, rates, ctl_timing = [], [], [], []
+    # Each figure pinned (one CPU per process, as lwa4 demo runs lockstep: sim_arm / the pinger
+    # on the first, the controller / the echo on the second) and unpinned, in the same round.
+    cpus = scheduling.loop_cpus()
+    print("pinned: " + (f"sim_arm and the pinger on CPU {cpus[0][0]}, the controller and the "
+                        f"echo on CPU {cpus[1][0]} (cpu_affinity)" if cpus[0] else
+                        "fewer CPUs than processes, so the 'pinned' runs are unpinned"), flush=True)
+    baselines = {True: [], False: []}    # bare rclpy ping-pong round trips/s
+    floors = {True: [], False: []}       # raw wait-set echo round trips/s
+    rates = {True: [], False: []}        # lockstep cycles/s
+    ctl_timing = []
     for round_ in range(args.rounds):
-        baselines.append(pingpong(args.pingpong_seconds, log_dir))
-        floors.append(pingpong(args.pingpong_seconds, log_dir, raw=True))
-        print(f"round {round_ + 1}/{args.rounds}: bare rclpy ping-pong: {baselines[-1]:.0f} "
-              f"round trips/s; raw wait-set echo (the transport floor): {floors[-1]:.0f}",
-              flush=True)
-        text, _, ctl_text = closed_loop("lockstep", args.lockstep_seconds,
-                                        log_dir / f"round{round_ + 1}", args.cpu_latency, *person)
-        times = _sim_log_times(text)
-        summary = _summary(text)
-        steps = _counter(summary, "steps")
-        wall = times.get("duration", np.nan) - times.get("commands received", np.nan)
-        rates.append(steps / wall if wall > 0 else float("nan"))
-        print(f"round {round_ + 1}/{args.rounds}: lockstep: {steps} cycles in {wall:.2f} s -> "
-              f"{rates[-1]:.0f} cycles/s ({100 * rates[-1] / baselines[-1]:.1f} % of the ping-pong "
-              f"before it); {summary}", flush=True)
-        ctl_timing += [line.split("]: ", 1)[1] for line in ctl_text.splitlines()
-                       if "callback" in line]
-    ratios = 100 * np.array(rates) / np.array(baselines)
-    baseline, lockstep_rate = float(np.median(baselines)), float(np.median(rates))
+        for pinned in (True, False):
+            name = "pinned" if pinned else "unpinned"
+            baselines[pinned].append(pingpong(args.pingpong_seconds, log_dir, pinned=pinned))
+            floors[pinned].append(pingpong(args.pingpong_seconds, log_dir, raw=True, pinned=pinned))
+            print(f"round {round_ + 1}/{args.rounds}: {name}: bare rclpy ping-pong "
+                  f"{baselines[pinned][-1]:.0f} round trips/s; raw wait-set echo (the transport "
+                  f"floor) {floors[pinned][-1]:.0f}", flush=True)
+        for pinned in (True, False):
+            name = "pinned" if pinned else "unpinned"
+            text, _, ctl_text = closed_loop("lockstep", args.lockstep_seconds,
+                                            log_dir / f"round{round_ + 1}-{name}", args.cpu_latency,
+                                            *person, pinned=pinned)
+            times = _sim_log_times(text)
+            summary = _summary(text)
+            steps = _counter(summary, "steps")
+            wall = times.get("duration", np.nan) - times.get("commands received", np.nan)
+            rates[pinned].append(steps / wall if wall > 0 else float("nan"))
+            print(f"round {round_ + 1}/{args.rounds}: lockstep {name}: {steps} cycles in "
+                  f"{wall:.2f} s -> {rates[pinned][-1]:.0f} cycles/s "
+                  f"({100 * rates[pinned][-1] / baselines[False][-1]:.1f} % of this round's "
+                  f"ping-pong); {summary}", flush=True)
+            ctl_timing += [f"{name}: " + line.split("]: ", 1)[1] for line in ctl_text.splitlines()
+                           if "callback" in line]
+    baselines, floors, rates = ({k: np.array(v) for k, v in d.items()}
+                                for d in (baselines, floors, rates))
 
     text, log, ctl_text_rt = closed_loop("realtime", args.seconds, log_dir, args.cpu_latency,
                                          *person)
@@ -450,18 +482,26 @@ def main(argv=None) -> int:
     print("=" * 78)
     print(f"{'figure':<44} {'value':>32}")
     print("-" * 78)
-    print(f"{'bare rclpy ping-pong (round trips/s, median)':<44} "
-          f"{f'{baseline:.0f} ({min(baselines):.0f}-{max(baselines):.0f})':>32}")
-    print(f"{'lockstep sim_arm<->posture_controller (/s)':<44} "
-          f"{f'{lockstep_rate:.0f} ({min(rates):.0f}-{max(rates):.0f})':>32}")
-    print(f"{'lockstep / ping-pong (target >= 150 %)':<44} "
-          f"{f'median {np.median(ratios):.1f}% (' + ', '.join(f'{r:.0f}' for r in ratios) + ')':>32}")
-    floor_ratios = 100 * np.array(floors) / np.array(baselines)
-    print(f"{'raw wait-set echo / ping-pong (the floor)':<44} "
-          f"{f'median {np.median(floor_ratios):.1f}% (' + ', '.join(f'{r:.0f}' for r in floor_ratios) + ')':>32}")
-    own = 1e6 * (1 / np.array(rates) - 1 / np.array(floors))
-    print(f"{'lockstep cycle beyond the floor (µs)':<44} "
-          f"{f'median {np.median(own):.0f} (' + ', '.join(f'{v:.0f}' for v in own) + ')':>32}")
+    def spread(label, values, fmt="{:.0f}", prefix=""):
+        values = np.asarray(values)
+        text = (f"{prefix}{fmt.format(np.median(values))} ("
+                + ", ".join(f"{v:.0f}" for v in values) + ")")
+        print(f"{label:<44} {text:>32}")
+
+    spread("bare rclpy ping-pong (round trips/s)", baselines[False], prefix="median ")
+    spread("  the same pinned", baselines[True], prefix="median ")
+    spread("raw wait-set echo / ping-pong (the floor)", 100 * floors[False] / baselines[False],
+           "{:.1f}%", "median ")
+    spread("  the same pinned (/ pinned ping-pong)", 100 * floors[True] / baselines[True],
+           "{:.1f}%", "median ")
+    for pinned, name in ((True, "pinned, as lwa4 demo"), (False, "unpinned")):
+        spread(f"lockstep {name} (/s)", rates[pinned], prefix="median ")
+        spread(f"  / ping-pong{' (target >= 150 %)' if pinned else ''}",
+               100 * rates[pinned] / baselines[False], "{:.1f}%", "median ")
+        if pinned:
+            spread("  / pinned ping-pong", 100 * rates[True] / baselines[True], "{:.1f}%", "median ")
+        spread("  cycle beyond the floor, same pinning (µs)",
+               1e6 * (1 / rates[pinned] - 1 / floors[pinned]), prefix="median ")
     print(f"{'realtime run: cycles, rate (Hz)':<44} "
           f"{f'{steps_rt}, {(len(wall) - 1) / (wall[-1] - wall[0]):.1f}':>32}")
     print(f"{'realtime control period (ms)':<44} {_pct(period):>32}")
