@@ -37,6 +37,23 @@ OFF = 0
 MAX_PRIORITY = 99
 
 
+def for_every_thread(tasks_dir: str, apply, passes: int = 3) -> None:
+    """``apply(tid)`` for every thread of the process. A thread that exits meanwhile is
+    skipped; threads started meanwhile are caught by another pass (a thread inherits from the
+    one that starts it, so once all are done, new ones are too)."""
+    done = set()
+    for _ in range(passes):
+        tids = {int(t) for t in os.listdir(tasks_dir)} - done
+        if not tids:
+            return
+        for tid in tids:
+            try:
+                apply(tid)
+            except ProcessLookupError:     # the thread ended in between
+                pass
+        done |= tids
+
+
 class RealtimePriority:
     """SCHED_FIFO at ``priority`` for every thread of this process (``OFF``: nothing).
 
@@ -49,11 +66,9 @@ class RealtimePriority:
             return
         if not 1 <= self.priority <= MAX_PRIORITY:
             raise ValueError(f"realtime_priority must be 0 (off) or 1..{MAX_PRIORITY}, got {priority}")
+        param = os.sched_param(self.priority)
         try:
-            tids = [int(t) for t in os.listdir(tasks_dir)]
-            param = os.sched_param(self.priority)
-            for tid in tids:
-                os.sched_setscheduler(tid, os.SCHED_FIFO, param)
+            for_every_thread(tasks_dir, lambda tid: os.sched_setscheduler(tid, os.SCHED_FIFO, param))
         except (OSError, AttributeError) as exc:
             self.reason = getattr(exc, "strerror", None) or str(exc)
             return
@@ -111,8 +126,7 @@ class CpuAffinity:
                            f"(it may use {sorted(allowed)})")
             return
         try:
-            for tid in [int(t) for t in os.listdir(tasks_dir)]:
-                os.sched_setaffinity(tid, granted)
+            for_every_thread(tasks_dir, lambda tid: os.sched_setaffinity(tid, granted))
         except OSError as exc:
             self.reason = exc.strerror or str(exc)
             return

@@ -45,11 +45,30 @@ def test_off_leaves_the_process_alone_and_out_of_range_values_are_refused():
             RealtimePriority(bad)
 
 
-def test_refused_request_says_why_and_changes_nothing(tmp_path):
-    (tmp_path / "999999999").mkdir()     # a thread id that does not exist: the kernel refuses
-    request = RealtimePriority(10, tasks_dir=str(tmp_path))
-    assert not request.active and request.reason
+def test_refused_request_says_why_and_changes_nothing(monkeypatch):
+    def refuse(tid, policy, param):
+        raise PermissionError(1, "Operation not permitted")
+    monkeypatch.setattr(scheduling.os, "sched_setscheduler", refuse)   # as for a normal user
+    request = RealtimePriority(10)
+    assert not request.active and request.reason == "Operation not permitted"
     assert "not allowed" in request.describe() and request.reason in request.describe()
+
+
+def test_every_thread_is_reached_even_if_threads_start_or_end_meanwhile(tmp_path):
+    """A thread that ends between the listing and the call is skipped (the kernel: no such
+    process); one started meanwhile (by a thread not yet done) is done in the next pass."""
+    (tmp_path / "11").mkdir()
+    (tmp_path / "12").mkdir()
+    applied = []
+
+    def apply(tid):
+        if tid == 12:
+            raise ProcessLookupError(3, "No such process")   # ended meanwhile
+        applied.append(tid)
+        if tid == 11:
+            (tmp_path / "13").mkdir()                           # started meanwhile
+    scheduling.for_every_thread(str(tmp_path), apply)
+    assert sorted(applied) == [11, 13]
 
 
 @pytest.mark.skipif(not fifo_allowed(), reason="SCHED_FIFO not permitted for this user")
