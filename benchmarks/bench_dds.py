@@ -54,6 +54,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
 from ros_helpers import start_command, start_node, stop_process  # noqa: E402
 
 from lwa4_posture_control import resources  # noqa: E402
+from lwa4_posture_control.demo import pinned as demo_pinned  # noqa: E402
 from lwa4_posture_control.nodes import scheduling  # noqa: E402
 from lwa4_posture_control.nodes.cpu_latency import CpuLatencyRequest  # noqa: E402
 
@@ -255,12 +256,12 @@ def closed_loop(mode: str, seconds: float, log_dir: Path, cpu_latency: int,
     loop = {"cpu_dma_latency": cpu_latency, "realtime_priority": PRIORITY}
     sim_cpus, controller_cpus = scheduling.loop_cpus() if pinned else ((), ())
     params = {"mode": mode, "duration": float(seconds), "state_log": str(state_log),
-              "wait_for_subscribers": 1, **loop, "cpu_affinity": list(sim_cpus)}
+              "wait_for_subscribers": 1, **loop, **demo_pinned(sim_cpus)}
     if mode == "lockstep":
         params["command_timeout"] = 5.0
     sim = start_node("sim_arm", params, domain=DOMAIN, log_dir=log_dir / mode)
     controller = start_node("posture_controller", {**loop, **person_parameters(body_points),
-                                                   "cpu_affinity": list(controller_cpus)},
+                                                   **demo_pinned(controller_cpus)},
                             domain=DOMAIN, log_dir=log_dir / mode)
     person = None
     if body_points > 0:
