@@ -57,18 +57,28 @@ class WarmUpKernels(WorkerPlugin):
         await asyncio.to_thread(warm_up)
 
 
-class LeaveCtrlCToTheClient(WorkerPlugin):
-    """Local worker processes ignore SIGINT: Ctrl-C in a terminal reaches the whole process
-    group, and the command, not each worker, shuts the local cluster down (otherwise every
-    worker prints a KeyboardInterrupt traceback). Not used on a remote cluster, whose
-    workers belong to their own terminals."""
+class LocalWorkerShutdown(WorkerPlugin):
+    """A local worker is the command's: the command alone shuts it down, and quietly.
 
-    name = "lwa4-leave-ctrl-c-to-the-client"
+    - The worker ignores SIGINT. Ctrl-C in a terminal reaches the whole process group, and
+      the command, not each worker, closes the local cluster (otherwise every worker prints
+      a KeyboardInterrupt traceback).
+    - From its own close on, the worker logs only CRITICAL records. A heartbeat in flight
+      when the worker closes its connections fails with ``CommClosedError``, which
+      ``distributed`` logs as an ERROR with a traceback; during a close it is expected, not
+      an error. Dask removes the plugins (``teardown``) before it closes the connections.
+
+    Not used on a remote cluster, whose workers belong to their own terminals."""
+
+    name = "lwa4-local-worker-shutdown"
 
     def setup(self, worker) -> None:
         import threading
         if threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def teardown(self, worker) -> None:
+        logging.getLogger("distributed").setLevel(logging.CRITICAL)
 
 
 @contextmanager
@@ -106,7 +116,7 @@ def dask_client(scheduler: str | None = None, workers: int | None = None,
                              f"{connect_timeout:g} s ({reason})") from None
     try:
         if cluster is not None:
-            client.register_plugin(LeaveCtrlCToTheClient())
+            client.register_plugin(LocalWorkerShutdown())
         client.register_plugin(WarmUpKernels())
         yield client
     finally:

@@ -199,3 +199,30 @@ def test_ctrl_c_keeps_the_finished_rows_and_a_rerun_resumes(client, clean_sweep,
     table = pq.read_table(store.results_path)
     assert len(table) == 16
     assert all(_same_values(row, clean[row["scenario_id"]]) for row in table.to_pylist())
+
+
+def _start_a_heartbeat_as_the_pool_closes(dask_worker):
+    """Make this worker's close start a heartbeat just as it closes its connection pool:
+    the race in which ``distributed`` logs "Failed to communicate with scheduler during
+    heartbeat" with a ``CommClosedError`` traceback (seen once on CI after a Ctrl-C)."""
+    import asyncio
+    close_pool = dask_worker.rpc.close
+
+    async def close_mid_heartbeat():
+        heartbeat = asyncio.ensure_future(dask_worker.heartbeat())
+        await asyncio.sleep(0)
+        await close_pool()
+        await asyncio.wait([heartbeat])
+
+    dask_worker.rpc.close = close_mid_heartbeat
+
+
+def test_a_local_worker_closing_mid_heartbeat_prints_no_traceback(capfd):
+    """The command's own shutdown of its local cluster is quiet even when a worker's
+    heartbeat is cut by the worker's close (``LocalWorkerShutdown.teardown``)."""
+    from lwa4_posture_control.sweep.engine import dask_client
+    with dask_client(workers=1, dashboard=False) as client:
+        assert len(client.run(_start_a_heartbeat_as_the_pool_closes)) == 1
+        capfd.readouterr()
+    err = capfd.readouterr().err
+    assert "heartbeat" not in err and "Traceback" not in err, err
