@@ -47,7 +47,8 @@ def _measure(model, monitor, objective, q, link_joint, local, u):
     if objective == "minimize_effective_mass":
         M_inv = pin.computeMinverse(model.model, model.model.createData(), q)
         M_inv = np.triu(M_inv) + np.triu(M_inv, 1).T
-        return REFLECTED_MASS_CAP * np.tanh(1.0 / (w @ M_inv @ w) / REFLECTED_MASS_CAP)
+        with np.errstate(divide="ignore"):   # w = 0 (a point no joint moves): m_R = ∞, f = cap
+            return REFLECTED_MASS_CAP * np.tanh(1.0 / (w @ M_inv @ w) / REFLECTED_MASS_CAP)
     return w @ w
 
 
