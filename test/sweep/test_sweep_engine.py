@@ -1,6 +1,8 @@
 """The sweep engine on a real 2-worker LocalCluster: completeness, resume, refusal of a changed
-spec, failures recorded, a worker SIGKILLed mid-run, Ctrl-C keeps the finished rows."""
+spec, failures recorded, a worker SIGKILLed mid-run, Ctrl-C keeps the finished rows, a local
+worker's close is quiet."""
 
+import asyncio
 import os
 import re
 import signal
@@ -11,7 +13,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from lwa4_posture_control.errors import SweepError
-from lwa4_posture_control.sweep.engine import WarmUpKernels, run_sweep
+from lwa4_posture_control.sweep.engine import WarmUpKernels, dask_client, run_sweep
 from lwa4_posture_control.sweep.spec import parse_spec, scenario_id
 from lwa4_posture_control.sweep.store import ResultStore
 
@@ -205,7 +207,6 @@ def _start_a_heartbeat_as_the_pool_closes(dask_worker):
     """Make this worker's close start a heartbeat just as it closes its connection pool:
     the race in which ``distributed`` logs "Failed to communicate with scheduler during
     heartbeat" with a ``CommClosedError`` traceback (seen once on CI after a Ctrl-C)."""
-    import asyncio
     close_pool = dask_worker.rpc.close
 
     async def close_mid_heartbeat():
@@ -220,7 +221,6 @@ def _start_a_heartbeat_as_the_pool_closes(dask_worker):
 def test_a_local_worker_closing_mid_heartbeat_prints_no_traceback(capfd):
     """The command's own shutdown of its local cluster is quiet even when a worker's
     heartbeat is cut by the worker's close (``LocalWorkerShutdown.teardown``)."""
-    from lwa4_posture_control.sweep.engine import dask_client
     with dask_client(workers=1, dashboard=False) as client:
         assert len(client.run(_start_a_heartbeat_as_the_pool_closes)) == 1
         capfd.readouterr()
