@@ -23,7 +23,7 @@ $(STAMP): setup.py
 	  && $(BIN)/python -m pip install --upgrade pip 'setuptools>=70.1,<80' \
 	  && $(BIN)/python -m pip install -e '.[test]'; } >> $(INSTALL_LOG) 2>&1 \
 	|| { echo "installing failed; the end of $(INSTALL_LOG):"; tail -n 25 $(INSTALL_LOG); exit 1; }
-	@$(BIN)/python -m lwa4_posture_control.core.warmup
+	@$(BIN)/python -m lwa4_posture_control.core.offline.warmup
 	@touch $@
 
 demo: venv
@@ -56,7 +56,7 @@ test-py312:
 	set -e; test -x $(VENV312)/bin/python || $(PY312) -m venv $(VENV312); \
 	$(VENV312)/bin/python -m pip install -q --upgrade pip 'setuptools>=70.1,<80'; \
 	$(VENV312)/bin/python -m pip install -q -e '.[test]'; \
-	$(VENV312)/bin/python -m lwa4_posture_control.core.warmup; \
+	$(VENV312)/bin/python -m lwa4_posture_control.core.offline.warmup; \
 	$(VENV312)/bin/python -m pytest -q -p no:cacheprovider test/core test/test_urdf.py test/test_resources.py
 
 bench: venv

@@ -61,7 +61,7 @@ setup(
             'human_publisher = lwa4_posture_control.nodes.human_publisher:main',
             'recorder = lwa4_posture_control.nodes.recorder:main',
             'foxglove_server = lwa4_posture_control.nodes.foxglove_server:main',
-            'lwa4 = lwa4_posture_control.cli:main',
+            'lwa4 = lwa4_posture_control.app.cli:main',
         ],
     },
 )

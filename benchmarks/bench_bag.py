@@ -40,8 +40,8 @@ def bench_analysis(duration: float, tmp: Path, older_layout: bool = False) -> No
     from lwa4_posture_control.analysis.bag import load_run, typestore
     from lwa4_posture_control.analysis.log_bag import write_log_bag
     from lwa4_posture_control.analysis.metrics import run_metrics
-    from lwa4_posture_control.core.experiment import preset, run_experiment
-    from lwa4_posture_control.core.model import ArmModel
+    from lwa4_posture_control.core.offline.experiment import preset, run_experiment
+    from lwa4_posture_control.core.robot.model import ArmModel
     model = ArmModel()
     log = run_experiment(preset("default", duration=duration), model)
     bag = tmp / "bag"

@@ -25,14 +25,14 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from lwa4_posture_control.core.config import ControllerConfig
-from lwa4_posture_control.core.contact import BodyPoints
-from lwa4_posture_control.core.controller import PostureController
-from lwa4_posture_control.core.session import ControlSession
-from lwa4_posture_control.core.experiment import PAPER_Q0, preset, run_experiment
-from lwa4_posture_control.core.model import ArmModel
-from lwa4_posture_control.core.simulator import ArmSimulator
-from lwa4_posture_control.core.warmup import warm_up
+from lwa4_posture_control.core.control.config import ControllerConfig
+from lwa4_posture_control.core.safety.contact import BodyPoints
+from lwa4_posture_control.core.control.controller import PostureController
+from lwa4_posture_control.core.control.session import ControlSession
+from lwa4_posture_control.core.offline.experiment import PAPER_Q0, preset, run_experiment
+from lwa4_posture_control.core.robot.model import ArmModel
+from lwa4_posture_control.core.robot.simulator import ArmSimulator
+from lwa4_posture_control.core.offline.warmup import warm_up
 
 
 def _timings(fn, args_list):

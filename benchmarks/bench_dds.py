@@ -54,7 +54,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
 from ros_helpers import start_command, start_node, stop_process  # noqa: E402
 
 from lwa4_posture_control import resources  # noqa: E402
-from lwa4_posture_control.demo import pinned as demo_pinned  # noqa: E402
+from lwa4_posture_control.app.demo import pinned as demo_pinned  # noqa: E402
 from lwa4_posture_control.nodes import scheduling  # noqa: E402
 from lwa4_posture_control.nodes.cpu_latency import CpuLatencyRequest  # noqa: E402
 

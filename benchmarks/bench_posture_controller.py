@@ -38,7 +38,7 @@ def main() -> None:
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
 
-    from lwa4_posture_control.core.experiment import PAPER_Q0
+    from lwa4_posture_control.core.offline.experiment import PAPER_Q0
     from lwa4_posture_control.nodes import common
     from lwa4_posture_control.nodes.posture_controller import PostureControllerNode
 

@@ -76,7 +76,7 @@ def main() -> None:
     if args.quick:
         args.scenarios, args.duration, args.map_scenarios, args.map_duration = 4, 0.2, 8, 0.2
 
-    from lwa4_posture_control.core.warmup import warm_up
+    from lwa4_posture_control.core.offline.warmup import warm_up
     from lwa4_posture_control.sweep.scenario import run_scenario
     from lwa4_posture_control.sweep.spec import parse_spec
 

@@ -45,18 +45,18 @@ sys.path.insert(0, str(HERE))
 from ros_helpers import (executable, log_records, ros_args, sim_summary, start_command,  # noqa: E402
                          start_node, stop_process)
 
-from lwa4_posture_control import layout, resources  # noqa: E402
-from lwa4_posture_control.demo import parse_overrides, wait_for_complete_bag  # noqa: E402
-from lwa4_posture_control.ros_domain import reserve_domain_id  # noqa: E402
+from lwa4_posture_control import interface, resources  # noqa: E402
+from lwa4_posture_control.app.demo import parse_overrides, wait_for_complete_bag  # noqa: E402
+from lwa4_posture_control.app.ros_domain import reserve_domain_id  # noqa: E402
 
 STARTUP_S = 180.0
 CATCH_UP_S = 30.0   # s the recorder may take to write what it lags behind after the run
 TICKS = os.sysconf("SC_CLK_TCK")
 #: the topics the recorder must hold one message of per step, per cycle, or per auxiliary
-#: message the controller published (its exit line: the thinned topics, layout.AUXILIARY_TOPICS)
-STEP_TOPICS = (layout.JOINT_STATES_TOPIC, layout.CLOCK_TOPIC)
-CYCLE_TOPICS = layout.EVERY_CYCLE_TOPICS
-AUXILIARY_TOPICS = layout.AUXILIARY_TOPICS
+#: message the controller published (its exit line: the thinned topics, interface.AUXILIARY_TOPICS)
+STEP_TOPICS = (interface.JOINT_STATES_TOPIC, interface.CLOCK_TOPIC)
+CYCLE_TOPICS = interface.EVERY_CYCLE_TOPICS
+AUXILIARY_TOPICS = interface.AUXILIARY_TOPICS
 
 
 def parse_args(argv=None):
@@ -146,8 +146,8 @@ class System:
         self.start("posture_controller", {"wait_for_command_subscribers": 2,
                                           "wait_for_diagnostics_subscribers": 1,
                                           "realtime_priority": self.args.priority})
-        wanted = CYCLE_TOPICS + AUXILIARY_TOPICS + (layout.HUMAN_POSITION_TOPIC,
-                                                   layout.HUMAN_BODY_POINTS_TOPIC)
+        wanted = CYCLE_TOPICS + AUXILIARY_TOPICS + (interface.HUMAN_POSITION_TOPIC,
+                                                   interface.HUMAN_BODY_POINTS_TOPIC)
         wait_for(lambda: all(f"recording {t} " in recorder.stderr for t in wanted), self.procs,
                  STARTUP_S, "the recorder's subscriptions")
         if self.args.live_view:

@@ -20,13 +20,13 @@ import time
 
 import numpy as np
 
-from lwa4_posture_control.core.body_model import load_body_model, permissible_speed
-from lwa4_posture_control.core.config import ControllerConfig
-from lwa4_posture_control.core.contact import BodyPoints, ContactMonitor
-from lwa4_posture_control.core.experiment import PAPER_Q0
-from lwa4_posture_control.core.model import ArmModel
-from lwa4_posture_control.core.session import ControlSession
-from lwa4_posture_control.core.warmup import warm_up
+from lwa4_posture_control.core.safety.body_model import load_body_model, permissible_speed
+from lwa4_posture_control.core.control.config import ControllerConfig
+from lwa4_posture_control.core.safety.contact import BodyPoints, ContactMonitor
+from lwa4_posture_control.core.offline.experiment import PAPER_Q0
+from lwa4_posture_control.core.robot.model import ArmModel
+from lwa4_posture_control.core.control.session import ControlSession
+from lwa4_posture_control.core.offline.warmup import warm_up
 
 REGIONS = ("face", "chest", "hands_fingers")
 

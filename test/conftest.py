@@ -6,5 +6,5 @@ import pytest
 
 @pytest.fixture(scope="session", autouse=True)
 def compiled_kernels():
-    from lwa4_posture_control.core.warmup import warm_up
+    from lwa4_posture_control.core.offline.warmup import warm_up
     warm_up()

@@ -44,8 +44,8 @@ import threading
 import time
 from pathlib import Path
 
-from lwa4_posture_control.demo import find_executable, parameter_text
-from lwa4_posture_control.ros_domain import reserve_domain_id
+from lwa4_posture_control.app.demo import find_executable, parameter_text
+from lwa4_posture_control.app.ros_domain import reserve_domain_id
 
 DEFAULT_STOP_TIMEOUT = 5.0
 # A process that outlives its bound gets SIGABRT before SIGKILL: with PYTHONFAULTHANDLER=1

@@ -3,7 +3,7 @@
 import argparse
 import re
 
-from lwa4_posture_control.cli import build_parser
+from lwa4_posture_control.app.cli import build_parser
 
 # ``literal``, :role:`x`, `link`_, **bold**, .. directive::
 MARKUP = re.compile(r"``|:[a-z]+:`|`_|\*\*|^\s*\.\. ", re.MULTILINE)

@@ -72,8 +72,8 @@ def test_demo_has_the_person_in_the_controller_from_the_first_cycle(tmp_path, mo
     follows depends on human_publisher, which is not part of the lockstep, and is not
     asserted here (test/nodes/test_faults.py's demo test checks the whole run)."""
     from lwa4_posture_control.analysis.bag import load_run
-    from lwa4_posture_control.core.human_path import EllipseWalk, WalkingPerson
-    from lwa4_posture_control.core.model import ArmModel
+    from lwa4_posture_control.core.safety.person_path import EllipseWalk, WalkingPerson
+    from lwa4_posture_control.core.robot.model import ArmModel
     from lwa4_posture_control.nodes.human_publisher import default_parameters
     out = tmp_path / "demo"
     result = _demo(["--duration", "0.3", "--mode", mode, "--objective", "minimize_force",

@@ -1,7 +1,7 @@
 """config/foxglove_layout.json against the system's real names: every topic it shows is one of
-``layout.SYSTEM_TOPICS``; every plotted field path exists in that topic's ROS 2 Jazzy message
+``interface.SYSTEM_TOPICS``; every plotted field path exists in that topic's ROS 2 Jazzy message
 type (walked through rosbags' typestore, index by index); a named vector (diagnostics,
-contact) is read at the index of its name in ``layout.DIAGNOSTIC_NAMES`` / ``CONTACT_NAMES``
+contact) is read at the index of its name in ``interface.DIAGNOSTIC_NAMES`` / ``CONTACT_NAMES``
 (the series label starts with that name); the plots the issue asks for are there; every panel
 the mosaic names is configured and every configured panel is shown; all series use the
 receive time, so live runs and bags plot on one time axis."""
@@ -11,19 +11,19 @@ import re
 
 import pytest
 
-from lwa4_posture_control import layout, resources
+from lwa4_posture_control import interface, resources
 from lwa4_posture_control.analysis.bag import typestore
 
-NAMED_VECTORS = {layout.DIAGNOSTICS_TOPIC: layout.DIAGNOSTIC_NAMES,
-                 layout.CONTACT_TOPIC: layout.CONTACT_NAMES}
+NAMED_VECTORS = {interface.DIAGNOSTICS_TOPIC: interface.DIAGNOSTIC_NAMES,
+                 interface.CONTACT_TOPIC: interface.CONTACT_NAMES}
 # (topic, field name) of every plot the live view must have (issue 11)
-REQUIRED = {(layout.DIAGNOSTICS_TOPIC, "force_measure"),              # uᵀJJᵀu
-            (layout.DIAGNOSTICS_TOPIC, "force_transmission_ratio"),   # φ
-            (layout.DIAGNOSTICS_TOPIC, "tip_error_norm"),
-            (layout.CONTACT_TOPIC, "distance"),
-            (layout.CONTACT_TOPIC, "approach_speed"),                 # v_c
-            (layout.CONTACT_TOPIC, "permissible_speed"),              # v_max
-            (layout.SPEED_SCALING_TOPIC, "data")}
+REQUIRED = {(interface.DIAGNOSTICS_TOPIC, "force_measure"),              # uᵀJJᵀu
+            (interface.DIAGNOSTICS_TOPIC, "force_transmission_ratio"),   # φ
+            (interface.DIAGNOSTICS_TOPIC, "tip_error_norm"),
+            (interface.CONTACT_TOPIC, "distance"),
+            (interface.CONTACT_TOPIC, "approach_speed"),                 # v_c
+            (interface.CONTACT_TOPIC, "permissible_speed"),              # v_max
+            (interface.SPEED_SCALING_TOPIC, "data")}
 TOKEN = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?$")
 
 
@@ -50,8 +50,8 @@ def _mosaic_ids(node, config):
 def split_path(path: str):
     """(topic, [(field, index or None), ...]) of a message path, the topic being the longest
     system topic it starts with."""
-    topics = [t for t in layout.SYSTEM_TOPICS if path == t or path.startswith(t + ".")]
-    assert topics, f"{path}: not a topic of layout.SYSTEM_TOPICS"
+    topics = [t for t in interface.SYSTEM_TOPICS if path == t or path.startswith(t + ".")]
+    assert topics, f"{path}: not a topic of interface.SYSTEM_TOPICS"
     topic = max(topics, key=len)
     tokens = [t for t in path[len(topic):].split(".") if t]
     fields = []
@@ -87,7 +87,7 @@ def test_every_plotted_path_exists_and_named_vectors_use_the_index_of_their_name
         assert panel["paths"], pid
         for series in panel["paths"]:
             topic, fields = split_path(series["value"])
-            leaf = resolve(layout.SYSTEM_TOPICS[topic], fields, series["value"])
+            leaf = resolve(interface.SYSTEM_TOPICS[topic], fields, series["value"])
             assert leaf in ("float64", "float32", "int32", "uint32"), (series["value"], leaf)
             if topic in NAMED_VECTORS:
                 assert len(fields) == 1 and fields[0][0] == "position" \
@@ -114,16 +114,16 @@ def test_one_time_axis_for_live_runs_and_bags(config):
 def test_three_d_panel_shows_markers_person_and_urdf_in_the_base_frame(config):
     (panel,) = _panels(config, "3D").values()
     assert panel["followTf"] == "arm_base_link"
-    assert layout.MARKERS_TOPIC in panel["topics"]
+    assert interface.MARKERS_TOPIC in panel["topics"]
     for topic in panel["topics"]:
-        assert layout.SYSTEM_TOPICS[topic] in ("visualization_msgs/msg/MarkerArray",
+        assert interface.SYSTEM_TOPICS[topic] in ("visualization_msgs/msg/MarkerArray",
                                                "geometry_msgs/msg/PoseArray"), topic
     urdf = [layer for layer in panel["layers"].values() if layer["layerId"] == "foxglove.Urdf"]
     assert len(urdf) == 1 and urdf[0]["sourceType"] == "topic"
-    assert urdf[0]["topic"] == layout.ROBOT_DESCRIPTION_TOPIC
-    assert layout.SYSTEM_TOPICS[layout.ROBOT_DESCRIPTION_TOPIC] == "std_msgs/msg/String"
+    assert urdf[0]["topic"] == interface.ROBOT_DESCRIPTION_TOPIC
+    assert interface.SYSTEM_TOPICS[interface.ROBOT_DESCRIPTION_TOPIC] == "std_msgs/msg/String"
     # the link frames the server publishes (and robot_state_publisher would) reach that frame
-    from lwa4_posture_control.core.link_frames import LinkFrames
+    from lwa4_posture_control.core.robot.link_frames import LinkFrames
     frames = LinkFrames.from_urdf()
     assert "arm_base_link" in {t.child for t in frames.transforms([0.0] * 7)}
 
@@ -143,12 +143,12 @@ def test_every_panel_is_shown_and_every_shown_panel_is_configured(config):
 def test_the_checks_catch_a_wrong_index_and_a_wrong_field():
     """The path walk above fails where it must (so the layout test can fail)."""
     topic, fields = split_path("/posture_controller/diagnostics.position[1]")
-    assert topic == layout.DIAGNOSTICS_TOPIC and fields == [("position", 1)]
+    assert topic == interface.DIAGNOSTICS_TOPIC and fields == [("position", 1)]
     with pytest.raises(AssertionError):
         resolve("sensor_msgs/msg/JointState", [("positions", 1)], "bad field")
     with pytest.raises(AssertionError):
         resolve("std_msgs/msg/Float64", [("data", 0)], "index on a scalar")
     with pytest.raises(AssertionError):
         split_path("/posture_controller/diagnostic.position[1]")
-    assert layout.DIAGNOSTIC_NAMES.index("force_measure") != \
-        layout.DIAGNOSTIC_NAMES.index("force_transmission_ratio")
+    assert interface.DIAGNOSTIC_NAMES.index("force_measure") != \
+        interface.DIAGNOSTIC_NAMES.index("force_transmission_ratio")

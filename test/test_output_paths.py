@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from lwa4_posture_control.cli import main
+from lwa4_posture_control.app.cli import main
 from lwa4_posture_control.errors import Lwa4Error, OutputPathError
 from lwa4_posture_control.output_paths import prepare_new_output, prepare_output_dir
 
@@ -85,7 +85,7 @@ def test_every_command_gives_one_line_and_exit_2_for_a_bad_out(command, tmp_path
 def test_cli_process_exit_code_2_without_traceback(tmp_path):
     a_file = tmp_path / "a_file"
     a_file.write_text("")
-    proc = subprocess.run([sys.executable, "-m", "lwa4_posture_control.cli", "experiment",
+    proc = subprocess.run([sys.executable, "-m", "lwa4_posture_control.app.cli", "experiment",
                            "--out", str(a_file)], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr.strip().splitlines() == [

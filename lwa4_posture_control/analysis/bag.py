@@ -24,9 +24,10 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import BagError
-from ..layout import (CONTACT_TOPIC, FORCE_DIRECTION_TOPIC, HUMAN_BODY_POINTS_TOPIC,
-                      SYSTEM_TOPICS as _LAYOUT_TOPICS, TIP_POSITION_DESIRED_TOPIC,
-                      TIP_POSITION_TOPIC, command_state_stamp)
+from ..interface import (COMMANDS_TOPIC, CONTACT_TOPIC, DIAGNOSTICS_TOPIC, FORCE_DIRECTION_TOPIC,
+                         HUMAN_BODY_POINTS_TOPIC, HUMAN_POSITION_TOPIC, JOINT_STATES_TOPIC,
+                         ROBOT_DESCRIPTION_TOPIC, ROSOUT_TOPIC, TIP_POSITION_DESIRED_TOPIC,
+                         TIP_POSITION_TOPIC, SYSTEM_TOPICS as _LAYOUT_TOPICS, command_state_stamp)
 
 _NS = 1_000_000_000
 
@@ -434,7 +435,7 @@ def _joint_series(messages, joint_names, warnings: list, topic: str, log_times=(
             Series(s, np.array(rows_e), lg))
 
 
-def _diagnostics(messages, warnings: list, topic: str = "/posture_controller/diagnostics"):
+def _diagnostics(messages, warnings: list, topic: str = DIAGNOSTICS_TOPIC):
     """A named-vector topic (JointState: name[i] labels position[i]) as (Series, names)."""
     if not messages:
         return _empty(0), []
@@ -467,10 +468,10 @@ def build_run(contents: BagContents, joint_names, name: str | None = None) -> Ru
     The tip, desired tip and u come from the diagnostics when they carry them (every cycle;
     the topics are thinned to ``auxiliary_rate``), else from their own topics (older bags)."""
     warnings = list(contents.warnings)
-    joint_msgs, joint_logs = _sorted_with_log_times(contents, "/joint_states")
-    q, qd, effort = _joint_series(joint_msgs, list(joint_names), warnings, "/joint_states",
+    joint_msgs, joint_logs = _sorted_with_log_times(contents, JOINT_STATES_TOPIC)
+    q, qd, effort = _joint_series(joint_msgs, list(joint_names), warnings, JOINT_STATES_TOPIC,
                                   joint_logs)
-    record = contents.topics.get("/effort_controller/commands")
+    record = contents.topics.get(COMMANDS_TOPIC)
     commands = []
     if record is not None and record.messages is not None:
         commands = [(command_state_stamp(m), ts, tuple(np.asarray(m.data, dtype=float)))
@@ -487,12 +488,12 @@ def build_run(contents: BagContents, joint_names, name: str | None = None) -> Ru
         msgs = sorted(contents.messages(topic), key=lambda m: stamp_ns(m.header.stamp))
         return _point_series(msgs, attr)
 
-    diag_msgs = sorted(contents.messages("/posture_controller/diagnostics"),
+    diag_msgs = sorted(contents.messages(DIAGNOSTICS_TOPIC),
                        key=lambda m: stamp_ns(m.header.stamp))
     diagnostics, diagnostic_names = _diagnostics(diag_msgs, warnings)
-    descriptions = contents.messages("/robot_description")
-    rosout = [(stamp_ns(m.stamp), m.name, int(m.level), m.msg) for m in contents.messages("/rosout")]
-    human_messages, human_log_times = _sorted_with_log_times(contents, "/human/position")
+    descriptions = contents.messages(ROBOT_DESCRIPTION_TOPIC)
+    rosout = [(stamp_ns(m.stamp), m.name, int(m.level), m.msg) for m in contents.messages(ROSOUT_TOPIC)]
+    human_messages, human_log_times = _sorted_with_log_times(contents, HUMAN_POSITION_TOPIC)
     body_messages, body_log_times = _sorted_with_log_times(contents, HUMAN_BODY_POINTS_TOPIC)
     contact_msgs = sorted(contents.messages(CONTACT_TOPIC), key=lambda m: stamp_ns(m.header.stamp))
     contact, contact_names = _diagnostics(contact_msgs, warnings, CONTACT_TOPIC)

@@ -32,7 +32,7 @@ from pathlib import Path
 
 from ..errors import BagError, ModelError
 from ..metrics_table import format_table
-from ..core.warmup import warm_up_if_needed
+from ..core.offline.warmup import warm_up_if_needed
 from ..output_paths import prepare_output_dir
 
 
@@ -76,7 +76,7 @@ def _clean(value):
 
 def _model_for(run, default_model, warnings):
     """The model of the recorded /robot_description if it differs from the packaged URDF."""
-    from ..core.model import ArmModel
+    from ..core.robot.model import ArmModel
     if not run.robot_description:
         return default_model
     try:
@@ -151,13 +151,13 @@ def analyze(bags, out: Path, figures: bool = True, gif: bool = True, stream=None
     ``ControllerConfig`` the runs used (default: the packaged one), for the contact
     recomputation and the speed governor's check (``analysis.governor``)."""
     stream = stream or sys.stdout
-    from ..core.config import ControllerConfig
+    from ..core.control.config import ControllerConfig
     from . import governor as speed_governor
     config = controller_config or ControllerConfig.from_parameters({})
     lap_duration = float(config.trajectory.get("duration", 20.0))
     safety_factor, pfl_distance = config.safety_factor, config.pfl_distance
     grecs = {}   # run -> speed_governor.GovernorRecord
-    from ..core.model import ArmModel
+    from ..core.robot.model import ArmModel
     from . import figures as fig
     from .bag import load_run
     from .metrics import compare_runs, run_metrics
@@ -276,7 +276,7 @@ def run(args) -> int:
     warm_up_if_needed(print)                 # a first compile is announced, not silent
     config = None
     if getattr(args, "params", None) is not None:
-        from ..core.config import CONTROLLER_NODE, ControllerConfig, load_ros_parameters
+        from ..core.control.config import CONTROLLER_NODE, ControllerConfig, load_ros_parameters
         from ..errors import InvalidInput
         try:
             config = ControllerConfig.from_parameters(load_ros_parameters(args.params, CONTROLLER_NODE))

@@ -30,7 +30,7 @@ import math
 
 import numpy as np
 
-from ..layout import CONTACT_NAMES, CONTACT_TOPIC
+from ..interface import CONTACT_NAMES, CONTACT_TOPIC
 from .bag import RunData
 from .metrics import align, human_on_state_clock
 
@@ -49,9 +49,9 @@ class ContactRecomputed:
     (``core.person`` NO_PERSON / PERSON_FRESH / PERSON_STALE)."""
 
     def __init__(self, run: RunData, rec, model, config, body_model=None):
-        from ..core.body_model import load_body_model
-        from ..core.contact import ContactMonitor
-        from ..core.person import PersonInput
+        from ..core.safety.body_model import load_body_model
+        from ..core.safety.contact import ContactMonitor
+        from ..core.safety.person import PersonInput
         self.run, self.rec = run, rec
         self.t = rec.t
         self.body_model = body_model or load_body_model(config.body_model_file or None)
@@ -220,7 +220,7 @@ def analyse_contact(run: RunData, rec, model, config=None):
     a run the contact monitor cannot evaluate gives ({"error": reason}, None)."""
     if rec is None or (not len(run.human) and run.body_points is None):
         return None, None
-    from ..core.config import ControllerConfig
+    from ..core.control.config import ControllerConfig
     from ..errors import Lwa4Error
     try:
         crec = ContactRecomputed(run, rec, model, config or ControllerConfig.from_parameters({}))

@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from ..layout import GOVERNOR_DIAGNOSTICS
+from ..interface import GOVERNOR_DIAGNOSTICS
 
 
 def _column(run, rec, name: str):
@@ -71,7 +71,7 @@ def bound_check(t, approach_speed, permissible_speed, distance, safety_factor: f
             result[f"{label}worst_margin_t_s"] = float(t[mask][worst])
             result[f"{label}max_ratio"] = float(np.max(approach_speed[mask] / budget[mask]))
     result["settled_samples"] = int(settled.sum())
-    from ..core.governor import BOUND_TOLERANCE
+    from ..core.safety.governor import BOUND_TOLERANCE
     result["held"] = bool(result.get("settled_max_ratio", math.inf) <= 1.0 + BOUND_TOLERANCE)
     return result
 
@@ -79,7 +79,7 @@ def bound_check(t, approach_speed, permissible_speed, distance, safety_factor: f
 def governor_metrics(record: GovernorRecord, lap: float, safety_factor: float,
                      pfl_distance: float) -> dict | None:
     """Lap time (first t with τ ≥ ``lap`` [s]), min σ and the bound check; None without σ."""
-    from ..core.governor import stop_time
+    from ..core.safety.governor import stop_time
     if not record.available:
         return None
     sigma, tau = record.speed_scaling, record.path_time
@@ -119,7 +119,7 @@ def describe_governor(m: dict) -> list[str]:
     lines = [f"  speed governor: lap of {m['lap_s']:g} s {'not completed' if lap != lap else f'in {lap:.2f} s'}"
              f" (τ at the end {m['end_path_time_s']:.2f} s), min σ {m['min_speed_scaling']:.3f}, "
              f"σ < 1 for {m['time_below_full_speed_s']:.2f} s"]
-    from ..core.governor import BOUND_TOLERANCE
+    from ..core.safety.governor import BOUND_TOLERANCE
     b = m.get("bound")
     if b and "worst_margin_m_s" in b:
         held = b["held"]

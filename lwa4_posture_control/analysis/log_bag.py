@@ -37,10 +37,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..layout import (CONTACT_NAMES, CONTACT_TOPIC, DIAGNOSTIC_NAMES as ALL_DIAGNOSTIC_NAMES,
-                      FORCE_DIRECTION_TOPIC, GOVERNOR_DIAGNOSTICS, HUMAN_BODY_POINTS_TOPIC,
-                      SPEED_LIMIT_DIAGNOSTICS, TIP_DIAGNOSTICS, TIP_POSITION_DESIRED_TOPIC,
-                      TIP_POSITION_TOPIC, auxiliary_slot)
+from ..interface import (CLOCK_TOPIC, COMMANDS_TOPIC, CONTACT_NAMES, CONTACT_TOPIC,
+                         DIAGNOSTICS_TOPIC, FORCE_DIRECTION_TOPIC, GOVERNOR_DIAGNOSTICS,
+                         HUMAN_BODY_POINTS_TOPIC, HUMAN_POSITION_TOPIC, JOINT_STATES_TOPIC,
+                         ROBOT_DESCRIPTION_TOPIC, SPEED_LIMIT_DIAGNOSTICS, TIP_DIAGNOSTICS,
+                         TIP_POSITION_DESIRED_TOPIC, TIP_POSITION_TOPIC,
+                         DIAGNOSTIC_NAMES as ALL_DIAGNOSTIC_NAMES, auxiliary_slot)
 from .bag import BagWriter, typestore
 
 _NS = 1_000_000_000
@@ -60,7 +62,7 @@ def contact_rows(log: dict, body_model=None) -> np.ndarray | None:
     or None if the log has no contact keys."""
     if not all(key in log for key in CONTACT_LOG_KEYS):
         return None
-    from ..core.body_model import load_body_model
+    from ..core.safety.body_model import load_body_model
     body_model = body_model or load_body_model()
     region_name = str(np.asarray(log["body_region"]).reshape(-1)[0])
     region = body_model.region(region_name)
@@ -110,19 +112,19 @@ def write_log_bag(log: dict, path: str | Path, human_position=None, robot_descri
     n = len(names)
     empty = np.empty(0, dtype=np.float64)
     topics = {
-        "/joint_states": "sensor_msgs/msg/JointState",
-        "/effort_controller/commands": "std_msgs/msg/Float64MultiArray",
-        "/clock": "rosgraph_msgs/msg/Clock",
-        "/robot_description": "std_msgs/msg/String",
-        "/posture_controller/tip_position": "geometry_msgs/msg/PointStamped",
-        "/posture_controller/tip_position_desired": "geometry_msgs/msg/PointStamped",
-        "/posture_controller/force_direction": "geometry_msgs/msg/Vector3Stamped",
-        "/posture_controller/diagnostics": "sensor_msgs/msg/JointState",
+        JOINT_STATES_TOPIC: "sensor_msgs/msg/JointState",
+        COMMANDS_TOPIC: "std_msgs/msg/Float64MultiArray",
+        CLOCK_TOPIC: "rosgraph_msgs/msg/Clock",
+        ROBOT_DESCRIPTION_TOPIC: "std_msgs/msg/String",
+        TIP_POSITION_TOPIC: "geometry_msgs/msg/PointStamped",
+        TIP_POSITION_DESIRED_TOPIC: "geometry_msgs/msg/PointStamped",
+        FORCE_DIRECTION_TOPIC: "geometry_msgs/msg/Vector3Stamped",
+        DIAGNOSTICS_TOPIC: "sensor_msgs/msg/JointState",
     }
     if human_position is None and "human" in log:   # the experiment's standing person
         human_position = tuple(float(v) for v in np.asarray(log["human"]).reshape(3))
     if human_position is not None:
-        topics["/human/position"] = "geometry_msgs/msg/PointStamped"
+        topics[HUMAN_POSITION_TOPIC] = "geometry_msgs/msg/PointStamped"
     if human_body_points is not None:
         topics[HUMAN_BODY_POINTS_TOPIC] = "geometry_msgs/msg/PoseArray"
     contact = contact_rows(log, body_model)
@@ -147,7 +149,7 @@ def write_log_bag(log: dict, path: str | Path, human_position=None, robot_descri
             if topic in conns:
                 writer.write_message(conns[topic], wall_start_ns + ns, msg)
 
-        put("/robot_description", 0, String(data=robot_description))
+        put(ROBOT_DESCRIPTION_TOPIC, 0, String(data=robot_description))
         next_human = 0
         next_flush = flush_period
         for k, t in enumerate(log["t"]):
@@ -157,12 +159,12 @@ def write_log_bag(log: dict, path: str | Path, human_position=None, robot_descri
             ns = int(round(float(t) * 1e9))
             stamp = Time(sec=ns // _NS, nanosec=ns % _NS)
             header = Header(stamp=stamp, frame_id="arm_base_link")
-            put("/clock", ns, Clock(clock=stamp))
-            put("/joint_states", ns, JointState(header=Header(stamp=stamp, frame_id=""), name=names,
+            put(CLOCK_TOPIC, ns, Clock(clock=stamp))
+            put(JOINT_STATES_TOPIC, ns, JointState(header=Header(stamp=stamp, frame_id=""), name=names,
                                                 position=log["q"][k], velocity=log["qd"][k],
                                                 effort=log["tau"][k]))
             label = f"state_stamp:{ns // _NS}.{ns % _NS:09d}"
-            put("/effort_controller/commands", ns + 1000, Float64MultiArray(
+            put(COMMANDS_TOPIC, ns + 1000, Float64MultiArray(
                 layout=Layout(dim=[Dim(label=label, size=n, stride=n)], data_offset=0),
                 data=np.asarray(log["tau"][k], dtype=np.float64)))
             x, xd, u = log["x"][k], log["x_desired"][k], log["u"][k]
@@ -184,7 +186,7 @@ def write_log_bag(log: dict, path: str | Path, human_position=None, robot_descri
                               + ([float(log["speed_scaling"][k]), float(log["path_time"][k])]
                                  if governed else [1.0, float(t - log["t"][0])] if current else [])
                               + (list(x) + list(xd) + list(u) if current else []))
-            put("/posture_controller/diagnostics", ns + 1000, JointState(
+            put(DIAGNOSTICS_TOPIC, ns + 1000, JointState(
                 header=header, name=diagnostic_names, position=values, velocity=empty, effort=empty))
             if contact is not None and np.isfinite(contact[k, 0]):
                 put(CONTACT_TOPIC, ns + 1000, JointState(
@@ -197,7 +199,7 @@ def write_log_bag(log: dict, path: str | Path, human_position=None, robot_descri
                                       frame_id="arm_base_link")
                 if human_position is not None:
                     p = human_position(float(t)) if callable(human_position) else human_position
-                    put("/human/position", ns, PointStamped(header=human_header,
+                    put(HUMAN_POSITION_TOPIC, ns, PointStamped(header=human_header,
                                                             point=Point(x=p[0], y=p[1], z=p[2])))
                 if human_body_points is not None:
                     pts = (human_body_points(float(t)) if callable(human_body_points)

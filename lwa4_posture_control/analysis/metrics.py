@@ -26,8 +26,10 @@ import math
 
 import numpy as np
 
-from ..core.metrics import TRANSIENT_S, compare_force_runs, tracking_metrics
-from ..layout import FORCE_DIRECTION_TOPIC, TIP_POSITION_DESIRED_TOPIC
+from ..core.offline.metrics import TRANSIENT_S, compare_force_runs, tracking_metrics
+from ..interface import (COMMANDS_TOPIC, DIAGNOSTICS_TOPIC, FORCE_DIRECTION_TOPIC,
+                         HUMAN_POSITION_TOPIC, JOINT_STATES_TOPIC, TIP_POSITION_DESIRED_TOPIC,
+                         TIP_POSITION_TOPIC)
 from .bag import RunData, Series
 
 SIM_TIME_LIMIT_S = 1e6
@@ -98,7 +100,7 @@ class Recomputed:
     """Per-sample arrays of a run on the joint-state time base (see module doc)."""
 
     def __init__(self, run: RunData, model, controller_config=None):
-        from ..core.config import ControllerConfig
+        from ..core.control.config import ControllerConfig
         config = controller_config or ControllerConfig.from_parameters({})
         self.run = run
         stamps = run.q.stamp_ns
@@ -222,11 +224,11 @@ def configuration_changes(t, qd, limits_velocity, window_s: float = 1.0, after: 
 def topic_statistics(run: RunData) -> dict:
     """Per topic: count, mean rate and largest gap over bag (receive) time; for stamped topics
     also over header stamps, with duplicated and backward stamps counted."""
-    stamped = {"/joint_states": run.q.stamp_ns, "/posture_controller/diagnostics": run.diagnostics.stamp_ns,
-               "/posture_controller/tip_position": run.tip.stamp_ns,
-               "/posture_controller/tip_position_desired": run.tip_desired.stamp_ns,
-               "/posture_controller/force_direction": run.force_direction.stamp_ns,
-               "/human/position": run.human.stamp_ns}
+    stamped = {JOINT_STATES_TOPIC: run.q.stamp_ns, DIAGNOSTICS_TOPIC: run.diagnostics.stamp_ns,
+               TIP_POSITION_TOPIC: run.tip.stamp_ns,
+               TIP_POSITION_DESIRED_TOPIC: run.tip_desired.stamp_ns,
+               FORCE_DIRECTION_TOPIC: run.force_direction.stamp_ns,
+               HUMAN_POSITION_TOPIC: run.human.stamp_ns}
     raw_stamps = {}
     for topic in stamped:
         msgs = run.contents.messages(topic)
@@ -292,7 +294,7 @@ def run_metrics(run: RunData, model, controller_config=None) -> tuple[dict, Reco
     recomputed arrays (for the figures). Missing topics give NaN values and a warning."""
     warnings = list(run.warnings)
     if len(run.q) < 2:
-        what = ("absent" if "/joint_states" not in run.contents.topics
+        what = ("absent" if JOINT_STATES_TOPIC not in run.contents.topics
                 else f"has only {len(run.q)} usable messages")
         warnings.append(f"/joint_states {what}: no metrics recomputed")
         return {"warnings": warnings, "topics": topic_statistics(run)}, None
@@ -348,9 +350,9 @@ def run_metrics(run: RunData, model, controller_config=None) -> tuple[dict, Reco
                             f"over {value['samples']} samples")
     metrics["commands"] = command_statistics(run, model.n)
     metrics["topics"] = topic_statistics(run)
-    for topic in ("/joint_states", "/posture_controller/diagnostics",
-                  "/posture_controller/tip_position_desired", "/posture_controller/force_direction",
-                  "/effort_controller/commands"):
+    for topic in (JOINT_STATES_TOPIC, DIAGNOSTICS_TOPIC,
+                  TIP_POSITION_DESIRED_TOPIC, FORCE_DIRECTION_TOPIC,
+                  COMMANDS_TOPIC):
         if topic not in run.contents.topics:
             warnings.append(f"{topic} not in the bag")
     metrics["notes"] = rec.notes

@@ -14,12 +14,12 @@ import os
 import signal
 import sys
 
-from .errors import Lwa4Error
+from ..errors import Lwa4Error
 
 SUBCOMMANDS = {
-    "experiment": ("lwa4_posture_control.experiment_cli",
+    "experiment": ("lwa4_posture_control.app.experiment",
                    "run the paper experiment offline (no ROS) and print its metrics"),
-    "demo": ("lwa4_posture_control.demo",
+    "demo": ("lwa4_posture_control.app.demo",
              "run sim_arm, posture_controller, human_publisher and recorder as processes, "
              "then analyse the bags"),
     "analyze": ("lwa4_posture_control.analysis.cli",

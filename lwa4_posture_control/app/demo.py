@@ -25,44 +25,34 @@ lines of its log, and nothing is left running (also on Ctrl-C).
 from __future__ import annotations
 
 import argparse
-import importlib.util
-import json
-import os
-import shutil
 import signal
-import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 
-from . import resources
-from .errors import Lwa4Error
-from .nodes import scheduling
-from .core.warmup import warm_up_if_needed
-from .output_paths import prepare_output_dir
-from .progress import ProgressFollower, RunsProgress
-from .ros_domain import reserve_domain_id
+from .. import resources
+from ..nodes import scheduling
+from ..core.offline.warmup import warm_up_if_needed
+from ..output_paths import prepare_output_dir
+from ..progress import ProgressFollower, RunsProgress
+from .processes import (DEFAULT_OBJECTIVES, NODES, DemoError, Group, environment, find_executable,
+                        have_module, parse_overrides, terminate)
+from ..interface import (CLOCK_TOPIC, COMMANDS_TOPIC, CONTACT_TOPIC, DIAGNOSTICS_TOPIC, FORCE_DIRECTION_TOPIC, HUMAN_BODY_POINTS_TOPIC, HUMAN_POSITION_TOPIC, JOINT_STATES_TOPIC, MARKERS_TOPIC, TIP_POSITION_DESIRED_TOPIC, TIP_POSITION_TOPIC)
 
-NODES = ("recorder", "human_publisher", "posture_controller", "sim_arm")
-VIEW_NODES = ("foxglove_server",)   # --live (live_view.py)
-CONTROLLER_TOPICS = ("/effort_controller/commands", "/posture_controller/tip_position",
-                     "/posture_controller/tip_position_desired",
-                     "/posture_controller/force_direction", "/posture_controller/diagnostics",
-                     "/posture_controller/markers", "/posture_controller/contact")
-HUMAN_TOPIC = "/human/position"
-HUMAN_BODY_POINTS_TOPIC = "/human/body_points"
-DEFAULT_OBJECTIVES = ("minimize_force", "maximize_force")
-STOP_TIMEOUT_S = 10.0            # SIGINT -> SIGKILL
+CONTROLLER_TOPICS = (COMMANDS_TOPIC, TIP_POSITION_TOPIC,
+                     TIP_POSITION_DESIRED_TOPIC,
+                     FORCE_DIRECTION_TOPIC, DIAGNOSTICS_TOPIC,
+                     MARKERS_TOPIC, CONTACT_TOPIC)
 STARTUP_GRACE_S = 60.0           # sim_arm must report simulated progress within this
 PROGRESS_PERIOD_S = 0.25        # wall s between sim_arm's progress lines (the progress line)
 LOCKSTEP_COMMAND_TIMEOUT_S = 2.0  # wall time; a loaded 2-core machine must not brake a run
 # One message per simulated step: sim_arm's always; in lockstep the controller's too (in
 # realtime it answers the newest state only, so it may publish fewer); its auxiliary topics
 # are thinned to auxiliary_rate (layout.AUXILIARY_TOPICS).
-SIM_STEP_TOPICS = ("/joint_states", "/clock")
-CONTROLLER_STEP_TOPICS = ("/effort_controller/commands", "/posture_controller/diagnostics")
+SIM_STEP_TOPICS = (JOINT_STATES_TOPIC, CLOCK_TOPIC)
+CONTROLLER_STEP_TOPICS = (COMMANDS_TOPIC, DIAGNOSTICS_TOPIC)
 REALTIME_PRIORITY = 50           # realtime mode: SCHED_FIFO of sim_arm and the controller
 RECORDER_PRIORITY = 20           # ... and of the recorder, below them (it may lag, not lose)
 BAG_COMPLETE_TIMEOUT_S = 30.0    # after sim_arm's exit: the recorder catching up (see below)
@@ -73,10 +63,6 @@ BAG_COMPLETE_TIMEOUT_S = 30.0    # after sim_arm's exit: the recorder catching u
 GOVERNOR_OBJECTIVES = ("none", "minimize_force", "minimize_effective_mass")
 GOVERNOR_FACE = (-0.45, -0.35, 0.73)
 GOVERNOR_PARAMS = "pfl_scenario.yaml"
-
-
-class DemoError(Lwa4Error):
-    """A node failed to start or the run did not complete."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -113,136 +99,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 @dataclass
-class Process:
-    name: str
-    popen: subprocess.Popen
-    log: Path
-
-    def tail(self, lines: int = 5) -> str:
-        try:
-            text = self.log.read_text(errors="replace").strip().splitlines()
-        except OSError:
-            return ""
-        return "\n".join("    " + line for line in text[-lines:])
-
-
-@dataclass
 class RunResult:
     objective: str
     wall_s: float
     exit_codes: dict = field(default_factory=dict)
     sim_summary: str = ""
     bag: Path | None = None
-
-
-def find_executable(name: str) -> str:
-    """Console script ``name`` next to ``sys.executable``, else on PATH."""
-    beside = Path(sys.executable).parent / name
-    if beside.is_file() and os.access(beside, os.X_OK):
-        return str(beside)
-    found = shutil.which(name)
-    if found is None:
-        raise DemoError(f"{name}: executable not found next to {sys.executable} nor on PATH "
-                        "(install the package: pip install .)")
-    return found
-
-
-def have_module(name: str) -> bool:
-    try:
-        return importlib.util.find_spec(name) is not None
-    except ImportError:
-        return False
-
-
-def demo_environment() -> dict:
-    env = dict(os.environ)
-    if not env.get("ROS_DOMAIN_ID"):
-        env["ROS_DOMAIN_ID"] = str(reserve_domain_id())   # no other demo or test run uses it
-        env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    env["PYTHONUNBUFFERED"] = "1"
-    return env
-
-
-def parameter_text(value) -> str:
-    """A value as the YAML text of ``-p name:=<text>`` (lists, quoted strings, raw text)."""
-    if isinstance(value, _Raw):
-        return str(value)
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return repr(value)
-    if isinstance(value, (list, tuple)):
-        return "[" + ",".join(parameter_text(v) for v in value) + "]"
-    if isinstance(value, str) and (value == "" or ":" in value or " " in value):
-        return "'" + value.replace("'", "''") + "'"
-    return str(value)
-
-
-def parse_overrides(items) -> dict:
-    """``["node.param=value", ...]`` -> ``{node: {param: value_text}}`` (DemoError if malformed)."""
-    result = {name: {} for name in NODES + VIEW_NODES}
-    for item in items or ():
-        target, eq, value = item.partition("=")
-        node, dot, param = target.partition(".")
-        if not eq or not dot or not param or node not in result:
-            raise DemoError(f"--set {item!r}: expected NODE.PARAM=VALUE with NODE one of "
-                            f"{', '.join(result)}")
-        result[node][param] = _Raw(value)
-    return result
-
-
-class _Raw(str):
-    """A parameter value given as YAML text (passed through unchanged)."""
-
-
-def node_command(name: str, overrides: dict, params_files=()) -> list[str]:
-    argv = [find_executable(name), "--ros-args", "--params-file", str(resources.config_path(f"{name}.yaml"))]
-    for path in params_files:   # later files override earlier ones
-        argv += ["--params-file", str(path)]
-    for key, value in overrides.items():
-        argv += ["-p", f"{key}:={parameter_text(value)}"]
-    return argv
-
-
-class Group:
-    """The processes of one run; ``stop()`` ends every one of them (idempotent)."""
-
-    def __init__(self, env: dict, log_dir: Path, user_overrides: dict | None = None):
-        self.env, self.log_dir, self.processes = env, log_dir, []
-        self.user_overrides = user_overrides or {}
-
-    def start(self, name: str, overrides: dict, params_files=()) -> Process:
-        # the demo's own settings (output, objective, mode, duration, ...) take precedence
-        argv = node_command(name, {**self.user_overrides.get(name, {}), **overrides}, params_files)
-        log = self.log_dir / f"{name}.log"
-        with open(log, "wb") as fh:
-            popen = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=fh, stderr=subprocess.STDOUT,
-                                     env=self.env, start_new_session=True)
-        process = Process(name, popen, log)
-        self.processes.append(process)
-        return process
-
-    def stop(self, timeout: float = STOP_TIMEOUT_S) -> None:
-        for process in self.processes:
-            if process.popen.poll() is None:
-                _killpg(process.popen.pid, signal.SIGINT)
-        deadline = time.monotonic() + timeout
-        for process in self.processes:
-            try:
-                process.popen.wait(max(0.0, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                print(f"lwa4 demo: {process.name} did not stop within {timeout:g} s: killed",
-                      file=sys.stderr)
-        for process in self.processes:
-            _killpg(process.popen.pid, signal.SIGKILL)   # the group, including any children
-            process.popen.wait()
-
-
-def _killpg(pgid: int, sig) -> None:
-    try:
-        os.killpg(pgid, sig)
-    except (ProcessLookupError, PermissionError):
-        pass
 
 
 def wait_for_log_lines(group: Group, node: str, topics, timeout: float, line: str, what: str,
@@ -271,7 +133,7 @@ def sim_rate(group: "Group") -> float:
     override = group.user_overrides.get("sim_arm", {}).get("rate")
     if override is not None:
         return float(override)
-    from .core.config import load_ros_parameters
+    from ..core.control.config import load_ros_parameters
     return float(load_ros_parameters(resources.config_path("sim_arm.yaml"), "sim_arm")["rate"])
 
 
@@ -281,7 +143,7 @@ def wait_for_complete_bag(bag: Path, expected: dict, timeout: float) -> None:
     recorder lags, and DDS delivers what it dropped on the way only by resending, which needs
     the publisher alive (until its next heartbeat, up to ~3 s): stopping the nodes at once lost
     the last ~0.3 s of several topics. Bounded; a shortfall is a warning."""
-    from .nodes.recorder import received_counts
+    from ..nodes.recorder import received_counts
     deadline = time.monotonic() + timeout
     missing = dict(expected)
     while missing and time.monotonic() < deadline:
@@ -344,7 +206,7 @@ def run_once(objective: str, args, env: dict, out: Path, record: bool,
                                            "wait_for_diagnostics_subscribers": int(record)},
                     (resources.config_path(GOVERNOR_PARAMS),) if governed else ())
         person_topics = (() if args.no_human else
-                         (HUMAN_TOPIC,) if governed else (HUMAN_TOPIC, HUMAN_BODY_POINTS_TOPIC))
+                         (HUMAN_POSITION_TOPIC,) if governed else (HUMAN_POSITION_TOPIC, HUMAN_BODY_POINTS_TOPIC))
         if record:
             # sim_arm waits for the recorder's /joint_states subscription only; the topics of
             # the nodes started before it must be subscribed too, or their start is not recorded
@@ -415,7 +277,7 @@ def run_analysis(bags: list[Path], out: Path, params: Path | None = None) -> int
     ``params``: the controller's extra parameter file (``lwa4 analyze --params``)."""
     if not have_module("lwa4_posture_control.analysis.cli"):
         return None
-    from .analysis import cli as analysis_cli
+    from ..analysis import cli as analysis_cli
     parser = argparse.ArgumentParser(prog="lwa4 analyze")
     analysis_cli.add_arguments(parser)
     args = parser.parse_args([*map(str, bags), "--out", str(out)]
@@ -425,7 +287,7 @@ def run_analysis(bags: list[Path], out: Path, params: Path | None = None) -> int
 
 def run(args) -> int:
     if getattr(args, "live", False):
-        from .live_view import run_live
+        from .live import run_live
         return run_live(args)
     if args.duration is None:
         args.duration = 20.0
@@ -441,8 +303,8 @@ def run(args) -> int:
         if name != "recorder":
             find_executable(name)
     record = have_module("lwa4_posture_control.nodes.recorder")
-    env = demo_environment()
-    previous = signal.signal(signal.SIGTERM, _terminate)
+    env = environment()
+    previous = signal.signal(signal.SIGTERM, terminate)
     try:
         print(f"lwa4 demo: {args.mode}, {args.duration:g} s simulated per run, objectives "
               f"{', '.join(args.objective)}; ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}; output {out}",
@@ -516,15 +378,11 @@ def governor_summary(metrics_file: Path, runs) -> list[str]:
     comparison = metrics.get("lap_comparison") or {}
     for name, r in (comparison.get("runs") or {}).items():
         if r.get("percent_sooner") is not None:
-            from .analysis.governor import sooner
+            from ..analysis.governor import sooner
             lines.append(f"  at the same ISO limit, {name} completes the lap "
                          f"{sooner(r['percent_sooner'])} than {comparison['baseline']} "
                          "(estimates in simulation, not a certified safety function)")
     return lines
-
-
-def _terminate(signum, frame):
-    raise KeyboardInterrupt
 
 
 def print_summary(results, out: Path, record: bool, analysis, skipped: bool = False) -> None:

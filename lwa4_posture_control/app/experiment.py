@@ -7,17 +7,18 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from . import metrics_table
-from .core.config import OBJECTIVE_POINTS, ControllerConfig, load_ros_parameters, CONTROLLER_NODE
-from .core.experiment import PAPER_OBJECTIVES, preset, run_objectives
-from .analysis.governor import sooner
-from .core.governor import GOVERNORS
-from .core.model import ArmModel
-from .core.objectives import OBJECTIVES
-from .errors import InvalidInput
-from .output_paths import prepare_output_dir
-from .core.warmup import warm_up_if_needed
-from .progress import RunsProgress
+from .. import metrics_table
+from ..core.control.config import (OBJECTIVE_POINTS, ControllerConfig, load_ros_parameters,
+                                   CONTROLLER_NODE)
+from ..core.offline.experiment import PAPER_OBJECTIVES, preset, run_objectives
+from ..analysis.governor import sooner
+from ..core.safety.governor import GOVERNORS
+from ..core.robot.model import ArmModel
+from ..core.control.objectives import OBJECTIVES
+from ..errors import InvalidInput
+from ..output_paths import prepare_output_dir
+from ..core.offline.warmup import warm_up_if_needed
+from ..progress import RunsProgress
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=Path("out/experiment"),

@@ -1,6 +1,6 @@
 """``lwa4 demo --live``: the system in real time with the Foxglove live view, until Ctrl-C.
 
-Starts, each in its own process group on the demo's private ROS_DOMAIN_ID (``demo.Group``):
+Starts, each in its own process group on the demo's private ROS_DOMAIN_ID (``processes.Group``):
 ``foxglove_server`` (first: a port in use stops here with its one line), ``human_publisher``
 (unless ``--no-human``), ``posture_controller`` (the first ``--objective``) and ``sim_arm``
 (realtime; ``--duration`` simulated seconds, or until Ctrl-C/SIGTERM without it). It prints
@@ -18,11 +18,11 @@ import time
 from datetime import datetime
 from pathlib import Path
 
-from . import resources
-from .demo import (DEFAULT_OBJECTIVES, DemoError, Group, _terminate, demo_environment, find_executable,
-                   parse_overrides)
-from .core.warmup import warm_up_if_needed
-from .output_paths import prepare_output_dir
+from .. import resources
+from .processes import (DEFAULT_OBJECTIVES, DemoError, Group, environment, find_executable,
+                        parse_overrides, terminate)
+from ..core.offline.warmup import warm_up_if_needed
+from ..output_paths import prepare_output_dir
 
 LIVE_NODES = ("foxglove_server", "human_publisher", "posture_controller", "sim_arm")
 LAYOUT_FILE = "foxglove_layout.json"
@@ -62,9 +62,9 @@ def run_live(args) -> int:
                              "--out")
     log_dir = out / "logs"
     log_dir.mkdir(parents=True, exist_ok=True)
-    env = demo_environment()
+    env = environment()
     group = Group(env, log_dir, overrides)
-    previous = signal.signal(signal.SIGTERM, _terminate)
+    previous = signal.signal(signal.SIGTERM, terminate)
     objective = args.objective[0]
     try:
         warm_up_if_needed(print)   # compile the kernels once here, announced; the nodes load

@@ -44,13 +44,15 @@ from ..errors import Lwa4Error
 from . import timer_slack
 
 # Topic names, the diagnostics' names and the command label live in the ROS-free
-# ``layout`` module (the analysis reads them too); re-exported here for the nodes.
-from ..layout import (  # noqa: F401  (re-exports)
-    CLOCK_TOPIC, COMMANDS_TOPIC, CONTACT_NAMES, CONTACT_TOPIC, DIAGNOSTIC_NAMES, DIAGNOSTICS_TOPIC,
-    HUMAN_BODY_POINTS_TOPIC, HUMAN_POSITION_TOPIC, JOINT_STATES_TOPIC, MARKERS_TOPIC,
-    ROBOT_DESCRIPTION_TOPIC, SPEED_LIMIT_DIAGNOSTICS, SPEED_SCALING_TOPIC, STATE_STAMP_PREFIX,
-    auxiliary_slot, command_state_stamp, labels_state_stamp, parse_state_stamp_label)
-from ..layout import state_stamp_label as _ns_label
+# ``interface`` module (the analysis reads them too); re-exported here for the nodes.
+from ..interface import (  # noqa: F401  (re-exports)
+                         CLOCK_TOPIC, COMMANDS_TOPIC, CONTACT_NAMES, CONTACT_TOPIC,
+                         DIAGNOSTIC_NAMES, DIAGNOSTICS_TOPIC, HUMAN_BODY_POINTS_TOPIC,
+                         HUMAN_POSITION_TOPIC, JOINT_STATES_TOPIC, MARKERS_TOPIC,
+                         ROBOT_DESCRIPTION_TOPIC, SPEED_LIMIT_DIAGNOSTICS, SPEED_SCALING_TOPIC,
+                         STATE_STAMP_PREFIX, auxiliary_slot, command_state_stamp,
+                         labels_state_stamp, parse_state_stamp_label)
+from ..interface import state_stamp_label as _ns_label
 
 STREAM_DEPTH = 1000   # 1 s at 1 kHz: a starved reliable reader (the recorder) can still catch up
 _NS = 1_000_000_000
@@ -62,8 +64,8 @@ def warm_up_kernels(node) -> None:
     """Compile or load the core's kernels now (``core.warmup``), not in the first control
     cycle: loading them takes ~0.3–1 s, which would make the first few hundred 1 kHz cycles
     late. Concurrent node starts take turns (the first compiles, the others load)."""
-    from ..core import jit
-    from ..core.warmup import warm_up
+    from ..core.numerics import jit
+    from ..core.offline.warmup import warm_up
     seconds = warm_up(announce=node.get_logger().info)   # the first compile is announced
     how = "compiled" if jit.COMPILED else "numba not available: plain Python, ~0.6 ms per cycle"
     node.get_logger().info(f"control kernels ready in {seconds:.1f} s ({how})")

@@ -49,7 +49,7 @@ from .recorder import _unused_callback, message_class
 from .. import resources
 from ..analysis.bag import message_definition, typestore
 from ..errors import ModelError, ResourceNotFound
-from ..layout import JOINT_STATES_TOPIC, ROBOT_DESCRIPTION_TOPIC, ROSOUT_TOPIC, SYSTEM_TOPICS
+from ..interface import JOINT_STATES_TOPIC, ROBOT_DESCRIPTION_TOPIC, ROSOUT_TOPIC, SYSTEM_TOPICS
 
 NODE_NAME = "foxglove_server"
 FRAME_TRANSFORMS_TOPIC = "/tf"       # what robot_state_publisher + foxglove_bridge serve too
@@ -215,7 +215,7 @@ class FoxgloveServer:
     def _load_link_frames(self, path: str):
         if not self.link_frames_on:
             return None
-        from ..core.link_frames import LinkFrames
+        from ..core.robot.link_frames import LinkFrames
         try:
             return LinkFrames.from_urdf(path or None)
         except ModelError as exc:
@@ -340,7 +340,7 @@ class FoxgloveServer:
             return
         from rclpy.serialization import deserialize_message
         from std_msgs.msg import String
-        from ..core.link_frames import LinkFrames
+        from ..core.robot.link_frames import LinkFrames
         try:
             self.link_frames = LinkFrames.from_urdf_text(
                 deserialize_message(data, String).data, ROBOT_DESCRIPTION_TOPIC)

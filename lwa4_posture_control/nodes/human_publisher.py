@@ -51,8 +51,8 @@ from geometry_msgs.msg import Pose, PoseArray, PointStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from ..core.config import load_ros_parameters
-from ..core.human_path import EllipseWalk, FixedPosition, WalkingPerson
+from ..core.control.config import load_ros_parameters
+from ..core.safety.person_path import EllipseWalk, FixedPosition, WalkingPerson
 from ..errors import InvalidInput
 from ..resources import config_path
 from . import common

@@ -132,15 +132,15 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA, Float64, Float64MultiArray, MultiArrayDimension
 from visualization_msgs.msg import Marker, MarkerArray
 
-from ..core.config import ControllerConfig, default_controller_parameters
-from ..core.control_output import output_layout
-from ..core.controller import COMPENSATIONS
-from ..core.force_direction import HUMAN
-from ..core.person import PERSON_FRESH, PERSON_STALE
-from ..core.session import ControlSession
-from ..core.model import ArmModel
-from ..core.objectives import OBJECTIVES, make_objective
-from ..core import visual
+from ..core.control.config import ControllerConfig, default_controller_parameters
+from ..core.control.control_output import output_layout
+from ..core.control.controller import COMPENSATIONS
+from ..core.control.force_direction import HUMAN
+from ..core.safety.person import PERSON_FRESH, PERSON_STALE
+from ..core.control.session import ControlSession
+from ..core.robot.model import ArmModel
+from ..core.control.objectives import OBJECTIVES, make_objective
+from ..core.robot import visual
 from ..errors import InvalidInput, Lwa4Error, ModelError, UnknownObjective
 from . import common
 from . import cpu_latency

@@ -65,14 +65,15 @@ from .common import StartupError
 from ..analysis.bag import SYSTEM_TOPICS, BagWriter, typestore
 from ..errors import BagError, OutputPathError
 from ..output_paths import prepare_new_output
+from ..interface import JOINT_STATES_TOPIC, ROBOT_DESCRIPTION_TOPIC, ROSOUT_TOPIC
 
 NODE_NAME = "recorder"
 COUNTS_FILE = "recorder_counts.json"
 BATCH_PERIOD = 0.005      # s between batches of takes (the history depth covers far longer)
 QOS_CHECK_PERIOD = 0.05   # s between publisher-count checks of the subscribed topics
 # Topics whose contract publishers are transient-local (sim_arm's latched URDF; rcl's rosout).
-LATCHED_TOPICS = frozenset({"/robot_description", "/rosout"})
-LAST_SUBSCRIBED = "/joint_states"   # sim_arm gates state 0 on its subscriber count
+LATCHED_TOPICS = frozenset({ROBOT_DESCRIPTION_TOPIC, ROSOUT_TOPIC})
+LAST_SUBSCRIBED = JOINT_STATES_TOPIC   # sim_arm gates state 0 on its subscriber count
 DEFAULTS = {
     "output": "",
     "topics": list(SYSTEM_TOPICS),
@@ -125,7 +126,7 @@ def contract_qos(topic: str) -> tuple:
     latched = topic in LATCHED_TOPICS
     durability = DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE
     profile = (int(HistoryPolicy.KEEP_LAST),
-               1 if topic == "/robot_description" else common.STREAM_DEPTH,
+               1 if topic == ROBOT_DESCRIPTION_TOPIC else common.STREAM_DEPTH,
                int(ReliabilityPolicy.RELIABLE), int(durability),
                int(LivelinessPolicy.AUTOMATIC))
     return True, latched, profile

@@ -59,8 +59,8 @@ DRAIN_LIMIT = 100_000        # commands checked at exit at most (a few µs each)
 
 
 def default_parameters() -> dict:
-    from ..core.experiment import PAPER_Q0
-    from ..core.model import ArmModel  # noqa: F401  (import cost paid once, here)
+    from ..core.offline.experiment import PAPER_Q0
+    from ..core.robot.model import ArmModel  # noqa: F401  (import cost paid once, here)
     return {
         "mode": "realtime",
         "rate": 1000.0,
@@ -110,11 +110,11 @@ class Settings:
 def read_settings(params: dict):
     """Validate the raw parameters; returns (Settings, ArmModel). Raises StartupError."""
     from .. import resources
-    from ..core.model import ArmModel
+    from ..core.robot.model import ArmModel
     mode = common.choice(params, "mode", MODES)
     rate = common.number(params, "rate", minimum=0.0, exclusive_minimum=True, unit="Hz")
     physics_dt = common.number(params, "physics_dt", minimum=0.0, exclusive_minimum=True, unit="s")
-    from ..core.simulator import physics_substeps
+    from ..core.robot.simulator import physics_substeps
     try:
         physics_substeps(1.0 / rate, physics_dt)
     except InvalidInput:
@@ -248,7 +248,7 @@ def _make_node_class():
             self.settings, self.model = read_settings(params)
             s = self.settings
             common.warm_up_kernels(self)
-            from ..core.simulator import ArmSimulator
+            from ..core.robot.simulator import ArmSimulator
             self.sim = ArmSimulator(self.model, s.initial_positions, dt=s.physics_dt,
                                     friction=s.friction)
             self.sim.brake()   # held (at rest) until the first valid command

@@ -9,7 +9,7 @@ import sys
 import time
 from pathlib import Path
 
-from ..core.warmup import warm_up_if_needed
+from ..core.offline.warmup import warm_up_if_needed
 from ..errors import InvalidInput, SweepError
 from .scenario import experiment_config
 from .spec import load_spec, scenario_id

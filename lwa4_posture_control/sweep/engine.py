@@ -51,7 +51,7 @@ class WarmUpKernels(WorkerPlugin):
     name = "lwa4-warm-up-kernels"
 
     async def setup(self, worker) -> None:
-        from ..core.warmup import warm_up
+        from ..core.offline.warmup import warm_up
         # In a thread: a first compile takes tens of seconds and the worker's event loop
         # must keep answering the scheduler meanwhile.
         await asyncio.to_thread(warm_up)

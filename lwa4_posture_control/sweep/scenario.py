@@ -14,9 +14,10 @@ import math
 import time
 from dataclasses import replace
 
-from ..core.config import ControllerConfig
-from ..core.experiment import ExperimentConfig, lap_duration, log_metrics, preset, run_experiment
-from ..core.model import ArmModel
+from ..core.control.config import ControllerConfig
+from ..core.offline.experiment import (ExperimentConfig, lap_duration, log_metrics, preset,
+                                       run_experiment)
+from ..core.robot.model import ArmModel
 from .spec import scenario_id
 
 #: Result columns of DESIGN.md's contract (besides the settings, ``scenario_id``, ``status``

@@ -37,10 +37,11 @@ from pathlib import Path
 
 import yaml
 
-from ..core.body_model import load_body_model
-from ..core.config import CONTROLLER_NODE, OBJECTIVE_POINTS, ControllerConfig, load_ros_parameters
-from ..core.governor import GOVERNORS
-from ..core.objectives import OBJECTIVES
+from ..core.safety.body_model import load_body_model
+from ..core.control.config import (CONTROLLER_NODE, OBJECTIVE_POINTS, ControllerConfig,
+                                   load_ros_parameters)
+from ..core.safety.governor import GOVERNORS
+from ..core.control.objectives import OBJECTIVES
 from ..errors import InvalidInput
 
 #: Shared numeric settings with their defaults (s, Hz, s).

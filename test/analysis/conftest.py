@@ -5,8 +5,8 @@ from dataclasses import replace
 import pytest
 
 from lwa4_posture_control.analysis.log_bag import write_log_bag
-from lwa4_posture_control.core.experiment import preset, run_experiment
-from lwa4_posture_control.core.model import ArmModel
+from lwa4_posture_control.core.offline.experiment import preset, run_experiment
+from lwa4_posture_control.core.robot.model import ArmModel
 
 HUMAN = (-0.2, 0.3, 0.6)
 

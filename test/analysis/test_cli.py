@@ -8,7 +8,7 @@ import sys
 
 from PIL import Image
 
-from lwa4_posture_control.cli import main
+from lwa4_posture_control.app.cli import main
 
 FIGURES = ["fig2_trajectory.png", "fig3_error_objective.png"]
 
@@ -36,7 +36,7 @@ def test_analyze_two_bags(bags, tmp_path, capsys):
 def test_analyze_bad_inputs_one_line_exit_2(tmp_path):
     (tmp_path / "notabag").mkdir()
     for path in (tmp_path / "missing", tmp_path / "notabag"):
-        proc = subprocess.run([sys.executable, "-m", "lwa4_posture_control.cli", "analyze",
+        proc = subprocess.run([sys.executable, "-m", "lwa4_posture_control.app.cli", "analyze",
                                str(path), "--out", str(tmp_path / "o"), "--no-figures"],
                               capture_output=True, text=True, timeout=60)
         assert proc.returncode == 2, proc.stderr

@@ -13,13 +13,14 @@ import pytest
 
 from lwa4_posture_control.analysis.bag import load_run
 from lwa4_posture_control.analysis.cli import analyze
-from lwa4_posture_control.analysis.contact import (
-    ContactRecomputed, _time_over, agreement, analyse_contact, contact_metrics, contact_warnings)
+from lwa4_posture_control.analysis.contact import (ContactRecomputed, _time_over, agreement,
+                                                   analyse_contact, contact_metrics,
+                                                   contact_warnings)
 from lwa4_posture_control.analysis.log_bag import write_log_bag
 from lwa4_posture_control.analysis.metrics import run_metrics
-from lwa4_posture_control.core.config import ControllerConfig
-from lwa4_posture_control.core.experiment import preset, run_experiment
-from lwa4_posture_control.core.human_path import FixedPosition, WalkingPerson
+from lwa4_posture_control.core.control.config import ControllerConfig
+from lwa4_posture_control.core.offline.experiment import preset, run_experiment
+from lwa4_posture_control.core.safety.person_path import FixedPosition, WalkingPerson
 
 PERSON = (-0.45, 0.35, 0.65)    # beside the rest tip (-0.496, 0, 0.727): the forearm is closest
 

@@ -13,8 +13,10 @@ from lwa4_posture_control import resources
 from lwa4_posture_control.analysis.cli import analyze
 from lwa4_posture_control.analysis.governor import lap_comparison
 from lwa4_posture_control.analysis.log_bag import write_log_bag
-from lwa4_posture_control.core.config import CONTROLLER_NODE, ControllerConfig, load_ros_parameters
-from lwa4_posture_control.core.experiment import ExperimentConfig, governor_metrics, run_experiment
+from lwa4_posture_control.core.control.config import (CONTROLLER_NODE, ControllerConfig,
+                                                      load_ros_parameters)
+from lwa4_posture_control.core.offline.experiment import (ExperimentConfig, governor_metrics,
+                                                          run_experiment)
 
 LAP = 10.0
 FACE = (-0.45, -0.35, 0.73)

@@ -7,7 +7,7 @@ import pytest
 from lwa4_posture_control.analysis.bag import load_run
 from lwa4_posture_control.analysis.log_bag import write_log_bag
 from lwa4_posture_control.analysis.metrics import compare_runs, configuration_changes, run_metrics
-from lwa4_posture_control.core.experiment import log_metrics
+from lwa4_posture_control.core.offline.experiment import log_metrics
 
 
 # Offline-log metrics from the diagnostics names a controller appends (older bags lack them).
@@ -141,7 +141,7 @@ def test_thinned_auxiliary_topics_give_the_same_metrics_from_the_diagnostics(
     """Today's layout (tip, desired tip, u in the diagnostics every cycle; their topics thinned
     to auxiliary_rate) gives the offline metrics, as the older layout (topics every cycle) does;
     the thinned topics carry the first step of each slot and agree with the diagnostics."""
-    from lwa4_posture_control.layout import TIP_DIAGNOSTICS, TIP_POSITION_TOPIC
+    from lwa4_posture_control.interface import TIP_DIAGNOSTICS, TIP_POSITION_TOPIC
     log = offline_logs["minimize_force"]
     counts = write_log_bag(log, tmp_path / "new", auxiliary_rate=rate)
     write_log_bag(log, tmp_path / "old")

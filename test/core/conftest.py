@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from lwa4_posture_control.core.experiment import PAPER_Q0
-from lwa4_posture_control.core.model import ArmModel
+from lwa4_posture_control.core.offline.experiment import PAPER_Q0
+from lwa4_posture_control.core.robot.model import ArmModel
 
 
 @pytest.fixture(scope="session")

@@ -7,8 +7,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-from lwa4_posture_control.core.body_model import (contact_energy, load_body_model, parse_body_model,
-                                                  permissible_speed, predicted_force, reduced_mass)
+from lwa4_posture_control.core.safety.body_model import (contact_energy, load_body_model,
+                                                         parse_body_model, permissible_speed,
+                                                         predicted_force, reduced_mass)
 from lwa4_posture_control.errors import InvalidInput
 from lwa4_posture_control.resources import config_path
 

@@ -2,8 +2,9 @@
 
 import pytest
 
-from lwa4_posture_control.core.config import (ControllerConfig, default_controller_parameters,
-                                              flatten, load_ros_parameters)
+from lwa4_posture_control.core.control.config import (ControllerConfig,
+                                                      default_controller_parameters, flatten,
+                                                      load_ros_parameters)
 from lwa4_posture_control.errors import InvalidInput, UnknownObjective
 
 

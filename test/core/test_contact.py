@@ -10,10 +10,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from lwa4_posture_control.core.body_model import load_body_model, permissible_speed, predicted_force
-from lwa4_posture_control.core.contact import BodyPoints, ContactMonitor
+from lwa4_posture_control.core.safety.body_model import (load_body_model, permissible_speed,
+                                                         predicted_force)
+from lwa4_posture_control.core.safety.contact import BodyPoints, ContactMonitor
 from lwa4_posture_control.errors import InvalidInput
-from lwa4_posture_control.layout import CONTACT_NAMES
+from lwa4_posture_control.interface import CONTACT_NAMES
 
 H = 1e-6
 
@@ -255,11 +256,11 @@ def test_pair_contact_reads_a_given_pair_from_the_same_query(model, body, q0):
 CONTACT_NUMBERS = """
 import json
 import numpy as np
-from lwa4_posture_control.core import jit
-from lwa4_posture_control.core.body_model import load_body_model
-from lwa4_posture_control.core.contact import BodyPoints, ContactMonitor
-from lwa4_posture_control.core.experiment import PAPER_Q0
-from lwa4_posture_control.core.model import ArmModel
+from lwa4_posture_control.core.numerics import jit
+from lwa4_posture_control.core.safety.body_model import load_body_model
+from lwa4_posture_control.core.safety.contact import BodyPoints, ContactMonitor
+from lwa4_posture_control.core.offline.experiment import PAPER_Q0
+from lwa4_posture_control.core.robot.model import ArmModel
 model = ArmModel()
 monitor = ContactMonitor(model, load_body_model())
 state = model.state(np.array(PAPER_Q0) + 0.1, np.linspace(-0.4, 0.5, model.n))

@@ -8,14 +8,15 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from lwa4_posture_control.core.body_model import load_body_model
-from lwa4_posture_control.core.config import ControllerConfig
-from lwa4_posture_control.core.contact import BodyPoints, ContactMonitor
-from lwa4_posture_control.core.contact_objective import (REFLECTED_MASS_CAP, ContactSubtask,
-                                                          contact_objective_terms)
-from lwa4_posture_control.core.objectives import make_objective
-from lwa4_posture_control.core.session import ControlSession
-from lwa4_posture_control.core.simulator import ArmSimulator
+from lwa4_posture_control.core.safety.body_model import load_body_model
+from lwa4_posture_control.core.control.config import ControllerConfig
+from lwa4_posture_control.core.safety.contact import BodyPoints, ContactMonitor
+from lwa4_posture_control.core.control.contact_objective import (REFLECTED_MASS_CAP,
+                                                                 ContactSubtask,
+                                                                 contact_objective_terms)
+from lwa4_posture_control.core.control.objectives import make_objective
+from lwa4_posture_control.core.control.session import ControlSession
+from lwa4_posture_control.core.robot.simulator import ArmSimulator
 from lwa4_posture_control.errors import InvalidInput
 
 H = 1e-6
@@ -196,7 +197,7 @@ def test_blend_keeps_g_continuous_and_its_rate_consistent():
     subtask = ContactSubtask(Fixed(), 1.0, 0.1, monitor=Gone())
     a, b = np.array([1.0, -2.0, 0.5]), np.array([-1.0, 0.0, 2.0])
     subtask._key, subtask._last = ("old",), (a, np.zeros(3))
-    import lwa4_posture_control.core.contact_objective as co
+    import lwa4_posture_control.core.control.contact_objective as co
     original = co.contact_objective_terms
     co.contact_objective_terms = lambda objective, state, contact, monitor: (0.0, b, np.zeros(3))
     try:

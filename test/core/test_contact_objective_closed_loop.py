@@ -15,11 +15,12 @@ import numpy as np
 import pytest
 
 from lwa4_posture_control import resources
-from lwa4_posture_control.core.config import CONTROLLER_NODE, ControllerConfig, load_ros_parameters
-from lwa4_posture_control.core.contact_objective import ContactSubtask
-from lwa4_posture_control.core.experiment import PAPER_Q0
-from lwa4_posture_control.core.session import ControlSession
-from lwa4_posture_control.core.simulator import ArmSimulator
+from lwa4_posture_control.core.control.config import (CONTROLLER_NODE, ControllerConfig,
+                                                      load_ros_parameters)
+from lwa4_posture_control.core.control.contact_objective import ContactSubtask
+from lwa4_posture_control.core.offline.experiment import PAPER_Q0
+from lwa4_posture_control.core.control.session import ControlSession
+from lwa4_posture_control.core.robot.simulator import ArmSimulator
 
 FACE_BESIDE_PATH = (-0.45, -0.35, 0.73)   # the README's headline scenario
 DURATION = 3.0   # s; the run away began at 2.8 s (joint speeds 4× their limits by 2.87 s)

@@ -5,10 +5,11 @@ restart forgets the person, and the contact objective never produces a NaN torqu
 import numpy as np
 import pytest
 
-from lwa4_posture_control.core.config import ControllerConfig
-from lwa4_posture_control.core.contact import BodyPoints
-from lwa4_posture_control.core.person import NO_PERSON, PERSON_FRESH, PERSON_STALE, PersonInput
-from lwa4_posture_control.core.session import ControlSession
+from lwa4_posture_control.core.control.config import ControllerConfig
+from lwa4_posture_control.core.safety.contact import BodyPoints
+from lwa4_posture_control.core.safety.person import (NO_PERSON, PERSON_FRESH, PERSON_STALE,
+                                                     PersonInput)
+from lwa4_posture_control.core.control.session import ControlSession
 
 PERSON = np.array([0.0, -0.5, 0.6])
 

@@ -4,9 +4,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from lwa4_posture_control.core.controller import Gains, PostureController
-from lwa4_posture_control.core.objectives import OBJECTIVES
-from lwa4_posture_control.core.pseudo_inverse import damped_pseudo_inverse
+from lwa4_posture_control.core.control.controller import Gains, PostureController
+from lwa4_posture_control.core.control.objectives import OBJECTIVES
+from lwa4_posture_control.core.numerics.pseudo_inverse import damped_pseudo_inverse
 from lwa4_posture_control.errors import InvalidInput, UnknownObjective
 from core_sampling import random_states, random_unit, relative_error
 

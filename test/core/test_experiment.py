@@ -6,8 +6,9 @@ Each preset runs once per module (minimise and maximise the static force along x
 import numpy as np
 import pytest
 
-from lwa4_posture_control.core.experiment import PAPER_OBJECTIVES, preset, run_experiment, log_metrics
-from lwa4_posture_control.core.metrics import compare_force_runs
+from lwa4_posture_control.core.offline.experiment import (PAPER_OBJECTIVES, preset,
+                                                          run_experiment, log_metrics)
+from lwa4_posture_control.core.offline.metrics import compare_force_runs
 from dataclasses import replace
 
 

@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 
-from lwa4_posture_control.cli import main
+from lwa4_posture_control.app.cli import main
 
 KEYS = ("max_tip_error_m", "rms_tip_error_m", "max_subtask_error_after_2s", "objective_start",
         "objective_end", "max_speed_fraction")

@@ -8,10 +8,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from lwa4_posture_control.cli import main
-from lwa4_posture_control.core.body_model import load_body_model
-from lwa4_posture_control.core.contact import BodyPoints, ContactMonitor
-from lwa4_posture_control.core.experiment import CONTACT_LOG_KEYS, log_metrics, preset, run_experiment
+from lwa4_posture_control.app.cli import main
+from lwa4_posture_control.core.safety.body_model import load_body_model
+from lwa4_posture_control.core.safety.contact import BodyPoints, ContactMonitor
+from lwa4_posture_control.core.offline.experiment import (CONTACT_LOG_KEYS, log_metrics, preset,
+                                                          run_experiment)
 from lwa4_posture_control.errors import InvalidInput
 
 HUMAN = (0.0, -0.45, 0.6)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from lwa4_posture_control.core.force_direction import DEFAULT, HUMAN, ForceDirection
+from lwa4_posture_control.core.control.force_direction import DEFAULT, HUMAN, ForceDirection
 from lwa4_posture_control.errors import InvalidInput
 
 TIP = np.array([-0.5, 0.0, 0.7])

@@ -7,12 +7,16 @@ import math
 import numpy as np
 import pytest
 
-from lwa4_posture_control.core.config import ControllerConfig
-from lwa4_posture_control.core.governor import (
-    ACCELERATION_LIMIT, FAR, LIMITED, NO_PERSON, RATE_LIMIT, STALE, GovernorSettings,
-    ScaleFollower, SpeedGovernor, approach_speeds, scaled_reference, stop_time, stopping_distance)
-from lwa4_posture_control.core.person import NO_PERSON as PERSON_NONE, PERSON_FRESH, PERSON_STALE
-from lwa4_posture_control.core.trajectory import ClosedCurve
+from lwa4_posture_control.core.control.config import ControllerConfig
+from lwa4_posture_control.core.safety.governor import (ACCELERATION_LIMIT, FAR, LIMITED,
+                                                       NO_PERSON, RATE_LIMIT, STALE,
+                                                       GovernorSettings, ScaleFollower,
+                                                       SpeedGovernor, approach_speeds,
+                                                       scaled_reference, stop_time,
+                                                       stopping_distance)
+from lwa4_posture_control.core.safety.person import (NO_PERSON as PERSON_NONE, PERSON_FRESH,
+                                                     PERSON_STALE)
+from lwa4_posture_control.core.control.trajectory import ClosedCurve
 from lwa4_posture_control.errors import InvalidInput
 
 DT = 1e-3

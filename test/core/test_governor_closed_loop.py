@@ -14,11 +14,13 @@ import numpy as np
 import pytest
 
 from lwa4_posture_control import resources
-from lwa4_posture_control.core.config import CONTROLLER_NODE, ControllerConfig, load_ros_parameters
-from lwa4_posture_control.core.experiment import ExperimentConfig, governor_metrics, run_experiment
-from lwa4_posture_control.core.governor import BOUND_TOLERANCE, stop_time
-from lwa4_posture_control.core.session import ControlSession
-from lwa4_posture_control.core.simulator import ArmSimulator
+from lwa4_posture_control.core.control.config import (CONTROLLER_NODE, ControllerConfig,
+                                                      load_ros_parameters)
+from lwa4_posture_control.core.offline.experiment import (ExperimentConfig, governor_metrics,
+                                                          run_experiment)
+from lwa4_posture_control.core.safety.governor import BOUND_TOLERANCE, stop_time
+from lwa4_posture_control.core.control.session import ControlSession
+from lwa4_posture_control.core.robot.simulator import ArmSimulator
 
 LAP = 10.0
 FACE_BESIDE_PATH = (-0.45, -0.35, 0.73)   # the README's headline scenario
@@ -35,8 +37,8 @@ def _scenario(governor="iso_ts_15066", **changes) -> ControllerConfig:
 
 def _run(config, duration, human_at):
     """1 kHz loop; ``human_at(t)`` gives the person's position or None (not offered)."""
-    from lwa4_posture_control.core.experiment import PAPER_Q0
-    from lwa4_posture_control.core.model import ArmModel
+    from lwa4_posture_control.core.offline.experiment import PAPER_Q0
+    from lwa4_posture_control.core.robot.model import ArmModel
     model = _run.model = getattr(_run, "model", None) or ArmModel()
     session, sim = ControlSession(model, config), ArmSimulator(model, np.array(PAPER_Q0))
     rows = []

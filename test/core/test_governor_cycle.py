@@ -14,16 +14,17 @@ import numpy as np
 import pytest
 
 from lwa4_posture_control import resources
-from lwa4_posture_control.core.config import CONTROLLER_NODE, ControllerConfig, load_ros_parameters
-from lwa4_posture_control.core.contact import Contact
-from lwa4_posture_control.core.controller import unit_direction
-from lwa4_posture_control.core.experiment import PAPER_Q0
-from lwa4_posture_control.core.governor import (
-    C_ACTIVE, C_FRESH, CONSTRAINT_ROWS, approach_speeds, scaled_reference)
-from lwa4_posture_control.core.objectives import MinimizeForce
-from lwa4_posture_control.core.person import PERSON_FRESH, PERSON_STALE
-from lwa4_posture_control.core.session import ControlSession
-from lwa4_posture_control.core.simulator import ArmSimulator
+from lwa4_posture_control.core.control.config import (CONTROLLER_NODE, ControllerConfig,
+                                                      load_ros_parameters)
+from lwa4_posture_control.core.safety.contact import Contact
+from lwa4_posture_control.core.control.controller import unit_direction
+from lwa4_posture_control.core.offline.experiment import PAPER_Q0
+from lwa4_posture_control.core.safety.governor import (C_ACTIVE, C_FRESH, CONSTRAINT_ROWS,
+                                                       approach_speeds, scaled_reference)
+from lwa4_posture_control.core.control.objectives import MinimizeForce
+from lwa4_posture_control.core.safety.person import PERSON_FRESH, PERSON_STALE
+from lwa4_posture_control.core.control.session import ControlSession
+from lwa4_posture_control.core.robot.simulator import ArmSimulator
 
 FACE_ON_PATH = (-0.46, -0.22, 0.73)       # test_governor_closed_loop.py: the tip passes at ~4.6 s
 FAR_AWAY = (3.0, 0.0, 0.9)
@@ -160,11 +161,11 @@ def test_the_compiled_cycle_is_the_python_composition_on_random_inputs(model):
 CYCLE = """
 import json
 import numpy as np
-from lwa4_posture_control.core import jit
-from lwa4_posture_control.core.config import ControllerConfig
-from lwa4_posture_control.core.experiment import PAPER_Q0
-from lwa4_posture_control.core.model import ArmModel
-from lwa4_posture_control.core.session import ControlSession
+from lwa4_posture_control.core.numerics import jit
+from lwa4_posture_control.core.control.config import ControllerConfig
+from lwa4_posture_control.core.offline.experiment import PAPER_Q0
+from lwa4_posture_control.core.robot.model import ArmModel
+from lwa4_posture_control.core.control.session import ControlSession
 model = ArmModel()
 session = ControlSession(model, ControllerConfig.from_parameters(
     {"speed_governor": "iso_ts_15066", "pfl_distance": 2.0, "human_body_region": "face"}))

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from lwa4_posture_control.core.human_path import EllipseWalk, FixedPosition
+from lwa4_posture_control.core.safety.person_path import EllipseWalk, FixedPosition
 from lwa4_posture_control.errors import InvalidInput
 
 TIP = (-0.4958, 0.0, 0.727)   # tip of the paper's q0
@@ -48,7 +48,7 @@ def test_path_is_smooth():
 
 
 def test_default_config_file_walk_passes_within_0_3_m_of_the_rest_tip(model, q0):
-    from lwa4_posture_control.core.config import load_ros_parameters
+    from lwa4_posture_control.core.control.config import load_ros_parameters
     from lwa4_posture_control.resources import config_path
     p = load_ros_parameters(config_path("human_publisher.yaml"), "human_publisher")
     path = EllipseWalk(center=p["center"], radii=p["radii"], height=p["height"],
@@ -73,8 +73,8 @@ def test_fixed_and_bad_values():
 
 # --------------------------------------------------------------------------- body points
 
-from lwa4_posture_control.core.human_path import (  # noqa: E402
-    BODY_POINT_NAMES, BODY_POINT_RADII, BODY_POINT_REGIONS, WalkingPerson)
+from lwa4_posture_control.core.safety.person_path import (BODY_POINT_NAMES, BODY_POINT_RADII,
+                                                          BODY_POINT_REGIONS, WalkingPerson)
 
 
 def _walk():

@@ -7,19 +7,19 @@ import sys
 
 import numpy as np
 
-from lwa4_posture_control.core import jit
+from lwa4_posture_control.core.numerics import jit
 
 # One controller cycle per objective kind (compiled force objective, numpy objective), one
 # simulator step and one direction-filter step; prints every number they produce.
 CYCLES = """
 import json, sys
 import numpy as np
-from lwa4_posture_control.core import jit
-from lwa4_posture_control.core.controller import Gains, PostureController
-from lwa4_posture_control.core.experiment import PAPER_Q0
-from lwa4_posture_control.core.force_direction import ForceDirection
-from lwa4_posture_control.core.model import ArmModel
-from lwa4_posture_control.core.simulator import ArmSimulator
+from lwa4_posture_control.core.numerics import jit
+from lwa4_posture_control.core.control.controller import Gains, PostureController
+from lwa4_posture_control.core.offline.experiment import PAPER_Q0
+from lwa4_posture_control.core.control.force_direction import ForceDirection
+from lwa4_posture_control.core.robot.model import ArmModel
+from lwa4_posture_control.core.robot.simulator import ArmSimulator
 model = ArmModel()
 q = np.array(PAPER_Q0) + 0.1
 q[2] = model.limits.upper[2] - 0.05

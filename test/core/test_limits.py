@@ -5,11 +5,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from lwa4_posture_control.core.controller import Gains, PostureController
-from lwa4_posture_control.core.experiment import preset, run_experiment
-from lwa4_posture_control.core.limits import (LimitSettings, joint_limit_avoidance,
-                                              null_space_speed_scale)
-from lwa4_posture_control.core.objectives import Objective
+from lwa4_posture_control.core.control.controller import Gains, PostureController
+from lwa4_posture_control.core.offline.experiment import preset, run_experiment
+from lwa4_posture_control.core.robot.limits import (LimitSettings, joint_limit_avoidance,
+                                                    null_space_speed_scale)
+from lwa4_posture_control.core.control.objectives import Objective
 from lwa4_posture_control.errors import InvalidInput
 
 OFF = LimitSettings(joint_limit_margin=0.0, joint_limit_gain=0.0, speed_limit_fraction=0.0)

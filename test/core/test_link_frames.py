@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from lwa4_posture_control import resources
-from lwa4_posture_control.core.link_frames import LinkFrames
-from lwa4_posture_control.core.model import ArmModel
+from lwa4_posture_control.core.robot.link_frames import LinkFrames
+from lwa4_posture_control.core.robot.model import ArmModel
 from lwa4_posture_control.errors import InvalidInput, ModelError
 
 RNG = np.random.default_rng(11)

@@ -4,7 +4,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from lwa4_posture_control.core.model import ArmModel
+from lwa4_posture_control.core.robot.model import ArmModel
 from lwa4_posture_control.errors import InvalidInput, ModelError
 from core_sampling import random_states, random_unit, relative_error
 

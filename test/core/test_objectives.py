@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from lwa4_posture_control.core.limits import LimitSettings
-from lwa4_posture_control.core.objectives import OBJECTIVES, make_objective
+from lwa4_posture_control.core.robot.limits import LimitSettings
+from lwa4_posture_control.core.control.objectives import OBJECTIVES, make_objective
 from lwa4_posture_control.errors import UnknownObjective
 from core_sampling import random_states, random_unit, relative_error
 
@@ -86,8 +86,8 @@ def test_unknown_objective_lists_accepted_names():
 def test_a_subclass_that_overrides_the_maths_runs_its_own_code(model, q0):
     """A compiled objective's subclass with its own gradient is evaluated through ``subtask``
     (numpy), not through the compiled form it inherited."""
-    from lwa4_posture_control.core.controller import PostureController
-    from lwa4_posture_control.core.objectives import EXTERNAL, FORCE_MEASURE, MinimizeForce
+    from lwa4_posture_control.core.control.controller import PostureController
+    from lwa4_posture_control.core.control.objectives import EXTERNAL, FORCE_MEASURE, MinimizeForce
 
     class Doubled(MinimizeForce):
         name = "doubled"

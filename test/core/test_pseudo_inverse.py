@@ -2,7 +2,8 @@
 
 import numpy as np
 
-from lwa4_posture_control.core.pseudo_inverse import DampingSettings, damped_pseudo_inverse
+from lwa4_posture_control.core.numerics.pseudo_inverse import (DampingSettings,
+                                                               damped_pseudo_inverse)
 from core_sampling import random_states, relative_error
 
 H = 1e-6

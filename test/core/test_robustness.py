@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from lwa4_posture_control.core.controller import PostureController
-from lwa4_posture_control.core.experiment import preset, run_experiment
-from lwa4_posture_control.core.force_direction import ForceDirection
-from lwa4_posture_control.core.model import ArmModel
-from lwa4_posture_control.core.objectives import OBJECTIVES
+from lwa4_posture_control.core.control.controller import PostureController
+from lwa4_posture_control.core.offline.experiment import preset, run_experiment
+from lwa4_posture_control.core.control.force_direction import ForceDirection
+from lwa4_posture_control.core.robot.model import ArmModel
+from lwa4_posture_control.core.control.objectives import OBJECTIVES
 from lwa4_posture_control.errors import InvalidInput
 
 MODEL = ArmModel()

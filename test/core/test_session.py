@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from lwa4_posture_control.core.config import ControllerConfig
-from lwa4_posture_control.core.session import ControlSession
+from lwa4_posture_control.core.control.config import ControllerConfig
+from lwa4_posture_control.core.control.session import ControlSession
 
 
 def test_anchors_at_the_first_state_and_restarts_when_time_goes_back(model, q0):
@@ -36,7 +36,7 @@ def test_human_positions_steer_u_and_bad_ones_are_reported(model, q0):
 
 def _run_with_brake(model, q0, hold_error):
     """1 kHz loop with the arm held by brakes from 8.0 s to 8.5 s (commands ignored)."""
-    from lwa4_posture_control.core.simulator import ArmSimulator
+    from lwa4_posture_control.core.robot.simulator import ArmSimulator
     config = ControllerConfig.from_parameters({"trajectory_hold_error": hold_error})
     session, sim = ControlSession(model, config), ArmSimulator(model, q0)
     errors = []

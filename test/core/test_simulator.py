@@ -4,7 +4,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from lwa4_posture_control.core.simulator import ArmSimulator, physics_substeps
+from lwa4_posture_control.core.robot.simulator import ArmSimulator, physics_substeps
 from lwa4_posture_control.errors import InvalidInput
 
 

@@ -2,7 +2,8 @@
 
 import numpy as np
 
-from lwa4_posture_control.core.small_linalg import dot, mat_t_vec, mat_vec, symmetric_eigen
+from lwa4_posture_control.core.numerics.small_linalg import (dot, mat_t_vec, mat_vec,
+                                                             symmetric_eigen)
 
 
 def _eigen(A):

@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
-from lwa4_posture_control.core.config import ControllerConfig
-from lwa4_posture_control.core.trajectory import (ClosedCurve, ConstantSetpoint, Waypoints,
-                                                  make_trajectory, quintic_time_scaling)
+from lwa4_posture_control.core.control.config import ControllerConfig
+from lwa4_posture_control.core.control.trajectory import (ClosedCurve, ConstantSetpoint,
+                                                          Waypoints, make_trajectory,
+                                                          quintic_time_scaling)
 from lwa4_posture_control.errors import InvalidInput
 
 H = 1e-5

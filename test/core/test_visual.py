@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from lwa4_posture_control.core.trajectory import make_trajectory
-from lwa4_posture_control.core.visual import (
-    direction_arrow, force_ellipsoid, rotation_to_quaternion, sample_path)
+from lwa4_posture_control.core.control.trajectory import make_trajectory
+from lwa4_posture_control.core.robot.visual import (direction_arrow, force_ellipsoid,
+                                                    rotation_to_quaternion, sample_path)
 from lwa4_posture_control.errors import InvalidInput
 
 
@@ -94,8 +94,8 @@ def test_arrow_and_path():
 
 # --------------------------------------------------------------------------- contact marker
 
-from lwa4_posture_control.core.visual import contact_marker, speed_ratio_color  # noqa: E402
-from lwa4_posture_control.layout import CONTACT_NAMES  # noqa: E402
+from lwa4_posture_control.core.robot.visual import contact_marker, speed_ratio_color  # noqa: E402
+from lwa4_posture_control.interface import CONTACT_NAMES  # noqa: E402
 
 
 def _contact_values(**named):

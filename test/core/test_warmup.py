@@ -3,7 +3,7 @@
 import subprocess
 import sys
 
-from lwa4_posture_control.core import warmup
+from lwa4_posture_control.core.offline import warmup
 
 
 def test_announced_only_while_the_cache_is_missing(tmp_path, monkeypatch):
@@ -30,7 +30,7 @@ def test_entry_points_are_silent_with_the_cache(tmp_path):
     """Once warmed up, neither entry point may claim to compile. (The first run may compile:
     conftest warmed up these sources, but a core file edited since starts a new cache.)"""
     def module_run():
-        run = subprocess.run([sys.executable, "-m", "lwa4_posture_control.core.warmup"],
+        run = subprocess.run([sys.executable, "-m", "lwa4_posture_control.core.offline.warmup"],
                              capture_output=True, text=True, timeout=300)
         assert run.returncode == 0, run.stderr
         return run
@@ -38,7 +38,7 @@ def test_entry_points_are_silent_with_the_cache(tmp_path):
     module = module_run()
     assert "compiling" not in module.stdout + module.stderr
     assert module.stdout.startswith("lwa4_posture_control kernels ready"), module.stdout
-    cli = subprocess.run([sys.executable, "-m", "lwa4_posture_control.cli", "experiment",
+    cli = subprocess.run([sys.executable, "-m", "lwa4_posture_control.app.cli", "experiment",
                           "--out", str(tmp_path / "exp"), "--duration", "0.01",
                           "--objective", "none"], capture_output=True, text=True, timeout=300)
     assert cli.returncode == 0, cli.stderr

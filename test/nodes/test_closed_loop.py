@@ -15,7 +15,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from ros_helpers import domain_id, start_node, stop_process  # noqa: E402
 
-from lwa4_posture_control.core.experiment import preset, run_experiment  # noqa: E402
+from lwa4_posture_control.core.offline.experiment import preset, run_experiment  # noqa: E402
 
 DURATION = 1.0  # simulated s
 

@@ -21,12 +21,12 @@ from ros_helpers import (RosProbe, check_startup_errors, domain_id, start_node, 
                          stop_process, wait_until)
 from test_posture_controller import Q0, FakeSim  # noqa: E402
 
-from lwa4_posture_control.core.body_model import load_body_model  # noqa: E402
-from lwa4_posture_control.core.config import ControllerConfig  # noqa: E402
-from lwa4_posture_control.core.contact import BodyPoints, ContactMonitor  # noqa: E402
-from lwa4_posture_control.core.human_path import FixedPosition, WalkingPerson  # noqa: E402
-from lwa4_posture_control.core.visual import speed_ratio_color  # noqa: E402
-from lwa4_posture_control.layout import CONTACT_NAMES  # noqa: E402
+from lwa4_posture_control.core.safety.body_model import load_body_model  # noqa: E402
+from lwa4_posture_control.core.control.config import ControllerConfig  # noqa: E402
+from lwa4_posture_control.core.safety.contact import BodyPoints, ContactMonitor  # noqa: E402
+from lwa4_posture_control.core.safety.person_path import FixedPosition, WalkingPerson  # noqa: E402
+from lwa4_posture_control.core.robot.visual import speed_ratio_color  # noqa: E402
+from lwa4_posture_control.interface import CONTACT_NAMES  # noqa: E402
 from lwa4_posture_control.nodes import common  # noqa: E402
 
 PARAMS = {"human_timeout": 0.5, "direction_time_constant": 0.05}
@@ -38,7 +38,7 @@ CONFIG = ControllerConfig.from_parameters(PARAMS)
 
 @pytest.fixture(scope="module")
 def model():
-    from lwa4_posture_control.core.model import ArmModel
+    from lwa4_posture_control.core.robot.model import ArmModel
     return ArmModel()
 
 

@@ -24,8 +24,8 @@ from ros_helpers import (RosProbe, domain_id, executable, group_alive, log_recor
                          node_lines, processes_with_env, ros_env, signal_group, sim_summary, start_node,
                          stop_process, wait_until)
 
-from lwa4_posture_control.core.experiment import PAPER_Q0, preset, run_experiment  # noqa: E402
-from lwa4_posture_control.core.model import ArmModel  # noqa: E402
+from lwa4_posture_control.core.offline.experiment import PAPER_Q0, preset, run_experiment  # noqa: E402
+from lwa4_posture_control.core.robot.model import ArmModel  # noqa: E402
 from lwa4_posture_control.nodes import common  # noqa: E402
 
 JOINTS = [f"arm_{i}_joint" for i in range(1, 8)]

@@ -26,7 +26,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from ros_helpers import domain_id, processes_with_env, start_command, stop_process  # noqa: E402
 
-from lwa4_posture_control import layout, resources  # noqa: E402
+from lwa4_posture_control import interface, resources  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 WRAPPER = ROOT / "tools" / "foxglove_app_check.py"
@@ -98,11 +98,11 @@ def test_every_layout_path_resolves_in_every_decoded_message(run):
             assert entry["schema_error"] is None and entry["syntax_error"] is None, entry
             assert entry["messages"] >= check.MIN_MESSAGES, entry
             assert entry["resolved"] == entry["messages"] and entry["unresolved"] == 0, entry
-            if entry["label"] and entry["topic"] in (layout.DIAGNOSTICS_TOPIC,
-                                                     layout.CONTACT_TOPIC):   # a plotted element
+            if entry["label"] and entry["topic"] in (interface.DIAGNOSTICS_TOPIC,
+                                                     interface.CONTACT_TOPIC):   # a plotted element
                 index = int(entry["path"].rsplit("[", 1)[1].rstrip("]"))
-                names = (layout.DIAGNOSTIC_NAMES if entry["topic"] == layout.DIAGNOSTICS_TOPIC
-                         else layout.CONTACT_NAMES)
+                names = (interface.DIAGNOSTIC_NAMES if entry["topic"] == interface.DIAGNOSTICS_TOPIC
+                         else interface.CONTACT_NAMES)
                 # the decoded message's name[i] is the layout's label and the layout module's
                 assert entry["names"] == [names[index]] == [entry["label"].split(":")[0]], entry
             checked += 1
@@ -111,8 +111,8 @@ def test_every_layout_path_resolves_in_every_decoded_message(run):
 
 def test_joint_states_and_every_schema_decode(run):
     channels = run["summary"]["channels"]
-    assert channels[layout.JOINT_STATES_TOPIC]["messages"] >= 100, channels[layout.JOINT_STATES_TOPIC]
-    assert set(channels) >= set(layout.SYSTEM_TOPICS) - {layout.ROSOUT_TOPIC}
+    assert channels[interface.JOINT_STATES_TOPIC]["messages"] >= 100, channels[interface.JOINT_STATES_TOPIC]
+    assert set(channels) >= set(interface.SYSTEM_TOPICS) - {interface.ROSOUT_TOPIC}
     for topic, channel in channels.items():
         assert channel["schema_parsed"], (topic, channel["schema_error"])
         assert channel["decode_errors"] == [], (topic, channel["decode_errors"])

@@ -37,7 +37,7 @@ pytest.importorskip("foxglove")
 websockets = pytest.importorskip("websockets")
 
 from lwa4_posture_control.analysis.bag import message_definition, typestore  # noqa: E402
-from lwa4_posture_control.layout import ROSOUT_TOPIC, SYSTEM_TOPICS  # noqa: E402
+from lwa4_posture_control.interface import ROSOUT_TOPIC, SYSTEM_TOPICS  # noqa: E402
 
 SUBPROTOCOL = "foxglove.sdk.v1"
 RATE = 200.0            # sim_arm's control rate [Hz]: light enough for the probe on 2 cores
@@ -281,7 +281,7 @@ def test_streamed_messages_equal_what_dds_carried(system):
 
 def test_late_client_gets_the_latched_description_and_link_frames_of_the_urdf(system):
     from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
-    from lwa4_posture_control.core.link_frames import LinkFrames
+    from lwa4_posture_control.core.robot.link_frames import LinkFrames
     system["description"].wait_for(1, TIMEOUT, "/robot_description on the probe")
     urdf = system["description"].messages[-1].data
     client = collect(system["port"], {"/robot_description": 1, "/tf": 20})

@@ -11,7 +11,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from ros_helpers import (RosProbe, domain_id, node_lines, start_node, stop_process,  # noqa: E402
                          wait_until)
 
-from lwa4_posture_control.core.human_path import EllipseWalk, WalkingPerson  # noqa: E402
+from lwa4_posture_control.core.safety.person_path import EllipseWalk, WalkingPerson  # noqa: E402
 from lwa4_posture_control.nodes import common  # noqa: E402
 
 WAIT = 10.0

@@ -19,10 +19,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from ros_helpers import (RosProbe, check_startup_errors, domain_id, signal_group,  # noqa: E402
                          start_node, stop_process, wait_until)
 
-from lwa4_posture_control.core.config import ControllerConfig  # noqa: E402
-from lwa4_posture_control.core.experiment import PAPER_Q0, ExperimentConfig, run_experiment  # noqa: E402
-from lwa4_posture_control.core.model import ArmModel  # noqa: E402
-from lwa4_posture_control.layout import TIP_DIAGNOSTICS  # noqa: E402
+from lwa4_posture_control.core.control.config import ControllerConfig  # noqa: E402
+from lwa4_posture_control.core.offline.experiment import PAPER_Q0, ExperimentConfig, run_experiment  # noqa: E402
+from lwa4_posture_control.core.robot.model import ArmModel  # noqa: E402
+from lwa4_posture_control.interface import TIP_DIAGNOSTICS  # noqa: E402
 from lwa4_posture_control.nodes import common  # noqa: E402
 
 JOINTS = [f"arm_{i}_joint" for i in range(1, 8)]

@@ -50,7 +50,7 @@ def _wait_recorded(bag, expected):
     recovers missed samples from the publishers' history only after a heartbeat. The same
     wait as ``lwa4 demo``'s before it stops the nodes; on a timeout the caller's count
     assertion names what is missing."""
-    from lwa4_posture_control.demo import wait_for_complete_bag
+    from lwa4_posture_control.app.demo import wait_for_complete_bag
     wait_for_complete_bag(bag, expected, timeout=20.0)
 
 
@@ -291,7 +291,7 @@ def test_sigkilled_recorder_gives_partial_analysis(tmp_path):
     finally:
         stop_process(rec)
     assert not (bag / "metadata.yaml").exists()
-    proc = subprocess.run([sys.executable, "-m", "lwa4_posture_control.cli", "analyze", str(bag),
+    proc = subprocess.run([sys.executable, "-m", "lwa4_posture_control.app.cli", "analyze", str(bag),
                            "--out", str(tmp_path / "out"), "--no-figures"],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr

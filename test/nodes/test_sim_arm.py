@@ -16,7 +16,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from ros_helpers import (RosProbe, domain_id, sim_summary, start_node, stop_process,  # noqa: E402
                          wait_until)
 
-from lwa4_posture_control.core.experiment import PAPER_Q0  # noqa: E402
+from lwa4_posture_control.core.offline.experiment import PAPER_Q0  # noqa: E402
 from lwa4_posture_control.nodes import common  # noqa: E402
 
 JOINTS = [f"arm_{i}_joint" for i in range(1, 8)]
@@ -120,7 +120,7 @@ def test_lockstep_rejects_malformed_and_stale_commands(probe, tmp_path):
 
 
 def _gravity_torque():
-    from lwa4_posture_control.core.model import ArmModel
+    from lwa4_posture_control.core.robot.model import ArmModel
     return ArmModel().gravity_torque(np.array(PAPER_Q0)).tolist()
 
 

@@ -13,13 +13,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from ros_helpers import RosProbe, domain_id, start_node, stop_process, wait_until  # noqa: E402
 from test_posture_controller import PARAMS, Q0, WAIT, FakeSim, _get, _set  # noqa: E402
 
-from lwa4_posture_control.core.governor import stop_time  # noqa: E402
+from lwa4_posture_control.core.safety.governor import stop_time  # noqa: E402
 from lwa4_posture_control.nodes import common  # noqa: E402
 
 
 @pytest.fixture(scope="module")
 def model():
-    from lwa4_posture_control.core.model import ArmModel
+    from lwa4_posture_control.core.robot.model import ArmModel
     return ArmModel()
 
 

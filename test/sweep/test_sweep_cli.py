@@ -10,7 +10,7 @@ import pyarrow.parquet as pq
 import pytest
 import yaml
 
-from lwa4_posture_control.cli import main
+from lwa4_posture_control.app.cli import main
 from lwa4_posture_control.resources import config_path
 from lwa4_posture_control.sweep.scenario import CONTRACT_METRICS, METRICS
 

@@ -12,7 +12,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # test/: ros_helpers
 from ros_helpers import start_command, stop_process, wait_until  # noqa: E402
 
-from lwa4_posture_control.cli import main  # noqa: E402
+from lwa4_posture_control.app.cli import main  # noqa: E402
 
 DASK = str(Path(sys.executable).with_name("dask"))
 START_TIMEOUT_S = 120.0

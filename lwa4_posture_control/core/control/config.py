@@ -13,15 +13,15 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .. import resources
-from ..errors import InvalidInput
+from ... import resources
+from ...errors import InvalidInput
 from .controller import COMPENSATIONS, Gains, PostureController, unit_direction
-from .body_model import load_body_model
-from .governor import GovernorSettings
-from .limits import LimitSettings
-from .model import ArmModel
+from ..safety.body_model import load_body_model
+from ..safety.governor import GovernorSettings
+from ..robot.limits import LimitSettings
+from ..robot.model import ArmModel
 from .objectives import make_objective
-from .pseudo_inverse import DampingSettings
+from ..numerics.pseudo_inverse import DampingSettings
 from .trajectory import Trajectory, make_trajectory
 
 CONTROLLER_NODE = "posture_controller"

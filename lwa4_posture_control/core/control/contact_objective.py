@@ -48,9 +48,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import InvalidInput
-from .contact import Contact, ContactMonitor
-from .model import J_ROWS, JDOT_ROWS, M_ROW, ArmState
+from ...errors import InvalidInput
+from ..safety.contact import Contact, ContactMonitor
+from ..robot.model import J_ROWS, JDOT_ROWS, M_ROW, ArmState
 from .objectives import (FORCE_MEASURE, MinimizeEffectiveMass, NoObjective, Objective,
                          force_measure_terms)
 

@@ -30,19 +30,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InvalidInput
-from .control_output import (  # V_: n-vector blocks, T_: 3-vector blocks, S_: scalars
-    S_E_N_NORM, S_E_NORM, S_EFFECTIVE_MASS, S_FORCE_MEASURE, S_LAMBDA2, S_OBJECTIVE, S_PHI,
-    S_SATURATED_COUNT, S_SCALE, S_SIGMA_MIN, S_TOO_FAST, SCALARS_START, T_E, T_U, T_X, T_X_D,
-    TASK_START, V_E_N, V_G, V_Q, V_QD, V_SATURATED, V_TAU, V_TAU_RAW, V_THETA_DDOT_N, ControlOutput,
-    output_layout)
-from .jit import jit
-from .model import (AXES_RATE_ROWS, AXES_ROWS, J_ROWS, JDOT_ROWS, M_ROW, ArmModel, ArmState, as_vector,
-                    kernel_vector)
-from .limits import LimitSettings, add_joint_limit_avoidance, speed_scale, speed_scale_rate
+from ...errors import InvalidInput
+# control_output names: V_ n-vector blocks, T_ 3-vector blocks, S_ scalars
+from .control_output import (S_E_N_NORM, S_E_NORM, S_EFFECTIVE_MASS, S_FORCE_MEASURE, S_LAMBDA2,
+                             S_OBJECTIVE, S_PHI, S_SATURATED_COUNT, S_SCALE, S_SIGMA_MIN,
+                             S_TOO_FAST, SCALARS_START, T_E, T_U, T_X, T_X_D, TASK_START, V_E_N,
+                             V_G, V_Q, V_QD, V_SATURATED, V_TAU, V_TAU_RAW, V_THETA_DDOT_N,
+                             ControlOutput, output_layout)
+from ..numerics.jit import jit
+from ..robot.model import (AXES_RATE_ROWS, AXES_ROWS, J_ROWS, JDOT_ROWS, M_ROW, ArmModel,
+                           ArmState, as_vector, kernel_vector)
+from ..robot.limits import LimitSettings, add_joint_limit_avoidance, speed_scale, speed_scale_rate
 from .objectives import EXTERNAL, FORCE_MEASURE, Objective, force_measure_terms, make_objective
-from .pseudo_inverse import DampingSettings, pseudo_inverse_into, pseudo_inverse_rate_times
-from .small_linalg import dot, mat_t_vec, mat_vec
+from ..numerics.pseudo_inverse import (DampingSettings, pseudo_inverse_into,
+                                       pseudo_inverse_rate_times)
+from ..numerics.small_linalg import dot, mat_t_vec, mat_vec
 
 COMPENSATIONS = ("full", "paper")
 

@@ -19,9 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InvalidInput
+from ...errors import InvalidInput
 from .controller import unit_direction
-from .jit import jit
+from ..numerics.jit import jit
 
 MAX_HUMAN_COORDINATE = 1e3   # m; larger coordinates are treated as broken measurements
 

@@ -18,9 +18,9 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from ..errors import UnknownObjective
-from .jit import jit
-from .model import ArmState, as_vector, hessian_contraction_into
+from ...errors import UnknownObjective
+from ..numerics.jit import jit
+from ..robot.model import ArmState, as_vector, hessian_contraction_into
 
 #: ``Objective.kernel_objective`` values: what the controller's kernel evaluates itself
 EXTERNAL, FORCE_MEASURE = 0, 1

@@ -38,17 +38,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InvalidInput
-from .body_model import load_body_model
+from ...errors import InvalidInput
+from ..safety.body_model import load_body_model
 from .config import ControllerConfig
-from .contact import Contact, ContactMonitor
+from ..safety.contact import Contact, ContactMonitor
 from .contact_objective import ContactSubtask
 from .controller import ControlOutput, PostureController, unit_direction
 from .force_direction import ForceDirection, HumanCheck
-from .governor import ConstraintTable, GovernorState, SpeedGovernor
-from .model import ArmModel, ArmState
+from ..safety.governor import ConstraintTable, GovernorState, SpeedGovernor
+from ..robot.model import ArmModel, ArmState
 from .objectives import FORCE_MEASURE
-from .person import NO_PERSON, PersonInput
+from ..safety.person import NO_PERSON, PersonInput
 
 
 _ZERO3 = np.zeros(3)

@@ -18,9 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InvalidInput
-from .jit import jit
-from .model import as_vector
+from ...errors import InvalidInput
+from ..numerics.jit import jit
+from ..robot.model import as_vector
 
 
 @jit

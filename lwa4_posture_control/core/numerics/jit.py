@@ -10,10 +10,10 @@ which; test/core/test_jit.py checks that both give the same results.
 
 Cache: numba checks a cached kernel against its own source file only, not against the files
 of the kernels it calls (numba issue #1833), and our kernels call across core modules. So the
-cache lives in ``core/__pycache__/numba-<hash of every core module>``: editing any core file
-starts a fresh cache instead of running stale code. (Non-writable installs, whose files do
+cache lives in ``core/__pycache__/numba-<hash of every core module>`` (every subpackage,
+walked recursively): editing any core file starts a fresh cache instead of running stale code. (Non-writable installs, whose files do
 not change, keep numba's default cache location.) A first compile takes some seconds:
-``python -m lwa4_posture_control.core.warmup`` does it once.
+``python -m lwa4_posture_control.core.offline.warmup`` does it once.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ try:
 except ImportError:   # numba is optional: the kernels run as plain Python
     numba = None
 
-_CORE = Path(__file__).resolve().parent
+_CORE = Path(__file__).resolve().parents[1]   # core/, whose subpackages hold the kernels
 
 COMPILED = numba is not None and not _numba_config.DISABLE_JIT
 
@@ -37,8 +37,10 @@ COMPILED = numba is not None and not _numba_config.DISABLE_JIT
 def _cache_dir() -> str | None:
     """core/__pycache__/numba-<hash>, created if the tree is writable (else None)."""
     digest = hashlib.sha256()
-    for path in sorted(_CORE.glob("*.py")):
-        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    for path in sorted(_CORE.rglob("*.py")):
+        if "__pycache__" in path.parts:
+            continue
+        digest.update(path.relative_to(_CORE).as_posix().encode() + b"\0" + path.read_bytes())
     pycache = _CORE / "__pycache__"
     target = pycache / f"numba-{digest.hexdigest()[:16]}"
     try:

@@ -32,18 +32,18 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InvalidInput
-from ..layout import CONTACT_NAMES
-from .body_model import load_body_model
-from .config import ControllerConfig
-from .control_output import output_layout
-from .controller import PostureController, unit_direction
-from .force_direction import MAX_HUMAN_COORDINATE
-from .governor import stop_time
+from ...errors import InvalidInput
+from ...interface import CONTACT_NAMES
+from ..safety.body_model import load_body_model
+from ..control.config import ControllerConfig
+from ..control.control_output import output_layout
+from ..control.controller import PostureController, unit_direction
+from ..control.force_direction import MAX_HUMAN_COORDINATE
+from ..safety.governor import stop_time
 from .metrics import compare_force_runs, tracking_metrics
-from .model import ArmModel, as_vector
-from .session import ControlSession
-from .simulator import ArmSimulator, physics_substeps
+from ..robot.model import ArmModel, as_vector
+from ..control.session import ControlSession
+from ..robot.simulator import ArmSimulator, physics_substeps
 
 PAPER_Q0_DEG = (0.0, -25.0, 0.0, -35.0, 0.0, -10.0, 0.0)
 PAPER_Q0 = tuple(np.deg2rad(PAPER_Q0_DEG).tolist())

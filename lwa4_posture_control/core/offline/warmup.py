@@ -1,6 +1,6 @@
 """Compile every kernel (jit.py) once, or load it from numba's on-disk cache.
 
-``python -m lwa4_posture_control.core.warmup`` (``make venv`` runs it after installing; the
+``python -m lwa4_posture_control.core.offline.warmup`` (``make venv`` runs it after installing; the
 test suite's conftest, ``lwa4`` and the nodes at start-up call ``warm_up``). A first compile
 takes tens of seconds; afterwards loading the cache takes about a second, so processes started
 later (nodes, tests) do not pay the compile inside their first control cycle. The first
@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import jit
+from ..numerics import jit
 
 
 @contextmanager
@@ -104,12 +104,12 @@ def warm_up_if_needed(announce) -> bool:
 
 
 def _run_each_kernel() -> None:
-    from .controller import Gains, PostureController
+    from ..control.controller import Gains, PostureController
     from .experiment import PAPER_Q0, preset, run_experiment
-    from .force_direction import ForceDirection
-    from .limits import LimitSettings, joint_limit_avoidance, null_space_speed_scale
-    from .model import ArmModel
-    from .pseudo_inverse import DampingSettings, damped_pseudo_inverse
+    from ..control.force_direction import ForceDirection
+    from ..robot.limits import LimitSettings, joint_limit_avoidance, null_space_speed_scale
+    from ..robot.model import ArmModel
+    from ..numerics.pseudo_inverse import DampingSettings, damped_pseudo_inverse
 
     model = ArmModel()
     run_experiment(preset("default", duration=0.003), model)     # session, trajectory, simulator

@@ -28,8 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InvalidInput
-from .jit import jit
+from ...errors import InvalidInput
+from ..numerics.jit import jit
 
 BARRIER_DELTA = 0.05
 

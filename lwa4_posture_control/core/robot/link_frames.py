@@ -25,8 +25,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .. import resources
-from ..errors import InvalidInput, ModelError
+from ... import resources
+from ...errors import InvalidInput, ModelError
 
 
 @dataclass(frozen=True)

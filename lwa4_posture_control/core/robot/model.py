@@ -19,9 +19,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..errors import InvalidInput, ModelError
-from .. import resources
-from .jit import jit
+from ...errors import InvalidInput, ModelError
+from ... import resources
+from ..numerics.jit import jit
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 

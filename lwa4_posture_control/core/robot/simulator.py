@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..errors import InvalidInput
-from .jit import jit
+from ...errors import InvalidInput
+from ..numerics.jit import jit
 from .model import ArmModel, as_vector, kernel_vector
 
 # rows of the RK4 work array: step start (q, q̇), the next ABA's input (q, v, τ − b v), the

@@ -26,8 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InvalidInput
-from ..layout import CONTACT_NAMES
+from ...errors import InvalidInput
+from ...interface import CONTACT_NAMES
 from .model import as_vector
 
 ELLIPSOID_SCALE = 0.02      # m of display per 1/m of semi-axis

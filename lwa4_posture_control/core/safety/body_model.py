@@ -31,8 +31,8 @@ from pathlib import Path
 
 import yaml
 
-from .. import resources
-from ..errors import InvalidInput
+from ... import resources
+from ...errors import InvalidInput
 
 BODY_MODEL_FILE = "body_model.yaml"
 #: the fields of one region in the file, with their units there

@@ -45,12 +45,12 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from ..errors import InvalidInput
-from ..layout import CONTACT_NAMES
+from ...errors import InvalidInput
+from ...interface import CONTACT_NAMES
 from .body_model import BodyModel
-from .force_direction import MAX_HUMAN_COORDINATE
-from .jit import jit
-from .model import M_ROW, ArmModel, ArmState
+from ..control.force_direction import MAX_HUMAN_COORDINATE
+from ..numerics.jit import jit
+from ..robot.model import M_ROW, ArmModel, ArmState
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: below this u_cᵀJ_cM⁻¹J_cᵀu_c [1/kg] the contact point cannot move along u_c: m_R = ∞

@@ -81,14 +81,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InvalidInput
+from ...errors import InvalidInput
 from .contact import P_DIRECTION, P_DISTANCE, P_JACOBIAN, P_PERMISSIBLE_SPEED, packed_size
-from .jit import jit
-from .model import AXES_RATE_ROWS, AXES_ROWS, J_ROWS, JDOT_ROWS, kernel_vector
-from .objectives import force_measure_terms
+from ..numerics.jit import jit
+from ..robot.model import AXES_RATE_ROWS, AXES_ROWS, J_ROWS, JDOT_ROWS, kernel_vector
+from ..control.objectives import force_measure_terms
 from .person import PERSON_FRESH, PERSON_STALE
-from .pseudo_inverse import pseudo_inverse_into
-from .small_linalg import dot, mat_t_vec, mat_vec
+from ..numerics.pseudo_inverse import pseudo_inverse_into
+from ..numerics.small_linalg import dot, mat_t_vec, mat_vec
 
 GOVERNORS = ("off", "iso_ts_15066")
 #: relative tolerance of the bound v_c ≤ safety_factor·v_max on the SIMULATED approach speed:

@@ -23,9 +23,9 @@ import math
 
 import numpy as np
 
-from ..errors import InvalidInput
+from ...errors import InvalidInput
 from .contact import BodyPoints
-from .force_direction import HumanCheck
+from ..control.force_direction import HumanCheck
 
 NO_PERSON, PERSON_FRESH, PERSON_STALE = "none", "fresh", "stale"
 

@@ -43,8 +43,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InvalidInput
-from .model import as_vector
+from ...errors import InvalidInput
+from ..robot.model import as_vector
 
 APPROACH_SHARPNESS = 8      # exponent of the approach bump w(θ)
 
