@@ -46,7 +46,8 @@ from ros_helpers import (executable, log_records, ros_args, sim_summary, start_c
                          start_node, stop_process)
 
 from lwa4_posture_control import interface, resources  # noqa: E402
-from lwa4_posture_control.app.demo import parse_overrides, wait_for_complete_bag  # noqa: E402
+from lwa4_posture_control.app.demo import wait_for_complete_bag  # noqa: E402
+from lwa4_posture_control.app.processes import parse_overrides  # noqa: E402
 from lwa4_posture_control.app.ros_domain import reserve_domain_id  # noqa: E402
 
 STARTUP_S = 180.0

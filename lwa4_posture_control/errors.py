@@ -14,7 +14,7 @@ class InvalidInput(Lwa4Error, ValueError):
 
 
 class UnknownObjective(InvalidInput):
-    """An objective name that is not registered in ``core.objectives.OBJECTIVES``."""
+    """An objective name that is not registered in ``core.control.objectives.OBJECTIVES``."""
 
 
 class ModelError(Lwa4Error):

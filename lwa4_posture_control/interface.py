@@ -69,7 +69,7 @@ SPEED_LIMIT_DIAGNOSTICS = ("null_space_scale", "task_exceeds_speed_limit")
 DIAGNOSTIC_NAMES = ("objective", "force_measure", "force_transmission_ratio", "effective_mass",
                     "tip_error_norm", "subtask_error_norm", "sigma_min", "damping_squared",
                     "saturated_joints", "direction_from_human") + SPEED_LIMIT_DIAGNOSTICS
-#: appended with the speed governor (core/governor.py): σ (0–1; 1 when off) and the
+#: appended with the speed governor (core/safety/governor.py): σ (0–1; 1 when off) and the
 #: trajectory's own time τ [s]
 GOVERNOR_DIAGNOSTICS = ("speed_scaling", "path_time")
 DIAGNOSTIC_NAMES = DIAGNOSTIC_NAMES + GOVERNOR_DIAGNOSTICS

@@ -44,7 +44,7 @@ import threading
 import time
 from pathlib import Path
 
-from lwa4_posture_control.app.demo import find_executable, parameter_text
+from lwa4_posture_control.app.processes import find_executable, parameter_text
 from lwa4_posture_control.app.ros_domain import reserve_domain_id
 
 DEFAULT_STOP_TIMEOUT = 5.0

@@ -114,7 +114,7 @@ class LiveDemo:
     """``lwa4 demo --live`` in its own session; ``stop()`` is Ctrl-C, then SIGTERM, SIGKILL."""
 
     def __init__(self, port: int, duration: float, work: Path, env: dict | None = None):
-        from lwa4_posture_control.app.demo import find_executable
+        from lwa4_posture_control.app.processes import find_executable
         self.log = work / "demo.out"
         command = [find_executable("lwa4"), "demo", "--live", "--port", str(port),
                    "--duration", f"{duration:g}", "--out", str(work / "live")]

@@ -2,7 +2,7 @@
 
 For every joint state (q, q̇) of the bag, the person input that the controller had at that
 state is rebuilt from the recorded /human/position and /human/body_points with the core's
-rules (``core.person.PersonInput``: regions and radii from the controller config, staleness
+rules (``core.safety.person.PersonInput``: regions and radii from the controller config, staleness
 after ``human_timeout``, both inputs together when both are fresh), and the closest pair and
 its ISO/TS 15066 figures are evaluated with the core's ``ContactMonitor`` (DESIGN.md "Contact
 safety"). Nothing is copied from /posture_controller/contact: that topic is only compared
@@ -46,7 +46,7 @@ class ContactRecomputed:
     """Per-sample contact values on the joint-state time base of ``rec`` (a
     ``metrics.Recomputed``): ``values`` (N × len(CONTACT_NAMES), NaN rows where no person was
     known), ``region`` / ``link`` names per sample ("" where none), ``status`` per sample
-    (``core.person`` NO_PERSON / PERSON_FRESH / PERSON_STALE)."""
+    (``core.safety.person`` NO_PERSON / PERSON_FRESH / PERSON_STALE)."""
 
     def __init__(self, run: RunData, rec, model, config, body_model=None):
         from ..core.safety.body_model import load_body_model

@@ -1,4 +1,4 @@
-"""Write an offline experiment log (``core.experiment.run_experiment``) as a bag of this
+"""Write an offline experiment log (``core.offline.experiment.run_experiment``) as a bag of this
 package's topics, as the ROS system would have recorded it (no ROS needed).
 
 Used by the analysis tests (metrics from the bag must equal ``log_metrics`` of the same run)
@@ -20,7 +20,7 @@ not written. A log's ``human`` (the experiment's standing person) is the default
 
 The diagnostics carry the contract's names, then ``null_space_scale`` and
 ``task_exceeds_speed_limit`` (1.0/0.0) as the controller appends them, when the log has those
-arrays (``core.experiment`` logs them) and ``speed_limit_diagnostics`` is true; false writes a
+arrays (``core.offline.experiment`` logs them) and ``speed_limit_diagnostics`` is true; false writes a
 bag as older controllers did (the contract's names only).
 
 ``auxiliary_rate`` [Hz]: None (default) writes tip, desired tip and u on their topics at every

@@ -6,17 +6,17 @@ diagnostics with the stamp of the state it answers); /human/position is held (ze
 Stamps below 10⁶ s are taken as simulated time from the start of the simulation; larger
 (epoch) stamps are made relative to the first joint state.
 
-Recomputed from q, q̇ (``core.model.ArmModel``): tip position x(q), uᵀJJᵀu with the recorded u
+Recomputed from q, q̇ (``core.robot.model.ArmModel``): tip position x(q), uᵀJJᵀu with the recorded u
 (the diagnostics' ``force_direction_x/y/z``, else ``/posture_controller/force_direction`` in
 older bags; the packaged default direction if absent), φ, the effective mass along u. The
 desired tip position is the recorded one (``tip_desired_x/y/z``, else
 ``/posture_controller/tip_position_desired``); if absent, it is rebuilt from the packaged
 controller config, started at the tip position of the first joint state (``desired_source``
 says which). ‖ė_N‖, the objective value, σ_min and saturation come from the diagnostics topic.
-``core.metrics.tracking_metrics`` then gives the same keys as ``lwa4 experiment``. When the
+``core.offline.metrics.tracking_metrics`` then gives the same keys as ``lwa4 experiment``. When the
 diagnostics carry the controller's appended ``null_space_scale`` and ``task_exceeds_speed_limit``
 (bags of older controllers do not), ``speed_scaled_samples`` and
-``task_over_speed_limit_samples`` are reported too, as ``core.experiment.log_metrics`` does;
+``task_over_speed_limit_samples`` are reported too, as ``core.offline.experiment.log_metrics`` does;
 otherwise those keys are absent.
 """
 

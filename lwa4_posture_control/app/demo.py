@@ -19,7 +19,7 @@ localhost, unless ROS_DOMAIN_ID is set in the environment. Each node's output go
 lines of its log, and nothing is left running (also on Ctrl-C).
 
 ``--live`` runs one objective in realtime with the Foxglove live view instead, until Ctrl-C or
-``--duration`` (``live_view.py``).
+``--duration`` (``app/live.py``).
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ PROGRESS_PERIOD_S = 0.25        # wall s between sim_arm's progress lines (the p
 LOCKSTEP_COMMAND_TIMEOUT_S = 2.0  # wall time; a loaded 2-core machine must not brake a run
 # One message per simulated step: sim_arm's always; in lockstep the controller's too (in
 # realtime it answers the newest state only, so it may publish fewer); its auxiliary topics
-# are thinned to auxiliary_rate (layout.AUXILIARY_TOPICS).
+# are thinned to auxiliary_rate (interface.AUXILIARY_TOPICS).
 SIM_STEP_TOPICS = (JOINT_STATES_TOPIC, CLOCK_TOPIC)
 CONTROLLER_STEP_TOPICS = (COMMANDS_TOPIC, DIAGNOSTICS_TOPIC)
 REALTIME_PRIORITY = 50           # realtime mode: SCHED_FIFO of sim_arm and the controller

@@ -20,7 +20,7 @@ from ..errors import Lwa4Error
 from .ros_domain import reserve_domain_id
 
 NODES = ("recorder", "human_publisher", "posture_controller", "sim_arm")
-VIEW_NODES = ("foxglove_server",)   # --live (live_view.py)
+VIEW_NODES = ("foxglove_server",)   # --live (app/live.py)
 DEFAULT_OBJECTIVES = ("minimize_force", "maximize_force")
 STOP_TIMEOUT_S = 10.0            # SIGINT -> SIGKILL
 

@@ -61,7 +61,7 @@ _NS = 1_000_000_000
 # --------------------------------------------------------------------------- start-up
 
 def warm_up_kernels(node) -> None:
-    """Compile or load the core's kernels now (``core.warmup``), not in the first control
+    """Compile or load the core's kernels now (``core.offline.warmup``), not in the first control
     cycle: loading them takes ~0.3–1 s, which would make the first few hundred 1 kHz cycles
     late. Concurrent node starts take turns (the first compiles, the others load)."""
     from ..core.numerics import jit

@@ -3,9 +3,9 @@
 Publishes geometry_msgs/PointStamped (frame ``frame_id``, default ``arm_base_link``) at
 ``rate`` Hz and, with ``body_points: true`` (the default), the person's body points on
 /human/body_points (geometry_msgs/PoseArray, same frame and stamp, identity orientations) in
-the order of ``core.human_path.BODY_POINT_NAMES``: 0 head (skull_forehead), 1 chest (= the
+the order of ``core.safety.person_path.BODY_POINT_NAMES``: 0 head (skull_forehead), 1 chest (= the
 PointStamped), 2 left hand, 3 right hand (hands_fingers); the right hand reaches toward
-``approach_point`` during the approach, to ``reach_distance`` m of it (core/human_path.py).
+``approach_point`` during the approach, to ``reach_distance`` m of it (core/safety/person_path.py).
 config/posture_controller.yaml's ``body_point_regions``/``body_point_radii`` match this layout.
 ``mode``:
 
@@ -13,7 +13,7 @@ config/posture_controller.yaml's ``body_point_regions``/``body_point_radii`` mat
 - ``walk``: the person walks a closed ellipse around the arm (``center``, ``radii``, ``height``,
   ``period``, ``phase``), with ``approach: true`` stepping once per lap to
   ``approach_distance`` m of ``approach_point`` (default: the rest tip, 0.25 m) at lap fraction
-  ``approach_phase`` (core/human_path.py).
+  ``approach_phase`` (core/safety/person_path.py).
 
 Time: the node's clock. With ``use_sim_time:=true`` the path time is the /clock time itself
 (the walk is reproducible in lockstep runs); otherwise it is the time since the node started.

@@ -70,7 +70,7 @@ Behaviour (README "Safety behaviour" copies this list)
       is ignored (warning, rate-limited); the last valid u is kept.
     - No valid human position for ``human_timeout`` s (simulated time) → u falls back to
       ``default_direction`` (one warning per episode; an info line when a human appears).
-    - Person input for the contact monitor (rules in ``core.person``): the /human/position point
+    - Person input for the contact monitor (rules in ``core.safety.person``): the /human/position point
       is one sphere (``human_radius``, region ``human_body_region``); /human/body_points
       must be in frame ``arm_base_link`` like the point (else ignored, rate-limited warning);
       a PoseArray whose length differs from ``body_point_regions``, or with a non-finite or
@@ -91,7 +91,7 @@ Behaviour (README "Safety behaviour" copies this list)
       ``kn``, ``k``, ``default_direction``, ``joint_limit_margin``, ``joint_limit_gain``,
       ``speed_limit_fraction`` (the latter three: the joint and speed limits, ``LimitSettings``),
       ``speed_governor``, ``safety_factor``, ``pfl_distance``, ``stale_scaling`` (the speed
-      governor, ``core/governor.py``; σ and s keep their values and follow the new targets). They
+      governor, ``core/safety/governor.py``; σ and s keep their values and follow the new targets). They
       are validated by the core exactly as at start-up; an invalid value is refused with a
       reason and nothing changes. All other parameters are read-only. Types are fixed (kp is
       a double: write 500.0, not 500).
@@ -103,7 +103,7 @@ SPHERE_LIST at them (id 1); ``human``: SPHERE (DELETE while no human is known);
 ``force_direction``: ARROW of 0.2 m along u from the tip; ``desired_path``: LINE_STRIP of the
 trajectory sampled once (in the first array of an episode, then in every 10th: ~1 s); ``force_ellipsoid``: SPHERE at the tip with axes along the
 eigenvectors of JJᵀ and diameters 2·0.02 m²·λ^(−1/2), clipped to [0.01, 0.6] m
-(core/visual.py). All in frame ``arm_base_link``.
+(core/robot/visual.py). All in frame ``arm_base_link``.
 
 ``/posture_controller/markers`` is only built and published while it has a subscriber (a
 MarkerArray costs ~0.4–1 ms in the control thread), at 10 Hz (at 30 Hz, with a recorder and the
@@ -502,7 +502,7 @@ class PostureControllerNode(Node):
 
     def _on_body_points(self, data) -> None:
         """Positions of a PoseArray (orientations ignored), offered at the next cycle; the
-        core checks count, finiteness and range (``core.person``)."""
+        core checks count, finiteness and range (``core.safety.person``)."""
         message = self._person_message(data, parse_pose_array, PoseArray,
                                        common.HUMAN_BODY_POINTS_TOPIC)
         if message is None:
@@ -585,7 +585,7 @@ class PostureControllerNode(Node):
             self._warn_conditions(out)
 
     def _compute(self, q, qd, stamp_ns: int):
-        """One core step (``core.session``); the node only logs what happened."""
+        """One core step (``core.control.session``); the node only logs what happened."""
         human, self._pending_human = self._pending_human, None
         body_points, self._pending_body_points = self._pending_body_points, None
         step = self.session.step(q, qd, stamp_ns / 1e9, human, body_points)
@@ -686,7 +686,7 @@ class PostureControllerNode(Node):
             self._publish_auxiliary(out, sec, nanosec)
 
     def _publish_auxiliary(self, out, sec: int, nanosec: int) -> None:
-        """tip, desired tip, u and σ, thinned to ``auxiliary_rate`` (layout.AUXILIARY_TOPICS)."""
+        """tip, desired tip, u and σ, thinned to ``auxiliary_rate`` (interface.AUXILIARY_TOPICS)."""
         for message, publisher, value in ((self._tip_msg, self._tip_pub, out.x),
                                           (self._desired_msg, self._desired_pub, out.x_desired),
                                           (self._direction_msg, self._direction_pub, out.u)):

@@ -1,7 +1,7 @@
 """``sim_arm``: the simulated LWA4D behind the ros2_control-style effort interface.
 
 Subscribes ``/effort_controller/commands`` (Float64MultiArray, one torque per joint in the
-``joints`` order, matched to the model by name), integrates ``core.simulator.ArmSimulator``
+``joints`` order, matched to the model by name), integrates ``core.robot.simulator.ArmSimulator``
 and publishes ``/joint_states`` (effort = applied torque after saturation), ``/clock`` (the
 simulated time) and ``/robot_description`` (transient-local). No dynamics code here.
 
@@ -15,7 +15,7 @@ Modes (parameter ``mode``):
 - ``lockstep``: publish state k, wait (wait set, no polling) for the command answering it
   (``state_stamp:`` label equal to state k's stamp, or unlabeled), then advance one control
   period. Stale labels are ignored and counted. Same inputs -> the same trajectory bit for bit,
-  equal to ``core.experiment.run_experiment``.
+  equal to ``core.offline.experiment.run_experiment``.
 
 Command timeout (``command_timeout``; simulated time in realtime, wall time in lockstep): the
 brakes hold the arm (``sim.brake()``) and a warning is logged once per loss; lockstep

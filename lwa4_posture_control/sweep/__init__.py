@@ -4,7 +4,7 @@ ROS-free, like the core it calls. One concept a module:
 
 - ``spec``: the scenario file (DESIGN.md "Interface contract"), validated on load, and the
   cartesian product it stands for; a scenario's id is a hash of its canonical settings.
-- ``scenario``: settings → ``core.experiment.ExperimentConfig`` (one function) and the task
+- ``scenario``: settings → ``core.offline.experiment.ExperimentConfig`` (one function) and the task
   that runs one scenario and returns its result row.
 - ``store``: the output directory (``spec.json``, one atomic JSON file per finished scenario,
   ``results.parquet``).

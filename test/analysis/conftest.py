@@ -1,4 +1,4 @@
-"""Bags made WITHOUT the ROS nodes: offline runs (core.experiment) written as bags."""
+"""Bags made WITHOUT the ROS nodes: offline runs (core.offline.experiment) written as bags."""
 
 from dataclasses import replace
 

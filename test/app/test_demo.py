@@ -11,12 +11,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from ros_helpers import domain_id, executable, processes_with_env, ros_env, wait_until  # noqa: E402
 
 from lwa4_posture_control.nodes import scheduling  # noqa: E402
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 MARKER = "LWA4_TEST_DEMO_MARKER"
 
 

@@ -6,8 +6,8 @@ import json
 
 from lwa4_posture_control import resources
 from lwa4_posture_control.core.control.config import CONTROLLER_NODE, load_ros_parameters
-from lwa4_posture_control.app.demo import (GOVERNOR_FACE, GOVERNOR_PARAMS, governor_summary,
-                                           node_command)
+from lwa4_posture_control.app.demo import GOVERNOR_FACE, GOVERNOR_PARAMS, governor_summary
+from lwa4_posture_control.app.processes import node_command
 
 
 def test_the_scenario_file_is_a_second_params_file_and_matches_the_offline_command():

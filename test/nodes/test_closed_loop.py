@@ -1,5 +1,5 @@
 """Lockstep closed loop over DDS: sim_arm + posture_controller processes reproduce the
-offline runner (core.experiment.run_experiment) and each other.
+offline runner (core.offline.experiment.run_experiment) and each other.
 
 The trajectory is captured by sim_arm's ``state_log`` parameter (an .npz written at exit:
 one row per control step, the offline log layout), so no DDS message can be missed by the

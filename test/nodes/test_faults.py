@@ -293,7 +293,7 @@ def test_human_topic_stalls_and_returns_across_a_real_sim_arm(probe, procs, mode
     # not before human_timeout of silence (the last message may be 1/50 s before the stop);
     # t_stop is the newest stamp the probe had, which lags the system when the probe falls
     # behind its 3 kHz of messages (1.5 s once in a full-suite run): a generous upper bound
-    # here, the exact timing is test/core/test_force_direction.py's
+    # here, the exact timing is test/core/control/test_force_direction.py's
     assert timeout - 0.05 <= t_fallback - t_stop <= timeout + 3.0, t_fallback - t_stop
     wait_until(lambda: float(latest()[2] @ [1.0, 0.0, 0.0]) > 0.999, 10, "u = default_direction")
     signal_group(human, signal.SIGCONT)
@@ -626,7 +626,7 @@ def test_demo_with_a_person_walking_close_to_the_arm(tmp_path, model):
         assert np.all(np.isfinite(diag))
         runs[objective] = (run, first)
     # The objective keeps working. f = u'JJ'u is the inverse squared force transmission ratio
-    # (core/objectives.py): minimize_force ASCENDS it, maximize_force descends it. u changes
+    # (core/control/objectives.py): minimize_force ASCENDS it, maximize_force descends it. u changes
     # with the walking person, so the self-motion's effect is measured at frozen u: the change
     # of f(q, u(t)) over the next 20 ms of the run's own motion.
     def rates(run, first):

@@ -1,7 +1,7 @@
 """posture_controller's speed governor over real DDS (isolated domain, bounded waits): the
 /posture_controller/speed_scaling topic and the diagnostics' speed_scaling/path_time, the
 runtime parameters (invalid values refused, nothing changes), and a stale person slowing the
-path to stale_scaling. The mathematics is tested offline (test/core/test_governor*.py)."""
+path to stale_scaling. The mathematics is tested offline (test/core/safety/test_governor*.py)."""
 
 import sys
 from pathlib import Path

@@ -136,7 +136,7 @@ class ControllerConfig:
     direction_time_constant: float = 0.1
     trajectory_hold_error: float = 0.0
     trajectory: dict = field(default_factory=lambda: {"type": "closed_curve"})
-    # --- contact safety (DESIGN.md "Contact safety"; core/contact.py) ----------------------
+    # --- contact safety (DESIGN.md "Contact safety"; core/safety/contact.py) ----------------------
     #: where the objective is evaluated: "tip" (the paper's, u toward the person) or
     #: "contact" (the closest point of the arm to the person, along u_c)
     objective_point: str = "tip"
@@ -155,7 +155,7 @@ class ControllerConfig:
     #: s over which the contact objective's gradient is blended from the old to the new
     #: closest pair when it switches link or body point (bounds the torque step; 0: no blend)
     contact_blend_time: float = 0.1
-    # --- speed governor (power and force limiting; core/governor.py) ----------------------
+    # --- speed governor (power and force limiting; core/safety/governor.py) ----------------------
     #: "off" (σ ≡ 1, the controller as without it) or "iso_ts_15066"
     speed_governor: str = "off"
     #: the predicted approach speed is kept ≤ safety_factor · v_max

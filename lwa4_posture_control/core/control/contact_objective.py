@@ -27,7 +27,7 @@ reflected mass the two differed by up to 13× the actual rate of g, and in anoth
 person), so eq. (4) commanded a null-space acceleration the applied g did not follow: in the
 governor scenario at k = 2 the self-motion ran away to 13× the joint speed limits (‖ė_N‖
 10 rad/s). With the sliding point ġ matches the rate of the applied g along the trajectory
-(test/core/test_contact_objective_closed_loop.py).
+(test/core/control/test_contact_objective_closed_loop.py).
 
 Switches. The closest pair can jump from one link (or body point) to another between cycles,
 and with it g. ``ContactSubtask`` then blends over ``blend_time`` T [s] from the old sub-task

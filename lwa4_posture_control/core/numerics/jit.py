@@ -6,7 +6,7 @@ only implementation of their mathematics. numba is optional: without it (or with
 own ``NUMBA_DISABLE_JIT=1``) ``jit`` returns the function unchanged and the same code runs
 as ordinary Python — the same numbers, but a control cycle then takes ~0.6 ms instead of
 ~15 µs (the offline experiment runs at ~1.5× real time instead of ~25×). ``COMPILED`` says
-which; test/core/test_jit.py checks that both give the same results.
+which; test/core/numerics/test_jit.py checks that both give the same results.
 
 Cache: numba checks a cached kernel against its own source file only, not against the files
 of the kernels it calls (numba issue #1833), and our kernels call across core modules. So the

@@ -54,7 +54,7 @@ within pfl_distance (or first appeared there) on, up to the controller's trackin
 commanded velocity. A and J: A = 10/s lets a scaling change of 0.25 settle in 0.065 s;
 J = 250/s² keeps the change of σ̇x′ per 1 ms cycle at 0.25·|x′| (0.06 m/s² at this arm's
 tip speeds; measured in the closed loop: ≤ 0.075 N·m of torque change per cycle, against
-0.006 N·m without the governor, test/core/test_governor_closed_loop.py).
+0.006 N·m without the governor, test/core/safety/test_governor_closed_loop.py).
 
 Switches of the closest pair. The closest pair often jumps between neighbouring links (the
 forearm and the wrist pass the person side by side), and with it a and v_max: a target taken
@@ -70,7 +70,7 @@ J⁺ and N once, a and b of every constraint refreshed this cycle (a ``Constrain
 contacts' packed values, contact.py's layout), the targets, both followers and the scaled
 reference and g. Its parts are the same kernels the Python API uses (``follow``,
 ``constraint_targets``, ``approach_speeds``): one implementation of each rule, tested against
-the plain-Python composition (test/core/test_governor_cycle.py). While σ and s rest at 1 with
+the plain-Python composition (test/core/safety/test_governor_cycle.py). While σ and s rest at 1 with
 targets of 1 (no person, or none within pfl_distance) nothing is called: the same numbers.
 """
 

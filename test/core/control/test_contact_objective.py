@@ -1,4 +1,4 @@
-"""Objectives at the contact point (core/contact_objective.py): gradients against finite
+"""Objectives at the contact point (core/control/contact_objective.py): gradients against finite
 differences with the point held in its link, their rates against finite differences along the
 motion (the force objectives' closed form with the point held in its link, the effective
 mass's with the closest point found anew, as it slides over the link), the blend over a switch

@@ -1,4 +1,4 @@
-"""ControlSession with a person (core/session.py, core/person.py): the contact appears with a
+"""ControlSession with a person (core/control/session.py, core/safety/person.py): the contact appears with a
 person, the input is validated and goes stale after human_timeout, both inputs combine, a
 restart forgets the person, and the contact objective never produces a NaN torque."""
 

@@ -1,4 +1,4 @@
-"""ControlSession: trajectory anchoring, restarts and the live direction (core/session.py)."""
+"""ControlSession: trajectory anchoring, restarts and the live direction (core/control/session.py)."""
 
 import numpy as np
 

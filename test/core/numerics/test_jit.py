@@ -1,4 +1,4 @@
-"""The kernels (core/jit.py) are the only implementation of the cycle: without numba the same
+"""The kernels (core/numerics/jit.py) are the only implementation of the cycle: without numba the same
 functions run as plain Python and must give the compiled results."""
 
 import json

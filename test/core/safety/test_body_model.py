@@ -1,4 +1,4 @@
-"""Body model (core/body_model.py): the file against DESIGN.md's table, the ISO/TS 15066 A.3.2
+"""Body model (core/safety/body_model.py): the file against DESIGN.md's table, the ISO/TS 15066 A.3.2
 formulas against DESIGN.md's worked examples and their own identities, and every bad file."""
 
 import math
@@ -13,7 +13,7 @@ from lwa4_posture_control.core.safety.body_model import (contact_energy, load_bo
 from lwa4_posture_control.errors import InvalidInput
 from lwa4_posture_control.resources import config_path
 
-DESIGN = Path(__file__).resolve().parents[3] / "shared" / "DESIGN.md"
+DESIGN = Path(__file__).resolve().parents[4] / "shared" / "DESIGN.md"
 
 
 def _design_table():

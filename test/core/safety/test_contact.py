@@ -1,4 +1,4 @@
-"""Contact monitor (core/contact.py) against independent computations: the distance against
+"""Contact monitor (core/safety/contact.py) against independent computations: the distance against
 brute-force sampling of the URDF's collision shapes, J_c, J̇_c, u̇_c and v_c against finite
 differences of the contact point's position (held fixed in its link), m_R against Pinocchio's
 M⁻¹ directly, v_max and F against the body model's formulas; penetration and bad input."""

@@ -1,4 +1,4 @@
-"""The speed governor's mathematics (core/governor.py), each against an independent computation:
+"""The speed governor's mathematics (core/safety/governor.py), each against an independent computation:
 the follower's bounds and stopping time by simulation, the approach speeds by numpy's
 pseudo-inverse, the scaled reference by finite differences of x_d(τ(t))."""
 

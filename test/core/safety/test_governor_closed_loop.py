@@ -1,4 +1,4 @@
-"""The speed governor in the closed loop, offline (controller ↔ simulator, core/session.py):
+"""The speed governor in the closed loop, offline (controller ↔ simulator, core/control/session.py):
 the ISO/TS 15066 bound on the simulated approach speed, the lap after the person leaves, bounded
 torque increments, a stale person, and the governor's inertness without a person.
 
