@@ -398,7 +398,12 @@ def test_burst_of_malformed_commands_is_rejected_and_does_not_change_the_motion(
     offline = run_experiment(preset("default", duration=len(q) / 1000.0))
     assert q.shape == offline["q"].shape
     assert np.abs(q - offline["q"]).max() <= 1e-9
-    assert np.abs(q[-1] - q[0]).max() > 1e-4          # it did move
+    # it did move, so the comparison above means something: at least as far as the offline run
+    # moves in the MIN_BURST_STEPS it was given (the path starts at rest with a quintic ramp,
+    # so a run ended right after them moves less than 1e-4 rad)
+    moved_at_least = np.abs(offline["q"][MIN_BURST_STEPS - 1] - offline["q"][0]).max()
+    assert moved_at_least > 1e3 * 1e-9
+    assert np.abs(q[-1] - q[0]).max() >= moved_at_least
 
 
 # --------------------------------------------------------------------- recorder killed
