@@ -1,4 +1,4 @@
-"""Benchmark of `lwa4 sweep` (prints figures, asserts nothing; README "Safety maps").
+"""Benchmark of `lwa4 sweep` (prints figures, asserts nothing; docs/sweep.md).
 
 All figures come from one run on the same grid, against baselines measured in that run:
 

@@ -3,10 +3,10 @@
 # SOURCE: ISO/TS 15066:2016 "Robots and robotic devices - Collaborative robots", Annex A
 #   (Table A.2: maximum permissible quasi-static force F_s and effective spring constant k per
 #   body region; Table A.3: effective mass m_H of the body region), as reproduced in
-#   arXiv 2311.13814, Table 1. Regions and numbers as in shared/DESIGN.md ("Contact safety").
+#   arXiv 2311.13814, Table 1. Regions and numbers as in docs/contact-safety.md ("The body model").
 # TRANSIENT FACTOR c_T: the transient force limit is F_T = c_T * F_s. Annex A allows twice the
 #   quasi-static value for transient contact (c_T = 2); we take c_T = 1 for skull/forehead and
-#   face (no transient allowance: contact with the head is to be avoided), as DESIGN.md says.
+#   face (no transient allowance: contact with the head is to be avoided), as docs/contact-safety.md says.
 #
 # Fields (all required, all > 0; nothing else is accepted):
 #   name              region name (unique; the index of an entry in this list is the

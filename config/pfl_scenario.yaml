@@ -1,4 +1,4 @@
-# The power-and-force-limiting scenario (README "Power and force limiting"): posture_controller
+# The power-and-force-limiting scenario (docs/speed-governor.md): posture_controller
 # parameters on top of config/posture_controller.yaml (both nodes and `lwa4 experiment
 # --params` read it; `lwa4 analyze --params` and `lwa4 demo --governor-scenario` use it too).
 # A wide lap of the closed curve that swings the shoulder (tip up to ~0.24 m/s at a 10 s lap,

@@ -1,5 +1,5 @@
 # A small safety map for `lwa4 sweep --out out/sweep --scenarios config/sweep_example.yaml`
-# (format: DESIGN.md "Interface contract"; README "Safety maps"): the power-and-force-limiting
+# (format: docs/sweep.md): the power-and-force-limiting
 # scenario of config/pfl_scenario.yaml (a wide 10 s lap of the closed curve that swings the
 # shoulder, the ISO/TS 15066 speed governor, the objectives at the arm's closest point to the
 # person) with a face at 12 positions beside the path, three objectives: 36 scenarios.

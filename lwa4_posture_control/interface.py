@@ -4,7 +4,7 @@ One place for every name a reader of our topics or bags relies on, so that ``nod
 (which writes them) and ``analysis/`` (which reads them) agree without the analysis
 importing the ROS node package.
 
-Topics (all in frame ``arm_base_link``; DESIGN.md "Interface contract"):
+Topics (all in frame ``arm_base_link``; docs/design.md "Interface contract"):
     ``JOINT_STATES_TOPIC`` … ``SPEED_SCALING_TOPIC``; ``SYSTEM_TOPICS`` maps every topic of
     the system to its message type.
 

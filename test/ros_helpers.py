@@ -1,4 +1,4 @@
-"""Process and DDS helpers for the tests that start real nodes (README "Tests").
+"""Process and DDS helpers for the tests that start real nodes (docs/faults.md "Lockstep and the recorder").
 
 Import from a test under ``test/`` (no packages there, so put this directory on the path)::
 

@@ -31,7 +31,7 @@ from ..interface import (COMMANDS_TOPIC, CONTACT_TOPIC, DIAGNOSTICS_TOPIC, FORCE
 
 _NS = 1_000_000_000
 
-# This package's system (DESIGN.md "Interface contract"): topic -> message type.
+# This package's system (docs/design.md "Interface contract"): topic -> message type.
 SYSTEM_TOPICS = dict(_LAYOUT_TOPICS)
 
 

@@ -4,8 +4,7 @@ For every joint state (q, q̇) of the bag, the person input that the controller 
 state is rebuilt from the recorded /human/position and /human/body_points with the core's
 rules (``core.safety.person.PersonInput``: regions and radii from the controller config, staleness
 after ``human_timeout``, both inputs together when both are fresh), and the closest pair and
-its ISO/TS 15066 figures are evaluated with the core's ``ContactMonitor`` (DESIGN.md "Contact
-safety"). Nothing is copied from /posture_controller/contact: that topic is only compared
+its ISO/TS 15066 figures are evaluated with the core's ``ContactMonitor`` (docs/contact-safety.md). Nothing is copied from /posture_controller/contact: that topic is only compared
 with the recomputation (``agreement_with_contact_topic``).
 
 Timing: a person message is offered at the first joint state at or after it, with that

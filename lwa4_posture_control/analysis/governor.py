@@ -1,4 +1,4 @@
-"""The speed governor of a recorded run (core/safety/governor.py; README "Power and force limiting"):
+"""The speed governor of a recorded run (core/safety/governor.py; docs/speed-governor.md):
 σ and τ from the diagnostics, the lap time, and the ISO/TS 15066 bound checked from the bag.
 
 σ (``speed_scaling``) and τ (``path_time``) are read by name from

@@ -10,7 +10,7 @@ starts it) or with the wall clock (``"wall"``: = its bag time). Bag time = ``wal
 
 Contact safety (when given or logged): ``human_body_points`` (a (k, 3) array [m] or a function
 of t) is written to /human/body_points at the same ~30 Hz as the position; a log with the
-contact keys of DESIGN.md's contract (``contact_distance``, ``contact_point``, ``body_point``,
+contact keys of the interface contract (docs/design.md) (``contact_distance``, ``contact_point``, ``body_point``,
 ``contact_link``, ``reflected_mass``, ``approach_speed``, ``permissible_speed``,
 ``predicted_force`` and the scalar ``body_region``) gives /posture_controller/contact per
 step in ``layout.CONTACT_NAMES`` order, with ``force_limit`` F_T of the region and
@@ -51,7 +51,7 @@ GOVERNOR_NAMES = list(GOVERNOR_DIAGNOSTICS)
 TIP_NAMES = list(TIP_DIAGNOSTICS)
 DIAGNOSTIC_NAMES = [n for n in ALL_DIAGNOSTIC_NAMES if n not in SPEED_LIMIT_DIAGNOSTICS
                     and n not in GOVERNOR_DIAGNOSTICS and n not in TIP_DIAGNOSTICS]
-#: the log keys a contact row is made of (DESIGN.md "Interface contract")
+#: the log keys a contact row is made of (docs/design.md "Interface contract")
 CONTACT_LOG_KEYS = ("contact_distance", "contact_point", "body_point", "contact_link",
                     "reflected_mass", "approach_speed", "permissible_speed", "predicted_force",
                     "body_region")

@@ -58,7 +58,7 @@ RECORDER_PRIORITY = 20           # ... and of the recorder, below them (it may l
 BAG_COMPLETE_TIMEOUT_S = 30.0    # after sim_arm's exit: the recorder catching up (see below)
 
 
-#: --governor-scenario: the objectives compared, the face's position [m] (as in the README's
+#: --governor-scenario: the objectives compared, the face's position [m] (as in docs/speed-governor.md's
 #: offline command) and the controller's scenario parameters (on top of its package config)
 GOVERNOR_OBJECTIVES = ("none", "minimize_force", "minimize_effective_mass")
 GOVERNOR_FACE = (-0.45, -0.35, 0.73)
@@ -90,7 +90,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="realtime with the Foxglove live view (foxglove_server): prints the "
                              "address and the layout, runs until Ctrl-C or --duration; no bag")
     parser.add_argument("--governor-scenario", action="store_true",
-                        help="power and force limiting (README): the speed governor on "
+                        help="power and force limiting (docs/speed-governor.md): the speed governor on "
                              "config/pfl_scenario.yaml's wide 10 s lap past a face standing at "
                              f"{' '.join(map(str, GOVERNOR_FACE))} m; objectives default to "
                              f"{' '.join(GOVERNOR_OBJECTIVES)}; the summary gives the lap times")

@@ -1,4 +1,4 @@
-"""``lwa4 experiment``: the paper experiment offline (DESIGN.md interface contract)."""
+"""``lwa4 experiment``: the paper experiment offline (docs/design.md "Interface contract")."""
 
 from __future__ import annotations
 
@@ -36,7 +36,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="a posture_controller ros__parameters YAML overriding the defaults")
     parser.add_argument("--human", type=float, nargs=3, metavar=("X", "Y", "Z"),
                         help="a person standing at X Y Z m in arm_base_link: u follows them and "
-                             "the contact monitor logs the closest pair (DESIGN.md contract)")
+                             "the contact monitor logs the closest pair (docs/design.md)")
     parser.add_argument("--body-region", metavar="NAME",
                         help="the person's body region in config/body_model.yaml "
                              "(default: the controller's human_body_region, chest)")
@@ -82,7 +82,7 @@ def format_contact(metrics: dict, objectives) -> str:
 
 def format_governor(metrics: dict, objectives) -> str:
     """Per objective: lap time, min σ, max v_c/v_max, max F against F_T and the bound's worst
-    margin; then the lap-time ratio against ``none`` (README "Power and force limiting")."""
+    margin; then the lap-time ratio against ``none`` (docs/speed-governor.md)."""
     lines = ["speed governor iso_ts_15066 (estimates in simulation, not a certified safety function):"]
     for name in objectives:
         m = metrics[name]

@@ -2,7 +2,7 @@
 
 ROS-free, like the core it calls. One concept a module:
 
-- ``spec``: the scenario file (DESIGN.md "Interface contract"), validated on load, and the
+- ``spec``: the scenario file (docs/sweep.md), validated on load, and the
   cartesian product it stands for; a scenario's id is a hash of its canonical settings.
 - ``scenario``: settings → ``core.offline.experiment.ExperimentConfig`` (one function) and the task
   that runs one scenario and returns its result row.

@@ -1,6 +1,6 @@
 """``lwa4 sweep --out DIR --scenarios FILE.yaml [--scheduler ADDRESS] [--workers N]``:
 a grid of offline experiments on Dask, collected into ``DIR/results.parquet`` and safety
-maps (DESIGN.md "Interface contract"; README "Safety maps")."""
+maps (docs/sweep.md)."""
 
 from __future__ import annotations
 

@@ -20,7 +20,7 @@ from ..core.offline.experiment import (ExperimentConfig, lap_duration, log_metri
 from ..core.robot.model import ArmModel
 from .spec import scenario_id
 
-#: Result columns of DESIGN.md's contract (besides the settings, ``scenario_id``, ``status``
+#: Result columns of the interface contract (docs/sweep.md) (besides the settings, ``scenario_id``, ``status``
 #: and ``error``), then extras; all float64, each the ``lwa4 experiment`` metrics.json value
 #: of the same settings (NaN where a run has none, e.g. no contact ever computed).
 CONTRACT_METRICS = ("max_tip_error_m", "min_distance_m", "min_permissible_speed",

@@ -1,4 +1,4 @@
-"""The scenario file of ``lwa4 sweep`` (DESIGN.md "Interface contract"), validated on load.
+"""The scenario file of ``lwa4 sweep`` (docs/sweep.md), validated on load.
 
 ```yaml
 duration: 6.0              # simulated seconds per scenario        (default 20)

@@ -66,7 +66,7 @@ def test_demo_short_run_exits_0_with_summary_and_bags(tmp_path):
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
 def test_demo_has_the_person_in_the_controller_from_the_first_cycle(tmp_path, mode):
-    """What the start gate guarantees (README "Tests"): human_publisher's t = 0 sample reaches
+    """What the start gate guarantees (docs/faults.md "Lockstep and the recorder"): human_publisher's t = 0 sample reaches
     the controller and the recorder before sim_arm's state 0, so the first cycle's u comes
     from the person and the contact monitor runs, and the bag starts with the person. What
     follows depends on human_publisher, which is not part of the lockstep, and is not

@@ -1,6 +1,6 @@
 """lwa4 demo --governor-scenario without starting nodes: the controller gets the scenario file
 as a second parameter file, the person is the scenario's face, and the summary reads the
-analysis' governor figures (the DDS run itself: README "Power and force limiting")."""
+analysis' governor figures (the DDS run itself: docs/speed-governor.md)."""
 
 import json
 

@@ -1,4 +1,4 @@
-"""`lwa4 experiment`: outputs of the interface contract (DESIGN.md)."""
+"""`lwa4 experiment`: outputs of the interface contract (docs/design.md)."""
 
 import json
 

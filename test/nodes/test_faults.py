@@ -1,4 +1,4 @@
-"""Faults and bad inputs with real processes (the README's "Safety behaviour" table).
+"""Faults and bad inputs with real processes (docs/faults.md, the README's "Safety behaviour").
 
 Each test starts the nodes it needs as real processes in their own process groups on this
 run's private ROS_DOMAIN_ID (localhost only), waits with bounds and stops everything it

@@ -524,7 +524,7 @@ def test_closed_loop_with_sim_arm_in_lockstep_matches_the_offline_run(tmp_path):
     states = np.load(log)
     offline = run_experiment(ExperimentConfig(duration=duration))
     assert states["q"].shape == offline["q"].shape
-    contract_times = np.arange(len(offline["t"])) / 1000.0     # DESIGN.md contract: t_k = k/rate
+    contract_times = np.arange(len(offline["t"])) / 1000.0     # docs/design.md conventions: t_k = k/rate
     if not np.array_equal(offline["t"], contract_times):
         # The node's trajectory time is stamp_ns/1e9 = k/rate exactly; an offline runner on
         # t = k·(1/rate) differs by an ulp from k = 9 on, so the runs drift apart at 1e-16.

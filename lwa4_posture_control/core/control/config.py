@@ -136,7 +136,7 @@ class ControllerConfig:
     direction_time_constant: float = 0.1
     trajectory_hold_error: float = 0.0
     trajectory: dict = field(default_factory=lambda: {"type": "closed_curve"})
-    # --- contact safety (DESIGN.md "Contact safety"; core/safety/contact.py) ----------------------
+    # --- contact safety (docs/contact-safety.md; core/safety/contact.py) ----------------------
     #: where the objective is evaluated: "tip" (the paper's, u toward the person) or
     #: "contact" (the closest point of the arm to the person, along u_c)
     objective_point: str = "tip"

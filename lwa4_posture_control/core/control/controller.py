@@ -8,7 +8,7 @@ Sub-task, eq. (3):   ė_N = N g − θ̇_N,   θ̇_N = N q̇,   N = I − J⁺J,
 Eq. (4):             θ̈_N = N ġ − (J⁺J̇J⁺ + J̇⁺) J g + K_N ė_N.
 
 How eq. (4) is implemented: J̇ comes from Pinocchio (frame Jacobian time variation),
-J̇⁺ from the closed form of DESIGN.md (pseudo_inverse.py), and ġ from the objective's
+J̇⁺ from the closed form of docs/design.md (pseudo_inverse.py), and ġ from the objective's
 analytic gradient rate along (q̇, u̇) (for the force objectives the closed form through the
 position Hessian and its time derivative). The product (J⁺J̇J⁺ + J̇⁺)Jg is evaluated exactly
 as written. It is checked by the tests against the identity (J⁺J̇J⁺ + J̇⁺) = NJ̇⁺, by

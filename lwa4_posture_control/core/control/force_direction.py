@@ -1,6 +1,6 @@
-"""The force direction u toward the person, updated live (DESIGN.md).
+"""The force direction u toward the person, updated live (docs/design.md "Mathematics").
 
-u = (p_human − x)/‖p_human − x‖, with these rules (the README's "Safety behaviour"):
+u = (p_human − x)/‖p_human − x‖, with these rules (docs/faults.md):
 
 - a human position that is not finite (or absurd, a coordinate beyond 1 km), or closer
   than ``min_distance`` to the tip, is

@@ -15,7 +15,7 @@ instead of the whole way the trajectory moved on meanwhile. It is off by default
 trajectory that leaves the workspace would wait at its edge for ever. In normal tracking
 (errors of µm) it never engages.
 
-Contact safety (DESIGN.md "Contact safety"): ``step(…, human=…, body_points=…)`` also feeds
+Contact safety (docs/contact-safety.md): ``step(…, human=…, body_points=…)`` also feeds
 the person input (``person.py``: validated, stale after ``human_timeout``); while a fresh
 person is known the contact monitor (``contact.py``) gives ``Step.contact`` (else None) and
 ``Step.person`` says ``none`` / ``fresh`` / ``stale``. A ``human`` point is one body point of

@@ -1,6 +1,6 @@
 """Desired tip trajectories x_d(t), ẋ_d(t), ẍ_d(t) in the base frame [m, m/s, m/s²].
 
-- ``ClosedCurve``: the paper-like smooth closed 3-D curve (DESIGN.md): it starts and ends
+- ``ClosedCurve``: the paper-like smooth closed 3-D curve (docs/design.md "The paper experiment"): it starts and ends
   at rest at the start point, with the curve parameter θ = 2π s(t) driven by a quintic
   time scaling s(t) (velocity and acceleration zero at both ends).
 - ``ConstantSetpoint``: hold one point.

@@ -1,7 +1,7 @@
 """Damped pseudo-inverse of the task Jacobian, its time derivative and the null-space projector.
 
 J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹ (λ = 0 away from singularities: the paper's J⁺ = Jᵀ(JJᵀ)⁻¹),
-N = I − J⁺J, and J̇⁺ from DESIGN.md:
+N = I − J⁺J, and J̇⁺ from docs/design.md:
 J̇⁺ = J̇ᵀA⁻¹ − JᵀA⁻¹(J̇Jᵀ + JJ̇ᵀ)A⁻¹ with A = JJᵀ + λ²I (λ held constant over a step).
 
 ``pseudo_inverse_into`` and ``pseudo_inverse_rate_times`` are the kernels (jit.py) the
@@ -136,7 +136,7 @@ class PseudoInverse:
         self.sigma_min = sigma_min
 
     def rate(self, Jdot: np.ndarray) -> np.ndarray:
-        """J̇⁺ (n×m) for the time derivative J̇ of J (DESIGN.md; λ treated as constant),
+        """J̇⁺ (n×m) for the time derivative J̇ of J (docs/design.md; λ treated as constant),
         column by column from ``rate_times``."""
         return np.column_stack([self.rate_times(Jdot, unit) for unit in np.eye(self.J.shape[0])])
 

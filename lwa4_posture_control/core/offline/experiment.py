@@ -8,7 +8,7 @@ simulator integrates one control period holding τ_k. Row k of the log holds t_k
 A person (``ExperimentConfig.human``: standing at X Y Z [m] in ``arm_base_link``, body region
 ``body_region``, default the controller's ``human_body_region``) is offered to the session at
 every step as the nodes' ``/human/position`` would be: u follows them, and the contact
-monitor's closest pair is logged (DESIGN.md "Interface contract", ``CONTACT_LOG_KEYS``):
+monitor's closest pair is logged (docs/design.md "Interface contract", ``CONTACT_LOG_KEYS``):
 ``contact_distance`` (m), ``contact_point``, ``body_point`` (N×3, m), ``contact_link`` (index
 into ``contact_link_names``; −1 while no contact), ``reflected_mass`` (kg), ``approach_speed``,
 ``permissible_speed`` (m/s), ``predicted_force``, ``force_limit`` (N), ``speed_ratio``,
@@ -133,7 +133,7 @@ def preset(name: str, **overrides) -> ExperimentConfig:
 
 def run_experiment(config: ExperimentConfig, model: ArmModel | None = None, *,
                    controller: PostureController | None = None, progress=None) -> dict:
-    """Run the closed loop and return the log (DESIGN.md ``log.npz`` arrays plus extras).
+    """Run the closed loop and return the log (docs/design.md ``log.npz`` arrays plus extras).
 
     ``controller`` replaces the one built from ``config.controller`` (e.g. with a custom
     objective); the trajectory still comes from ``config.controller``. ``progress(t)`` (if
@@ -209,7 +209,7 @@ def contact_log(contacts: np.ndarray, penetrating: np.ndarray, session: ControlS
 
 
 def contact_metrics(log: dict) -> dict:
-    """Per-run contact figures (DESIGN.md's sweep columns among them) of a log with a person."""
+    """Per-run contact figures (the sweep's columns, docs/sweep.md, among them) of a log with a person."""
     distance, ratio = log["contact_distance"], log["speed_ratio"]
     if not np.isfinite(distance).any():
         return {"contact_samples": 0}

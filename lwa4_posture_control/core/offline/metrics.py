@@ -13,7 +13,7 @@ TRANSIENT_S = 2.0
 
 def tracking_metrics(t, q, qd, x, x_desired, subtask_error_norm, objective, force_measure,
                      limits, transient: float = TRANSIENT_S) -> dict:
-    """Metrics of one run (DESIGN.md ``metrics.json`` keys plus extras).
+    """Metrics of one run (docs/design.md ``metrics.json`` keys plus extras).
 
     Args:
         t: (N,) [s]; q, qd: (N, n) [rad, rad/s]; x, x_desired: (N, 3) [m];

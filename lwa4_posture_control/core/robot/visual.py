@@ -14,7 +14,7 @@ drawable. The same fixed scale is used for every posture, so sizes compare acros
 
 Contact marker (``contact_marker``): a line from the closest point on the arm to the nearest
 point on the person, coloured by the speed ratio r = v_c/v_max (ISO/TS 15066 transient
-contact, DESIGN.md "Contact safety"): green (0, 1, 0) at r ≤ 0, yellow (1, 1, 0) at r = ½,
+contact, docs/contact-safety.md): green (0, 1, 0) at r ≤ 0, yellow (1, 1, 0) at r = ½,
 red (1, 0, 0) at r ≥ 1, linear in between (``speed_ratio_color``; grey for a non-finite r),
 and a text above the line's midpoint with the body region and v_max.
 """

@@ -1,4 +1,4 @@
-"""Body regions and the ISO/TS 15066 transient-contact model (DESIGN.md "Contact safety").
+"""Body regions and the ISO/TS 15066 transient-contact model (docs/contact-safety.md).
 
 Public API:
     ``BodyRegion`` (name, max_force F_s [N], transient_factor c_T [1], stiffness k [N/m],

@@ -1,5 +1,5 @@
 """The closest point of the whole arm to a person and the ISO/TS 15066 figures there
-(DESIGN.md "Contact safety").
+(docs/contact-safety.md).
 
 Public API:
     ``BodyPoints(points, radii, regions)``: the person as spheres — centres (N, 3) [m] in

@@ -1,6 +1,5 @@
 """Speed governor for power and force limiting (ISO/TS 15066): the path slows down only as
-much as the permissible approach speed at the contact point requires (DESIGN.md "Contact
-safety"; README "Power and force limiting"). Not a certified safety function.
+much as the permissible approach speed at the contact point requires (docs/speed-governor.md). Not a certified safety function.
 
 Time scaling. The trajectory's own time τ [s] advances at the speed scaling σ ∈ [0, 1]
 (τ̇ = σ; UR's speed_scaling convention: 1 = full speed, 0 = stopped on the path). With the
@@ -49,7 +48,7 @@ approaches the person at v₁ [m/s] at full path speed closes at most
 before σ reaches 0 — and less before it reaches σ* > 0. The arm can slow in time before the
 person is reached if pfl_distance ≥ d_stop: the default 0.3 m covers v₁ ≤ 4 m/s, far more
 than this arm's links reach within their joint speed limits (the tip ~0.1–0.45 m/s,
-DESIGN.md). Inside the zone the bound v_pred ≤ V holds from T_stop after the person came
+docs/speed-governor.md). Inside the zone the bound v_pred ≤ V holds from T_stop after the person came
 within pfl_distance (or first appeared there) on, up to the controller's tracking of the
 commanded velocity. A and J: A = 10/s lets a scaling change of 0.25 settle in 0.065 s;
 J = 250/s² keeps the change of σ̇x′ per 1 ms cycle at 0.25·|x′| (0.06 m/s² at this arm's
@@ -93,7 +92,7 @@ from ..numerics.small_linalg import dot, mat_t_vec, mat_vec
 GOVERNORS = ("off", "iso_ts_15066")
 #: relative tolerance of the bound v_c ≤ safety_factor·v_max on the SIMULATED approach speed:
 #: the controller tracks the commanded velocity σJ⁺x′ + sNg up to its feedback terms (µm tip
-#: errors, the self-motion's ė_N); measured ≤ 0.5 % in the tests' and the README's runs
+#: errors, the self-motion's ė_N); measured ≤ 0.5 % in the tests' runs and docs/speed-governor.md's scenario
 BOUND_TOLERANCE = 0.01
 RATE_LIMIT = 10.0            # A: |σ̇|, |ṡ| ≤ A [1/s]
 ACCELERATION_LIMIT = 250.0   # J: |σ̈|, |s̈| ≤ J [1/s²]

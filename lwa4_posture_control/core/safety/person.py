@@ -1,5 +1,5 @@
 """The person as the contact monitor sees them: the latest valid body points, and whether
-they are fresh (DESIGN.md "Contact safety"; the README's "Safety behaviour").
+they are fresh (docs/contact-safety.md "The person"; docs/faults.md).
 
 Two inputs, each validated like the human position of ``force_direction.py`` (finite, no
 coordinate beyond 1 km; else rejected with a reason and the previous input kept):

@@ -15,7 +15,7 @@ continuous velocity; w is ≈ 0 away from θ_a, so the rest of the lap is the pl
 
 Body points (``WalkingPerson``): the walking point p(t) above is the person's chest; around it
 a few spheres for /human/body_points, in this order (``BODY_POINT_NAMES``, regions
-``BODY_POINT_REGIONS`` of DESIGN.md's body model, radii ``BODY_POINT_RADII``):
+``BODY_POINT_REGIONS`` of the body model, docs/contact-safety.md, radii ``BODY_POINT_RADII``):
 
     0 head        p + [0, 0, 0.40]                          skull_forehead, 0.10 m
     1 chest       p                                         chest,          0.15 m

@@ -22,7 +22,7 @@ from lwa4_posture_control.core.offline.experiment import PAPER_Q0
 from lwa4_posture_control.core.control.session import ControlSession
 from lwa4_posture_control.core.robot.simulator import ArmSimulator
 
-FACE_BESIDE_PATH = (-0.45, -0.35, 0.73)   # the README's headline scenario
+FACE_BESIDE_PATH = (-0.45, -0.35, 0.73)   # docs/speed-governor.md's scenario
 DURATION = 3.0   # s; the run away began at 2.8 s (joint speeds 4× their limits by 2.87 s)
 DT = 1e-3
 

@@ -19,7 +19,7 @@ def _desired(model, q, rng):
 
 @pytest.mark.parametrize("name", sorted(OBJECTIVES))
 def test_null_space_acceleration_does_not_disturb_the_task(model, name):
-    """J·θ̈_N = 0 at random non-singular states (DESIGN.md)."""
+    """J·θ̈_N = 0 at random non-singular states (docs/design.md)."""
     controller = PostureController(model, name, saturate=False)
     rng = np.random.default_rng(0)
     for q, qd in random_states(model, 8, min_sigma=0.1):

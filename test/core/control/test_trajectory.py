@@ -43,7 +43,7 @@ def test_paper_curve_is_3d_sized_and_well_inside_the_workspace(model, q0):
     traj = ControllerConfig.from_parameters({}).make_trajectory(start)
     pts = np.array([traj.sample(t)[0] for t in np.linspace(0, traj.duration, 400)])
     extent = pts.max(axis=0) - pts.min(axis=0)
-    assert np.all(extent > 0.05) and 0.1 <= extent.max() <= 0.2        # DESIGN.md: 0.1–0.2 m
+    assert np.all(extent > 0.05) and 0.1 <= extent.max() <= 0.2        # docs/design.md: 0.1–0.2 m
     shoulder = np.array([0.0, 0.0, 0.24])                               # joint-2 axis
     reach = 0.7334                                                      # lwa4d_model.yaml summary
     distance = np.linalg.norm(pts - shoulder, axis=1)

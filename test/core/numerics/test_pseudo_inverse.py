@@ -1,4 +1,4 @@
-"""Damped pseudo-inverse, its rate and the null-space projector (DESIGN.md identities)."""
+"""Damped pseudo-inverse, its rate and the null-space projector (docs/design.md identities)."""
 
 import numpy as np
 

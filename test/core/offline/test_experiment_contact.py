@@ -1,5 +1,5 @@
 """Offline runs with a person (core/offline/experiment.py, ``lwa4 experiment --human``): the contact
-log keys of DESIGN.md's contract, recomputed from the logged joint states by a fresh monitor,
+log keys of the interface contract (docs/design.md), recomputed from the logged joint states by a fresh monitor,
 the lap time option, and one-line errors for bad options."""
 
 import json

@@ -1,5 +1,6 @@
-"""Body model (core/safety/body_model.py): the file against DESIGN.md's table, the ISO/TS 15066 A.3.2
-formulas against DESIGN.md's worked examples and their own identities, and every bad file."""
+"""Body model (core/safety/body_model.py): the file against the table of docs/contact-safety.md
+(written from the standard's source, not from the file), the ISO/TS 15066 A.3.2 formulas against
+its worked examples and their own identities, and every bad file."""
 
 import math
 from pathlib import Path
@@ -13,15 +14,13 @@ from lwa4_posture_control.core.safety.body_model import (contact_energy, load_bo
 from lwa4_posture_control.errors import InvalidInput
 from lwa4_posture_control.resources import config_path
 
-DESIGN = Path(__file__).resolve().parents[4] / "shared" / "DESIGN.md"
+DOC = Path(__file__).resolve().parents[3] / "docs" / "contact-safety.md"
 
 
-def _design_table():
-    """{region: (F_s, k [N/mm], m_H)} parsed from DESIGN.md's "Contact safety" table."""
-    if not DESIGN.is_file():
-        pytest.skip(f"{DESIGN} is absent (shared/ is expected beside the checkout)")
+def _doc_table():
+    """{region: (F_s, k [N/mm], m_H)} parsed from the table of docs/contact-safety.md."""
     rows = {}
-    for line in DESIGN.read_text().splitlines():
+    for line in DOC.read_text().splitlines():
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
         if len(cells) == 4 and cells[0] and cells[0][0].islower() and cells[1].replace(".", "").isdigit():
             rows[cells[0]] = tuple(float(c) for c in cells[1:])
@@ -34,8 +33,8 @@ def body():
     return load_body_model()
 
 
-def test_the_file_holds_designs_twelve_regions_in_order(body):
-    table = _design_table()
+def test_the_file_holds_the_docs_twelve_regions_in_order(body):
+    table = _doc_table()
     assert body.names == tuple(table)
     for name, (max_force, stiffness_n_per_mm, mass) in table.items():
         region = body.region(name)
@@ -46,14 +45,14 @@ def test_the_file_holds_designs_twelve_regions_in_order(body):
     assert "ISO/TS 15066" in body.source and "2311.13814" in body.source
 
 
-# DESIGN.md's worked examples. Its face example states μ = 1.375 kg (m_R = 2 kg) and
+# The worked examples. The face example was once given as μ = 1.375 kg (m_R = 2 kg) and
 # v_max = 0.196 m/s, but 65 N/√(1.375 kg · 75 000 N/m) = 0.2024 m/s; 0.196 m/s is the value for
 # m_R = 2.2 kg (μ = 1.467 kg). Both are checked: the stated μ with the formula's 0.2024, and
 # 0.196 at the m_R it belongs to.
 @pytest.mark.parametrize("name, m_R, mu, v_max", [("hands_fingers", 2.0, 0.4615, 1.505),
                                                   ("face", 2.0, 1.375, 0.2024),
                                                   ("face", 2.2, 1.4667, 0.196)])
-def test_designs_worked_examples(body, name, m_R, mu, v_max):
+def test_the_worked_examples(body, name, m_R, mu, v_max):
     region = body.region(name)
     assert reduced_mass(m_R, region.mass) == pytest.approx(mu, abs=5e-5)
     assert permissible_speed(region, m_R) == pytest.approx(v_max, abs=5e-4)

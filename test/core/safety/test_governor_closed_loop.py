@@ -23,7 +23,7 @@ from lwa4_posture_control.core.control.session import ControlSession
 from lwa4_posture_control.core.robot.simulator import ArmSimulator
 
 LAP = 10.0
-FACE_BESIDE_PATH = (-0.45, -0.35, 0.73)   # the README's headline scenario
+FACE_BESIDE_PATH = (-0.45, -0.35, 0.73)   # docs/speed-governor.md's scenario
 FACE_ON_PATH = (-0.46, -0.22, 0.73)       # where the tip passes at θ = 3π/2
 FAR_AWAY = (3.0, 0.0, 0.9)
 
