@@ -5,7 +5,8 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
-BENCHMARKS := $(wildcard benchmarks/*.py)
+# every benchmark script but results.py, the writer they share
+BENCHMARKS := $(filter-out benchmarks/results.py,$(wildcard benchmarks/*.py))
 
 .PHONY: venv demo experiment test test-under-load test-py312 bench clean distclean
 

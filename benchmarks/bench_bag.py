@@ -28,6 +28,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "test"))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from results import Results  # noqa: E402
 
 
 def _cpu_seconds(pid: int) -> float:
@@ -35,7 +37,7 @@ def _cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def bench_analysis(duration: float, tmp: Path, older_layout: bool = False) -> None:
+def bench_analysis(duration: float, tmp: Path, figures: Results, older_layout: bool = False) -> None:
     from rosbags.rosbag2 import Reader
     from lwa4_posture_control.analysis.bag import load_run, typestore
     from lwa4_posture_control.analysis.log_bag import write_log_bag
@@ -80,9 +82,15 @@ def bench_analysis(duration: float, tmp: Path, older_layout: bool = False) -> No
         print(f"  {name:44s} {best:7.2f} s  {total / best:9.0f} msg/s")
     base = results["rosbags read + deserialize_cdr (baseline)"]
     print(f"  analysis / baseline time ratio: {results['load_run + run_metrics (analysis)'] / base:.2f}")
+    layout = "older layout" if older_layout else "auxiliary topics at 100 Hz"
+    figures.add("analysis_msg_per_s", total / results["load_run + run_metrics (analysis)"], "msg/s",
+                label=f"lwa4 analyze loading + metrics of a {duration:g} s bag ({total} messages, {layout})")
+    figures.add("baseline_msg_per_s", total / base, "msg/s", label="bare rosbags read + deserialize (baseline)")
+    figures.add("analysis_baseline_time_ratio", results["load_run + run_metrics (analysis)"] / base, "×",
+                label="analysis time / baseline time")
 
 
-def bench_recorder(topics: int, burst: float, tmp: Path) -> None:
+def bench_recorder(topics: int, burst: float, tmp: Path, figures: Results) -> None:
     from ros_helpers import RosProbe, domain_id, start_node, stop_process
     from sensor_msgs.msg import JointState
     rate = 1000.0
@@ -126,6 +134,11 @@ def bench_recorder(topics: int, burst: float, tmp: Path) -> None:
           f"received {got}/{count * topics}; publisher late >2 ms on {late} steps")
     print(f"  recorder CPU: {100 * busy:.1f}% of one core while recording, {100 * idle:.1f}% idle; "
           f"≈ {1e6 * (busy - idle) / (topics * rate):.0f} µs CPU per message")
+    figures.add("recorder_received", got, "messages", label=f"recorder: messages received of {count * topics}")
+    figures.add("recorder_cpu_percent", 100 * busy, "%",
+                label=f"recorder CPU while recording {topics} topics at {rate:g} Hz, % of one core")
+    figures.add("recorder_cpu_us_per_message", 1e6 * (busy - idle) / (topics * rate), "µs",
+                label="recorder CPU per message")
 
 
 def main() -> int:
@@ -137,9 +150,11 @@ def main() -> int:
                         help="the bag as controllers before the auxiliary thinning wrote it "
                              "(tip, desired tip, direction every cycle)")
     args = parser.parse_args()
+    figures = Results("bench_bag")
     with tempfile.TemporaryDirectory(prefix="lwa4-bench-bag-") as tmp:
-        bench_analysis(args.duration, Path(tmp), args.older_layout)
-        bench_recorder(args.topics, args.burst, Path(tmp))
+        bench_analysis(args.duration, Path(tmp), figures, args.older_layout)
+        bench_recorder(args.topics, args.burst, Path(tmp), figures)
+    figures.write()
     return 0
 
 

@@ -20,7 +20,9 @@ Usage: python benchmarks/bench_core.py [--cycles N] [--duration S] [--person-eve
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -33,6 +35,9 @@ from lwa4_posture_control.core.offline.experiment import PAPER_Q0, preset, run_e
 from lwa4_posture_control.core.robot.model import ArmModel
 from lwa4_posture_control.core.robot.simulator import ArmSimulator
 from lwa4_posture_control.core.offline.warmup import warm_up
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from results import Results  # noqa: E402
 
 
 def _timings(fn, args_list):
@@ -51,6 +56,7 @@ def main() -> None:
     parser.add_argument("--person-every", type=int, default=33,
                         help="cycles between person inputs in the contact benchmark (default 33)")
     args = parser.parse_args()
+    results = Results("bench_core")
 
     warm_up()
     model = ArmModel()
@@ -88,8 +94,15 @@ def main() -> None:
     print(f"  PostureController.compute   median {np.median(cycle_t):7.1f} µs   p99 {np.percentile(cycle_t, 99):7.1f} µs")
     print(f"  bare Pinocchio calls (floor) median {np.median(floor_t):7.1f} µs   p99 {np.percentile(floor_t, 99):7.1f} µs")
     print(f"  ratio (median)               {np.median(cycle_t) / np.median(floor_t):7.1f} ×   (target ≤ 4×, median ≤ 100 µs)")
+    results.add("cycle_median_us", np.median(cycle_t), "µs", label="PostureController.compute, median",
+                target="<= 100")
+    results.add("cycle_p99_us", np.percentile(cycle_t, 99), "µs", label="PostureController.compute, p99")
+    results.add("floor_median_us", np.median(floor_t), "µs",
+                label="bare Pinocchio calls of one cycle (floor), median")
+    results.add("cycle_floor_ratio", np.median(cycle_t) / np.median(floor_t), "×",
+                label="cycle / floor (medians)", target="<= 4")
 
-    contact_benchmark(model, states, args.person_every)
+    contact_benchmark(model, states, args.person_every, results)
 
     sim = ArmSimulator(model, q0)
     tau = model.gravity_torque(q0)
@@ -101,6 +114,10 @@ def main() -> None:
     print(f"offline experiment, 1 kHz, {args.duration:g} s simulated")
     print(f"  wall {wall:.2f} s  ->  {args.duration / wall:.1f} × real time   (target ≥ 20×)")
     print(f"  simulator step (RK4, 4 ABA calls) median {np.median(sim_t):.1f} µs per 1 ms step")
+    results.add("offline_real_time_factor", args.duration / wall, "×",
+                label=f"offline experiment, 1 kHz, {args.duration:g} s simulated, × real time", target=">= 20")
+    results.add("simulator_step_median_us", np.median(sim_t), "µs", label="simulator step (RK4, 4 ABA), median")
+    results.write()
 
 
 def person(count: int, rng) -> BodyPoints:
@@ -111,7 +128,13 @@ def person(count: int, rng) -> BodyPoints:
     return BodyPoints(points, np.full(count, 0.06), [regions[i % len(regions)] for i in range(count)])
 
 
-def contact_benchmark(model, states, person_every: int) -> None:
+#: case -> results key of its figures (``step_<key>_median_us``, ``…_p99_us``)
+CASE_KEYS = {"no person (today's cycle)": "no_person", "1 body point": "1_body_point",
+             "15 body points": "15_body_points", "governor, 1 body point": "governed",
+             "governor on, person far": "governor_person_far"}
+
+
+def contact_benchmark(model, states, person_every: int, results) -> None:
     """``ControlSession.step`` without a person, with 1 and with 15 body points (module doc)."""
     rng = np.random.default_rng(1)
     config = ControllerConfig.from_parameters({})
@@ -156,6 +179,10 @@ def contact_benchmark(model, states, person_every: int) -> None:
         target = f"   (target median ≤ {targets[name]:g} µs)" if name in targets else ""
         print(f"  {name:<26} median {np.median(t):7.1f} µs   p99 {np.percentile(t, 99):7.1f} µs   "
               f"{np.median(t) / base:5.2f} × the cycle without a person{target}")
+        key = CASE_KEYS[name]
+        results.add(f"step_{key}_median_us", np.median(t), "µs", label=f"ControlSession.step, {name}, median",
+                    target=None if name not in targets else f"<= {targets[name]:g}")
+        results.add(f"step_{key}_p99_us", np.percentile(t, 99), "µs", label=f"ControlSession.step, {name}, p99")
 
 
 if __name__ == "__main__":

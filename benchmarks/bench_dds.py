@@ -52,6 +52,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
 from ros_helpers import start_command, start_node, stop_process  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from results import Results  # noqa: E402
 
 from lwa4_posture_control import resources  # noqa: E402
 from lwa4_posture_control.app.demo import pinned as demo_pinned  # noqa: E402
@@ -351,15 +353,16 @@ class LiveViewer:
         stop_process(self.server)
 
 
-def live_view_run(args, log_dir: Path, person=()) -> list[tuple[str, str]]:
-    """The realtime run again with the live view watched by one client: table rows."""
+def live_view_run(args, log_dir: Path, person=()) -> tuple[list[tuple[str, str]], float | None]:
+    """The realtime run again with the live view watched by one client: table rows and the
+    fraction of commands within one period (None without a client)."""
     viewer = LiveViewer(log_dir)
     try:
         deadline = time.monotonic() + 60.0
         while viewer.channels == 0 and viewer.error is None and time.monotonic() < deadline:
             time.sleep(0.1)
         if viewer.channels == 0:
-            return [("live view", f"no client: {viewer.error or 'timed out'}")]
+            return [("live view", f"no client: {viewer.error or 'timed out'}")], None
         text, log, _ = closed_loop("realtime", args.seconds, log_dir / "live_view", args.cpu_latency,
                                    *person)
         received = viewer.messages
@@ -374,7 +377,7 @@ def live_view_run(args, log_dir: Path, person=()) -> list[tuple[str, str]]:
             ("+ live view: realtime rate (Hz)", f"{(len(wall) - 1) / (wall[-1] - wall[0]):.1f}"),
             ("+ live view: within one period (>= 99 %)", f"{100 * on_time:.2f}%"),
             ("+ live view: late cycles, brakes",
-             f"{late} ({100 * late / max(1, steps):.2f} %), {_counter(summary, 'timeouts')}")]
+             f"{late} ({100 * late / max(1, steps):.2f} %), {_counter(summary, 'timeouts')}")], on_time
 
 
 def _pct(values, unit=1e3):
@@ -411,6 +414,7 @@ def main(argv=None) -> int:
                              "the closed-loop runs; `lwa4 demo --mode realtime` uses 50 "
                              "(default 0: normal scheduling)")
     args = parser.parse_args(argv)
+    results = Results("bench_dds", argv=None if argv is None else [sys.argv[0], *argv])
     global PRIORITY
     PRIORITY = args.priority
     person = (args.body_points, args.body_rate)
@@ -477,7 +481,7 @@ def main(argv=None) -> int:
     # on time: the command answering state k arrived before state k+1 was due
     on_time = np.count_nonzero(np.nan_to_num(latency, nan=np.inf) < 1e-3) / max(1, latency.size)
     ctl_timing_rt = [line.split("]: ", 1)[1] for line in ctl_text_rt.splitlines() if "callback" in line]
-    live_rows = live_view_run(args, log_dir, person) if args.live_view else []
+    live_rows, live_on_time = live_view_run(args, log_dir, person) if args.live_view else ([], None)
 
     print()
     print("=" * 78)
@@ -521,6 +525,32 @@ def main(argv=None) -> int:
     for label, lines in (("lockstep", ctl_timing), ("realtime", ctl_timing_rt)):
         for line in lines:
             print(f"posture_controller ({label}): {line}")
+    setting = (f"realtime_priority {PRIORITY}, {args.body_points} body points"
+               + (", live view" if args.live_view else ""))
+    results.add("pingpong_per_s", np.median(baselines[False]), "1/s",
+                label="bare rclpy ping-pong round trips/s, median of the rounds")
+    results.add("pingpong_pinned_per_s", np.median(baselines[True]), "1/s", label="the same, pinned")
+    for pinned, name in ((True, "pinned"), (False, "unpinned")):
+        results.add(f"lockstep_{name}_per_s", np.median(rates[pinned]), "1/s",
+                    label=f"lockstep sim_arm ↔ posture_controller, {name}, cycles/s")
+        results.add(f"lockstep_{name}_percent", np.median(100 * rates[pinned] / baselines[False]), "%",
+                    label=f"lockstep {name} / the round's ping-pong, median",
+                    target=">= 150" if pinned else None)
+    results.add("realtime_rate_hz", (len(wall) - 1) / (wall[-1] - wall[0]), "Hz",
+                label=f"realtime rate ({setting})", digits=4)
+    results.add("realtime_period_p99_ms", np.percentile(period, 99) * 1e3, "ms", label="control period, p99")
+    if answered.size:
+        results.add("latency_p50_ms", np.percentile(answered, 50) * 1e3, "ms", label="state → command latency, p50")
+        results.add("latency_p99_ms", np.percentile(answered, 99) * 1e3, "ms", label="state → command latency, p99")
+    results.add("realtime_on_time_percent", 100 * on_time, "%",
+                label=f"realtime commands within one period ({setting})", target=">= 99", digits=4)
+    results.add("realtime_late_percent", 100 * late / max(1, steps_rt), "%", label="cycles applying an older command")
+    results.add("realtime_brakes", timeouts, "", label="command timeouts (brakes)", target="<= 0")
+    if live_on_time is not None:
+        results.add("live_view_on_time_percent", 100 * live_on_time, "%",
+                    label="the realtime run with the live view: commands within one period",
+                    target=">= 99", digits=4)
+    results.write()
     return 0
 
 

@@ -20,9 +20,14 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from results import Results  # noqa: E402
 
 BLOCK = 100   # cycles per block; the core loop and the callback loop alternate by block
 
@@ -33,6 +38,7 @@ def main() -> None:
     parser.add_argument("--gap-us", type=float, default=0.0,
                         help="idle time between calls [µs] (default 0: back to back)")
     args = parser.parse_args()
+    results = Results("bench_posture_controller")
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     import rclpy
     from rclpy.serialization import serialize_message
@@ -104,6 +110,13 @@ def main() -> None:
           f"p99 {np.percentile(full, 99) / np.percentile(core, 99):.2f}x over {args.cycles} cycles"
           f"{f', {args.gap_us:g} us apart' if gap else ', back to back'}")
     print(f"node callback thread CPU time median {cpu_us:7.1f} us")
+    spacing = f"{args.gap_us:g} µs apart" if gap else "back to back"
+    results.add("core_median_us", np.median(core) * 1e6, "µs", label=f"core call (baseline), median, {spacing}")
+    results.add("callback_median_us", np.median(full) * 1e6, "µs", label=f"node callback, median, {spacing}")
+    results.add("callback_ratio", np.median(full) / np.median(core), "×",
+                label=f"node callback / core call, medians, {spacing}", target="<= 3")
+    results.add("callback_cpu_median_us", cpu_us, "µs", label="node callback thread CPU time, median")
+    results.write()
 
 
 if __name__ == "__main__":

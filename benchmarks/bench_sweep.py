@@ -73,6 +73,8 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2, help="workers of the parallel runs")
     parser.add_argument("--quick", action="store_true", help="tiny sizes: a smoke run")
     args = parser.parse_args()
+    from results import Results   # benchmarks/ is on the path of a script run as a file
+    results = Results("bench_sweep")
     if args.quick:
         args.scenarios, args.duration, args.map_scenarios, args.map_duration = 4, 0.2, 8, 0.2
 
@@ -114,6 +116,20 @@ def main() -> None:
               f"workers: {time_m:.1f} s (+{start_m:.1f} s start-up), "
               f"{count / time_m / args.workers:.2f} scenarios/s per worker; "
               f"estimate for N workers: {count} / (N x {count / time_m / args.workers:.2f}) s")
+    if args.quick:
+        print("quick run: figures not written to a results file")
+        return
+    results.add("serial_s_per_scenario", mean, "s", label=f"one {args.duration:g} s scenario in process, wall")
+    results.add("one_worker_s", time1, "s", label=f"{len(scenarios)} scenarios on 1 worker")
+    results.add("workers_s", time2, "s", label=f"{len(scenarios)} scenarios on {args.workers} workers")
+    results.add("speedup", time1 / time2, "×", label=f"speed-up, {args.workers} workers / 1", target=">= 1.6")
+    results.add("overhead_ms", 1e3 * overhead, "ms", label="per-scenario overhead (scheduling, row writing)")
+    results.add("overhead_percent", 100 * overhead / mean, "%",
+                label=f"per-scenario overhead, % of a {args.duration:g} s scenario", target="<= 10")
+    results.add("map_s", time_m, "s", label=f"{count}-scenario map on {args.workers} workers")
+    results.add("scenarios_per_s_per_worker", count / time_m / args.workers, "1/s",
+                label=f"{args.map_duration:g} s scenarios per second per worker")
+    results.write()
 
 
 if __name__ == "__main__":   # the workers are spawned processes: they import this file

@@ -44,6 +44,7 @@ sys.path.insert(0, str(HERE.parent / "test"))
 sys.path.insert(0, str(HERE))
 from ros_helpers import (executable, log_records, ros_args, sim_summary, start_command,  # noqa: E402
                          start_node, stop_process)
+from results import Results  # noqa: E402
 
 from lwa4_posture_control import interface, resources  # noqa: E402
 from lwa4_posture_control.app.demo import wait_for_complete_bag  # noqa: E402
@@ -335,8 +336,32 @@ def report(result: dict, live_view: bool) -> None:
     print("=" * 78, flush=True)
 
 
+def add_results(results: Results, runs: list[dict], live_view: bool) -> None:
+    """The runs' figures: per run, and the worst run against the targets."""
+    answered, overruns = [], []
+    for k, f in enumerate(runs, 1):
+        steps = max(f["steps"], 1)
+        answered.append(100.0 * (1.0 - f["late"] / steps))
+        overruns.append(100.0 * f["overruns"] / steps)
+        results.add(f"run{k}.on_time_percent", answered[-1], "%",
+                    label=f"run {k}: steps applying a command that answers the state", digits=4)
+        results.add(f"run{k}.overruns_percent", overruns[-1], "%", label=f"run {k}: overruns")
+        for name, us in f["per_cycle_us"].items():
+            results.add(f"run{k}.cpu_us.{name}", us, "µs", label=f"run {k}: {name} CPU per control cycle")
+    scope = ", live view" if live_view else ""
+    results.add("on_time_percent", min(answered), "%",
+                label=f"steps applying a command that answers the state, worst of {len(runs)} runs{scope}",
+                target=">= 99", digits=4)
+    results.add("overruns_percent", max(overruns), "%", label="overruns, worst run", target="<= 1")
+    results.add("brakes", sum(f["brakes"] for f in runs), "", label="brake episodes, all runs", target="<= 0")
+    results.add("lost", sum(v for f in runs for v in f["lost"].values() if v is not None), "",
+                label="messages lost by the recorder, all runs", target="<= 0")
+
+
 def main(argv=None) -> int:
     args = parse_args(argv)
+    results = Results("bench_system", argv=None if argv is None else [sys.argv[0], *argv])
+    runs = []
     root = args.out or Path(tempfile.mkdtemp(prefix="lwa4-bench-system-"))
     print(f"bench_system: {args.runs} x {args.seconds:g} s at 1 kHz realtime"
           + (", live view" if args.live_view else "")
@@ -352,6 +377,9 @@ def main(argv=None) -> int:
         (out / "figures.json").write_text(json.dumps(result, indent=2, default=str) + "\n")
         print(f"\nrun {run + 1} of {args.runs}")
         report(result, args.live_view)
+        runs.append(result)
+    add_results(results, runs, args.live_view)
+    results.write()
     return 0
 
 

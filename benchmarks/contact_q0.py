@@ -16,7 +16,9 @@ Usage: python benchmarks/contact_q0.py [--cycles N]
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -28,10 +30,13 @@ from lwa4_posture_control.core.robot.model import ArmModel
 from lwa4_posture_control.core.control.session import ControlSession
 from lwa4_posture_control.core.offline.warmup import warm_up
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from results import Results  # noqa: E402
+
 REGIONS = ("face", "chest", "hands_fingers")
 
 
-def posture_table(model: ArmModel) -> None:
+def posture_table(model: ArmModel, results) -> None:
     body = load_body_model()
     monitor = ContactMonitor(model, body)
     q0 = np.array(PAPER_Q0)
@@ -43,16 +48,28 @@ def posture_table(model: ArmModel) -> None:
           f"ISO/TS 15066 simplification m_R = {standard:.2f} kg")
     print(f"{'person (0.05 m sphere)':34s} {'link':11s} {'d [m]':>6s} {'m_R [kg]':>8s}  "
           + "  ".join(f"v_max {r} [m/s] (std)" for r in REGIONS))
-    places = (("0.3 m beyond the tip along +x", joints[-1] + [0.3, 0.0, 0.0]),
-              ("0.3 m above the tip", joints[-1] + [0.0, 0.0, 0.3]),
-              ("0.3 m beside the elbow (+y)", joints[3] + [0.0, 0.3, 0.0]),
-              ("0.3 m beside the wrist (+y)", joints[5] + [0.0, 0.3, 0.0]),
-              ("demo walk's near point (0,-0.5,0.6)", np.array([0.0, -0.5, 0.6])))
-    for label, centre in places:
+    places = (("beyond_tip", "0.3 m beyond the tip along +x", joints[-1] + [0.3, 0.0, 0.0]),
+              ("above_tip", "0.3 m above the tip", joints[-1] + [0.0, 0.0, 0.3]),
+              ("beside_elbow", "0.3 m beside the elbow (+y)", joints[3] + [0.0, 0.3, 0.0]),
+              ("beside_wrist", "0.3 m beside the wrist (+y)", joints[5] + [0.0, 0.3, 0.0]),
+              ("demo_near_point", "demo walk's near point (0,-0.5,0.6)", np.array([0.0, -0.5, 0.6])))
+    for key, label, centre in places:
         c = monitor.evaluate(state, BodyPoints.single(centre, 0.05, "face"))
         speeds = "  ".join(f"{permissible_speed(body.region(r), c.reflected_mass):10.3f} "
                            f"({permissible_speed(body.region(r), standard):.3f})" for r in REGIONS)
         print(f"{label:34s} {c.link_name:11s} {c.distance:6.3f} {c.reflected_mass:8.2f}  {speeds}")
+        results.add(f"{key}.link", c.link_name, label=f"closest link, person {label}", deterministic=True)
+        results.add(f"{key}.distance_m", c.distance, "m", label=f"distance, person {label}", deterministic=True)
+        results.add(f"{key}.reflected_mass_kg", c.reflected_mass, "kg", label=f"m_R, person {label}",
+                    deterministic=True)
+        for region in REGIONS:
+            results.add(f"{key}.v_max_{region}", permissible_speed(body.region(region), c.reflected_mass),
+                        "m/s", label=f"v_max {region}, person {label}", deterministic=True)
+    results.add("iso.reflected_mass_kg", standard, "kg",
+                label="ISO/TS 15066 simplification: half the moving mass (estimated)", deterministic=True)
+    for region in REGIONS:
+        results.add(f"iso.v_max_{region}", permissible_speed(body.region(region), standard), "m/s",
+                    label=f"v_max {region} with the ISO simplification", deterministic=True)
 
 
 def _cycle_times(model, config, points, cycles):
@@ -70,7 +87,11 @@ def _cycle_times(model, config, points, cycles):
     return out[cycles // 10:] / 1e3
 
 
-def cycle_costs(model: ArmModel, cycles: int) -> None:
+#: case label -> results key of its figures
+CASE_KEYS = {"no person (baseline)": "no_person"}
+
+
+def cycle_costs(model: ArmModel, cycles: int, results) -> None:
     rng = np.random.default_rng(1)
     one = np.array([[0.0, -0.5, 0.6]])
     fifteen = np.vstack([one, rng.uniform([-0.8, -0.8, 0.0], [0.8, 0.8, 1.6], size=(14, 3))])
@@ -92,16 +113,23 @@ def cycle_costs(model: ArmModel, cycles: int) -> None:
         baseline = baseline or median
         print(f"  {label:42s} median {median:7.1f}  p99 {np.percentile(t, 99):7.1f}  "
               f"({median / baseline:.2f} × baseline)")
+        key = CASE_KEYS.get(label) or (f"{len(rows)}_body_point{'s' if len(rows) > 1 else ''}_{point}")
+        target = None if rows is None else ("<= 60" if len(rows) == 1 else "<= 150")
+        results.add(f"step_{key}_median_us", median, "µs", label=f"ControlSession.step, {label}, median",
+                    target=target)
+        results.add(f"step_{key}_p99_us", np.percentile(t, 99), "µs", label=f"ControlSession.step, {label}, p99")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--cycles", type=int, default=20000)
     args = parser.parse_args()
+    results = Results("contact_q0")
     warm_up()
     model = ArmModel()
-    posture_table(model)
-    cycle_costs(model, args.cycles)
+    posture_table(model, results)
+    cycle_costs(model, args.cycles, results)
+    results.write()
 
 
 if __name__ == "__main__":
