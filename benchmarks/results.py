@@ -174,16 +174,14 @@ TABLES = {
         ("max tip error, paper preset (100 Hz, N_c = g), maximize_force [mm]", "paper_experiment", "paper.maximize_force.max_tip_error_mm"),
         ("max ‖ė_N‖ after 2 s, paper preset, maximize_force [rad/s]", "paper_experiment", "paper.maximize_force.max_subtask_error_after_2s"),
         ("uᵀJJᵀu minimise / maximise run at the end", "paper_experiment", "default.end_ratio"),
-        ("governed lap, minimize_force vs none, face beside the path [% sooner]", "governor_scenario", "minimize_force.percent_sooner"),
+        ("governed lap past a face, minimize_force vs none [% sooner; < 0: later]", "governor_scenario", "minimize_force.percent_sooner"),
         ("max v_c/v_max past the face, governor off (none)", "governor_scenario", "off_none.max_speed_ratio"),
         ("max v_c/(0.8·v_max) in settled samples, governed (none)", "governor_scenario", "none.bound_max_ratio_settled"),
         ("PostureController.compute per cycle, median [µs]", "bench_core", "cycle_median_us"),
         ("ControlSession.step, 15 body points, median [µs]", "bench_core", "step_15_body_points_median_us"),
         ("ControlSession.step, governor acting, median [µs]", "bench_core", "step_governed_median_us"),
         ("offline experiment speed [× real time]", "bench_core", "offline_real_time_factor"),
-        ("node callback / core call, in process", "bench_posture_controller", "callback_ratio"),
         ("realtime 1 kHz, whole system: steps answering the state [%]", "bench_system", "on_time_percent"),
-        ("lwa4 sweep, 2 workers vs 1 [speed-up]", "bench_sweep", "speedup"),
     ],
 }
 
