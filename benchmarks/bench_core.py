@@ -129,7 +129,7 @@ def person(count: int, rng) -> BodyPoints:
 
 
 #: case -> results key of its figures (``step_<key>_median_us``, ``…_p99_us``)
-CASE_KEYS = {"no person (today's cycle)": "no_person", "1 body point": "1_body_point",
+CASE_KEYS = {"no person": "no_person", "1 body point": "1_body_point",
              "15 body points": "15_body_points", "governor, 1 body point": "governed",
              "governor on, person far": "governor_person_far"}
 
@@ -142,7 +142,7 @@ def contact_benchmark(model, states, person_every: int, results) -> None:
     # and on, but with the person beyond pfl_distance (0 m): the cycle while nothing limits
     governed = config.with_changes(speed_governor="iso_ts_15066", pfl_distance=2.0)
     governor_far = config.with_changes(speed_governor="iso_ts_15066", pfl_distance=0.0)
-    cases = {"no person (today's cycle)": (None, config), "1 body point": (1, config),
+    cases = {"no person": (None, config), "1 body point": (1, config),
              "15 body points": (15, config), "governor, 1 body point": (1, governed),
              "governor on, person far": (1, governor_far)}
     sessions = {name: ControlSession(model, case_config) for name, (_, case_config) in cases.items()}
