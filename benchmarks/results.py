@@ -43,12 +43,17 @@ RESULTS_DIR = ROOT / "benchmarks" / "results"
 IDLE_LOAD_PER_CORE = 0.25
 
 
+#: ``git status`` arguments that count as a change of the measured code: tracked files, but
+#: not the results files themselves (a run of several benchmarks rewrites them one by one)
+DIRTY_CHECK = ("status", "--porcelain", "--untracked-files=no", "--", ".", ":(exclude)benchmarks/results")
+
+
 def commit(root: Path = ROOT) -> str:
-    """The checkout's commit (``+dirty`` with uncommitted changes), or ``unknown``."""
+    """The checkout's commit (``+dirty`` with uncommitted changes of the code), or ``unknown``."""
     try:
         head = subprocess.run(["git", "-C", str(root), "rev-parse", "--short=12", "HEAD"],
                               capture_output=True, text=True, timeout=10, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+        dirty = subprocess.run(["git", "-C", str(root), *DIRTY_CHECK],
                                capture_output=True, text=True, timeout=10, check=True).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return "unknown"

@@ -34,7 +34,7 @@ def test_a_results_file_records_the_figures_and_where_they_were_measured(tmp_pat
     assert doc["command"] == "python benchmarks/unit_bench.py --cycles 5"
     head = _git("rev-parse", "--short=12", "HEAD")
     assert doc["commit"] in (head, head + "+dirty")
-    assert doc["commit"].endswith("+dirty") == bool(_git("status", "--porcelain", "--untracked-files=no"))
+    assert doc["commit"].endswith("+dirty") == bool(_git(*results.DIRTY_CHECK))
     date = datetime.datetime.fromisoformat(doc["date"])
     assert abs((datetime.datetime.now(datetime.timezone.utc) - date).total_seconds()) < 600
     assert doc["machine"]["cores"] == len(os.sched_getaffinity(0))
