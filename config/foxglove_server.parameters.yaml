@@ -1,0 +1,57 @@
+# Parameter schema of the foxglove_server node (generate_parameter_library format): every
+# parameter's type, default, description, read_only and validation, in one place.
+# docs/parameters.md, the README's node tables and config/foxglove_server.yaml are generated
+# from it (python tools/parameter_docs.py).
+foxglove_server:
+  address:
+    type: string
+    default_value: 127.0.0.1
+    read_only: true
+    description: IP address to serve on; 127.0.0.1 = this machine only, 0.0.0.0 opens it to the network (warned).
+  port:
+    type: int
+    default_value: 8765
+    read_only: true
+    description: TCP port; 0 = any free port (logged).
+    validation:
+      bounds<>: [0, 65535]
+  topics:
+    type: string_array
+    default_value:
+      - /joint_states
+      - /effort_controller/commands
+      - /clock
+      - /robot_description
+      - /human/position
+      - /posture_controller/tip_position
+      - /posture_controller/tip_position_desired
+      - /posture_controller/force_direction
+      - /posture_controller/diagnostics
+      - /posture_controller/markers
+      - /human/body_points
+      - /posture_controller/contact
+      - /posture_controller/speed_scaling
+    read_only: true
+    description: >-
+      Absolute names of the topics to serve (default: every topic of the system but /rosout);
+      others are served once a publisher appears.
+    validation:
+      not_empty<>: []
+      unique<>: []
+  max_rate:
+    type: double
+    default_value: 60.0
+    read_only: true
+    description: At most this many messages per second per topic [Hz]; the 1 kHz streams are thinned for the viewer.
+    validation:
+      gt<>: [0.0]
+  link_frames:
+    type: bool
+    default_value: true
+    read_only: true
+    description: Publish the arm's link frames from /joint_states as Foxglove FrameTransforms on /tf.
+  robot_description_file:
+    type: string
+    default_value: ""
+    read_only: true
+    description: URDF for the link frames until /robot_description arrives; empty = the package's urdf/lwa4d.urdf.
