@@ -1,4 +1,4 @@
-"""The core, the interface, the analysis and the sweep stay ROS-free: importing every module of
+"""The core, the interface, the analysis, the sweep and the parameter schemas stay ROS-free: importing every module of
 them, subpackages included, never loads rclpy, and none of them imports the node package
 (arrows point down: nodes use them)."""
 
@@ -9,8 +9,9 @@ _IMPORT_ALL = ("import importlib, pkgutil, sys\n"
                "import lwa4_posture_control.interface\n"
                "import lwa4_posture_control.core as core, lwa4_posture_control.analysis as analysis\n"
                "import lwa4_posture_control.sweep as sweep\n"
+               "import lwa4_posture_control.parameters as parameters\n"
                "names = []\n"
-               "for pkg in (core, analysis, sweep):\n"
+               "for pkg in (core, analysis, sweep, parameters):\n"
                "    for info in pkgutil.walk_packages(pkg.__path__, pkg.__name__ + '.'):\n"
                "        importlib.import_module(info.name)\n"
                "        names.append(info.name)\n"
@@ -28,3 +29,4 @@ def test_core_interface_and_analysis_import_neither_rclpy_nor_the_nodes():
     # the walk reached the subpackages' modules, not only the top level of each package
     assert "lwa4_posture_control.core.robot.model" in imported.split(), imported
     assert "lwa4_posture_control.core.safety.governor" in imported.split(), imported
+    assert "lwa4_posture_control.parameters.schema" in imported.split(), imported

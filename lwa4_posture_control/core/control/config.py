@@ -1,21 +1,19 @@
 """Controller configuration shared by the node and the offline experiment.
 
-The defaults live in ``config/posture_controller.yaml`` (ros__parameters layout, nested keys
-flattened with dots, as ROS 2 does); ``ControllerConfig.from_parameters`` validates a flat
-dict of parameter values and builds the core objects from it.
+Every parameter is defined once, in the node's schema ``config/posture_controller.parameters.yaml``
+(``lwa4_posture_control.parameters``): ``ControllerConfig.from_parameters`` checks a flat dict
+of parameter values (nested keys flattened with dots, as ROS 2 does) against it, as the node's
+declared parameters are, then makes the checks that need the body model or a registry, and
+builds the core objects.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
-from pathlib import Path
+from dataclasses import dataclass, replace
 
-import numpy as np
-import yaml
-
-from ... import resources
 from ...errors import InvalidInput
-from .controller import COMPENSATIONS, Gains, PostureController, unit_direction
+from ...parameters import flatten, load_ros_parameters, node_schema  # noqa: F401  (re-exported)
+from .controller import COMPENSATIONS, Gains, PostureController, unit_direction  # noqa: F401
 from ..safety.body_model import load_body_model
 from ..safety.governor import GovernorSettings
 from ..robot.limits import LimitSettings
@@ -25,145 +23,77 @@ from ..numerics.pseudo_inverse import DampingSettings
 from .trajectory import Trajectory, make_trajectory
 
 CONTROLLER_NODE = "posture_controller"
-
-
-def flatten(tree: dict, prefix: str = "") -> dict:
-    """{'a': {'b': 1}} -> {'a.b': 1} (ROS 2 nested parameter names)."""
-    flat = {}
-    for key, value in tree.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, dict):
-            flat.update(flatten(value, name + "."))
-        else:
-            flat[name] = value
-    return flat
-
-
-def load_ros_parameters(path: str | Path, node: str) -> dict:
-    """The flat ``ros__parameters`` of ``node`` in a ROS 2 parameter YAML file."""
-    path = Path(path)
-    with path.open() as fh:
-        doc = yaml.safe_load(fh) or {}
-    for key in (node, f"/{node}", "/**"):
-        if key in doc and "ros__parameters" in doc[key]:
-            return flatten(doc[key]["ros__parameters"])
-    raise InvalidInput(f"{path} has no '{node}: ros__parameters:' section")
-
-
-def default_controller_parameters() -> dict:
-    """The packaged defaults of the posture_controller node."""
-    return load_ros_parameters(resources.config_path("posture_controller.yaml"), CONTROLLER_NODE)
-
-
-def _positive(params: dict, name: str, allow_zero: bool = False) -> float:
-    value = params[name]
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise InvalidInput(f"parameter {name} must be a number, got {value!r}") from None
-    if not np.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
-        bound = ">= 0" if allow_zero else "> 0"
-        raise InvalidInput(f"parameter {name} must be a finite number {bound}, got {value!r}")
-    return value
-
-
 OBJECTIVE_POINTS = ("tip", "contact")
 
 
+def controller_schema():
+    """The posture_controller node's parameter schema."""
+    return node_schema(CONTROLLER_NODE)
+
+
+def default_controller_parameters() -> dict:
+    """The posture_controller node's defaults (each parameter's default_value in its schema)."""
+    return controller_schema().defaults()
+
+
 def _contact_parameters(params: dict) -> dict:
-    """The contact-safety fields of ``ControllerConfig``, validated against the body model."""
-    point = str(params.get("objective_point", "tip"))
-    if point not in OBJECTIVE_POINTS:
-        raise InvalidInput(f"parameter objective_point must be one of {', '.join(OBJECTIVE_POINTS)}, "
-                           f"got {point!r}")
-    body_model_file = str(params.get("body_model_file", ""))
+    """The contact-safety fields of ``ControllerConfig``, checked against the body model."""
+    body_model_file = params["body_model_file"]
     try:
         body_model = load_body_model(body_model_file)
     except InvalidInput as exc:
         raise InvalidInput(f"parameter body_model_file: {exc}") from None
-    fields = {"objective_point": point, "body_model_file": body_model_file}
-    region = str(params.get("human_body_region", "chest"))
+    region = params["human_body_region"]
     if region not in body_model.names:
         raise InvalidInput(f"parameter human_body_region: unknown body region {region!r}; "
                            f"accepted: {', '.join(body_model.names)}")
-    fields["human_body_region"] = region
-    for name, default in (("human_radius", 0.15), ("contact_blend_time", 0.1)):
-        fields[name] = _positive({name: params.get(name, default)}, name, allow_zero=True)
-    regions = params.get("body_point_regions", ControllerConfig.body_point_regions)
-    radii = params.get("body_point_radii", ControllerConfig.body_point_radii)
-    regions = (regions,) if isinstance(regions, str) else tuple(str(r) for r in regions)
+    regions, radii = tuple(params["body_point_regions"]), tuple(params["body_point_radii"])
     for r in regions:
         if r not in body_model.names:
             raise InvalidInput(f"parameter body_point_regions: unknown body region {r!r}; "
                                f"accepted: {', '.join(body_model.names)}")
-    try:
-        radii = tuple(float(r) for r in ((radii,) if np.isscalar(radii) else radii))
-    except (TypeError, ValueError):
-        raise InvalidInput(f"parameter body_point_radii must be numbers, got {radii!r}") from None
-    if len(radii) != len(regions) or not all(np.isfinite(r) and r >= 0 for r in radii):
+    if len(radii) != len(regions):
         raise InvalidInput(f"parameter body_point_radii must be {len(regions)} finite numbers >= 0 "
                            f"(one per body_point_regions entry), got {list(radii)}")
-    fields["body_point_regions"], fields["body_point_radii"] = regions, radii
-    return fields
-
-
-def _governor_parameters(params: dict) -> dict:
-    """The speed governor's fields of ``ControllerConfig`` (governor.py), validated there."""
-    defaults = GovernorSettings()
-    fields = {"speed_governor": str(params.get("speed_governor", defaults.mode))}
-    for name in ("safety_factor", "pfl_distance", "stale_scaling"):
-        value = params.get(name, getattr(defaults, name))
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise InvalidInput(f"parameter {name} must be a number, got {value!r}")
-        fields[name] = float(value)
-    GovernorSettings(fields["speed_governor"], fields["safety_factor"], fields["pfl_distance"],
-                     fields["stale_scaling"])
-    return fields
+    return {"objective_point": params["objective_point"], "body_model_file": body_model_file,
+            "human_body_region": region, "human_radius": params["human_radius"],
+            "body_point_regions": regions, "body_point_radii": radii,
+            "contact_blend_time": params["contact_blend_time"]}
 
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """Validated controller settings (see config/posture_controller.yaml for units)."""
+    """Validated controller settings; the parameters' meaning and units are in the schema
+    (config/posture_controller.parameters.yaml, docs/parameters.md). Made by
+    ``from_parameters``."""
 
-    objective: str = "minimize_force"
-    compensation: str = "full"
-    gains: Gains = field(default_factory=Gains)
-    damping: DampingSettings = field(default_factory=DampingSettings)
-    limits: LimitSettings = field(default_factory=LimitSettings)
-    default_direction: tuple = (1.0, 0.0, 0.0)
-    human_timeout: float = 0.5
-    min_human_distance: float = 0.05
-    direction_time_constant: float = 0.1
-    trajectory_hold_error: float = 0.0
-    trajectory: dict = field(default_factory=lambda: {"type": "closed_curve"})
-    # --- contact safety (docs/contact-safety.md; core/safety/contact.py) ----------------------
-    #: where the objective is evaluated: "tip" (the paper's, u toward the person) or
-    #: "contact" (the closest point of the arm to the person, along u_c)
-    objective_point: str = "tip"
-    #: body region and sphere radius [m] of a /human/position point. Default chest, 0.15 m:
-    #: a tracked person's single point is usually the torso centre (a skeleton tracker's
-    #: chest/spine joint; human_publisher's point is the chest). One point cannot say which
-    #: region would be hit: to judge the face or the hands, send /human/body_points.
-    human_body_region: str = "chest"
-    human_radius: float = 0.15
-    #: one region and radius [m] per /human/body_points pose (default: human_publisher's
-    #: head, chest, left hand, right hand)
-    body_point_regions: tuple = ("skull_forehead", "chest", "hands_fingers", "hands_fingers")
-    body_point_radii: tuple = (0.10, 0.15, 0.05, 0.05)
-    #: the body model (ISO/TS 15066 Annex A regions); "" = the package's config/body_model.yaml
-    body_model_file: str = ""
-    #: s over which the contact objective's gradient is blended from the old to the new
-    #: closest pair when it switches link or body point (bounds the torque step; 0: no blend)
-    contact_blend_time: float = 0.1
-    # --- speed governor (power and force limiting; core/safety/governor.py) ----------------------
-    #: "off" (σ ≡ 1, the controller as without it) or "iso_ts_15066"
-    speed_governor: str = "off"
-    #: the predicted approach speed is kept ≤ safety_factor · v_max
-    safety_factor: float = 0.8
-    #: m; the governor acts while the nearest person point is this close to the arm
-    pfl_distance: float = 0.3
-    #: σ (at most) while the person input is stale after one was seen
-    stale_scaling: float = 0.25
+    objective: str
+    compensation: str
+    gains: Gains
+    damping: DampingSettings
+    limits: LimitSettings
+    default_direction: tuple
+    human_timeout: float
+    min_human_distance: float
+    direction_time_constant: float
+    trajectory_hold_error: float
+    #: the ``trajectory.*`` parameters without the prefix (``type``, ``amplitudes``, …)
+    trajectory: dict
+    # --- contact safety (core/safety/contact.py) ------------------------------------------
+    objective_point: str
+    #: a /human/position point is one sphere of this region and radius [m]; one point cannot
+    #: say which region would be hit: to judge the face or the hands, send /human/body_points
+    human_body_region: str
+    human_radius: float
+    body_point_regions: tuple
+    body_point_radii: tuple
+    body_model_file: str
+    contact_blend_time: float
+    # --- speed governor (power and force limiting; core/safety/governor.py) ---------------
+    speed_governor: str
+    safety_factor: float
+    pfl_distance: float
+    stale_scaling: float
 
     @property
     def governor(self) -> GovernorSettings:
@@ -172,31 +102,28 @@ class ControllerConfig:
 
     @classmethod
     def from_parameters(cls, params: dict) -> "ControllerConfig":
-        """Validate a flat parameter dict (missing keys take the packaged defaults)."""
-        merged = {**default_controller_parameters(), **params}
-        objective = str(merged["objective"])
-        make_objective(objective)  # raises UnknownObjective with the accepted names
-        compensation = str(merged["compensation"])
-        if compensation not in COMPENSATIONS:
-            raise InvalidInput(f"parameter compensation must be one of {', '.join(COMPENSATIONS)}, "
-                               f"got {compensation!r}")
-        gains = Gains(kp=_positive(merged, "kp"), kv=_positive(merged, "kv"),
-                      kn=_positive(merged, "kn", allow_zero=True), k=_positive(merged, "k", allow_zero=True))
-        damping = DampingSettings(_positive(merged, "damping_sigma_threshold", allow_zero=True),
-                                  _positive(merged, "damping_lambda_max", allow_zero=True))
+        """Validate a flat parameter dict against the schema (missing keys take its defaults;
+        the typing rule and bounds as for the node's declared parameters), then the checks
+        that need a registry or the body model. Raises ``InvalidInput`` (``ParameterError``,
+        ``UnknownObjective``) naming the parameter."""
+        make_objective(params.get("objective", controller_schema()["objective"].default))
+        p = controller_schema().validate(params)   # the objective's registry speaks first
+        gains = Gains(kp=p["kp"], kv=p["kv"], kn=p["kn"], k=p["k"])
+        damping = DampingSettings(p["damping_sigma_threshold"], p["damping_lambda_max"])
         try:
-            direction = tuple(unit_direction(merged["default_direction"]).tolist())
+            direction = tuple(unit_direction(p["default_direction"]).tolist())
         except InvalidInput as exc:
             raise InvalidInput(f"parameter default_direction: {exc}") from None
-        limits = LimitSettings(_positive(merged, "joint_limit_margin", True),
-                               _positive(merged, "joint_limit_gain", True),
-                               _positive(merged, "speed_limit_fraction", True))
-        trajectory = {k.split(".", 1)[1]: v for k, v in merged.items() if k.startswith("trajectory.")}
-        return cls(objective, compensation, gains, damping, limits, direction,
-                   _positive(merged, "human_timeout"), _positive(merged, "min_human_distance", True),
-                   _positive(merged, "direction_time_constant", True),
-                   _positive(merged, "trajectory_hold_error", True), trajectory,
-                   **_contact_parameters(merged), **_governor_parameters(merged))
+        limits = LimitSettings(p["joint_limit_margin"], p["joint_limit_gain"],
+                               p["speed_limit_fraction"])
+        governor = GovernorSettings(p["speed_governor"], p["safety_factor"], p["pfl_distance"],
+                                    p["stale_scaling"])
+        trajectory = {k.split(".", 1)[1]: v for k, v in p.items() if k.startswith("trajectory.")}
+        return cls(p["objective"], p["compensation"], gains, damping, limits, direction,
+                   p["human_timeout"], p["min_human_distance"], p["direction_time_constant"],
+                   p["trajectory_hold_error"], trajectory, **_contact_parameters(p),
+                   speed_governor=governor.mode, safety_factor=governor.safety_factor,
+                   pfl_distance=governor.pfl_distance, stale_scaling=governor.stale_scaling)
 
     def with_changes(self, **changes) -> "ControllerConfig":
         return replace(self, **changes)

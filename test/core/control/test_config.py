@@ -43,3 +43,27 @@ def test_load_ros_parameters(tmp_path):
     with pytest.raises(InvalidInput, match="ros__parameters"):
         load_ros_parameters(path, "sim_arm")
     assert flatten({"a": {"b": {"c": 1}}}) == {"a.b.c": 1}
+
+
+@pytest.mark.parametrize("params, match", [
+    ({"kp": 500}, r"parameter kp must be a number of type double \(write 500.0, not 500\)"),
+    ({"default_direction": [1, 0, 0]}, "parameter default_direction must be a list of finite numbers"),
+    ({"wait_for_command_subscribers": 1.0}, "parameter wait_for_command_subscribers must be an integer"),
+    ({"trajectory.amplitudes": [0.1, 0.1]}, "parameter trajectory.amplitudes has 2 values, expected 3"),
+])
+def test_offline_parameters_follow_the_nodes_typing_rule(params, match):
+    """A --params file is checked as the node's declared parameters are: fixed types."""
+    with pytest.raises(InvalidInput, match=match):
+        ControllerConfig.from_parameters(params)
+
+
+def test_the_defaults_are_the_schemas():
+    from lwa4_posture_control.parameters import node_schema
+    schema = node_schema("posture_controller")
+    assert default_controller_parameters() == schema.defaults()
+    cfg = ControllerConfig.from_parameters({})
+    assert (cfg.gains.kp, cfg.gains.kv, cfg.gains.kn, cfg.gains.k) == tuple(
+        schema[n].default for n in ("kp", "kv", "kn", "k"))
+    assert list(cfg.default_direction) == schema["default_direction"].default
+    assert cfg.trajectory == {"type": "closed_curve", "amplitudes": [0.08, 0.08, -0.04],
+                              "duration": 20.0}
