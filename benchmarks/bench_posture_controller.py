@@ -45,7 +45,7 @@ def main() -> None:
     from sensor_msgs.msg import JointState
 
     from lwa4_posture_control.core.offline.experiment import PAPER_Q0
-    from lwa4_posture_control.nodes import common
+    from lwa4_posture_control.nodes.stamps import nanoseconds_to_stamp
     from lwa4_posture_control.nodes.posture_controller import PostureControllerNode
 
     rclpy.init(args=["bench"], domain_id=1 + (os.getpid() + 50) % 101)
@@ -54,7 +54,7 @@ def main() -> None:
     messages = []
     for k in range(args.cycles):
         msg = JointState()
-        msg.header.stamp = common.nanoseconds_to_stamp(k * 1_000_000)
+        msg.header.stamp = nanoseconds_to_stamp(k * 1_000_000)
         msg.name = list(node.joints)
         msg.position = (np.array(PAPER_Q0) + rng.normal(0, 0.01, 7)).tolist()
         msg.velocity = rng.normal(0, 0.05, 7).tolist()

@@ -45,6 +45,7 @@ foxglove_server:
     description: At most this many messages per second per topic [Hz]; the 1 kHz streams are thinned for the viewer.
     validation:
       gt<>: [0.0]
+      lt_eq<>: [1000.0]
   link_frames:
     type: bool
     default_value: true

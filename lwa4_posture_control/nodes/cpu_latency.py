@@ -3,14 +3,16 @@
 
 Why: between two cycles the loop processes sleep about half a period. An idle CPU enters an
 idle state (``haltpoll``/C-states; in a VM a halt exits to the hypervisor), and the first
-microseconds after the wake-up run slowly. Measured here (test VM, haltpoll idle driver): the
-controller callback took 57 µs back to back but 290 µs after a 0.5 ms sleep; with a 0 µs
-request held it took 88 µs after the same sleep. The request is system-wide and lasts while
-the file stays open (until the process exits or ``close()``); idle CPUs then poll instead of
-halting, which costs power, not throughput.
+microseconds after the wake-up run slowly, so a callback that follows a sleep takes several
+times as long as one that runs back to back; with a latency request held the idle CPUs poll
+instead of halting, and the callback after a sleep runs nearly as fast again
+(``benchmarks/README.md`` tells how to measure it). The request is system-wide and lasts while
+the file stays open (until the process exits or ``close()``); polling costs power, not
+throughput.
 
 Writing the device needs root (or a udev rule giving the user write access). Without it the
-request is skipped and the node logs one info line saying so; nothing else changes.
+request is skipped and the node logs one info line saying so; nothing else changes. The
+parameter (``cpu_dma_latency``) is checked by the node's schema.
 """
 
 from __future__ import annotations
@@ -52,8 +54,8 @@ class CpuLatencyRequest:
         if self.active:
             return (f"CPU wake-up latency held at {self.microseconds} µs ({self.device}) while "
                     "this node runs")
-        return (f"CPU wake-up latency not set ({self.reason}): idle CPUs may add ~0.2 ms to a "
-                "cycle; run as root or allow writing the device (README), or set "
+        return (f"CPU wake-up latency not set ({self.reason}): idle CPUs may make cycles "
+                "late; run as root or allow writing the device (README), or set "
                 "cpu_dma_latency -1 to silence this")
 
     def close(self) -> None:
@@ -61,14 +63,6 @@ class CpuLatencyRequest:
             os.close(self._fd)
             self._fd = None
         self.active = False
-
-
-def parameter_value(params) -> int:
-    """The ``cpu_dma_latency`` parameter [µs] of a loop node (sim_arm, posture_controller),
-    validated with the other start-up parameters (``StartupError``)."""
-    from . import common
-    return common.number(params, "cpu_dma_latency", minimum=OFF, integer=True,
-                         unit=f"µs of CPU wake-up latency to hold; {OFF} = system setting")
 
 
 def hold(node, microseconds: int) -> CpuLatencyRequest:

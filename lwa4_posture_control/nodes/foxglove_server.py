@@ -1,19 +1,10 @@
 """foxglove_server: the system's topics live in the Foxglove app, over the Foxglove SDK's
 WebSocket server (``foxglove-sdk``, ``import foxglove``). Read-only.
 
-Parameters (config/foxglove_server.yaml):
-    address (string): interface to bind (default 127.0.0.1: this machine only; 0.0.0.0 opens
-        it to the network, with a warning).
-    port (int): TCP port (default 8765; 0 = any free port, logged).
-    topics (string[]): topics to serve; default every topic of the system
-        (``layout.SYSTEM_TOPICS``) but /rosout. Others are served once a publisher appears.
-    max_rate (Hz): at most this many messages per second per topic (default 60): the 1 kHz
-        streams are thinned for the viewer.
-    link_frames (bool): publish the arm's link frames from /joint_states as Foxglove
-        ``FrameTransforms`` on ``/tf`` (default true), so the 3D panel's URDF layer can place
-        the model (the PyPI path has no tf2_msgs and no robot_state_publisher).
-    robot_description_file (string): URDF for the link frames until /robot_description
-        arrives ("" = the package's urdf/lwa4d.urdf); the received description replaces it.
+Parameters: config/foxglove_server.parameters.yaml (docs/parameters.md). ``link_frames``: the
+arm's link frames from /joint_states as Foxglove ``FrameTransforms`` on ``/tf``, so the 3D
+panel's URDF layer can place the model (the PyPI path has no tf2_msgs and no
+robot_state_publisher).
 
 Channels: one per topic, message encoding ``cdr``, schema encoding ``ros2msg``, schema name the
 ROS type (``sensor_msgs/msg/JointState``) and schema text ``analysis.bag.message_definition``:
@@ -43,13 +34,13 @@ import sys
 import threading
 import time
 
-from . import common
-from .common import StartupError
+from .parameters import StartupError, declare
+from .spin import run_node
 from .recorder import _unused_callback, message_class
 from .. import resources
 from ..analysis.bag import message_definition, typestore
 from ..errors import ModelError, ResourceNotFound
-from ..interface import JOINT_STATES_TOPIC, ROBOT_DESCRIPTION_TOPIC, ROSOUT_TOPIC, SYSTEM_TOPICS
+from ..interface import JOINT_STATES_TOPIC, ROBOT_DESCRIPTION_TOPIC, SYSTEM_TOPICS
 
 NODE_NAME = "foxglove_server"
 FRAME_TRANSFORMS_TOPIC = "/tf"       # what robot_state_publisher + foxglove_bridge serve too
@@ -58,16 +49,6 @@ DISCOVERY_PERIOD_S = 1.0             # graph poll for configured topics of unkno
 UNWATCHED_S = 5.0                    # s without a client before a topic is unsubscribed
 SDK_LOG_PERIOD_S = 2.0               # the same SDK message at most once per this
 LATCHED_TOPICS = frozenset({ROBOT_DESCRIPTION_TOPIC})
-
-DEFAULTS = {
-    "address": "127.0.0.1",
-    "port": 8765,
-    "topics": [t for t in SYSTEM_TOPICS if t != ROSOUT_TOPIC],
-    "max_rate": 60.0,
-    "link_frames": True,
-    "robot_description_file": "",
-}
-
 
 def websocket_url(address: str, port: int) -> str:
     """The address to open in the Foxglove app (``ws://127.0.0.1:8765``)."""
@@ -152,19 +133,16 @@ class FoxgloveServer:
         self.node = Node(NODE_NAME)
         # Subscriptions live on a hidden node no executor waits on: ``poll`` takes from them.
         self.data_node = Node(f"_{NODE_NAME}_data", start_parameter_services=False)
-        params = common.declare_parameters(self.node, DEFAULTS)
-        self.address = common.text(params, "address")
-        port = common.number(params, "port", minimum=0, maximum=65535, integer=True)
-        self.max_rate = common.number(params, "max_rate", minimum=0.0, exclusive_minimum=True,
-                                      maximum=1000.0, unit="Hz")
-        topics = common.string_list(params, "topics")
+        params = declare(self.node, NODE_NAME)
+        self.address, port, self.max_rate = params["address"], params["port"], params["max_rate"]
+        topics = params["topics"]
         bad = [t for t in topics if not t.startswith("/")]
         if bad:
             raise StartupError("topics", f"not absolute topic names: {bad!r}",
                                "absolute names such as /joint_states")
         self.topics = list(dict.fromkeys(topics))
-        self.link_frames_on = common.boolean(params, "link_frames")
-        self.link_frames = self._load_link_frames(common.text(params, "robot_description_file"))
+        self.link_frames_on = params["link_frames"]
+        self.link_frames = self._load_link_frames(params["robot_description_file"])
         self._check_address()
         self.logger = self.node.get_logger()
         # The SDK logs through Python's logging: silent until the server is up (a failure to
@@ -419,7 +397,7 @@ class FoxgloveServer:
 
 
 def main(args=None) -> None:
-    sys.exit(common.run_node(FoxgloveServer, NODE_NAME, args))
+    sys.exit(run_node(FoxgloveServer, NODE_NAME, args))
 
 
 if __name__ == "__main__":

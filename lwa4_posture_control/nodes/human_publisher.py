@@ -19,17 +19,17 @@ Time: the node's clock. With ``use_sim_time:=true`` the path time is the /clock 
 (the walk is reproducible in lockstep runs); otherwise it is the time since the node started.
 header.stamp is the node clock's time. On simulated time the newest /clock is read every
 ``CLOCK_POLL_PERIOD`` (5 ms wall, at most half a publish period) rather than on each of
-sim_arm's 1 kHz messages (nodes/common.py).
+sim_arm's 1 kHz messages (nodes/spin.py).
 
 The start sample (``wait_for_subscribers`` > 0, simulated time only): before /clock nothing is
 timed, so the node holds the path's t = 0 sample (stamp 0) until each of its topics has
 ``wait_for_subscribers`` matched subscriptions (``lwa4 demo``: the controller and the
 recorder), then publishes it, and again at ``rate`` (wall clock) until the first /clock
 arrives: the person stands at the path's start until this node knows the simulated time. Once
-sim_arm runs, its /clock may take a few hundred ms of wall time to reach this node (its
+sim_arm runs, its /clock may take a noticeable wall time to reach this node (its
 subscription matches sim_arm's publisher after sim_arm has matched it); a lockstep simulation
-advances ~3× faster than that, and a single sample would go stale (``human_timeout``) before
-the walk's first one. A volatile, reliable sample published after the writer
+advances faster than real time meanwhile, and a single sample could go stale
+(``human_timeout``) before the walk's first one. A volatile, reliable sample published after the writer
 matched a reader reaches that reader even if the reader matches the writer later, so the
 controller has the person before sim_arm's state 0 (the demo waits for its ``first message
 on`` lines). The QoS stays volatile: a transient-local subscriber would not match the
@@ -37,8 +37,8 @@ volatile publishers users feed the controller with. If /clock comes first, no st
 is sent (it would show the path's start in a running simulation); so it is meant for a
 simulation that starts after this node. 0 (default): nothing before /clock.
 
-Defaults: config/human_publisher.yaml. Parameters are read at start-up only; a bad one →
-one line ``human_publisher: error: parameter ...`` on stderr and exit code 2.
+Parameters: config/human_publisher.parameters.yaml (docs/parameters.md), read at start-up
+only; a bad one → one line ``human_publisher: error: parameter ...`` on stderr and exit code 2.
 """
 
 from __future__ import annotations
@@ -51,11 +51,12 @@ from geometry_msgs.msg import Pose, PoseArray, PointStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from ..core.control.config import load_ros_parameters
 from ..core.safety.person_path import EllipseWalk, FixedPosition, WalkingPerson
 from ..errors import InvalidInput
-from ..resources import config_path
-from . import common
+from ..interface import HUMAN_BODY_POINTS_TOPIC, HUMAN_POSITION_TOPIC
+from ..parameters import node_schema
+from .parameters import StartupError, declare, startup_error_from
+from .spin import run_node
 
 NODE_NAME = "human_publisher"
 MODES = ("fixed", "walk")
@@ -64,34 +65,27 @@ START_POLL_PERIOD = 0.01    # s (wall) between checks of the start sample's subs
 
 
 def default_parameters() -> dict:
-    """The packaged defaults (config/human_publisher.yaml)."""
-    return load_ros_parameters(config_path("human_publisher.yaml"), NODE_NAME)
+    """The defaults of the node's schema (config/human_publisher.parameters.yaml)."""
+    return node_schema(NODE_NAME).defaults()
 
 
 def path_from_parameters(params: dict):
-    """A ``FixedPosition`` or ``EllipseWalk`` from the parameters (StartupError). Every
-    parameter is checked whatever the mode, so a typo never waits for a mode switch."""
-    mode = common.choice(params, "mode", MODES)
-    position = common.vector(params, "position", 3, "m")
-    center = common.vector(params, "center", 2, "m")
-    radii = common.vector(params, "radii", 2, "m")
-    if min(radii) <= 0:
-        raise common.StartupError("radii", f"must be > 0, got {radii}", "2 numbers > 0 (m)")
-    height = common.number(params, "height", unit="m")
-    period = common.number(params, "period", minimum=0.0, exclusive_minimum=True, unit="s")
-    phase = common.number(params, "phase", unit="fraction of a lap")
-    approach = common.boolean(params, "approach")
-    point = common.vector(params, "approach_point", 3, "m")
-    distance = common.number(params, "approach_distance", minimum=0.0, exclusive_minimum=True,
-                             unit="m")
-    approach_phase = common.number(params, "approach_phase", unit="fraction of a lap")
-    if mode == "fixed":
-        return FixedPosition(position)
+    """A ``FixedPosition`` or ``EllipseWalk`` from the parameters (``StartupError``). Every
+    parameter is checked whatever the mode (the schema, then here), so a typo never waits for
+    a mode switch."""
+    params = node_schema(NODE_NAME).validate(params)
+    if min(params["radii"]) <= 0:
+        raise StartupError("radii", f"must be > 0, got {params['radii']}",
+                           "2 finite numbers, each > 0 (type double_array)")
+    if params["mode"] == "fixed":
+        return FixedPosition(params["position"])
+    point = params["approach_point"] if params["approach"] else None
     try:
-        return EllipseWalk(center, radii, height, period, phase, point if approach else None,
-                           distance, approach_phase)
+        return EllipseWalk(params["center"], params["radii"], params["height"], params["period"],
+                           params["phase"], point, params["approach_distance"],
+                           params["approach_phase"])
     except InvalidInput as exc:
-        raise common.startup_error_from(exc, parameter="mode") from None
+        raise startup_error_from(exc, parameter="mode") from None
 
 
 class HumanPublisherNode(Node):
@@ -99,19 +93,16 @@ class HumanPublisherNode(Node):
 
     def __init__(self):
         super().__init__(NODE_NAME)
-        params = common.declare_parameters(self, default_parameters())
-        rate = common.number(params, "rate", minimum=0.0, exclusive_minimum=True, maximum=1000.0,
-                             unit="Hz")
-        self.frame_id = common.text(params, "frame_id")
+        params = declare(self, NODE_NAME)
+        rate = params["rate"]
+        self.frame_id = params["frame_id"]
         self.path = path_from_parameters(params)
-        reach = common.number(params, "reach_distance", minimum=0.0, unit="m")
-        self.start_subscribers = common.number(
-            params, "wait_for_subscribers", minimum=0, integer=True,
-            unit="subscriptions of each topic before the t = 0 sample on use_sim_time; 0 = none")
-        self.person = WalkingPerson(self.path, reach) if common.boolean(params, "body_points") else None
+        self.start_subscribers = params["wait_for_subscribers"]
+        self.person = WalkingPerson(self.path, params["reach_distance"]) \
+            if params["body_points"] else None
         self.use_sim_time = bool(self.get_parameter("use_sim_time").value)
         # /clock comes at the simulator's rate (1 kHz); the timer needs it at ``rate``: the
-        # spin loop polls the newest one instead of waking for each (nodes/common.py _spin)
+        # spin loop polls the newest one instead of waking for each (nodes/spin.py _spin)
         self.clock_poll_period = min(CLOCK_POLL_PERIOD, 0.5 / rate)
         self._start_ns = None
         self._hold_period = 1.0 / rate
@@ -119,13 +110,13 @@ class HumanPublisherNode(Node):
         self._held = 0                  # start samples sent
         self._msg = PointStamped()
         self._msg.header.frame_id = self.frame_id
-        self._publisher = self.create_publisher(PointStamped, common.HUMAN_POSITION_TOPIC, 10)
+        self._publisher = self.create_publisher(PointStamped, HUMAN_POSITION_TOPIC, 10)
         self._body_msg = self._body_publisher = None
         if self.person is not None:
             self._body_msg = PoseArray()
             self._body_msg.header.frame_id = self.frame_id
             self._body_msg.poses = [Pose() for _ in range(len(self.person.at(0.0)))]
-            self._body_publisher = self.create_publisher(PoseArray, common.HUMAN_BODY_POINTS_TOPIC, 10)
+            self._body_publisher = self.create_publisher(PoseArray, HUMAN_BODY_POINTS_TOPIC, 10)
         self.create_timer(1.0 / rate, self._tick)
         self._start_timer = None
         if self.use_sim_time and self.start_subscribers > 0:
@@ -193,7 +184,7 @@ class HumanPublisherNode(Node):
 
 
 def main(args=None) -> int:
-    sys.exit(common.run_node(HumanPublisherNode, NODE_NAME, args))
+    sys.exit(run_node(HumanPublisherNode, NODE_NAME, args))
 
 
 if __name__ == "__main__":

@@ -1,22 +1,10 @@
 """recorder: records this package's topics into a rosbag2 MCAP bag (``analysis.bag.BagWriter``).
 
-Parameters (config/recorder.yaml):
-    output (string): bag directory to create; "" = ``lwa4_<YYYYmmdd_HHMMSS>`` in the working
-        directory. An existing path is refused (one-line error, exit 2): bags are never
-        overwritten.
-    topics (string[]): topics to record; every topic of the system by default. The system's
-        topics are subscribed at start-up; others when a publisher appears (discovery poll).
-    poll_period (s): how often the ROS graph is polled for configured topics of unknown type
-        and the subscribed topics' publishers re-checked (default 0.5).
-    flush_period (s): how often the pending MCAP chunk is written out (default 0.5), so a
-        recorder killed with SIGKILL loses at most about this much.
-    depth (int): keep-last history depth of every subscription (default 5000: 5 s at 1 kHz;
-        the loop nodes may run at real-time priority, so the recorder works in their gaps and
-        on a busy machine can lag for seconds: a full history drops its oldest message).
-    realtime_priority (int): 0 (default) normal scheduling; 1-99 SCHED_FIFO for every thread
-        (nodes/scheduling.py), BELOW the loops' (``lwa4 demo --mode realtime``: loops 50,
-        recorder 20): it then waits only for the loops, not for other processes, and its DDS
-        receive threads keep up (starved, they lost samples that sim_arm no longer held).
+Parameters: config/recorder.parameters.yaml (docs/parameters.md). With ``realtime_priority``
+set it runs BELOW the loops' priority (``lwa4 demo --mode realtime``: loops 50, recorder 20): it
+then waits only for the loops, not for other processes, and its DDS receive threads keep up
+(starved, they lose samples that sim_arm no longer holds); ``depth`` covers the seconds it may
+lag behind them.
 
 Messages are stored serialized as they arrive (raw subscriptions, no deserialisation). The
 bag time of each message is its DDS receive time (wall clock, ns), as rosbag2 does; the header
@@ -60,8 +48,10 @@ import sys
 import time
 from pathlib import Path
 
-from . import common, scheduling
-from .common import StartupError
+from . import scheduling
+from .parameters import StartupError, declare
+from .qos import STREAM_DEPTH
+from .spin import run_node
 from ..analysis.bag import SYSTEM_TOPICS, BagWriter, typestore
 from ..errors import BagError, OutputPathError
 from ..output_paths import prepare_new_output
@@ -74,16 +64,6 @@ QOS_CHECK_PERIOD = 0.05   # s between publisher-count checks of the subscribed t
 # Topics whose contract publishers are transient-local (sim_arm's latched URDF; rcl's rosout).
 LATCHED_TOPICS = frozenset({ROBOT_DESCRIPTION_TOPIC, ROSOUT_TOPIC})
 LAST_SUBSCRIBED = JOINT_STATES_TOPIC   # sim_arm gates state 0 on its subscriber count
-DEFAULTS = {
-    "output": "",
-    "topics": list(SYSTEM_TOPICS),
-    "poll_period": 0.5,
-    "flush_period": 0.5,
-    "depth": 5000,
-    "realtime_priority": 0,
-}
-
-
 def received_counts(output) -> dict:
     """{topic: messages received} from the ``COUNTS_FILE`` in bag directory ``output``: as of
     the recorder's last flush while it records, final once it closed; {} while there is none
@@ -126,7 +106,7 @@ def contract_qos(topic: str) -> tuple:
     latched = topic in LATCHED_TOPICS
     durability = DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE
     profile = (int(HistoryPolicy.KEEP_LAST),
-               1 if topic == ROBOT_DESCRIPTION_TOPIC else common.STREAM_DEPTH,
+               1 if topic == ROBOT_DESCRIPTION_TOPIC else STREAM_DEPTH,
                int(ReliabilityPolicy.RELIABLE), int(durability),
                int(LivelinessPolicy.AUTOMATIC))
     return True, latched, profile
@@ -171,19 +151,16 @@ class Recorder:
         self.node = Node(NODE_NAME)
         # Subscriptions live on a second, hidden node that no executor waits on (see take_all).
         self.data_node = Node(f"_{NODE_NAME}_data", start_parameter_services=False)
-        params = common.declare_parameters(self.node, DEFAULTS)
-        topics = common.string_list(params, "topics")
+        params = declare(self.node, NODE_NAME)
+        topics = params["topics"]
         bad = [t for t in topics if not t.startswith("/")]
         if bad:
             raise StartupError("topics", f"not absolute topic names: {bad!r}",
                                "absolute names such as /joint_states")
-        self.poll_period = common.number(params, "poll_period", minimum=0.0,
-                                         exclusive_minimum=True, unit="s")
-        self.flush_period = common.number(params, "flush_period", minimum=0.0,
-                                          exclusive_minimum=True, unit="s")
-        self.depth = common.number(params, "depth", minimum=1, integer=True)
-        priority = scheduling.parameter_value(params)
-        output = common.text(params, "output") or default_output()
+        self.poll_period, self.flush_period = params["poll_period"], params["flush_period"]
+        self.depth = params["depth"]
+        priority = params["realtime_priority"]
+        output = params["output"] or default_output()
         try:
             self.output = prepare_new_output(output, "output")
         except OutputPathError as exc:
@@ -451,7 +428,7 @@ class Recorder:
 
 
 def main(args=None) -> None:
-    sys.exit(common.run_node(Recorder, NODE_NAME, args))
+    sys.exit(run_node(Recorder, NODE_NAME, args))
 
 
 if __name__ == "__main__":

@@ -5,9 +5,9 @@ as ros2_control gives its controller manager's update thread (``thread_priority`
 Why: on a 2-core machine the loop shares the CPUs with the recorder, the person and the live
 view. Under CFS every wake-up of the loop (a state, a command) can wait behind them, and every
 publish wakes a reader that may preempt the publisher mid-cycle. SCHED_FIFO makes the loop run
-as soon as it is runnable; the recorder and the viewers run in the gaps (the recorder may lag,
-its history of 5000 messages per topic covers 5 s, the publishers' 1000 one second). Measured with
-``benchmarks/bench_system.py`` (README "Benchmarks").
+as soon as it is runnable; the recorder and the viewers run in the gaps (the recorder may lag:
+its history depth and the publishers' cover seconds of it). ``benchmarks/bench_system.py``
+measures the effect (``benchmarks/README.md``).
 
 What ros2_control does (controller_manager, ``ros2_control_node``): its update thread asks for
 SCHED_FIFO at ``thread_priority`` (default 50) and, when not allowed, logs one warning and runs
@@ -22,11 +22,11 @@ it the node logs one line saying so and runs as before.
 ``cpu_affinity`` (CPU ids; empty, the default: every CPU) keeps every thread of the process on
 those CPUs. The two loops alternate (a state, then its command), so each one pinned to a CPU of
 its own finds its code and data still in that CPU's caches at every wake-up, and its DDS
-threads wake on the same CPU as the thread they hand the sample to. Lockstep here: medians of
-5855–5862 cycles/s pinned against 4060–4565 unpinned in the same runs (``benchmarks/bench_dds.py``,
-README "Benchmarks"); ``lwa4 demo`` pins its lockstep runs (``loop_cpus``). A CPU that
-is not there or not allowed (cgroup, ``taskset``) is dropped with a warning; when none is left
-the process runs unpinned, as before.
+threads wake on the same CPU as the thread they hand the sample to; lockstep runs complete more
+cycles per second pinned (``benchmarks/bench_dds.py``), and ``lwa4 demo`` pins its lockstep
+runs (``loop_cpus``). A CPU that is not there or not allowed (cgroup, ``taskset``) is dropped
+with a warning; when none is left the process runs unpinned, as before. The parameters
+(``realtime_priority``, ``cpu_affinity``) are checked by the node's schema.
 """
 
 from __future__ import annotations
@@ -86,24 +86,6 @@ class RealtimePriority:
                 "CAP_SYS_NICE or an rtprio limit (README), or set realtime_priority 0")
 
 
-def parameter_value(params) -> int:
-    """The ``realtime_priority`` parameter of a loop node, validated (``StartupError``)."""
-    from . import common
-    return common.number(params, "realtime_priority", minimum=OFF, maximum=MAX_PRIORITY,
-                         integer=True, unit=f"SCHED_FIFO priority 1..{MAX_PRIORITY}; 0 = normal")
-
-
-def hold(node, priority: int) -> RealtimePriority:
-    """Ask for ``priority`` now and report it in one log line (info; warning when refused)."""
-    request = RealtimePriority(priority)
-    log = node.get_logger()
-    (log.warning if priority != OFF and not request.active else log.info)(request.describe())
-    return request
-
-
-AFFINITY_ACCEPTED = "a list of CPU ids >= 0, e.g. [1]; [] = every CPU"
-
-
 class CpuAffinity:
     """Every thread of this process kept on ``cpus`` (empty: nothing changed).
 
@@ -148,16 +130,6 @@ class CpuAffinity:
     def complete(self) -> bool:
         """Everything requested was granted (or nothing was requested)."""
         return not self.reason and not self.dropped
-
-
-def affinity_parameter_value(params) -> tuple:
-    """The ``cpu_affinity`` parameter of a loop node (CPU ids), validated (``StartupError``)."""
-    from . import common
-    value = params.get("cpu_affinity", [])
-    if not isinstance(value, (list, tuple)) or not all(
-            isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in value):
-        raise common.StartupError("cpu_affinity", f"invalid value {value!r}", AFFINITY_ACCEPTED)
-    return tuple(value)
 
 
 def hold_affinity(node, cpus) -> CpuAffinity:

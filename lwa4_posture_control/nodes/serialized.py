@@ -2,12 +2,12 @@
 direct readers of the two messages the 1 kHz loop receives.
 
 At 1 kHz in Python the message conversions cost more than the control maths: rclpy converts a
-JointState into its C struct and serializes it in ~20 µs, takes and converts one back in
-~10 µs. The loop's messages have a fixed layout (names, frame and sizes never change), so
+JointState into its C struct and serializes it, and takes and converts one back, field by
+field. The loop's messages have a fixed layout (names, frame and sizes never change), so
 
 - ``SerializedMessage`` keeps one serialized copy and patches the stamp, the float64 values
   and an optional fixed-length string in place; ``Publisher.publish(bytes)`` sends it
-  (~3–4 µs instead of ~10–20 µs);
+  without a conversion;
 - ``parse_joint_state`` and ``parse_command`` read a serialized JointState / Float64MultiArray
   taken with ``raw=True`` into numpy views, ``parse_point_stamped`` and ``parse_pose_array``
   the person's PointStamped / PoseArray (the controller's 30 Hz inputs: rclpy builds a Python
@@ -222,8 +222,8 @@ def parse_joint_state(data: bytes, names_cache: dict):
     None if it is not plain little-endian CDR with ``len(names)`` positions and velocities
     (the caller then deserializes it the normal way, which also covers malformed messages).
 
-    Taking the message raw and reading it here costs ~15–30 µs less per cycle than rclpy's
-    deserialization into Python objects (names, three arrays). The names are decoded once per
+    Taking the message raw and reading it here spares rclpy's deserialization into Python
+    objects (names, three arrays) in every cycle. The names are decoded once per
     distinct byte pattern (``names_cache``: bytes -> list, the same list object each time) and
     not even walked when they are the previous message's (``names_cache[None]``); position and
     velocity are read-only numpy views into ``data``.

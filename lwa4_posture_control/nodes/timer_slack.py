@@ -2,12 +2,12 @@
 
 Why: Linux lets a timed wait of a normal-priority thread end up to its timer slack late
 (default 50 µs), so that wake-ups can be batched. A loop that waits for a deadline or a
-message with a timeout (sim_arm's period, the nodes' wait sets) then wakes up to 50 µs late
-in every period. Measured here: ``time.sleep(0)`` 78 -> 25 µs and a 300 µs sleep's oversleep
-94 -> 53 µs with the slack at 1 ns. SCHED_FIFO threads have no slack (``realtime_priority``);
-this is what a loop at normal priority can have without privileges.
+message with a timeout (sim_arm's period, the nodes' wait sets) then wakes up late in every
+period, by up to the slack. With the slack at 1 ns short sleeps end measurably sooner.
+SCHED_FIFO threads have no slack (``realtime_priority``); this is what a loop at normal
+priority can have without privileges.
 
-The slack is per thread and inherited by the threads a thread creates, so ``common.run_node``
+The slack is per thread and inherited by the threads a thread creates, so ``spin.run_node``
 sets it in the main thread before ``rclpy.init`` starts the middleware's threads.
 """
 

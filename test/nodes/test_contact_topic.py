@@ -27,7 +27,9 @@ from lwa4_posture_control.core.safety.contact import BodyPoints, ContactMonitor 
 from lwa4_posture_control.core.safety.person_path import FixedPosition, WalkingPerson  # noqa: E402
 from lwa4_posture_control.core.robot.visual import speed_ratio_color  # noqa: E402
 from lwa4_posture_control.interface import CONTACT_NAMES  # noqa: E402
-from lwa4_posture_control.nodes import common  # noqa: E402
+from lwa4_posture_control.interface import CONTACT_TOPIC, HUMAN_BODY_POINTS_TOPIC  # noqa: E402
+from lwa4_posture_control.nodes.qos import stream_qos  # noqa: E402
+from lwa4_posture_control.nodes.stamps import stamp_to_nanoseconds  # noqa: E402
 
 PARAMS = {"human_timeout": 0.5, "direction_time_constant": 0.05}
 WAIT = 10.0
@@ -59,10 +61,10 @@ class ContactSim(FakeSim):
         wait_until(lambda: "contact monitor:" in proc.stderr or proc.poll() is not None, STARTUP,
                    f"the controller's start-up\n{proc.output()}")
         super().__init__(probe, proc)
-        self.body = probe.publisher(common.HUMAN_BODY_POINTS_TOPIC, PoseArray)
-        self.contacts = probe.subscribe(common.CONTACT_TOPIC, JointState, common.stream_qos())
+        self.body = probe.publisher(HUMAN_BODY_POINTS_TOPIC, PoseArray)
+        self.contacts = probe.subscribe(CONTACT_TOPIC, JointState, stream_qos())
         probe.wait_for_subscribers(self.body, 1, WAIT)
-        wait_until(lambda: probe.node.count_publishers(common.CONTACT_TOPIC) >= 1, WAIT,
+        wait_until(lambda: probe.node.count_publishers(CONTACT_TOPIC) >= 1, WAIT,
                    "the contact publisher")
 
     def publish_body(self, points, frame="arm_base_link"):
@@ -77,7 +79,7 @@ class ContactSim(FakeSim):
 
     def contact_for(self, ns):
         return next((c for c in reversed(self.contacts.messages)
-                     if common.stamp_to_nanoseconds(c.header.stamp) == ns), None)
+                     if stamp_to_nanoseconds(c.header.stamp) == ns), None)
 
     def step_with_contact(self, publish=None, **kw):
         """Send states with the same q, q̇ (publishing the person first each time) until one

@@ -26,7 +26,9 @@ from ros_helpers import (RosProbe, domain_id, executable, group_alive, log_recor
 
 from lwa4_posture_control.core.offline.experiment import PAPER_Q0, preset, run_experiment  # noqa: E402
 from lwa4_posture_control.core.robot.model import ArmModel  # noqa: E402
-from lwa4_posture_control.nodes import common  # noqa: E402
+from lwa4_posture_control.interface import COMMANDS_TOPIC, JOINT_STATES_TOPIC, command_state_stamp  # noqa: E402
+from lwa4_posture_control.nodes.qos import stream_qos  # noqa: E402
+from lwa4_posture_control.nodes.stamps import label_command, stamp_to_nanoseconds  # noqa: E402
 
 JOINTS = [f"arm_{i}_joint" for i in range(1, 8)]
 WAIT = 30.0                 # s: bound of every wait for a process to come up / react
@@ -84,7 +86,7 @@ def procs(tmp_path):
 
 
 def _ns(msg) -> int:
-    return common.stamp_to_nanoseconds(msg.header.stamp)
+    return stamp_to_nanoseconds(msg.header.stamp)
 
 
 def _warnings(proc) -> list[str]:
@@ -125,9 +127,9 @@ def _moving(states):
 def test_controller_killed_arm_brakes_within_timeout_then_new_controller_resumes(probe, procs, model):
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
-    qos = common.stream_qos(1000)
-    states = probe.subscribe(common.JOINT_STATES_TOPIC, JointState, qos)
-    commands = probe.subscribe(common.COMMANDS_TOPIC, Float64MultiArray, qos)
+    qos = stream_qos(1000)
+    states = probe.subscribe(JOINT_STATES_TOPIC, JointState, qos)
+    commands = probe.subscribe(COMMANDS_TOPIC, Float64MultiArray, qos)
     diagnostics = probe.subscribe("/posture_controller/diagnostics", JointState, qos)
     sim = procs.start("sim_arm", {"mode": "realtime", "command_timeout": COMMAND_TIMEOUT})
     first = procs.start("posture_controller", log="first")
@@ -180,10 +182,10 @@ def test_controller_killed_arm_brakes_within_timeout_then_new_controller_resumes
                f"control to resume\n{second.output()}\n{sim.output()}")
     wait_until(lambda: _moving(states), 10, "the arm moving again")
     diagnostics.wait_for(500, WAIT, f"diagnostics of the new controller\n{second.output()}")
-    firsts = sorted(commands.messages, key=common.command_state_stamp)
+    firsts = sorted(commands.messages, key=command_state_stamp)
     resumed = firsts[0]
     by_stamp = {_ns(m): m for m in states.messages}
-    q = by_stamp.get(common.command_state_stamp(resumed), held[-1]).position
+    q = by_stamp.get(command_state_stamp(resumed), held[-1]).position
     _assert_gravity_continuous(resumed.data, q, model, "first command of the new controller")
     tip_errors = [_diag(m)["tip_error_norm"] for m in diagnostics.messages]
     assert max(tip_errors) < 0.005, max(tip_errors)   # its trajectory starts at the held tip
@@ -202,9 +204,9 @@ def test_sim_arm_restart_controller_waits_warns_once_and_resumes_without_torque_
         probe, procs, model, tmp_path):
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
-    qos = common.stream_qos(1000)
-    states = probe.subscribe(common.JOINT_STATES_TOPIC, JointState, qos)
-    commands = probe.subscribe(common.COMMANDS_TOPIC, Float64MultiArray, qos)
+    qos = stream_qos(1000)
+    states = probe.subscribe(JOINT_STATES_TOPIC, JointState, qos)
+    commands = probe.subscribe(COMMANDS_TOPIC, Float64MultiArray, qos)
     controller = procs.start("posture_controller")
     controller.wait_ready()
     probe.wait_for_publishers(commands, 1, WAIT)   # so that none of the 500 commands is missed
@@ -234,7 +236,7 @@ def test_sim_arm_restart_controller_waits_warns_once_and_resumes_without_torque_
     counters = sim_summary(sim.stderr)
     assert counters["accepted"] == 300 and counters["timeouts"] == 0 and counters["rejected"] == 0
     after = commands.messages[before:]
-    assert common.command_state_stamp(after[0]) == 0
+    assert command_state_stamp(after[0]) == 0
     _assert_gravity_continuous(after[0].data, q_restart, model, "first command after the restart")
     # and the following ones stay close: no spike while the new episode starts
     taus = np.array([c.data for c in after[:50]])
@@ -257,7 +259,7 @@ def test_human_topic_stalls_and_returns_across_a_real_sim_arm(probe, procs, mode
     and thawed with SIGCONT; sim_arm runs in realtime so that the stall lasts in simulated
     time."""
     from sensor_msgs.msg import JointState
-    qos = common.stream_qos(1000)
+    qos = stream_qos(1000)
     diagnostics = probe.subscribe("/posture_controller/diagnostics", JointState, qos)
     human_at = np.array([0.0, 1.0, 0.9])
     timeout = 0.5
@@ -322,7 +324,7 @@ def _malformed(i: int, stamp_ns: int | None):
             [-math.inf, 1e300, 0.0, 0.0, 0.0, 0.0, math.nan]][kind]
     msg = Float64MultiArray(data=data)
     if stamp_ns is not None and i % 2:
-        common.label_command(msg, stamp_ns, 7)   # labelled as an answer to the current state
+        label_command(msg, stamp_ns, 7)   # labelled as an answer to the current state
     return msg
 
 
@@ -353,8 +355,8 @@ def test_burst_of_malformed_commands_is_rejected_and_does_not_change_the_motion(
     # That recovery time is not what this test examines (counting, and the motion unchanged);
     # lockstep has no deadline, and a dead controller is the controller-killed test's.
     lockstep_timeout = 30.0
-    states = probe.subscribe(common.JOINT_STATES_TOPIC, JointState, common.stream_qos(1000))
-    bad = probe.publisher(common.COMMANDS_TOPIC, Float64MultiArray,
+    states = probe.subscribe(JOINT_STATES_TOPIC, JointState, stream_qos(1000))
+    bad = probe.publisher(COMMANDS_TOPIC, Float64MultiArray,
                           QoSProfile(depth=total, reliability=ReliabilityPolicy.RELIABLE))
     log = tmp_path / "burst.npz"
     controller = procs.start("posture_controller")
@@ -412,7 +414,7 @@ def test_recorder_killed_then_restarted_first_bag_readable_up_to_the_kill(probe,
     from lwa4_posture_control.analysis.bag import read_bag
     from sensor_msgs.msg import JointState
     import json
-    states = probe.subscribe(common.JOINT_STATES_TOPIC, JointState, common.stream_qos(1000))
+    states = probe.subscribe(JOINT_STATES_TOPIC, JointState, stream_qos(1000))
     first_bag, second_bag = tmp_path / "first", tmp_path / "second"
     topics = ["/joint_states", "/effort_controller/commands", "/posture_controller/diagnostics"]
     sim = procs.start("sim_arm", {"mode": "realtime"})

@@ -12,7 +12,8 @@ from ros_helpers import (RosProbe, domain_id, node_lines, start_node, stop_proce
                          wait_until)
 
 from lwa4_posture_control.core.safety.person_path import EllipseWalk, WalkingPerson  # noqa: E402
-from lwa4_posture_control.nodes import common  # noqa: E402
+from lwa4_posture_control.interface import HUMAN_BODY_POINTS_TOPIC, HUMAN_POSITION_TOPIC  # noqa: E402
+from lwa4_posture_control.nodes.stamps import nanoseconds_to_stamp, seconds_to_nanoseconds, stamp_to_nanoseconds, stamp_to_seconds  # noqa: E402
 
 WAIT = 10.0
 
@@ -28,7 +29,7 @@ def test_fixed_and_walk_on_wall_time(tmp_path):
                                            "rate": 50.0}, domain=domain, log_dir=tmp_path / "f")
     try:
         with RosProbe(domain, name="human_publisher_test") as probe:
-            received = probe.subscribe(common.HUMAN_POSITION_TOPIC, PointStamped)
+            received = probe.subscribe(HUMAN_POSITION_TOPIC, PointStamped)
             received.wait_for(10, WAIT, "fixed positions")
             assert all(m.header.frame_id == "arm_base_link" for m in received.messages)
             assert _points(received.messages) == pytest.approx(np.tile([0.5, -1.0, 1.1], (len(received), 1)))
@@ -62,8 +63,8 @@ def test_walk_follows_clock_with_use_sim_time(tmp_path):
     person = WalkingPerson(path, reach_distance=0.15)
     try:
         with RosProbe(domain, name="human_clock_test") as probe:
-            received = probe.subscribe(common.HUMAN_POSITION_TOPIC, PointStamped)
-            bodies = probe.subscribe(common.HUMAN_BODY_POINTS_TOPIC, PoseArray)
+            received = probe.subscribe(HUMAN_POSITION_TOPIC, PointStamped)
+            bodies = probe.subscribe(HUMAN_BODY_POINTS_TOPIC, PoseArray)
             clock = probe.publisher("/clock", Clock)
             probe.wait_for_subscribers(clock, 1, WAIT)
             # advance the simulated clock from 3 s; every position must be path.at(its stamp)
@@ -71,21 +72,21 @@ def test_walk_follows_clock_with_use_sim_time(tmp_path):
 
             def enough():
                 t = 3.0 + 0.01 * next(ticks)
-                clock.publish(Clock(clock=common.nanoseconds_to_stamp(common.seconds_to_nanoseconds(t))))
+                clock.publish(Clock(clock=nanoseconds_to_stamp(seconds_to_nanoseconds(t))))
                 return len(received.messages) >= 5 and len(bodies.messages) >= 5
             wait_until(enough, WAIT, f"positions on /clock time\n{proc.output()}", interval=0.01)
             for msg in received.messages:
-                t = common.stamp_to_seconds(msg.header.stamp)
+                t = stamp_to_seconds(msg.header.stamp)
                 assert t >= 3.0
                 assert _points([msg])[0] == pytest.approx(path.at(t), abs=1e-12)
-            chest = {common.stamp_to_nanoseconds(m.header.stamp): _points([m])[0]
+            chest = {stamp_to_nanoseconds(m.header.stamp): _points([m])[0]
                      for m in received.messages}
             for msg in bodies.messages:   # head, chest, hands: person.at(its stamp)
-                t = common.stamp_to_seconds(msg.header.stamp)
+                t = stamp_to_seconds(msg.header.stamp)
                 assert msg.header.frame_id == "arm_base_link"
                 points = np.array([[p.position.x, p.position.y, p.position.z] for p in msg.poses])
                 assert points == pytest.approx(person.at(t), abs=1e-12)
-                ns = common.stamp_to_nanoseconds(msg.header.stamp)
+                ns = stamp_to_nanoseconds(msg.header.stamp)
                 if ns in chest:
                     assert np.array_equal(points[1], chest[ns])
     finally:
@@ -105,7 +106,7 @@ def _publish_clock_until(clock, from_s, done, what, proc):
 
     def advanced():
         t = from_s + 0.01 * next(ticks)
-        clock.publish(Clock(clock=common.nanoseconds_to_stamp(common.seconds_to_nanoseconds(t))))
+        clock.publish(Clock(clock=nanoseconds_to_stamp(seconds_to_nanoseconds(t))))
         return done()
     wait_until(advanced, WAIT, f"{what}\n{proc.output()}", interval=0.01)
 
@@ -127,19 +128,19 @@ def test_start_sample_is_held_until_every_subscriber_matched_then_repeated_until
     try:
         proc.wait_ready()
         with RosProbe(domain, name="human_start_test") as probe:
-            first = [probe.subscribe(t, m) for t, m in ((common.HUMAN_POSITION_TOPIC, PointStamped),
-                                                        (common.HUMAN_BODY_POINTS_TOPIC, PoseArray))]
+            first = [probe.subscribe(t, m) for t, m in ((HUMAN_POSITION_TOPIC, PointStamped),
+                                                        (HUMAN_BODY_POINTS_TOPIC, PoseArray))]
             for collector in first:
                 probe.wait_for_publishers(collector, 1, WAIT)
-            late = [probe.subscribe(t, m) for t, m in ((common.HUMAN_POSITION_TOPIC, PointStamped),
-                                                       (common.HUMAN_BODY_POINTS_TOPIC, PoseArray))]
+            late = [probe.subscribe(t, m) for t, m in ((HUMAN_POSITION_TOPIC, PointStamped),
+                                                       (HUMAN_BODY_POINTS_TOPIC, PoseArray))]
             for collector in first + late:
                 collector.wait_for(1, WAIT, f"the start sample\n{proc.output()}")
             assert "start sample published (path time 0, stamp 0)" in proc.stderr, proc.output()
             for position, body in (first, late):
                 msg, body_msg = position.messages[0], body.messages[0]
-                assert common.stamp_to_nanoseconds(msg.header.stamp) == 0
-                assert common.stamp_to_nanoseconds(body_msg.header.stamp) == 0
+                assert stamp_to_nanoseconds(msg.header.stamp) == 0
+                assert stamp_to_nanoseconds(body_msg.header.stamp) == 0
                 chest, points = _person_at(msg, body_msg)
                 assert chest == pytest.approx(path.at(0.0), abs=1e-12)
                 assert points == pytest.approx(person.at(0.0), abs=1e-12)
@@ -149,12 +150,12 @@ def test_start_sample_is_held_until_every_subscriber_matched_then_repeated_until
             clock = probe.publisher("/clock", Clock)
             probe.wait_for_subscribers(clock, 1, WAIT)
             _publish_clock_until(clock, 3.0, lambda: all(
-                sum(common.stamp_to_nanoseconds(m.header.stamp) > 0 for m in c.messages) >= 4
+                sum(stamp_to_nanoseconds(m.header.stamp) > 0 for m in c.messages) >= 4
                 for c in first + late), "positions on /clock time", proc)
             wait_until(lambda: "/clock arrived after" in proc.stderr, WAIT,
                        f"the node's '/clock arrived' line\n{proc.output()}")
             for collector in first + late:
-                stamps = [common.stamp_to_nanoseconds(m.header.stamp) for m in collector.messages]
+                stamps = [stamp_to_nanoseconds(m.header.stamp) for m in collector.messages]
                 held = stamps.index(next(s for s in stamps if s != 0))
                 assert held >= 1 and all(s >= 3_000_000_000 for s in stamps[held:]), stamps
             for held_msg in first[0].messages[:3]:   # the same sample each time
@@ -180,9 +181,9 @@ def test_no_start_sample_once_clock_came_first(tmp_path):
             _publish_clock_until(clock, 3.0, lambda: "/clock came first" in proc.stderr,
                                  "the node's 'no start sample' line", proc)
             assert "start sample published" not in proc.stderr, proc.output()
-            received = probe.subscribe(common.HUMAN_POSITION_TOPIC, PointStamped)
+            received = probe.subscribe(HUMAN_POSITION_TOPIC, PointStamped)
             _publish_clock_until(clock, 4.0, lambda: len(received) >= 5, "positions", proc)
-            stamps = [common.stamp_to_nanoseconds(m.header.stamp) for m in received.messages]
+            stamps = [stamp_to_nanoseconds(m.header.stamp) for m in received.messages]
             assert all(s >= 3_000_000_000 for s in stamps), stamps
     finally:
         assert stop_process(proc) == 0, proc.output()

@@ -23,7 +23,9 @@ from lwa4_posture_control.core.control.config import ControllerConfig  # noqa: E
 from lwa4_posture_control.core.offline.experiment import PAPER_Q0, ExperimentConfig, run_experiment  # noqa: E402
 from lwa4_posture_control.core.robot.model import ArmModel  # noqa: E402
 from lwa4_posture_control.interface import TIP_DIAGNOSTICS  # noqa: E402
-from lwa4_posture_control.nodes import common  # noqa: E402
+from lwa4_posture_control.interface import COMMANDS_TOPIC, HUMAN_POSITION_TOPIC, JOINT_STATES_TOPIC, command_state_stamp  # noqa: E402
+from lwa4_posture_control.nodes.qos import stream_qos  # noqa: E402
+from lwa4_posture_control.nodes.stamps import nanoseconds_to_stamp, seconds_to_nanoseconds, stamp_to_nanoseconds, state_stamp_label  # noqa: E402
 
 JOINTS = [f"arm_{i}_joint" for i in range(1, 8)]
 Q0 = np.array(PAPER_Q0)
@@ -46,10 +48,10 @@ class FakeSim:
         from std_msgs.msg import Float64MultiArray
         from visualization_msgs.msg import MarkerArray
         self.probe, self.proc = probe, proc
-        qos = common.stream_qos()
-        self.states = probe.publisher(common.JOINT_STATES_TOPIC, JointState, qos)
-        self.human = probe.publisher(common.HUMAN_POSITION_TOPIC, PointStamped)
-        self.commands = probe.subscribe(common.COMMANDS_TOPIC, Float64MultiArray, qos)
+        qos = stream_qos()
+        self.states = probe.publisher(JOINT_STATES_TOPIC, JointState, qos)
+        self.human = probe.publisher(HUMAN_POSITION_TOPIC, PointStamped)
+        self.commands = probe.subscribe(COMMANDS_TOPIC, Float64MultiArray, qos)
         self.directions = probe.subscribe("/posture_controller/force_direction", Vector3Stamped, qos)
         self.tips = probe.subscribe("/posture_controller/tip_position", PointStamped, qos)
         self.diagnostics = probe.subscribe("/posture_controller/diagnostics", JointState, qos)
@@ -63,13 +65,13 @@ class FakeSim:
     def commands_publisher_matched(self):
         node = self.probe.node
         return all(node.count_publishers(t) >= 1 for t in (
-            common.COMMANDS_TOPIC, "/posture_controller/force_direction",
+            COMMANDS_TOPIC, "/posture_controller/force_direction",
             "/posture_controller/diagnostics"))
 
     def state_msg(self, t, q=Q0, qd=None, names=JOINTS):
         from sensor_msgs.msg import JointState
         msg = JointState()
-        msg.header.stamp = common.nanoseconds_to_stamp(common.seconds_to_nanoseconds(t))
+        msg.header.stamp = nanoseconds_to_stamp(seconds_to_nanoseconds(t))
         msg.name = list(names)
         msg.position = [float(v) for v in q]
         msg.velocity = [float(v) for v in (np.zeros(len(q)) if qd is None else qd)]
@@ -82,16 +84,16 @@ class FakeSim:
             t = self.t
         msg = self.state_msg(t, **kw)
         self.states.publish(msg)
-        return common.stamp_to_nanoseconds(msg.header.stamp)
+        return stamp_to_nanoseconds(msg.header.stamp)
 
     def answer(self, ns, timeout=WAIT):
         """(command, u, diagnostics dict) answering the state stamped ns (u: the diagnostics'
         force_direction_x/y/z; the force_direction topic is thinned to auxiliary_rate)."""
         def find():
             cmd = next((c for c in reversed(self.commands.messages)
-                        if common.command_state_stamp(c) == ns), None)
+                        if command_state_stamp(c) == ns), None)
             diag = next((d for d in reversed(self.diagnostics.messages)
-                         if common.stamp_to_nanoseconds(d.header.stamp) == ns), None)
+                         if stamp_to_nanoseconds(d.header.stamp) == ns), None)
             return (cmd, diag) if cmd and diag else None
         cmd, diag = wait_until(find, timeout, f"the controller's answer to state {ns} ns\n"
                                + self.proc.output())
@@ -105,7 +107,7 @@ class FakeSim:
     def no_answer(self, ns, settle=0.5):
         """True if no command answers state ns within ``settle`` s (after a later state is)."""
         time.sleep(settle)
-        return all(common.command_state_stamp(c) != ns for c in self.commands.messages)
+        return all(command_state_stamp(c) != ns for c in self.commands.messages)
 
     def publish_human(self, p, frame="arm_base_link"):
         from geometry_msgs.msg import PointStamped
@@ -182,13 +184,13 @@ def test_auxiliary_topics_carry_the_first_state_of_each_slot(sim):
         answers[stamps[-1]] = sim.answer(stamps[-1])[2]
     sim.t = base + 0.024
     expected = [stamps[0], stamps[10], stamps[20]]
-    wait_until(lambda: any(common.stamp_to_nanoseconds(m.header.stamp) == expected[-1]
+    wait_until(lambda: any(stamp_to_nanoseconds(m.header.stamp) == expected[-1]
                            for m in sim.directions.messages), WAIT, "the third slot's force_direction")
     for topic, messages, prefix, attr in (("tip_position", sim.tips.messages, "tip", "point"),
                                           ("force_direction", sim.directions.messages,
                                            "force_direction", "vector")):
-        got = {common.stamp_to_nanoseconds(m.header.stamp): m for m in messages
-               if stamps[0] <= common.stamp_to_nanoseconds(m.header.stamp) <= stamps[-1]}
+        got = {stamp_to_nanoseconds(m.header.stamp): m for m in messages
+               if stamps[0] <= stamp_to_nanoseconds(m.header.stamp) <= stamps[-1]}
         assert sorted(got) == expected, topic
         for ns, m in got.items():
             vector = getattr(m, attr)
@@ -198,9 +200,9 @@ def test_auxiliary_topics_carry_the_first_state_of_each_slot(sim):
 def test_command_carries_the_state_stamp_label(sim):
     ns = sim.send()
     sim.answer(ns)
-    cmd = next(c for c in sim.commands.messages if common.command_state_stamp(c) == ns)
+    cmd = next(c for c in sim.commands.messages if command_state_stamp(c) == ns)
     assert len(cmd.layout.dim) == 1 and cmd.layout.dim[0].size == 7
-    assert cmd.layout.dim[0].label == common.state_stamp_label(ns)
+    assert cmd.layout.dim[0].label == state_stamp_label(ns)
 
 
 def test_a_burst_of_states_is_answered_newest_first_without_a_backlog(sim):
@@ -213,7 +215,7 @@ def test_a_burst_of_states_is_answered_newest_first_without_a_backlog(sim):
     burst, dt = 1000, 0.001
     times = [sim.t + (i + 1) * dt for i in range(burst)]
     payloads = [serialize_message(sim.state_msg(t)) for t in times]
-    stamps = [common.seconds_to_nanoseconds(t) for t in times]
+    stamps = [seconds_to_nanoseconds(t) for t in times]
     first = len(sim.commands.messages)
     signal_group(sim.proc, signal.SIGSTOP)
     try:
@@ -225,7 +227,7 @@ def test_a_burst_of_states_is_answered_newest_first_without_a_backlog(sim):
     sim.answer(stamps[-1])                 # the newest state of the burst is answered
     time.sleep(0.3)                        # anything still coming would be an old state
     wanted = set(stamps)
-    answered = [ns for ns in map(common.command_state_stamp, sim.commands.messages[first:])
+    answered = [ns for ns in map(command_state_stamp, sim.commands.messages[first:])
                 if ns in wanted]
     assert answered[-1] == stamps[-1], "an older state was answered after the newest one"
     assert answered == sorted(set(answered)), "answers went back in time or repeated"

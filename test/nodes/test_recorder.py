@@ -38,10 +38,10 @@ def _ranges(values):
 
 
 def _stream_qos(depth=None):
-    """The product's stream QoS (reliable, keep-last ``common.STREAM_DEPTH``, 1 s at 1 kHz): the
+    """The product's stream QoS (reliable, keep-last ``STREAM_DEPTH``, 1 s at 1 kHz): the
     publishers' history is what a reliable reader stalled on a loaded machine recovers from."""
-    from lwa4_posture_control.nodes import common
-    return common.stream_qos() if depth is None else common.stream_qos(depth)
+    from lwa4_posture_control.nodes.qos import stream_qos
+    return stream_qos() if depth is None else stream_qos(depth)
 
 
 def _wait_recorded(bag, expected):
@@ -150,7 +150,7 @@ def test_recorder_stopped_for_300_ms_mid_burst_loses_no_reliable_message(latched
                                                                          tmp_path):
     """The recorder may lag, it must not lose: a whole-process stall (SIGSTOP, as a loaded
     machine can give it: CI once saw ~250 ms) is recovered from the publishers' history
-    (``common.STREAM_DEPTH``, 1 s at 1 kHz) by the reliable protocol."""
+    (``STREAM_DEPTH``, 1 s at 1 kHz) by the reliable protocol."""
     bag = tmp_path / "bag"
     rec = _recorder(bag, tmp_path / "logs")
     stalled = []

@@ -1,4 +1,4 @@
-"""common.run_node's loop hygiene: the start-up objects are frozen for the garbage collector,
+"""run_node's loop hygiene: the start-up objects are frozen for the garbage collector,
 so that a full collection during the run scans only what the run made."""
 
 import subprocess
@@ -10,10 +10,10 @@ pytest.importorskip("rclpy")
 
 FREEZE = r"""
 import gc
-from lwa4_posture_control.nodes import common
+from lwa4_posture_control.nodes.spin import freeze_startup_objects, run_node
 from lwa4_posture_control.nodes.posture_controller import PostureControllerNode  # loads it all
 tracked = len(gc.get_objects())
-frozen = common.freeze_startup_objects()
+frozen = freeze_startup_objects()
 left = len(gc.get_objects())
 print(tracked, frozen, left)
 """

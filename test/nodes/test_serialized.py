@@ -9,7 +9,9 @@ pytest.importorskip("rclpy")
 
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 
-from lwa4_posture_control.nodes import common, serialized  # noqa: E402
+from lwa4_posture_control.nodes import serialized  # noqa: E402
+from lwa4_posture_control.interface import command_state_stamp  # noqa: E402
+from lwa4_posture_control.nodes.stamps import state_stamp_label  # noqa: E402
 from lwa4_posture_control.nodes.posture_controller import DIAGNOSTIC_NAMES, FRAME  # noqa: E402
 
 JOINTS = [f"arm_{i}_joint" for i in range(1, 8)]
@@ -68,7 +70,7 @@ def test_command_template_carries_the_state_stamp_label():
     command = Float64MultiArray()
     command.layout.dim = [MultiArrayDimension(label="", size=7, stride=7)]
     for ns in (0, 999_000_000, 12_345_000_000, 1_234_567_891_000_000_000):
-        label = common.state_stamp_label(ns)
+        label = state_stamp_label(ns)
         raw = serialized.SerializedMessage(command, serialized.fill_data, 7, stamp_of=None,
                                            text=serialized.set_label, text_length=len(label))
         assert raw.raw
@@ -77,7 +79,7 @@ def test_command_template_carries_the_state_stamp_label():
         raw.values[:] = tau
         data = raw.payload()
         out = deserialize_message(data, Float64MultiArray)
-        assert common.command_state_stamp(out) == ns
+        assert command_state_stamp(out) == ns
         assert (out.layout.dim[0].size, out.layout.dim[0].stride, out.layout.data_offset) == (7, 7, 0)
         assert list(out.data) == tau.tolist()
         labels, values = serialized.parse_command(data)     # and sim_arm reads it back

@@ -17,7 +17,9 @@ from ros_helpers import (RosProbe, domain_id, sim_summary, start_node, stop_proc
                          wait_until)
 
 from lwa4_posture_control.core.offline.experiment import PAPER_Q0  # noqa: E402
-from lwa4_posture_control.nodes import common  # noqa: E402
+from lwa4_posture_control.interface import CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, ROBOT_DESCRIPTION_TOPIC  # noqa: E402
+from lwa4_posture_control.nodes.qos import latched_qos, stream_qos  # noqa: E402
+from lwa4_posture_control.nodes.stamps import label_command, nanoseconds_to_stamp, stamp_to_nanoseconds, stamp_to_seconds  # noqa: E402
 
 JOINTS = [f"arm_{i}_joint" for i in range(1, 8)]
 
@@ -42,8 +44,8 @@ def test_realtime_rate_names_clock_and_latched_description(probe, tmp_path):
 
     sim = start_node("sim_arm", {"mode": "realtime", "rate": 1000.0}, log_dir=tmp_path)
     try:
-        states = probe.subscribe(common.JOINT_STATES_TOPIC, JointState, common.stream_qos(1000))
-        clock = probe.subscribe(common.CLOCK_TOPIC, Clock, common.stream_qos(1000))
+        states = probe.subscribe(JOINT_STATES_TOPIC, JointState, stream_qos(1000))
+        clock = probe.subscribe(CLOCK_TOPIC, Clock, stream_qos(1000))
         states.wait_for(50, timeout=30, what=f"joint states\n{sim.output()}")
         time.sleep(0.3)  # let discovery and start-up settle
         states.clear()
@@ -64,11 +66,11 @@ def test_realtime_rate_names_clock_and_latched_description(probe, tmp_path):
         # at rest and braked: no command has been sent
         np.testing.assert_allclose(msg.position, PAPER_Q0, atol=1e-12)
         assert not any(msg.velocity) and not any(msg.effort)
-        stamps = [common.stamp_to_seconds(m.clock) for m in clock.messages]
+        stamps = [stamp_to_seconds(m.clock) for m in clock.messages]
         assert len(stamps) > 100 and stamps[-1] > stamps[0] and np.all(np.diff(stamps) > 0)
 
         # late subscriber, transient local: still gets the URDF
-        description = probe.subscribe(common.ROBOT_DESCRIPTION_TOPIC, String, common.latched_qos())
+        description = probe.subscribe(ROBOT_DESCRIPTION_TOPIC, String, latched_qos())
         description.wait_for(1, timeout=10, what="/robot_description (transient local)")
         assert "<robot" in description.messages[0].data and "arm_7_joint" in description.messages[0].data
     finally:
@@ -82,8 +84,8 @@ def test_lockstep_rejects_malformed_and_stale_commands(probe, tmp_path):
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
-    states = probe.subscribe(common.JOINT_STATES_TOPIC, JointState, common.stream_qos(1000))
-    commands = probe.publisher(common.COMMANDS_TOPIC, Float64MultiArray, common.stream_qos())
+    states = probe.subscribe(JOINT_STATES_TOPIC, JointState, stream_qos(1000))
+    commands = probe.publisher(COMMANDS_TOPIC, Float64MultiArray, stream_qos())
     sim = start_node("sim_arm", {"mode": "lockstep", "command_timeout": 0.2}, log_dir=tmp_path)
     try:
         states.wait_for(1, timeout=30, what=f"state 0\n{sim.output()}")
@@ -93,12 +95,12 @@ def test_lockstep_rejects_malformed_and_stale_commands(probe, tmp_path):
         def send(data, stamp=stamp0):
             msg = Float64MultiArray(data=[float(v) for v in data])
             if stamp is not None:
-                common.label_command(msg, stamp)
+                label_command(msg, stamp)
             commands.publish(msg)
 
         send([0.0] * 6)                               # wrong length
         send([0.0, 0.0, math.nan, 0.0, 0.0, 0.0, 0.0])  # NaN
-        send([1e3] * 7, stamp=common.nanoseconds_to_stamp(123_000_000))  # stale label
+        send([1e3] * 7, stamp=nanoseconds_to_stamp(123_000_000))  # stale label
         wait_until(lambda: len(states) >= 3, 10, "re-published state 0")
         assert all(m.header.stamp == stamp0 for m in states.messages), "advanced on a bad command"
         for m in states.messages:
@@ -109,7 +111,7 @@ def test_lockstep_rejects_malformed_and_stale_commands(probe, tmp_path):
         send(gravity, stamp=None)
         wait_until(lambda: any(m.header.stamp != stamp0 for m in states.messages), 10, "state 1")
         first = next(m for m in states.messages if m.header.stamp != stamp0)
-        assert common.stamp_to_nanoseconds(first.header.stamp) == 1_000_000
+        assert stamp_to_nanoseconds(first.header.stamp) == 1_000_000
         np.testing.assert_allclose(first.effort, gravity, rtol=0, atol=1e-12)
     finally:
         assert stop_process(sim) == 0, sim.output()

@@ -14,7 +14,8 @@ from ros_helpers import RosProbe, domain_id, start_node, stop_process, wait_unti
 from test_posture_controller import PARAMS, Q0, WAIT, FakeSim, _get, _set  # noqa: E402
 
 from lwa4_posture_control.core.safety.governor import stop_time  # noqa: E402
-from lwa4_posture_control.nodes import common  # noqa: E402
+from lwa4_posture_control.interface import SPEED_SCALING_TOPIC  # noqa: E402
+from lwa4_posture_control.nodes.qos import stream_qos  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -32,8 +33,8 @@ def sim(tmp_path_factory):
     try:
         with RosProbe(domain, name="speed_governor_test") as probe:
             fake = FakeSim(probe, proc)
-            fake.scaling = probe.subscribe(common.SPEED_SCALING_TOPIC, Float64, common.stream_qos())
-            wait_until(lambda: probe.node.count_publishers(common.SPEED_SCALING_TOPIC) >= 1, WAIT,
+            fake.scaling = probe.subscribe(SPEED_SCALING_TOPIC, Float64, stream_qos())
+            wait_until(lambda: probe.node.count_publishers(SPEED_SCALING_TOPIC) >= 1, WAIT,
                        "the speed_scaling publisher")
             fake.answer(fake.send(t=0.0))
             yield fake
