@@ -1,12 +1,23 @@
-# Parameters of the foxglove_server node (ros__parameters layout): the live view in the
-# Foxglove app, read-only. Open the address it logs (ws://127.0.0.1:8765) in the app with
-# config/foxglove_layout.json.
-# ros2 run lwa4_posture_control foxglove_server --ros-args --params-file config/foxglove_server.yaml
+# Parameters of the foxglove_server node at their defaults (ros__parameters layout).
+# GENERATED from config/foxglove_server.parameters.yaml by tools/parameter_docs.py: edit the schema,
+# not this file. Copy it to override values (--ros-args --params-file FILE), or
+# pass -p name:=value; types are fixed (a double is written 1.0, not 1).
+# Reference: docs/parameters.md. ros2 run lwa4_posture_control foxglove_server --ros-args --params-file config/foxglove_server.yaml
 foxglove_server:
   ros__parameters:
-    address: 127.0.0.1        # this machine only; 0.0.0.0 opens it to the network (warned)
-    port: 8765                # 0 = any free port (logged)
-    # topics: [...]           # default: every topic of the system but /rosout (layout.SYSTEM_TOPICS)
-    max_rate: 60.0            # Hz per topic: the 1 kHz streams are thinned for the viewer
-    link_frames: true         # the arm's link frames from /joint_states as FrameTransforms on /tf
-    robot_description_file: ""   # URDF for the link frames until /robot_description arrives
+    # IP address to serve on; 127.0.0.1 = this machine only, 0.0.0.0 opens it to the network
+    # (warned). (string)
+    address: 127.0.0.1
+    # TCP port; 0 = any free port (logged). (integer)
+    port: 8765
+    # Absolute names of the topics to serve (default: every topic of the system but /rosout); others
+    # are served once a publisher appears. (string_array)
+    topics: [/joint_states, /effort_controller/commands, /clock, /robot_description, /human/position, /posture_controller/tip_position, /posture_controller/tip_position_desired, /posture_controller/force_direction, /posture_controller/diagnostics, /posture_controller/markers, /human/body_points, /posture_controller/contact, /posture_controller/speed_scaling]
+    # At most this many messages per second per topic [Hz]; the 1 kHz streams are thinned for the
+    # viewer. (double)
+    max_rate: 60.0
+    # Publish the arm's link frames from /joint_states as Foxglove FrameTransforms on /tf. (bool)
+    link_frames: true
+    # URDF for the link frames until /robot_description arrives; empty = the package's
+    # urdf/lwa4d.urdf. (string)
+    robot_description_file: ''
