@@ -22,6 +22,7 @@ from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+from launch_ros.parameter_descriptions import ParameterValue
 
 PACKAGE = 'lwa4_posture_control'
 
@@ -46,7 +47,8 @@ def generate_launch_description():
     sim_arm = Node(
         package=PACKAGE, executable='sim_arm', name='sim_arm', output='screen',
         parameters=[_config('sim_arm.yaml'),
-                    {'mode': mode, 'duration': duration}])
+                    # a double (the schema's type) also for duration:=10 on the command line
+                    {'mode': mode, 'duration': ParameterValue(duration, value_type=float)}])
     controller = Node(
         package=PACKAGE, executable='posture_controller', name='posture_controller',
         output='screen',
