@@ -2,9 +2,9 @@
 
 An adapter: the parameters (``posture_controller_parameters``) give a ``ControllerConfig``;
 each /joint_states message -> one core step (``ControlSession.step``) -> one torque command,
-labelled with the state's stamp, and the diagnostics. No control mathematics lives here; the
-topics, the diagnostics layout and the behaviour on bad input are in docs/design.md and
-docs/parameters.md, the markers in ``posture_controller_markers``.
+labelled with the state's stamp, and the diagnostics. No control mathematics lives here. The
+topics, the diagnostics layout and the behaviour on bad input: docs/posture_controller.md;
+the parameters: docs/parameters.md; the markers: ``posture_controller_markers``.
 
 The hot path, and why:
 - /joint_states is subscribed keep-last 1 (``JOINT_STATE_DEPTH``): the controller always

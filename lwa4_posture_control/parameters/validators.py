@@ -183,6 +183,7 @@ def failure(kind: str, rules: dict, value) -> str:
 
 def _size_failure(rules: dict, value: Sequence, unit: str) -> str:
     n = len(value)
+    unit = unit.removesuffix("s") if n == 1 else unit
     if "not_empty" in rules and n == 0:
         return "is empty"
     if "fixed_size" in rules and n != rules["fixed_size"][0]:
