@@ -129,12 +129,12 @@ def wait_for_log_lines(group: Group, node: str, topics, timeout: float, line: st
 
 def sim_rate(group: "Group") -> float:
     """sim_arm's state rate [Hz] in this run: a ``--set sim_arm.rate=`` override, else the
-    package config's."""
+    default of its schema (config/sim_arm.yaml holds the same)."""
     override = group.user_overrides.get("sim_arm", {}).get("rate")
     if override is not None:
         return float(override)
-    from ..core.control.config import load_ros_parameters
-    return float(load_ros_parameters(resources.config_path("sim_arm.yaml"), "sim_arm")["rate"])
+    from ..parameters import node_schema
+    return node_schema("sim_arm")["rate"].default
 
 
 def wait_for_complete_bag(bag: Path, expected: dict, timeout: float) -> None:

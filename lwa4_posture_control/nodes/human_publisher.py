@@ -6,7 +6,7 @@ Publishes geometry_msgs/PointStamped (frame ``frame_id``, default ``arm_base_lin
 the order of ``core.safety.person_path.BODY_POINT_NAMES``: 0 head (skull_forehead), 1 chest (= the
 PointStamped), 2 left hand, 3 right hand (hands_fingers); the right hand reaches toward
 ``approach_point`` during the approach, to ``reach_distance`` m of it (core/safety/person_path.py).
-config/posture_controller.yaml's ``body_point_regions``/``body_point_radii`` match this layout.
+posture_controller's default ``body_point_regions``/``body_point_radii`` match this layout.
 ``mode``:
 
 - ``fixed``: the person stands at ``position`` [m];
