@@ -47,10 +47,23 @@ def _rclpy_type(kind: str):
             "string_array": Parameter.Type.STRING_ARRAY}[kind]
 
 
+def _refusal(node, spec, exc) -> str:
+    """Why rclpy refused the override of ``spec``: the schema's own reason for its value (the
+    words an offline file gets), else rclpy's."""
+    override = getattr(node, "_parameter_overrides", {}).get(spec.name)
+    if override is not None:
+        try:
+            spec.check(override.value)
+        except ParameterError as error:
+            return f"wrong type: {error.reason}"
+    return f"wrong type ({_one_line(exc)})"
+
+
 def declare(node, schema: Schema | str) -> dict:
     """Declare every parameter of ``schema`` (a node's name: its packaged schema) on ``node``
     with its fixed type, description and read_only, and return the values given or defaulted,
-    validated (``StartupError``). Optional parameters not given are absent from the result."""
+    validated (``StartupError``). Optional parameters not given are absent from the result;
+    overrides of names the node does not have get one warning."""
     from rcl_interfaces.msg import ParameterDescriptor
     if isinstance(schema, str):
         schema = node_schema(schema)
@@ -62,10 +75,16 @@ def declare(node, schema: Schema | str) -> dict:
         try:
             value = node.declare_parameter(spec.name, initial, descriptor).value
         except Exception as exc:  # InvalidParameterTypeException, a malformed override
-            raise StartupError(spec.name, f"wrong type ({_one_line(exc)})", spec.accepted) from None
+            raise StartupError(spec.name, _refusal(node, spec, exc), spec.accepted) from None
         if value is not None:
             values[spec.name] = list(value) if not isinstance(value, (str, bool, int, float)) \
                 else value
+    unknown = sorted(name for name in getattr(node, "_parameter_overrides", {})
+                     if not node.has_parameter(name))
+    if unknown:   # a typo would otherwise leave the default in force without a word
+        node.get_logger().warning(
+            f"ignored: {', '.join(unknown)}: not parameters of {schema.node} "
+            f"({schema.path.name}, docs/parameters.md)")
     try:
         return schema.validate(values)
     except ParameterError as exc:

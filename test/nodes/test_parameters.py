@@ -87,3 +87,25 @@ def test_a_bad_override_is_one_startup_error_naming_it(context, name, value, rea
     assert line.startswith(f"posture_controller: error: parameter {name}: "), line
     assert reason in info.value.reason and accepted in info.value.accepted, line
     assert "\n" not in line
+
+
+def test_an_override_of_an_unknown_name_is_warned_not_silently_dropped(context, capfd):
+    node = _node(context, "posture_controller", [("kpp", 500.0), ("kp", 300.0)])
+    try:
+        values = declare(node, "posture_controller")
+    finally:
+        node.destroy_node()
+    assert values["kp"] == 300.0 and "kpp" not in values
+    err = capfd.readouterr().err
+    assert "ignored: kpp: not parameters of posture_controller" in err, err
+
+
+def test_the_wrong_type_reason_is_the_schemas_own(context):
+    node = _node(context, "sim_arm", [("rate", 1000)])
+    try:
+        with pytest.raises(StartupError) as info:
+            declare(node, "sim_arm")
+    finally:
+        node.destroy_node()
+    assert info.value.reason == "wrong type: must be a number of type double (write 1000.0, " \
+                                "not 1000), got 1000", info.value.reason
