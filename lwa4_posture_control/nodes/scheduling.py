@@ -86,6 +86,14 @@ class RealtimePriority:
                 "CAP_SYS_NICE or an rtprio limit (README), or set realtime_priority 0")
 
 
+def hold(node, priority: int) -> RealtimePriority:
+    """Ask for ``priority`` now and report it in one log line (info; warning when refused)."""
+    request = RealtimePriority(priority)
+    log = node.get_logger()
+    (log.warning if priority != OFF and not request.active else log.info)(request.describe())
+    return request
+
+
 class CpuAffinity:
     """Every thread of this process kept on ``cpus`` (empty: nothing changed).
 
