@@ -73,7 +73,12 @@ def parameters_markdown() -> str:
            "- Some checks need the robot or the body model (joint names, the number of joints,",
            "  body regions, `physics_dt` dividing 1/`rate`); the node makes them at start-up.", "",
            "These limits are those of a simulation: the package estimates and limits contact",
-           "forces in simulation, it is not a certified safety function.", ""]
+           "forces in simulation, it is not a certified safety function.", "",
+           "To add a parameter: add its leaf to the node's schema (type, default_value,",
+           "description, read_only, validation), run `python tools/parameter_docs.py` (this",
+           "file, the README's tables and `config/<node>.yaml` follow), and read",
+           "`params[\"<name>\"]` in the node: `nodes.parameters.declare` declares it and",
+           "returns it validated.", ""]
     for schema in schemas():
         out += [f"## {schema.node}", "",
                 f"Schema: `config/{schema.node}{SCHEMA_SUFFIX}`; defaults: "
