@@ -7,7 +7,7 @@ foxglove_server:
     type: string
     default_value: 127.0.0.1
     read_only: true
-    description: IP address to serve on; 127.0.0.1 = this machine only, 0.0.0.0 opens it to the network (warned).
+    description: IP address to serve on; 127.0.0.1 = local connections only, 0.0.0.0 opens it to the network (warned; no authentication).
   port:
     type: int
     default_value: 8765

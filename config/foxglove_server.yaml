@@ -5,8 +5,8 @@
 # Reference: docs/parameters.md. ros2 run lwa4_posture_control foxglove_server --ros-args --params-file config/foxglove_server.yaml
 foxglove_server:
   ros__parameters:
-    # IP address to serve on; 127.0.0.1 = this machine only, 0.0.0.0 opens it to the network
-    # (warned). (string)
+    # IP address to serve on; 127.0.0.1 = local connections only, 0.0.0.0 opens it to the network
+    # (warned; no authentication). (string)
     address: 127.0.0.1
     # TCP port; 0 = any free port (logged). (integer)
     port: 8765
