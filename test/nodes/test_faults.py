@@ -26,7 +26,8 @@ from ros_helpers import (RosProbe, domain_id, executable, group_alive, log_recor
 
 from lwa4_posture_control.core.offline.experiment import PAPER_Q0, preset, run_experiment  # noqa: E402
 from lwa4_posture_control.core.robot.model import ArmModel  # noqa: E402
-from lwa4_posture_control.interface import COMMANDS_TOPIC, JOINT_STATES_TOPIC, command_state_stamp  # noqa: E402
+from lwa4_posture_control.interface import (COMMANDS_TOPIC, JOINT_STATES_TOPIC,  # noqa: E402
+                                            command_state_stamp)
 from lwa4_posture_control.nodes.qos import stream_qos  # noqa: E402
 from lwa4_posture_control.nodes.stamps import label_command, stamp_to_nanoseconds  # noqa: E402
 

@@ -12,8 +12,11 @@ from ros_helpers import (RosProbe, domain_id, node_lines, start_node, stop_proce
                          wait_until)
 
 from lwa4_posture_control.core.safety.person_path import EllipseWalk, WalkingPerson  # noqa: E402
-from lwa4_posture_control.interface import HUMAN_BODY_POINTS_TOPIC, HUMAN_POSITION_TOPIC  # noqa: E402
-from lwa4_posture_control.nodes.stamps import nanoseconds_to_stamp, seconds_to_nanoseconds, stamp_to_nanoseconds, stamp_to_seconds  # noqa: E402
+from lwa4_posture_control.interface import (HUMAN_BODY_POINTS_TOPIC,  # noqa: E402
+                                            HUMAN_POSITION_TOPIC)
+from lwa4_posture_control.nodes.stamps import (nanoseconds_to_stamp,  # noqa: E402
+                                               seconds_to_nanoseconds, stamp_to_nanoseconds,
+                                               stamp_to_seconds)
 
 WAIT = 10.0
 

@@ -23,9 +23,12 @@ from lwa4_posture_control.core.control.config import ControllerConfig  # noqa: E
 from lwa4_posture_control.core.offline.experiment import PAPER_Q0, ExperimentConfig, run_experiment  # noqa: E402
 from lwa4_posture_control.core.robot.model import ArmModel  # noqa: E402
 from lwa4_posture_control.interface import TIP_DIAGNOSTICS  # noqa: E402
-from lwa4_posture_control.interface import COMMANDS_TOPIC, HUMAN_POSITION_TOPIC, JOINT_STATES_TOPIC, command_state_stamp  # noqa: E402
+from lwa4_posture_control.interface import (COMMANDS_TOPIC, HUMAN_POSITION_TOPIC,  # noqa: E402
+                                            JOINT_STATES_TOPIC, command_state_stamp)
 from lwa4_posture_control.nodes.qos import stream_qos  # noqa: E402
-from lwa4_posture_control.nodes.stamps import nanoseconds_to_stamp, seconds_to_nanoseconds, stamp_to_nanoseconds, state_stamp_label  # noqa: E402
+from lwa4_posture_control.nodes.stamps import (nanoseconds_to_stamp,  # noqa: E402
+                                               seconds_to_nanoseconds, stamp_to_nanoseconds,
+                                               state_stamp_label)
 
 JOINTS = [f"arm_{i}_joint" for i in range(1, 8)]
 Q0 = np.array(PAPER_Q0)

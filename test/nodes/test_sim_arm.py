@@ -17,9 +17,11 @@ from ros_helpers import (RosProbe, domain_id, sim_summary, start_node, stop_proc
                          wait_until)
 
 from lwa4_posture_control.core.offline.experiment import PAPER_Q0  # noqa: E402
-from lwa4_posture_control.interface import CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, ROBOT_DESCRIPTION_TOPIC  # noqa: E402
+from lwa4_posture_control.interface import (CLOCK_TOPIC, COMMANDS_TOPIC,  # noqa: E402
+                                            JOINT_STATES_TOPIC, ROBOT_DESCRIPTION_TOPIC)
 from lwa4_posture_control.nodes.qos import latched_qos, stream_qos  # noqa: E402
-from lwa4_posture_control.nodes.stamps import label_command, nanoseconds_to_stamp, stamp_to_nanoseconds, stamp_to_seconds  # noqa: E402
+from lwa4_posture_control.nodes.stamps import (label_command, nanoseconds_to_stamp,  # noqa: E402
+                                               stamp_to_nanoseconds, stamp_to_seconds)
 
 JOINTS = [f"arm_{i}_joint" for i in range(1, 8)]
 
