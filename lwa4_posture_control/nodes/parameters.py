@@ -8,7 +8,7 @@ fixed types, descriptions and read_only, and the start-up error rule.
 from __future__ import annotations
 
 from ..parameters import ParameterError, Schema, node_schema
-from ..parameters.schema import _one_line
+from ..parameters.schema import one_line
 
 
 class StartupError(ParameterError):
@@ -30,7 +30,7 @@ def startup_error_from(exc: Exception, parameter: str | None = None,
     """
     if isinstance(exc, ParameterError) and parameter in (None, exc.parameter):
         return StartupError(exc.parameter, exc.reason, accepted or exc.accepted)
-    message = _one_line(exc)
+    message = one_line(exc)
     words = message.split(" ", 2)
     if parameter is None and len(words) >= 2 and words[0] == "parameter":
         parameter = words[1].rstrip(":")
@@ -56,7 +56,7 @@ def _refusal(node, spec, exc) -> str:
             spec.check(override.value)
         except ParameterError as error:
             return f"wrong type: {error.reason}"
-    return f"wrong type ({_one_line(exc)})"
+    return f"wrong type ({one_line(exc)})"
 
 
 def declare(node, schema: Schema | str) -> dict:

@@ -21,7 +21,7 @@ from ..errors import Lwa4Error
 from ..interface import CLOCK_TOPIC
 from . import timer_slack
 from ..parameters import ParameterError
-from ..parameters.schema import _one_line
+from ..parameters.schema import one_line
 
 
 def warm_up_kernels(node) -> None:
@@ -79,7 +79,7 @@ def run_node(node_factory: Callable[[], Any], node_name: str, args: Sequence[str
             rclpy.init(args=list(sys.argv if args is None else args),
                        signal_handler_options=SignalHandlerOptions.NO)
         except Exception as exc:  # e.g. a missing --params-file or malformed --ros-args
-            print(f"{node_name}: error: invalid ROS arguments: {_one_line(exc)}", file=sys.stderr)
+            print(f"{node_name}: error: invalid ROS arguments: {one_line(exc)}", file=sys.stderr)
             return 2
         try:
             node = node_factory()
@@ -87,7 +87,7 @@ def run_node(node_factory: Callable[[], Any], node_name: str, args: Sequence[str
             print(exc.line(node_name), file=sys.stderr)
             return 2
         except Lwa4Error as exc:
-            print(f"{node_name}: error: {_one_line(exc)}", file=sys.stderr)
+            print(f"{node_name}: error: {one_line(exc)}", file=sys.stderr)
             return 2
         if slack is not None:
             node.get_logger().info(timer_slack.describe(*slack))

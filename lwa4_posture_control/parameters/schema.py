@@ -41,16 +41,17 @@ class ParameterError(InvalidInput):
     """
 
     def __init__(self, parameter: str, reason: str, accepted: str = ""):
-        self.parameter, self.reason, self.accepted = parameter, _one_line(reason), accepted
+        self.parameter, self.reason, self.accepted = parameter, one_line(reason), accepted
         super().__init__(f"parameter {parameter} {self.reason}")
 
     def line(self, node_name: str | None = None) -> str:
         head = f"{node_name}: error: " if node_name else ""
         tail = f"; accepted: {self.accepted}" if self.accepted else ""
-        return _one_line(f"{head}parameter {self.parameter}: {self.reason}{tail}")
+        return one_line(f"{head}parameter {self.parameter}: {self.reason}{tail}")
 
 
-def _one_line(text) -> str:
+def one_line(text) -> str:
+    """``text`` with every run of whitespace (newlines too) as one space: an error line."""
     return " ".join(str(text).split())
 
 
