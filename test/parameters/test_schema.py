@@ -181,3 +181,16 @@ def test_validate_fills_defaults_keeps_unknown_names_and_leaves_optionals_unset(
     assert schema.validate({"trajectory.setpoint": [0.1, 0.2, 0.3]})["trajectory.setpoint"] == [0.1, 0.2, 0.3]
     with pytest.raises(ParameterError, match="parameter trajectory.setpoint has 2 values, expected 3"):
         schema.validate({"trajectory.setpoint": [0.1, 0.2]})
+
+
+def test_the_core_classes_defaults_are_the_schemas():
+    """The core's own keyword defaults (for callers without parameters) agree with the node's."""
+    import inspect
+    from lwa4_posture_control.core.control.trajectory import make_trajectory
+    from lwa4_posture_control.core.safety.governor import GovernorSettings
+    controller = node_schema("posture_controller")
+    assert GovernorSettings() == GovernorSettings(*(controller[n].default for n in (
+        "speed_governor", "safety_factor", "pfl_distance", "stale_scaling")))
+    signature = inspect.signature(make_trajectory).parameters
+    assert list(signature["amplitudes"].default) == controller["trajectory.amplitudes"].default
+    assert signature["duration"].default == controller["trajectory.duration"].default
