@@ -23,7 +23,7 @@ posture_controller:
     wait_for_diagnostics_subscribers: 0  # ... and each diagnostics topic this many (a recorder)
     cpu_dma_latency: 0                # µs of CPU wake-up latency held while running (/dev/cpu_dma_latency, needs root); -1: system setting
     auxiliary_rate: 100.0             # Hz of state stamps; tip_position, tip_position_desired, force_direction, speed_scaling thinned to it (their values are in the diagnostics every cycle); 0: every cycle
-    realtime_priority: 0              # SCHED_FIFO priority 1..99 for the process (ros2_control's RT thread: 50; needs root/CAP_SYS_NICE); 0 = normal
+    realtime_priority: 50             # SCHED_FIFO priority 1..99 for every thread (ros2_control's default 50); refused (no CAP_SYS_NICE / rtprio limit): one warning, normal priority (docs/realtime.md); 0 = normal (lockstep runs)
     cpu_affinity: []                  # CPU ids for every thread of the process, e.g. [1] (ros2_control's cpu_affinity); [] = every CPU
     trajectory_hold_error: 0.0        # m; > 0: trajectory time waits while the tip error exceeds this (e.g. 0.005)
     objective_point: tip              # tip (the paper's: u from the tip toward the person) | contact (closest arm point, along u_c)

@@ -21,5 +21,5 @@ recorder:
       - /posture_controller/speed_scaling
     poll_period: 0.5      # s between polls of the ROS graph for topics of unknown type
     flush_period: 0.5     # s between MCAP chunk flushes (a SIGKILL loses at most about this)
-    realtime_priority: 0  # 1..99: SCHED_FIFO below the loops' (lwa4 demo --mode realtime: 20 vs 50); 0 = normal
+    realtime_priority: 20  # 1..99: SCHED_FIFO below the loops' 50 (it may lag, never lose); refused: one warning, normal priority (docs/realtime.md); 0 = normal (lockstep runs)
     depth: 5000           # keep-last history depth of each subscription (5 s at 1 kHz: the recorder may lag behind real-time loops)

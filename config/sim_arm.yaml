@@ -15,6 +15,6 @@ sim_arm:
     wait_for_subscribers: 0           # hold state 0 until this many /joint_states subscribers matched
     wait_for_clock_subscribers: 0     # ... and this many /clock subscribers (nodes on use_sim_time, a recorder)
     cpu_dma_latency: 0                # µs of CPU wake-up latency held while running (/dev/cpu_dma_latency, needs root); -1: system setting
-    realtime_priority: 0              # SCHED_FIFO priority 1..99 for the process (ros2_control's RT thread: 50; needs root/CAP_SYS_NICE); 0 = normal
+    realtime_priority: 50             # SCHED_FIFO priority 1..99 for every thread (ros2_control's default 50); refused (no CAP_SYS_NICE / rtprio limit): one warning, normal priority (docs/realtime.md); 0 = normal; lockstep: not used
     cpu_affinity: []                  # CPU ids for every thread of the process, e.g. [0] (ros2_control's cpu_affinity); [] = every CPU
     progress_period: 0.0              # s of wall time between "progress: <simulated s>" lines on stdout (0 = none; lwa4 demo reads them)

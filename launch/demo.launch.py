@@ -8,7 +8,10 @@ live:=bridge adds robot_state_publisher (/tf from /joint_states) and foxglove_br
 127.0.0.1:8765; live:=server adds this package's foxglove_server instead (the PyPI path's
 viewer). Either way open ws://127.0.0.1:8765 in Foxglove with config/foxglove_layout.json.
 
-Parameters come from the package's config/*.yaml; the launch arguments override them.
+Parameters come from the package's config/*.yaml; the launch arguments override them. The
+loops run at SCHED_FIFO 50 and the recorder at 20 (their realtime_priority defaults, as with
+`ros2 run`); mode:=lockstep gives the controller and the recorder realtime_priority 0 (sim_arm
+asks for nothing in lockstep), as `lwa4 demo --mode lockstep` does.
 (`lwa4 demo` starts the same executables as processes where `ros2 launch` is unavailable.)
 """
 
@@ -16,12 +19,13 @@ import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, EmitEvent, RegisterEventHandler
+from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler
 from launch.conditions import IfCondition, LaunchConfigurationEquals
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+from lwa4_posture_control.nodes.scheduling import LOCKSTEP_PARAMETERS
 
 PACKAGE = 'lwa4_posture_control'
 
@@ -36,28 +40,33 @@ def _urdf_text():
         return stream.read()
 
 
+def _controller_and_recorder(context):
+    """posture_controller and the recorder; lockstep: normal scheduling (LOCKSTEP_PARAMETERS)."""
+    lockstep = LaunchConfiguration('mode').perform(context) == 'lockstep'
+    scheduling = [LOCKSTEP_PARAMETERS] if lockstep else []
+    controller = Node(
+        package=PACKAGE, executable='posture_controller', name='posture_controller',
+        output='screen',
+        parameters=[_config('posture_controller.yaml'),
+                    {'objective': LaunchConfiguration('objective')}] + scheduling)
+    recorder = Node(
+        package=PACKAGE, executable='recorder', name='recorder', output='screen',
+        parameters=[_config('recorder.yaml'), {'output': LaunchConfiguration('bag')}] + scheduling,
+        condition=IfCondition(LaunchConfiguration('record')))
+    return [recorder, controller]
+
+
 def generate_launch_description():
     mode = LaunchConfiguration('mode')
-    objective = LaunchConfiguration('objective')
     duration = LaunchConfiguration('duration')
-    record = LaunchConfiguration('record')
-    bag = LaunchConfiguration('bag')
 
     sim_arm = Node(
         package=PACKAGE, executable='sim_arm', name='sim_arm', output='screen',
         parameters=[_config('sim_arm.yaml'),
                     {'mode': mode, 'duration': duration}])
-    controller = Node(
-        package=PACKAGE, executable='posture_controller', name='posture_controller',
-        output='screen',
-        parameters=[_config('posture_controller.yaml'), {'objective': objective}])
     human = Node(
         package=PACKAGE, executable='human_publisher', name='human_publisher', output='screen',
         parameters=[_config('human_publisher.yaml')])
-    recorder = Node(
-        package=PACKAGE, executable='recorder', name='recorder', output='screen',
-        parameters=[_config('recorder.yaml'), {'output': bag}],
-        condition=IfCondition(record))
     # the live view, ROS install: the standard nodes; PyPI-style: our foxglove_server
     state_publisher = Node(
         package='robot_state_publisher', executable='robot_state_publisher',
@@ -91,9 +100,8 @@ def generate_launch_description():
         state_publisher,
         bridge,
         live_server,
-        recorder,
+        OpaqueFunction(function=_controller_and_recorder),
         human,
-        controller,
         sim_arm,
         # The run ends when the simulation does (duration > 0): stop everything else.
         RegisterEventHandler(OnProcessExit(target_action=sim_arm,

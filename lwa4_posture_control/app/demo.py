@@ -53,8 +53,6 @@ LOCKSTEP_COMMAND_TIMEOUT_S = 2.0  # wall time; a loaded 2-core machine must not 
 # are thinned to auxiliary_rate (interface.AUXILIARY_TOPICS).
 SIM_STEP_TOPICS = (JOINT_STATES_TOPIC, CLOCK_TOPIC)
 CONTROLLER_STEP_TOPICS = (COMMANDS_TOPIC, DIAGNOSTICS_TOPIC)
-REALTIME_PRIORITY = 50           # realtime mode: SCHED_FIFO of sim_arm and the controller
-RECORDER_PRIORITY = 20           # ... and of the recorder, below them (it may lag, not lose)
 BAG_COMPLETE_TIMEOUT_S = 30.0    # after sim_arm's exit: the recorder catching up (see below)
 
 
@@ -177,7 +175,7 @@ def run_once(objective: str, args, env: dict, out: Path, record: bool,
     try:
         readers = 1
         if record:
-            group.start("recorder", {**({} if lockstep else {"realtime_priority": RECORDER_PRIORITY}),
+            group.start("recorder", {**(scheduling.LOCKSTEP_PARAMETERS if lockstep else {}),
                                      **group.user_overrides.get("recorder", {}),
                                      "output": str(bag)})
             readers += 1
@@ -193,9 +191,10 @@ def run_once(objective: str, args, env: dict, out: Path, record: bool,
             group.start("human_publisher", person)
         # the controller subscribes /joint_states only once sim_arm (and the recorder) read
         # its commands and the recorder its diagnostics, so the bag misses none of them
-        # realtime: the two loop processes at SCHED_FIFO (nodes/scheduling.py), unless --set
-        # gives another realtime_priority; lockstep has no deadline to keep
-        loop = {} if lockstep else {"realtime_priority": REALTIME_PRIORITY}
+        # realtime: the nodes' own realtime_priority (SCHED_FIFO 50 for the loops, 20 for the
+        # recorder: nodes/scheduling.py, config/<node>.yaml), as ros2 run / ros2 launch start
+        # them; lockstep has no deadline to keep: normal scheduling (0), unless --set says else
+        loop = scheduling.LOCKSTEP_PARAMETERS if lockstep else {}
         # lockstep: each loop on a CPU of its own (cpu_affinity, nodes/scheduling.py), unless
         # --set gives another; the two alternate, so each finds its caches warm
         sim_cpus, controller_cpus = scheduling.loop_cpus() if lockstep else ((), ())

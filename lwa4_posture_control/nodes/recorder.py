@@ -13,10 +13,10 @@ Parameters (config/recorder.yaml):
     depth (int): keep-last history depth of every subscription (default 5000: 5 s at 1 kHz;
         the loop nodes may run at real-time priority, so the recorder works in their gaps and
         on a busy machine can lag for seconds: a full history drops its oldest message).
-    realtime_priority (int): 0 (default) normal scheduling; 1-99 SCHED_FIFO for every thread
-        (nodes/scheduling.py), BELOW the loops' (``lwa4 demo --mode realtime``: loops 50,
-        recorder 20): it then waits only for the loops, not for other processes, and its DDS
-        receive threads keep up (starved, they lost samples that sim_arm no longer held).
+    realtime_priority (int): 1-99 SCHED_FIFO for every thread (nodes/scheduling.py), default
+        20, BELOW the loops' 50: it then waits only for the loops, not for other processes, and
+        its DDS receive threads keep up (starved, they lost samples that sim_arm no longer
+        held). Refused by the OS: one warning, normal priority. 0: normal scheduling (lockstep).
 
 Messages are stored serialized as they arrive (raw subscriptions, no deserialisation). The
 bag time of each message is its DDS receive time (wall clock, ns), as rosbag2 does; the header
@@ -80,7 +80,7 @@ DEFAULTS = {
     "poll_period": 0.5,
     "flush_period": 0.5,
     "depth": 5000,
-    "realtime_priority": 0,
+    "realtime_priority": scheduling.RECORDER_PRIORITY,
 }
 
 

@@ -15,9 +15,13 @@ at normal priority; its non-real-time parts (the executor, services) stay SCHED_
 whole loop process is the real-time part, so every thread of it gets the priority, its DDS
 threads included (they receive the states and commands the loop waits for).
 
-``priority`` 0 leaves the process alone (the default of the nodes: lockstep runs, the tests);
-1-99 asks for SCHED_FIFO. Needs root, CAP_SYS_NICE, or an ``rtprio`` limit (limits.conf); without
-it the node logs one line saying so and runs as before.
+Defaults, as ros2_control's: the loops (sim_arm, posture_controller) ask for FIFO
+``LOOP_PRIORITY`` (50), the recorder for ``RECORDER_PRIORITY`` (20: below the loops, it may lag,
+never lose). ``priority`` 0 leaves the process alone (the explicit opt-out; lockstep runs:
+sim_arm in lockstep asks for nothing, and ``lwa4 demo`` and the launch file give the others 0,
+``LOCKSTEP_PARAMETERS``); 1-99 asks for SCHED_FIFO. Needs root, CAP_SYS_NICE, or an ``rtprio``
+limit (limits.conf); without it the node logs ONE warning saying how to grant it
+(``GRANT_HINT``, docs/realtime.md) and runs at normal priority, as before.
 
 ``cpu_affinity`` (CPU ids; empty, the default: every CPU) keeps every thread of the process on
 those CPUs. The two loops alternate (a state, then its command), so each one pinned to a CPU of
@@ -35,6 +39,18 @@ import os
 
 OFF = 0
 MAX_PRIORITY = 99
+LOOP_PRIORITY = 50       # sim_arm, posture_controller (ros2_control's thread_priority default)
+RECORDER_PRIORITY = 20   # the recorder: below the loops
+#: what lockstep runs give posture_controller and the recorder (sim_arm in lockstep asks for
+#: nothing by itself): no deadline to keep, and two FIFO loops running flat out would starve
+#: everything else
+LOCKSTEP_PARAMETERS = {"realtime_priority": OFF}
+#: how to allow SCHED_FIFO (the refusal warning; docs/realtime.md says more)
+GRANT_HINT = ("allow it with an rtprio limit for this user (/etc/security/limits.conf: "
+              "'<user> - rtprio 98', then log in again; a container: --ulimit rtprio=98 or "
+              "--cap-add=SYS_NICE), or CAP_SYS_NICE for the interpreter (sudo setcap "
+              "cap_sys_nice+ep <python>), or run as root; realtime_priority 0 opts out "
+              "(docs/realtime.md)")
 
 
 def for_every_thread(tasks_dir: str, apply, passes: int = 3) -> None:
@@ -66,11 +82,16 @@ class RealtimePriority:
             return
         if not 1 <= self.priority <= MAX_PRIORITY:
             raise ValueError(f"realtime_priority must be 0 (off) or 1..{MAX_PRIORITY}, got {priority}")
-        param = os.sched_param(self.priority)
+        param, done = os.sched_param(self.priority), []
+
+        def fifo(tid):
+            os.sched_setscheduler(tid, os.SCHED_FIFO, param)
+            done.append(tid)
         try:
-            for_every_thread(tasks_dir, lambda tid: os.sched_setscheduler(tid, os.SCHED_FIFO, param))
+            for_every_thread(tasks_dir, fifo)
         except (OSError, AttributeError) as exc:
             self.reason = getattr(exc, "strerror", None) or str(exc)
+            _back_to_normal(done)   # all threads or none: no half-real-time process
             return
         self.active = True
 
@@ -82,8 +103,17 @@ class RealtimePriority:
             return (f"scheduling: SCHED_FIFO priority {self.priority} for every thread of this "
                     "process (realtime_priority)")
         return (f"scheduling: SCHED_FIFO {self.priority} not allowed ({self.reason}): running at "
-                "normal priority, so the loop may wait behind other processes; run as root, give "
-                "CAP_SYS_NICE or an rtprio limit (README), or set realtime_priority 0")
+                f"normal priority, so the loop may wait behind other processes; {GRANT_HINT}")
+
+
+def _back_to_normal(tids) -> None:
+    """SCHED_OTHER again for the threads a refused request had already changed."""
+    param = os.sched_param(0)
+    for tid in tids:
+        try:
+            os.sched_setscheduler(tid, os.SCHED_OTHER, param)
+        except OSError:
+            pass
 
 
 def parameter_value(params) -> int:
@@ -93,10 +123,15 @@ def parameter_value(params) -> int:
                          integer=True, unit=f"SCHED_FIFO priority 1..{MAX_PRIORITY}; 0 = normal")
 
 
-def hold(node, priority: int) -> RealtimePriority:
-    """Ask for ``priority`` now and report it in one log line (info; warning when refused)."""
-    request = RealtimePriority(priority)
+def hold(node, priority: int, why_off: str = "") -> RealtimePriority:
+    """Ask for ``priority`` now and report it in one log line: info, or ONE warning (with
+    ``GRANT_HINT``) when refused. ``why_off``: the reason a node asks for nothing although
+    ``priority`` is set (sim_arm in lockstep), logged instead."""
     log = node.get_logger()
+    if why_off and priority != OFF:
+        log.info(f"scheduling: normal ({why_off}; realtime_priority {priority} not used)")
+        return RealtimePriority(OFF)
+    request = RealtimePriority(priority)
     (log.warning if priority != OFF and not request.active else log.info)(request.describe())
     return request
 

@@ -76,7 +76,7 @@ def default_parameters() -> dict:
         "wait_for_clock_subscribers": 0,
         "cpu_dma_latency": 0,
         "progress_period": 0.0,
-        "realtime_priority": 0,
+        "realtime_priority": scheduling.LOOP_PRIORITY,   # lockstep: not used
         "cpu_affinity": [],
     }
 
@@ -283,7 +283,8 @@ def _make_node_class():
                                                 stamp_of=lambda msg: msg.clock)
             self.cpu_latency = cpu_latency.hold(self, s.cpu_dma_latency)   # last: nothing half-starts
             # after every DDS entity (and its threads) exists, so all of them get the priority
-            self.priority = scheduling.hold(self, s.realtime_priority)
+            self.priority = scheduling.hold(self, s.realtime_priority, why_off=(
+                "lockstep: no deadline to keep" if s.mode == "lockstep" else ""))
             self.affinity = scheduling.hold_affinity(self, s.cpu_affinity)
             self.description_pub.publish(String(data=s.urdf_path.read_text()))
             self.get_logger().info(

@@ -10,7 +10,9 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from ros_helpers import check_startup_errors, start_node, stop_process, wait_until  # noqa: E402
+from ros_helpers import (STARTUP_WAIT, check_startup_errors, domain_id, executable,  # noqa: E402
+                         log_records, ros_args, sim_summary, start_command, start_node,
+                         stop_process, wait_until)
 
 from lwa4_posture_control.nodes import scheduling  # noqa: E402
 from lwa4_posture_control.nodes.scheduling import OFF, CpuAffinity, RealtimePriority  # noqa: E402
@@ -182,3 +184,182 @@ def test_node_pins_every_thread_its_dds_threads_included(name, tmp_path):
         stop_process(node)
     assert threads > 2, "expected the middleware's threads beside the main thread"
     assert affinities == {(cpu,)}, affinities
+
+
+# --------------------------------------------------------------------------- defaults
+
+def test_defaults_are_fifo_50_for_the_loops_and_20_for_the_recorder_from_one_place():
+    """The node defaults, the packaged config files (what ros2 run, ros2 launch and lwa4 demo
+    start the nodes with) and the constants agree; 0 stays the opt-out lockstep runs get."""
+    import yaml
+    from lwa4_posture_control import resources
+    from lwa4_posture_control.core.control.config import default_controller_parameters
+    from lwa4_posture_control.nodes import recorder, sim_arm
+    assert (scheduling.LOOP_PRIORITY, scheduling.RECORDER_PRIORITY) == (50, 20)
+    assert sim_arm.default_parameters()["realtime_priority"] == scheduling.LOOP_PRIORITY
+    assert default_controller_parameters()["realtime_priority"] == scheduling.LOOP_PRIORITY
+    assert recorder.DEFAULTS["realtime_priority"] == scheduling.RECORDER_PRIORITY
+    for name, expected in (("sim_arm", 50), ("posture_controller", 50), ("recorder", 20)):
+        text = yaml.safe_load(resources.config_path(f"{name}.yaml").read_text())
+        assert text[name]["ros__parameters"]["realtime_priority"] == expected, name
+    assert scheduling.LOCKSTEP_PARAMETERS == {"realtime_priority": OFF}
+
+
+class _Logger:
+    def __init__(self):
+        self.lines = []
+
+    def info(self, text):
+        self.lines.append(("info", text))
+
+    def warning(self, text):
+        self.lines.append(("warning", text))
+
+
+class _Node:
+    def __init__(self):
+        self.logger = _Logger()
+
+    def get_logger(self):
+        return self.logger
+
+
+def test_refused_default_is_one_warning_that_says_how_to_grant_it(monkeypatch):
+    calls = []
+
+    def refuse(tid, policy, param):
+        calls.append(policy)
+        raise PermissionError(1, "Operation not permitted")
+    monkeypatch.setattr(scheduling.os, "sched_setscheduler", refuse)
+    node = _Node()
+    request = scheduling.hold(node, scheduling.LOOP_PRIORITY)
+    assert not request.active and calls == [os.SCHED_FIFO]
+    assert [level for level, _ in node.logger.lines] == ["warning"]
+    text = node.logger.lines[0][1]
+    for hint in ("not allowed", "Operation not permitted", "normal priority", "rtprio",
+                 "CAP_SYS_NICE", "realtime_priority 0", "docs/realtime.md"):
+        assert hint in text, (hint, text)
+
+
+def test_lockstep_asks_for_nothing_and_does_not_warn(monkeypatch):
+    def must_not_be_called(*args):
+        raise AssertionError("sched_setscheduler called for a lockstep run")
+    monkeypatch.setattr(scheduling.os, "sched_setscheduler", must_not_be_called)
+    node = _Node()
+    request = scheduling.hold(node, scheduling.LOOP_PRIORITY, why_off="lockstep: no deadline")
+    assert not request.active and request.priority == OFF
+    assert node.logger.lines == [("info", "scheduling: normal (lockstep: no deadline; "
+                                          "realtime_priority 50 not used)")]
+    node = _Node()
+    scheduling.hold(node, OFF)                            # the explicit opt-out: info too
+    assert [level for level, _ in node.logger.lines] == ["info"]
+
+
+def test_a_request_refused_half_way_puts_the_threads_it_changed_back(tmp_path, monkeypatch):
+    """All threads or none: a thread made FIFO before the refusal goes back to SCHED_OTHER."""
+    for tid in (21, 22, 23):
+        (tmp_path / str(tid)).mkdir()
+    policies = {}
+
+    def set_policy(tid, policy, param):
+        if policy == os.SCHED_FIFO and len(policies) == 1:
+            raise PermissionError(1, "Operation not permitted")
+        policies[tid] = policy
+    monkeypatch.setattr(scheduling.os, "sched_setscheduler", set_policy)
+    request = RealtimePriority(30, tasks_dir=str(tmp_path))
+    assert not request.active
+    assert len(policies) == 1 and set(policies.values()) == {os.SCHED_OTHER}, policies
+
+
+# In a child process, before exec'ing the command in argv: what an unprivileged user has.
+# Root keeps CAP_SYS_NICE across exec only if it is in the bounding set: drop it from there
+# (prctl PR_CAPBSET_DROP) and set RLIMIT_RTPRIO to 0, so sched_setscheduler(SCHED_FIFO) fails
+# with EPERM as it does for a normal user without an rtprio limit.
+NO_REALTIME = r'''
+import ctypes, os, resource, sys
+PR_CAPBSET_DROP, CAP_SYS_NICE = 24, 23
+if os.geteuid() == 0:
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.prctl(PR_CAPBSET_DROP, CAP_SYS_NICE, 0, 0, 0) != 0:
+        sys.exit(f"prctl(PR_CAPBSET_DROP) failed: {os.strerror(ctypes.get_errno())}")
+resource.setrlimit(resource.RLIMIT_RTPRIO, (0, 0))
+os.execv(sys.argv[1], sys.argv[1:])
+'''
+PROBE_FIFO = "import os; os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))"
+
+
+def without_realtime(argv: list[str]) -> list[str]:
+    return [sys.executable, "-c", NO_REALTIME, *argv]
+
+
+def _warnings(proc) -> list[str]:
+    return [m for level, _, m in log_records(proc.stderr) if level in ("WARN", "ERROR")]
+
+
+def test_loops_the_os_refuses_warn_once_run_at_normal_priority_and_go_on(tmp_path):
+    """sim_arm and posture_controller with their packaged config files, as a user without
+    CAP_SYS_NICE or an rtprio limit starts them: each logs ONE warning saying how to grant
+    SCHED_FIFO, every thread stays SCHED_OTHER, and the closed loop runs its 300 steps."""
+    from lwa4_posture_control import resources
+    refused = subprocess.run(without_realtime([sys.executable, "-c", PROBE_FIFO]),
+                             capture_output=True, text=True, timeout=60)
+    if refused.returncode == 0:
+        pytest.skip("SCHED_FIFO is allowed even without CAP_SYS_NICE and an rtprio limit here")
+    assert "PermissionError" in refused.stderr, refused.stderr
+    domain = domain_id()
+    controller = start_command(
+        without_realtime([executable("posture_controller"),
+                          *ros_args({}, resources.config_path("posture_controller.yaml"))]),
+        "posture_controller", domain=domain, log_dir=tmp_path)
+    sim = None
+    try:
+        # a generous command timeout: at normal priority on a loaded machine no brake
+        sim = start_command(
+            without_realtime([executable("sim_arm"), *ros_args(
+                {"mode": "realtime", "duration": 0.3, "command_timeout": 5.0,
+                 "wait_for_subscribers": 1}, resources.config_path("sim_arm.yaml"))]),
+            "sim_arm", domain=domain, log_dir=tmp_path)
+        assert sim.wait(STARTUP_WAIT) == 0, sim.output() + controller.output()
+        counters = sim_summary(sim.stderr)
+        assert counters["steps"] == 300 and counters["accepted"] > 0, counters
+        assert counters["timeouts"] == 0, counters
+        wait_until(lambda: "scheduling:" in controller.stderr, 60.0, "the controller's line")
+        policies = {os.sched_getscheduler(int(t.name))
+                    for t in Path(f"/proc/{controller.popen.pid}/task").iterdir()}
+        assert controller.poll() is None, controller.output()
+    finally:
+        for proc in (sim, controller):
+            if proc is not None:
+                stop_process(proc)
+    assert policies == {os.SCHED_OTHER}, policies
+    for proc in (sim, controller):
+        warned = _warnings(proc)
+        assert len(warned) == 1, (proc.name, warned)
+        assert "SCHED_FIFO 50 not allowed" in warned[0] and "rtprio" in warned[0], warned
+        assert "Traceback" not in proc.stderr, proc.output()
+
+
+def test_lockstep_the_os_refuses_does_not_warn(tmp_path):
+    """sim_arm in lockstep with its config file (realtime_priority 50) and the controller with
+    lockstep's parameters (0), both refused by the OS: no FIFO attempt, no warning."""
+    from lwa4_posture_control import resources
+    domain = domain_id()
+    controller = start_command(
+        without_realtime([executable("posture_controller"), *ros_args(
+            scheduling.LOCKSTEP_PARAMETERS, resources.config_path("posture_controller.yaml"))]),
+        "posture_controller", domain=domain, log_dir=tmp_path)
+    try:
+        sim = start_command(
+            without_realtime([executable("sim_arm"), *ros_args(
+                {"mode": "lockstep", "duration": 0.2, "command_timeout": 5.0,
+                 "wait_for_subscribers": 1}, resources.config_path("sim_arm.yaml"))]),
+            "sim_arm", domain=domain, log_dir=tmp_path)
+        assert sim.wait(STARTUP_WAIT) == 0, sim.output() + controller.output()
+        wait_until(lambda: "scheduling:" in controller.stderr, 60.0, "the controller's line")
+    finally:
+        stop_process(controller)
+    assert sim_summary(sim.stderr)["steps"] == 200
+    assert "scheduling: normal (lockstep" in sim.stderr, sim.output()
+    assert "scheduling: normal (realtime_priority 0)" in controller.stderr, controller.output()
+    for proc in (sim, controller):
+        assert _warnings(proc) == [], (proc.name, _warnings(proc))
