@@ -287,22 +287,25 @@ def layout_strings(node) -> set[str]:
 
 
 class LiveViewer:
-    """foxglove_server on a free 127.0.0.1 port and one client subscribed to the channels the
-    layout uses (and /tf), counting what it receives, in a background thread (``websockets``)."""
+    """foxglove_server on a free 127.0.0.1 port (its config file, ``params`` on top, ``env``
+    for the process) and one client subscribed to the channels the layout uses (and /tf), or
+    with ``subscribe_all`` to every channel the server advertises, counting what it receives,
+    in a background thread (``websockets``)."""
 
-    def __init__(self, log_dir: Path):
+    def __init__(self, log_dir: Path, subscribe_all: bool = False, params=None, env=None):
         import socket
         import threading
         with socket.socket() as sock:
             sock.bind(("127.0.0.1", 0))
             self.port = sock.getsockname()[1]
-        self.server = start_node("foxglove_server", {"port": self.port}, domain=DOMAIN,
-                                 log_dir=log_dir / "live_view")
+        self.server = start_node("foxglove_server", {"port": self.port, **(params or {})},
+                                 params_file=resources.config_path("foxglove_server.yaml"),
+                                 domain=DOMAIN, env=env, log_dir=log_dir / "live_view")
         self.messages = self.channels = 0
         layout = json.loads(resources.config_path("foxglove_layout.json").read_text())
         strings = layout_strings(layout)
-        self.wanted = lambda topic: topic == "/tf" or any(
-            s == topic or s.startswith(topic + ".") for s in strings)
+        self.wanted = (lambda topic: True) if subscribe_all else (lambda topic: topic == "/tf" or any(
+            s == topic or s.startswith(topic + ".") for s in strings))
         self.error = None
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._watch, daemon=True)

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """The whole realtime system as a user starts it, and where its CPU time goes (issue 13).
 
-    python benchmarks/bench_system.py [--seconds 60] [--runs 1] [--live-view]
+    python benchmarks/bench_system.py [--seconds 60] [--runs 1] [--defaults]
+                                      [--live-view [--subscribe-all]]
                                       [--set NODE.PARAM=VALUE ...] [--tree DIR]
 
 Started like ``lwa4 demo --mode realtime`` (config/<node>.yaml defaults): the recorder with
@@ -9,7 +10,12 @@ its default topics, human_publisher walking on /clock with its body points (the 
 contact monitor evaluates them every cycle), posture_controller with the default objective and
 the start gate set for the recorder, sim_arm realtime at 1 kHz with the start gate set for the
 controller and the recorder, and with ``--live-view`` foxglove_server with one WebSocket
-client on the layout's channels (``bench_dds.LiveViewer``). Figures, not pass/fail:
+client on the layout's channels (``bench_dds.LiveViewer``), with ``--subscribe-all`` on
+every channel the server advertises (a Raw Messages panel on each topic). Without
+``--defaults`` the loops' and the recorder's ``realtime_priority`` are given explicitly
+(``--priority`` 50, ``--recorder-priority`` 20); ``--defaults`` gives nothing of the kind: every
+node runs with its config file and nothing else but what the run needs (output, duration,
+start gates, the state log), as a user starts it. Figures, not pass/fail:
 
 - per process, CPU µs per control cycle (utime + stime of /proc/<pid>/stat, all threads,
   between a sample ``--warmup`` s after the first command and one just before the stop,
@@ -49,6 +55,7 @@ from lwa4_posture_control import interface, resources  # noqa: E402
 from lwa4_posture_control.app.demo import wait_for_complete_bag  # noqa: E402
 from lwa4_posture_control.app.processes import parse_overrides  # noqa: E402
 from lwa4_posture_control.app.ros_domain import reserve_domain_id  # noqa: E402
+from lwa4_posture_control.nodes.scheduling import LOOP_PRIORITY, RECORDER_PRIORITY  # noqa: E402
 
 STARTUP_S = 180.0
 CATCH_UP_S = 30.0   # s the recorder may take to write what it lags behind after the run
@@ -68,20 +75,41 @@ def parse_args(argv=None):
                         help="s after the first command before the CPU window opens (3)")
     parser.add_argument("--live-view", action="store_true",
                         help="also foxglove_server with one client on the layout's channels")
+    parser.add_argument("--subscribe-all", action="store_true",
+                        help="with --live-view: the client subscribes to every advertised channel")
+    parser.add_argument("--defaults", action="store_true",
+                        help="the nodes with their config files only: no --priority, "
+                             "--recorder-priority or --set")
     parser.add_argument("--set", dest="overrides", action="append", default=[],
                         metavar="NODE.PARAM=VALUE", help="override a node parameter")
     parser.add_argument("--tree", type=Path, default=None,
                         help="run the nodes from this checkout (A/B of a code change)")
     parser.add_argument("--out", type=Path, default=None, help="keep bags and logs here")
-    parser.add_argument("--priority", type=int, default=50,
+    parser.add_argument("--priority", type=int, default=None,
                         help="realtime_priority of sim_arm and posture_controller (SCHED_FIFO, "
                              "ros2_control's default 50; 0: normal scheduling)")
-    parser.add_argument("--recorder-priority", type=int, default=20,
+    parser.add_argument("--recorder-priority", type=int, default=None,
                         help="realtime_priority of the recorder (20: below the loops; 0: normal)")
     parser.add_argument("--wrap", action="append", default=[], metavar="NODE=COMMAND",
                         help="start NODE under COMMAND, e.g. sim_arm='chrt -f 50' or "
                              "recorder='nice -n 10' (A/B of scheduling from outside)")
-    return parser.parse_args(argv)
+    args = parser.parse_args(argv)
+    if args.subscribe_all and not args.live_view:
+        parser.error("--subscribe-all needs --live-view")
+    if args.defaults and (args.priority is not None or args.recorder_priority is not None
+                          or args.overrides or args.wrap):
+        parser.error("--defaults runs the nodes with their config files only: no --priority, "
+                     "--recorder-priority, --set or --wrap")
+    if not args.defaults:
+        args.priority = LOOP_PRIORITY if args.priority is None else args.priority
+        args.recorder_priority = (RECORDER_PRIORITY if args.recorder_priority is None
+                                  else args.recorder_priority)
+    return args
+
+
+def priority(value) -> dict:
+    """The ``realtime_priority`` parameter to give (nothing with ``--defaults``)."""
+    return {} if value is None else {"realtime_priority": value}
 
 
 def cpu_seconds(pid: int) -> float | None:
@@ -142,11 +170,11 @@ class System:
 
     def launch(self) -> None:
         recorder = self.start("recorder", {"output": str(self.bag),
-                                           "realtime_priority": self.args.recorder_priority})
+                                           **priority(self.args.recorder_priority)})
         self.start("human_publisher", {"use_sim_time": True})
         self.start("posture_controller", {"wait_for_command_subscribers": 2,
                                           "wait_for_diagnostics_subscribers": 1,
-                                          "realtime_priority": self.args.priority})
+                                          **priority(self.args.priority)})
         wanted = CYCLE_TOPICS + AUXILIARY_TOPICS + (interface.HUMAN_POSITION_TOPIC,
                                                    interface.HUMAN_BODY_POINTS_TOPIC)
         wait_for(lambda: all(f"recording {t} " in recorder.stderr for t in wanted), self.procs,
@@ -154,7 +182,8 @@ class System:
         if self.args.live_view:
             import bench_dds
             bench_dds.DOMAIN = self.domain
-            self.viewer = bench_dds.LiveViewer(self.out / "logs")
+            self.viewer = bench_dds.LiveViewer(self.out / "logs", self.args.subscribe_all,
+                                               self.overrides.get("foxglove_server"), self.env)
             self.procs["foxglove_server"] = self.viewer.server
             wait_for(lambda: self.viewer.channels > 0 or self.viewer.error is not None,
                      self.procs, STARTUP_S, "the live-view client's subscriptions")
@@ -164,7 +193,7 @@ class System:
         sim = self.start("sim_arm", {"mode": "realtime", "duration": self.args.seconds,
                                      "state_log": str(self.state_log),
                                      "wait_for_subscribers": 2, "wait_for_clock_subscribers": 2,
-                                     "realtime_priority": self.args.priority})
+                                     **priority(self.args.priority)})
         wait_for(lambda: "commands received" in sim.stderr, self.procs, STARTUP_S,
                  "the controller's first command")
 
@@ -260,6 +289,9 @@ def figures(system, window, cpu0, cpu1, received, codes, viewer_messages) -> dic
             for t in published}
     warnings = sum(1 for p in system.procs.values()
                    for level, _, _ in log_records(p.stderr) if level in ("WARN", "ERROR"))
+    scheduling = {name: message.split(" (", 1)[0].removeprefix("scheduling: ")
+                  for name, p in system.procs.items()
+                  for _, _, message in log_records(p.stderr) if message.startswith("scheduling:")}
     rec_msgs = (received[1] - received[0]) if None not in received else None
     return {"late_clusters": late_clusters(latency, wall),
         "cycles_in_window": cycles, "window_s": window[1] - window[0], "per_cycle_us": per_cycle,
@@ -271,7 +303,7 @@ def figures(system, window, cpu0, cpu1, received, codes, viewer_messages) -> dic
         "on_time": float(np.count_nonzero(np.nan_to_num(latency, nan=np.inf) < 1e-3)
                          / max(1, latency.size)),
         "rate_hz": (len(wall) - 1) / (wall[-1] - wall[0]) if len(wall) > 1 else float("nan"),
-        "lost": lost, "warnings": warnings, "exit_codes": codes,
+        "lost": lost, "warnings": warnings, "exit_codes": codes, "scheduling": scheduling,
         "viewer_messages": viewer_messages, "load": os.getloadavg(),
     }
 
@@ -330,6 +362,7 @@ def report(result: dict, live_view: bool) -> None:
     print(f"{'messages lost by the recorder':<52} {sum(lost):>10}   (target 0; "
           + ", ".join(f"{t.rsplit('/', 1)[1]} {v}" for t, v in f["lost"].items() if v) + ")")
     print(f"{'warnings logged, exit codes':<52} {f['warnings']:>10}   {f['exit_codes']}")
+    print(f"{'scheduling':<52} " + "; ".join(f"{n} {s}" for n, s in f["scheduling"].items()))
     if live_view:
         print(f"{'live view: messages to the client':<52} {f['viewer_messages']:>10}")
     print("=" * 78, flush=True)
@@ -339,7 +372,10 @@ def main(argv=None) -> int:
     args = parse_args(argv)
     root = args.out or Path(tempfile.mkdtemp(prefix="lwa4-bench-system-"))
     print(f"bench_system: {args.runs} x {args.seconds:g} s at 1 kHz realtime"
+          + (", nodes with their defaults" if args.defaults else
+             f", realtime_priority {args.priority} (loops) / {args.recorder_priority} (recorder)")
           + (", live view" if args.live_view else "")
+          + (" subscribed to every channel" if args.subscribe_all else "")
           + (f", nodes from {args.tree}" if args.tree else "")
           + (f", overrides {args.overrides}" if args.overrides else "") + f"; output {root}",
           flush=True)

@@ -7,6 +7,6 @@ foxglove_server:
     address: 127.0.0.1        # this machine only; 0.0.0.0 opens it to the network (warned)
     port: 8765                # 0 = any free port (logged)
     # topics: [...]           # default: every topic of the system but /rosout (layout.SYSTEM_TOPICS)
-    max_rate: 60.0            # Hz per topic: the 1 kHz streams are thinned for the viewer
+    max_rate: 30.0            # Hz per channel (a display's rate): the 1 kHz streams are thinned before any copy; 0 = every message
     link_frames: true         # the arm's link frames from /joint_states as FrameTransforms on /tf
     robot_description_file: ""   # URDF for the link frames until /robot_description arrives

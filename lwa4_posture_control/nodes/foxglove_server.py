@@ -7,8 +7,10 @@ Parameters (config/foxglove_server.yaml):
     port (int): TCP port (default 8765; 0 = any free port, logged).
     topics (string[]): topics to serve; default every topic of the system
         (``layout.SYSTEM_TOPICS``) but /rosout. Others are served once a publisher appears.
-    max_rate (Hz): at most this many messages per second per topic (default 60): the 1 kHz
-        streams are thinned for the viewer.
+    max_rate (Hz): at most this many messages per second per channel, for every client
+        (default 30, a display's rate; 0 = every message): the 1 kHz streams are thinned for
+        the viewer before anything is copied (nodes/rate_limit.py). The recorder is not
+        affected (its own subscriptions: bags keep everything).
     link_frames (bool): publish the arm's link frames from /joint_states as Foxglove
         ``FrameTransforms`` on ``/tf`` (default true), so the 3D panel's URDF layer can place
         the model (the PyPI path has no tf2_msgs and no robot_state_publisher).
@@ -23,11 +25,16 @@ the text the recorder writes into its MCAP bags, so a live run and a bag decode 
 Cost to the control loop. A topic is subscribed on DDS only while a client subscribes to its
 channel (and for ``UNWATCHED_S`` after), raw (serialized CDR) with keep-last 1 and, but for
 the latched /robot_description, best effort: the publishers never wait for this reader, and
-DDS keeps only the newest message. The loop takes the newest message of each watched topic
-every 1/max_rate s and hands its bytes to the SDK unchanged: the thinning happens before any
-copy into Python, and nothing is deserialized but the thinned /joint_states for the link
-frames. /robot_description (reliable, transient-local) is kept and sent to every client that
-subscribes to it later.
+DDS keeps only the newest message. The per-channel rate limit (``SlotRateLimit``: one message
+per 1/max_rate s slot of the DDS receive time) decides BEFORE the take: the loop polls
+``POLLS_PER_SLOT`` times per slot, takes a topic only when its channel is due a message, and
+hands that message's bytes to the SDK unchanged. The messages in between are overwritten in
+DDS's history: never copied into Python, never serialized or deserialized (nothing is
+deserialized but the served /joint_states, for the link frames, which follow the same limit).
+What is left per DDS message is the middleware's own receive thread (docs/realtime.md).
+``max_rate`` 0: every message is served (keep-last ``ALL_DEPTH``, reliable when the
+publishers are; the link frames at ``FRAMES_RATE_AT_ALL``). /robot_description (reliable,
+transient-local) is kept and sent to every client that subscribes to it later.
 
 Clients. No capability is advertised (no client publish, parameters or services): nothing a
 client sends reaches a ROS topic. A client that disconnects, sends garbage or subscribes to an
@@ -45,6 +52,7 @@ import time
 
 from . import common
 from .common import StartupError
+from .rate_limit import SlotRateLimit
 from .recorder import _unused_callback, message_class
 from .. import resources
 from ..analysis.bag import message_definition, typestore
@@ -58,12 +66,17 @@ DISCOVERY_PERIOD_S = 1.0             # graph poll for configured topics of unkno
 UNWATCHED_S = 5.0                    # s without a client before a topic is unsubscribed
 SDK_LOG_PERIOD_S = 2.0               # the same SDK message at most once per this
 LATCHED_TOPICS = frozenset({ROBOT_DESCRIPTION_TOPIC})
+POLLS_PER_SLOT = 2                   # polls per 1/max_rate: each slot sees a poll despite jitter
+MIN_POLL_PERIOD_S = 0.002            # the poll loop's fastest pace (max_rate up to 1000 Hz)
+ALL_POLL_PERIOD_S = 0.01             # max_rate 0: every message, taken every this often
+ALL_DEPTH = 500                      # max_rate 0: DDS keeps this many per topic between polls
+FRAMES_RATE_AT_ALL = 60.0            # Hz of the link frames when max_rate is 0
 
 DEFAULTS = {
     "address": "127.0.0.1",
     "port": 8765,
     "topics": [t for t in SYSTEM_TOPICS if t != ROSOUT_TOPIC],
-    "max_rate": 60.0,
+    "max_rate": 30.0,
     "link_frames": True,
     "robot_description_file": "",
 }
@@ -87,12 +100,13 @@ class _Stream:
     """One served topic: its Foxglove channel and, while watched, its raw DDS subscription."""
 
     __slots__ = ("topic", "msgtype", "msg_class", "qos", "sub", "channel", "latched", "sent",
-                 "unwatched_since")
+                 "unwatched_since", "limit")
 
-    def __init__(self, topic, msgtype, msg_class, qos, channel, latched):
+    def __init__(self, topic, msgtype, msg_class, qos, channel, latched, rate):
         self.topic, self.msgtype, self.msg_class, self.qos = topic, msgtype, msg_class, qos
         self.channel, self.latched, self.sent = channel, latched, 0
         self.sub, self.unwatched_since = None, None
+        self.limit = SlotRateLimit(0.0 if latched else rate)
 
 
 class _SdkLogForwarder(logging.Handler):
@@ -155,8 +169,8 @@ class FoxgloveServer:
         params = common.declare_parameters(self.node, DEFAULTS)
         self.address = common.text(params, "address")
         port = common.number(params, "port", minimum=0, maximum=65535, integer=True)
-        self.max_rate = common.number(params, "max_rate", minimum=0.0, exclusive_minimum=True,
-                                      maximum=1000.0, unit="Hz")
+        self.max_rate = common.number(params, "max_rate", minimum=0.0, maximum=1000.0,
+                                      unit="Hz per channel; 0 = every message")
         topics = common.string_list(params, "topics")
         bad = [t for t in topics if not t.startswith("/")]
         if bad:
@@ -197,16 +211,19 @@ class FoxgloveServer:
         self.port = self.server.port
         sdk_logger.addHandler(self._forwarder)
         self.frames_channel = None
+        self.frames_limit = SlotRateLimit(self.max_rate or FRAMES_RATE_AT_ALL)
         if self.link_frames_on:
             from foxglove.channels import FrameTransformsChannel
             self.frames_channel = FrameTransformsChannel(FRAME_TRANSFORMS_TOPIC,
                                                          context=self.context)
         for topic in self.topics:
             if topic in SYSTEM_TOPICS:
-                self._add(topic, SYSTEM_TOPICS[topic], topic in LATCHED_TOPICS)
+                self._add(topic, SYSTEM_TOPICS[topic], topic in LATCHED_TOPICS, True)
         self.discover()
+        rate = (f"at most {self.max_rate:g} Hz each (max_rate)" if self.max_rate
+                else "every message (max_rate 0)")
         self.logger.info(
-            f"serving {len(self.topics)} topics at most {self.max_rate:g} Hz each"
+            f"serving {len(self.topics)} topics, {rate}"
             f"{' and the link frames on ' + FRAME_TRANSFORMS_TOPIC if self.link_frames_on else ''}"
             f" on {websocket_url(self.address, self.port)} (read-only); open it in the Foxglove "
             f"app{layout_hint()}")
@@ -235,7 +252,7 @@ class FoxgloveServer:
                 "authentication); the default 127.0.0.1 keeps it on this machine")
 
     # -- channels and subscriptions ------------------------------------------------------------
-    def _add(self, topic: str, msgtype: str, latched: bool) -> None:
+    def _add(self, topic: str, msgtype: str, latched: bool, reliable: bool) -> None:
         import foxglove
         from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
         msgtype = msgtype if "/msg/" in msgtype else msgtype.replace("/", "/msg/", 1)
@@ -249,13 +266,15 @@ class FoxgloveServer:
             self.logger.warning(f"not serving {topic}: {exc}")
             self.unsupported[topic] = str(exc)
             return
-        qos = QoSProfile(
-            depth=1, history=HistoryPolicy.KEEP_LAST,
-            reliability=ReliabilityPolicy.RELIABLE if latched else ReliabilityPolicy.BEST_EFFORT,
+        every = self.max_rate == 0.0 and not latched
+        qos = QoSProfile(   # thinned: only the newest is kept, the publishers never wait for it
+            depth=ALL_DEPTH if every else 1, history=HistoryPolicy.KEEP_LAST,
+            reliability=(ReliabilityPolicy.RELIABLE if latched or (every and reliable)
+                         else ReliabilityPolicy.BEST_EFFORT),
             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
         channel = foxglove.Channel(topic, schema=schema, message_encoding="cdr",
                                    context=self.context)
-        stream = _Stream(topic, msgtype, msg_class, qos, channel, latched)
+        stream = _Stream(topic, msgtype, msg_class, qos, channel, latched, self.max_rate)
         self.streams[topic] = stream
         if latched:   # always: kept for late clients (and the URDF for the link frames)
             self._subscribe(stream)
@@ -284,14 +303,16 @@ class FoxgloveServer:
         pending = [t for t in self.topics if t not in self.streams and t not in self.unsupported]
         if not pending:
             return
-        from rclpy.qos import DurabilityPolicy
+        from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
         known = dict(self.node.get_topic_names_and_types())
         for topic in pending:
             infos = self.node.get_publishers_info_by_topic(topic) if known.get(topic) else []
             if infos:
                 latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
                               for i in infos)
-                self._add(topic, known[topic][0], latched)
+                reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+                               for i in infos)
+                self._add(topic, known[topic][0], latched, reliable)
 
     def on_subscribe(self, client_id: int, channel_id: int, topic: str) -> None:
         """SDK thread: a client subscribed; a latched topic's last message goes to it alone."""
@@ -303,36 +324,52 @@ class FoxgloveServer:
 
     # -- main loop ---------------------------------------------------------------------------
     def poll(self) -> int:
-        """Take the newest message of each topic and serve it unchanged; returns how many."""
+        """Serve what each watched topic's rate limit lets through; returns how many messages.
+
+        Thinned (``max_rate`` > 0): a topic is taken only once its channel (or the link
+        frames, for /joint_states) is due a message; the take is DDS's newest, and the message
+        passes if it arrived in a later slot than the last one served. Messages in between are
+        overwritten inside DDS (keep-last 1): never copied into Python, never serialized.
+        ``max_rate`` 0: every message (keep-last ``ALL_DEPTH``, reliable when the publishers are).
+        """
         served = 0
         now = time.monotonic()
+        now_ns = time.time_ns()      # the clock of DDS's received timestamps
         frames_watched = self.frames_channel is not None and self.frames_channel.has_sinks()
         for stream in self.streams.values():
             watched = stream.channel.has_sinks()
-            self._watch(stream, watched
-                        or (frames_watched and stream.topic == JOINT_STATES_TOPIC), now)
-            sub, newest = stream.sub, None
-            if sub is None:
+            frames = frames_watched and stream.topic == JOINT_STATES_TOPIC
+            self._watch(stream, watched or frames, now)
+            sub = stream.sub
+            if sub is None or not (stream.latched or (watched and stream.limit.due(now_ns))
+                                   or (frames and self.frames_limit.due(now_ns))):
                 continue
-            with sub.handle:
-                while (item := sub.handle.take_message(sub.msg_type, True)) is not None:
-                    newest = item
-            if newest is None:
-                continue
-            data, info = newest
-            log_time = info.get("received_timestamp") or time.time_ns()
-            if stream.latched:
-                with self.lock:
-                    self.latched[stream.channel.id()] = (stream, data, log_time)
-                if stream.topic == ROBOT_DESCRIPTION_TOPIC:
-                    self._use_description(data)
-            if watched:
-                stream.channel.log(data, log_time=log_time)
-                stream.sent += 1
-                served += 1
-            if stream.topic == JOINT_STATES_TOPIC and frames_watched:
-                self._publish_link_frames(data, log_time)
+            for data, info in self._take(stream):
+                log_time = info.get("received_timestamp") or now_ns
+                if stream.latched:
+                    with self.lock:
+                        self.latched[stream.channel.id()] = (stream, data, log_time)
+                    if stream.topic == ROBOT_DESCRIPTION_TOPIC:
+                        self._use_description(data)
+                if watched and stream.limit.admit(log_time):
+                    stream.channel.log(data, log_time=log_time)
+                    stream.sent += 1
+                    served += 1
+                if frames and self.frames_limit.admit(log_time):
+                    self._publish_link_frames(data, log_time)
         return served
+
+    @staticmethod
+    def _take(stream: _Stream) -> list:
+        """The messages to consider: every one kept (max_rate 0, the latched topic) or the
+        newest (keep-last 1: one take)."""
+        sub, taken = stream.sub, []
+        with sub.handle:
+            while (item := sub.handle.take_message(sub.msg_type, True)) is not None:
+                taken.append(item)
+                if stream.qos.depth == 1 and not stream.latched:
+                    break
+        return taken if stream.limit.period_ns == 0 or stream.latched else taken[-1:]
 
     def _use_description(self, data: bytes) -> None:
         """Link frames from the URDF the system publishes (the file's until it arrives)."""
@@ -390,7 +427,8 @@ class FoxgloveServer:
         from rclpy.executors import SingleThreadedExecutor
         executor = SingleThreadedExecutor()   # only the parameter services of self.node
         executor.add_node(self.node)
-        period = 1.0 / self.max_rate
+        period = (max(1.0 / (POLLS_PER_SLOT * self.max_rate), MIN_POLL_PERIOD_S)
+                  if self.max_rate else ALL_POLL_PERIOD_S)
         next_poll = next_discovery = time.monotonic()
         try:
             while not stop.is_set() and rclpy.ok():

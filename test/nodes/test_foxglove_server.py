@@ -18,8 +18,6 @@ import base64
 import json
 import re
 import signal
-import socket
-import struct
 import sys
 import time
 from pathlib import Path
@@ -28,6 +26,7 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from foxglove_client import SUBPROTOCOL, Client, free_port  # noqa: E402
 from ros_helpers import (RosProbe, domain_id, executable, log_records, node_lines,  # noqa: E402
                          processes_with_env, signal_group, start_command, start_node,
                          stop_process, wait_until)
@@ -39,17 +38,9 @@ websockets = pytest.importorskip("websockets")
 from lwa4_posture_control.analysis.bag import message_definition, typestore  # noqa: E402
 from lwa4_posture_control.interface import ROSOUT_TOPIC, SYSTEM_TOPICS  # noqa: E402
 
-SUBPROTOCOL = "foxglove.sdk.v1"
 RATE = 200.0            # sim_arm's control rate [Hz]: light enough for the probe on 2 cores
 MAX_RATE = 50.0         # the server's thinning [Hz]: a quarter of the published rate
 TIMEOUT = 30.0          # s, every wait on the system
-OPCODE_MESSAGE_DATA = 1
-
-
-def free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
 
 
 def listening_addresses(port: int) -> set[str]:
@@ -61,63 +52,6 @@ def listening_addresses(port: int) -> set[str]:
         if int(hex_port, 16) == port and state == "0A":
             found.add(address)
     return found
-
-
-# --------------------------------------------------------------------------- the client
-
-class Client:
-    """A minimal Foxglove WebSocket client: JSON control messages, binary message data."""
-
-    def __init__(self, ws):
-        self.ws, self.server_info, self.channels, self.statuses = ws, None, {}, []
-        self.messages = []          # (subscription id, log time ns, payload bytes)
-
-    @classmethod
-    async def connect(cls, port: int):
-        ws = await asyncio.wait_for(websockets.connect(f"ws://127.0.0.1:{port}",
-                                                       subprotocols=[SUBPROTOCOL],
-                                                       max_size=None), TIMEOUT)
-        return cls(ws)
-
-    def _take(self, message) -> None:
-        if isinstance(message, bytes):
-            assert message[0] == OPCODE_MESSAGE_DATA, f"unexpected binary opcode {message[0]}"
-            sub, log_time = struct.unpack_from("<IQ", message, 1)
-            self.messages.append((sub, log_time, message[13:]))
-            return
-        op = json.loads(message)
-        if op["op"] == "serverInfo":
-            self.server_info = op
-        elif op["op"] == "advertise":
-            for channel in op["channels"]:
-                self.channels[channel["topic"]] = channel
-        elif op["op"] == "status":
-            self.statuses.append(op)
-
-    async def until(self, predicate, what: str, timeout: float = TIMEOUT) -> None:
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            left = deadline - time.monotonic()
-            if left <= 0:
-                raise AssertionError(f"timed out after {timeout} s waiting for {what}; "
-                                     f"channels {sorted(self.channels)}, statuses {self.statuses}")
-            try:
-                self._take(await asyncio.wait_for(self.ws.recv(), left))
-            except asyncio.TimeoutError:
-                continue
-
-    async def subscribe(self, topics: dict[str, int]) -> None:
-        """``{topic: subscription id}``, once the topics are advertised."""
-        await self.until(lambda: all(t in self.channels for t in topics),
-                         f"the channels {sorted(topics)}")
-        await self.ws.send(json.dumps({"op": "subscribe", "subscriptions": [
-            {"id": sub, "channelId": self.channels[t]["id"]} for t, sub in topics.items()]}))
-
-    def payloads(self, sub: int) -> list[bytes]:
-        return [data for s, _, data in self.messages if s == sub]
-
-    def count(self, sub: int) -> int:
-        return sum(1 for s, _, _ in self.messages if s == sub)
 
 
 def run(coroutine):
@@ -409,7 +343,7 @@ def test_demo_live_prints_the_address_streams_and_leaves_nothing_after_ctrl_c(tm
     assert processes_with_env("LWA4_TEST_MARKER", marker) == [], "processes left running"
 
 
-@pytest.mark.parametrize("params, parameter", [({"max_rate": 0.0}, "max_rate"),
+@pytest.mark.parametrize("params, parameter", [({"max_rate": -1.0}, "max_rate"),
                                                ({"address": "not-an-address"}, "address"),
                                                ({"port": 70000}, "port")])
 def test_bad_parameter_is_one_line_and_exit_2(tmp_path, params, parameter):
