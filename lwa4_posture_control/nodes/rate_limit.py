@@ -6,8 +6,10 @@ as the controller's thinned topics, ``interface.auxiliary_slot``) and a message 
 only if it falls into a later slot than the last one let through. So over any span of T s the
 stream carries at most ``ceil(T·rate) + 1`` messages (the slots it touches), whatever the arrival jitter,
 and a stream slower than ``rate`` passes whole (but for two arrivals in one slot). ``due(now)``
-tells, before anything is taken or copied, whether a message stamped ``now`` could pass:
-the caller skips the take while it could not. ``rate`` 0: every message passes.
+tells, before anything is taken or copied, whether to look at the stream now: once per slot
+that a message stamped ``now`` could pass in (a message that arrives after the look waits in
+the middleware for the next slot's, or is replaced there by a newer one). ``rate`` 0: every
+message passes and the stream is always due.
 """
 
 from __future__ import annotations
@@ -18,18 +20,26 @@ NS_PER_S = 1_000_000_000
 class SlotRateLimit:
     """One message per slot of ``1/rate`` s of a clock in ns (``rate`` [Hz]; 0 = no limit)."""
 
-    __slots__ = ("period_ns", "last_slot")
+    __slots__ = ("period_ns", "last_slot", "looked_slot")
 
     def __init__(self, rate: float):
         if not rate >= 0.0:
             raise ValueError(f"rate must be >= 0 Hz (0 = every message), got {rate!r}")
         self.period_ns = int(round(NS_PER_S / rate)) if rate > 0.0 else 0
-        self.last_slot: int | None = None
+        self.last_slot: int | None = None     # the slot of the last message let through
+        self.looked_slot: int | None = None   # the slot of the last True of ``due``
 
     def due(self, now_ns: int) -> bool:
-        """Whether a message stamped ``now_ns`` would pass (a cheap check before a take)."""
-        return (self.period_ns == 0 or self.last_slot is None
-                or now_ns // self.period_ns > self.last_slot)
+        """True at most once per slot, and only in a slot a message could still pass in (a
+        cheap check before a take; ``now_ns`` on the clock of ``admit``'s stamps)."""
+        if self.period_ns == 0:
+            return True
+        slot = now_ns // self.period_ns
+        if (self.last_slot is not None and slot <= self.last_slot) or \
+                (self.looked_slot is not None and slot <= self.looked_slot):
+            return False
+        self.looked_slot = slot
+        return True
 
     def admit(self, t_ns: int) -> bool:
         """Let a message stamped ``t_ns`` through (True) or drop it (False)."""

@@ -47,7 +47,7 @@ def test_a_stream_slower_than_the_limit_passes_but_for_two_arrivals_in_one_slot(
     assert len(out) == len({int(t) // period for t in times}) > 0.8 * len(times)
 
 
-def test_due_never_lets_through_a_take_admit_would_drop():
+def test_due_once_per_slot_and_never_for_a_take_admit_would_drop():
     limit = SlotRateLimit(30.0)
     period = limit.period_ns
     assert limit.due(5 * period + 1) and limit.admit(5 * period + 1)
@@ -55,6 +55,11 @@ def test_due_never_lets_through_a_take_admit_would_drop():
         assert not limit.due(now) and not limit.admit(now)
     assert limit.due(6 * period) and limit.admit(6 * period + 7)
     assert not limit.admit(6 * period - 3)                    # an older arrival: dropped
+    # a look that found nothing: not again in that slot; the next slot's look takes what
+    # arrived meanwhile (stamped in the earlier slot: it passes, nothing was served there)
+    assert limit.due(8 * period + 5) and not limit.due(8 * period + 9)
+    assert limit.due(9 * period) and limit.admit(8 * period + 20)
+    assert not limit.due(9 * period + 3)
 
 
 def test_rate_zero_passes_every_message_and_a_negative_rate_is_refused():
