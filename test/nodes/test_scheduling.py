@@ -296,33 +296,25 @@ def _warnings(proc) -> list[str]:
     return [m for level, _, m in log_records(proc.stderr) if level in ("WARN", "ERROR")]
 
 
-def test_loops_the_os_refuses_warn_once_run_at_normal_priority_and_go_on(tmp_path):
-    """sim_arm and posture_controller with their packaged config files, as a user without
-    CAP_SYS_NICE or an rtprio limit starts them: each logs ONE warning saying how to grant
-    SCHED_FIFO, every thread stays SCHED_OTHER, and the closed loop runs its 300 steps."""
+def start_refused(name: str, params: dict, domain: int, log_dir):
+    """Node ``name`` with its packaged config file and ``params``, SCHED_FIFO refused by the OS."""
     from lwa4_posture_control import resources
-    refused = subprocess.run(without_realtime([sys.executable, "-c", PROBE_FIFO]),
-                             capture_output=True, text=True, timeout=60)
-    if refused.returncode == 0:
-        pytest.skip("SCHED_FIFO is allowed even without CAP_SYS_NICE and an rtprio limit here")
-    assert "PermissionError" in refused.stderr, refused.stderr
+    argv = [executable(name), *ros_args(params, resources.config_path(f"{name}.yaml"))]
+    return start_command(without_realtime(argv), name, domain=domain, log_dir=log_dir)
+
+
+def run_refused_loop(mode: str, steps: int, controller_params: dict, log_dir):
+    """sim_arm (``mode``, ``steps`` at 1 kHz) and posture_controller, both refused SCHED_FIFO;
+    returns them (stopped) and the scheduling policies of the controller's threads while it
+    ran. A generous command timeout: at normal priority on a loaded machine, no brake."""
     domain = domain_id()
-    controller = start_command(
-        without_realtime([executable("posture_controller"),
-                          *ros_args({}, resources.config_path("posture_controller.yaml"))]),
-        "posture_controller", domain=domain, log_dir=tmp_path)
+    controller = start_refused("posture_controller", controller_params, domain, log_dir)
     sim = None
     try:
-        # a generous command timeout: at normal priority on a loaded machine no brake
-        sim = start_command(
-            without_realtime([executable("sim_arm"), *ros_args(
-                {"mode": "realtime", "duration": 0.3, "command_timeout": 5.0,
-                 "wait_for_subscribers": 1}, resources.config_path("sim_arm.yaml"))]),
-            "sim_arm", domain=domain, log_dir=tmp_path)
+        sim = start_refused("sim_arm", {"mode": mode, "duration": steps / 1000.0,
+                                        "command_timeout": 5.0, "wait_for_subscribers": 1},
+                            domain, log_dir)
         assert sim.wait(STARTUP_WAIT) == 0, sim.output() + controller.output()
-        counters = sim_summary(sim.stderr)
-        assert counters["steps"] == 300 and counters["accepted"] > 0, counters
-        assert counters["timeouts"] == 0, counters
         wait_until(lambda: "scheduling:" in controller.stderr, 60.0, "the controller's line")
         policies = {os.sched_getscheduler(int(t.name))
                     for t in Path(f"/proc/{controller.popen.pid}/task").iterdir()}
@@ -331,6 +323,22 @@ def test_loops_the_os_refuses_warn_once_run_at_normal_priority_and_go_on(tmp_pat
         for proc in (sim, controller):
             if proc is not None:
                 stop_process(proc)
+    counters = sim_summary(sim.stderr)
+    assert counters["steps"] == steps and counters["accepted"] > 0, counters
+    assert counters["timeouts"] == 0, counters
+    return sim, controller, policies
+
+
+def test_loops_the_os_refuses_warn_once_run_at_normal_priority_and_go_on(tmp_path):
+    """sim_arm and posture_controller with their packaged config files, as a user without
+    CAP_SYS_NICE or an rtprio limit starts them: each logs ONE warning saying how to grant
+    SCHED_FIFO, every thread stays SCHED_OTHER, and the closed loop runs its 300 steps."""
+    refused = subprocess.run(without_realtime([sys.executable, "-c", PROBE_FIFO]),
+                             capture_output=True, text=True, timeout=60)
+    if refused.returncode == 0:
+        pytest.skip("SCHED_FIFO is allowed even without CAP_SYS_NICE and an rtprio limit here")
+    assert "PermissionError" in refused.stderr, refused.stderr
+    sim, controller, policies = run_refused_loop("realtime", 300, {}, tmp_path)
     assert policies == {os.SCHED_OTHER}, policies
     for proc in (sim, controller):
         warned = _warnings(proc)
@@ -342,23 +350,9 @@ def test_loops_the_os_refuses_warn_once_run_at_normal_priority_and_go_on(tmp_pat
 def test_lockstep_the_os_refuses_does_not_warn(tmp_path):
     """sim_arm in lockstep with its config file (realtime_priority 50) and the controller with
     lockstep's parameters (0), both refused by the OS: no FIFO attempt, no warning."""
-    from lwa4_posture_control import resources
-    domain = domain_id()
-    controller = start_command(
-        without_realtime([executable("posture_controller"), *ros_args(
-            scheduling.LOCKSTEP_PARAMETERS, resources.config_path("posture_controller.yaml"))]),
-        "posture_controller", domain=domain, log_dir=tmp_path)
-    try:
-        sim = start_command(
-            without_realtime([executable("sim_arm"), *ros_args(
-                {"mode": "lockstep", "duration": 0.2, "command_timeout": 5.0,
-                 "wait_for_subscribers": 1}, resources.config_path("sim_arm.yaml"))]),
-            "sim_arm", domain=domain, log_dir=tmp_path)
-        assert sim.wait(STARTUP_WAIT) == 0, sim.output() + controller.output()
-        wait_until(lambda: "scheduling:" in controller.stderr, 60.0, "the controller's line")
-    finally:
-        stop_process(controller)
-    assert sim_summary(sim.stderr)["steps"] == 200
+    sim, controller, policies = run_refused_loop("lockstep", 200, scheduling.LOCKSTEP_PARAMETERS,
+                                                 tmp_path)
+    assert policies == {os.SCHED_OTHER}, policies
     assert "scheduling: normal (lockstep" in sim.stderr, sim.output()
     assert "scheduling: normal (realtime_priority 0)" in controller.stderr, controller.output()
     for proc in (sim, controller):
