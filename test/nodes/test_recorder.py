@@ -146,6 +146,9 @@ def test_burst_recorded_completely_and_sigterm_closes(latched_description, tmp_p
     assert decoded == [float(k) for k in range(BURST)]
 
 
+STALL_S = 0.3   # s the recorder is stopped for (SIGSTOP)
+
+
 def test_recorder_stopped_for_300_ms_mid_burst_loses_no_reliable_message(latched_description,
                                                                          tmp_path):
     """The recorder may lag, it must not lose: a whole-process stall (SIGSTOP, as a loaded
@@ -160,6 +163,9 @@ def test_recorder_stopped_for_300_ms_mid_burst_loses_no_reliable_message(latched
             os.killpg(rec.pgid, signal.SIGSTOP)
             stalled.append(time.perf_counter())
         elif k == 500:
+            # at least the stall meant, however fast the paced burst catches up after a lag
+            # (the recorder runs at SCHED_FIFO 20 by default: it preempts this process)
+            time.sleep(max(0.0, STALL_S - (time.perf_counter() - stalled[0])))
             os.killpg(rec.pgid, signal.SIGCONT)
             stalled.append(time.perf_counter())
     try:
@@ -171,7 +177,7 @@ def test_recorder_stopped_for_300_ms_mid_burst_loses_no_reliable_message(latched
         if rec.poll() is None:
             os.killpg(rec.pgid, signal.SIGCONT)
         stop_process(rec)
-    assert stalled[1] - stalled[0] >= 0.25      # the stall happened as meant
+    assert stalled[1] - stalled[0] >= STALL_S   # the stall happened as meant
     from lwa4_posture_control.analysis.bag import read_bag
     steps = [int(m.position[0]) for m in read_bag(bag).messages("/joint_states")]
     assert steps == list(range(BURST)), (
