@@ -2,6 +2,7 @@
 the middleware starts (threads started later inherit it), in sim_arm and the controller; the
 other nodes keep the system's default."""
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -59,7 +60,11 @@ def test_the_loop_nodes_run_at_1_ns(tmp_path, node, looped):
         assert proc.poll() is None, proc.output()
         default = int(Path("/proc/self/timerslack_ns").read_text())
         if looped:
-            assert _slack(proc.pgid) == 1
+            # at their default SCHED_FIFO (nodes/scheduling.py) the kernel may report an RT
+            # task's slack as 0 (newer kernels give RT tasks none); at normal priority it is 1
+            wait_until(lambda: "scheduling:" in proc.stderr, 60.0, f"{node}'s scheduling line")
+            fifo = os.sched_getscheduler(proc.pgid) == os.SCHED_FIFO
+            assert _slack(proc.pgid) in ((0, 1) if fifo else (1,)), (fifo, _slack(proc.pgid))
             assert "timer slack 1 ns (was" in proc.stderr
         else:
             assert _slack(proc.pgid) == default
