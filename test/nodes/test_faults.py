@@ -26,7 +26,7 @@ from ros_helpers import (RosProbe, domain_id, executable, group_alive, log_recor
 
 from lwa4_posture_control.core.offline.experiment import PAPER_Q0, preset, run_experiment  # noqa: E402
 from lwa4_posture_control.core.robot.model import ArmModel  # noqa: E402
-from lwa4_posture_control.nodes import common  # noqa: E402
+from lwa4_posture_control.nodes import common, scheduling  # noqa: E402
 
 JOINTS = [f"arm_{i}_joint" for i in range(1, 8)]
 WAIT = 30.0                 # s: bound of every wait for a process to come up / react
@@ -49,6 +49,9 @@ def probe():
         yield p
 
 
+NORMAL_PRIORITY_NODES = ("sim_arm", "posture_controller", "recorder")
+
+
 class Processes:
     """Processes started by one test; ``stop_all`` ends them in reverse order of start."""
 
@@ -56,6 +59,11 @@ class Processes:
         self.tmp_path, self.started = tmp_path, []
 
     def start(self, name, params=None, log="", **kw):
+        if name in NORMAL_PRIORITY_NODES:
+            # the probe runs at normal priority in this process: next to the loops at their
+            # SCHED_FIFO default a loaded machine starved it, and it missed the states and
+            # commands these tests read (the first braked state seen 3-12 ms late)
+            params = {"realtime_priority": scheduling.OFF, **(params or {})}
         proc = start_node(name, params, domain=domain_id(),
                           log_dir=self.tmp_path / (log or f"{name}{len(self.started)}"), **kw)
         self.started.append(proc)
