@@ -40,11 +40,11 @@ foxglove_server:
       unique<>: []
   max_rate:
     type: double
-    default_value: 60.0
+    default_value: 30.0
     read_only: true
-    description: At most this many messages per second per topic [Hz]; the 1 kHz streams are thinned for the viewer.
+    description: At most this many messages per second per channel for every client [Hz], decided before anything is copied (a display's rate); 0 = every message. The recorder is not affected.
     validation:
-      gt<>: [0.0]
+      gt_eq<>: [0.0]
       lt_eq<>: [1000.0]
   link_frames:
     type: bool

@@ -13,9 +13,10 @@ foxglove_server:
     # Absolute names of the topics to serve (default: every topic of the system but /rosout); others
     # are served once a publisher appears. (string_array)
     topics: [/joint_states, /effort_controller/commands, /clock, /robot_description, /human/position, /posture_controller/tip_position, /posture_controller/tip_position_desired, /posture_controller/force_direction, /posture_controller/diagnostics, /posture_controller/markers, /human/body_points, /posture_controller/contact, /posture_controller/speed_scaling]
-    # At most this many messages per second per topic [Hz]; the 1 kHz streams are thinned for the
-    # viewer. (double)
-    max_rate: 60.0
+    # At most this many messages per second per channel for every client [Hz], decided before
+    # anything is copied (a display's rate); 0 = every message. The recorder is not affected.
+    # (double)
+    max_rate: 30.0
     # Publish the arm's link frames from /joint_states as Foxglove FrameTransforms on /tf. (bool)
     link_frames: true
     # URDF for the link frames until /robot_description arrives; empty = the package's

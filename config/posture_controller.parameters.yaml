@@ -166,12 +166,13 @@ posture_controller:
       gt_eq<>: [0.0]
   realtime_priority:
     type: int
-    default_value: 0
+    default_value: 50
     read_only: true
     description: >-
-      1-99: SCHED_FIFO at this priority for every thread of the process (ros2_control's
-      controller manager gives its update thread 50); needs root, CAP_SYS_NICE or an rtprio
-      limit, else one warning line and normal scheduling; 0 = normal.
+      1-99: SCHED_FIFO at this priority for every thread of the process, by default 50 as
+      ros2_control's controller manager gives its update thread; needs root, CAP_SYS_NICE or
+      an rtprio limit, else ONE warning saying how to grant it (docs/realtime.md) and normal
+      scheduling; 0 = normal (the explicit opt-out).
     validation:
       bounds<>: [0, 99]
   cpu_affinity:

@@ -58,10 +58,11 @@ posture_controller:
     # speed_scaling) in state-stamp time [Hz]; every cycle's values are in the diagnostics; 0 =
     # every cycle. (double)
     auxiliary_rate: 100.0
-    # 1-99: SCHED_FIFO at this priority for every thread of the process (ros2_control's controller
-    # manager gives its update thread 50); needs root, CAP_SYS_NICE or an rtprio limit, else one
-    # warning line and normal scheduling; 0 = normal. (integer)
-    realtime_priority: 0
+    # 1-99: SCHED_FIFO at this priority for every thread of the process, by default 50 as
+    # ros2_control's controller manager gives its update thread; needs root, CAP_SYS_NICE or an
+    # rtprio limit, else ONE warning saying how to grant it (docs/realtime.md) and normal
+    # scheduling; 0 = normal (the explicit opt-out). (integer)
+    realtime_priority: 50
     # CPU ids for every thread of the process, e.g. [1] (as ros2_control's cpu_affinity); CPUs this
     # process may not use are left out with a warning, and with none left it runs unpinned; [] =
     # every CPU. (integer_array)

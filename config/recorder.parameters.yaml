@@ -51,11 +51,12 @@ recorder:
       gt<>: [0.0]
   realtime_priority:
     type: int
-    default_value: 0
+    default_value: 20
     read_only: true
     description: >-
-      1-99: SCHED_FIFO for every thread, below the loops' (lwa4 demo --mode realtime: 20
-      against their 50); 0 = normal.
+      1-99: SCHED_FIFO for every thread, by default 20, below the loops' 50: it then waits
+      only for the loops, not for other processes, and may lag but not lose; refused by the
+      OS, one warning and normal scheduling; 0 = normal.
     validation:
       bounds<>: [0, 99]
   depth:

@@ -16,9 +16,10 @@ recorder:
     poll_period: 0.5
     # Time between MCAP chunk flushes [s]; a SIGKILL loses at most about this much. (double)
     flush_period: 0.5
-    # 1-99: SCHED_FIFO for every thread, below the loops' (lwa4 demo --mode realtime: 20 against
-    # their 50); 0 = normal. (integer)
-    realtime_priority: 0
+    # 1-99: SCHED_FIFO for every thread, by default 20, below the loops' 50: it then waits only for
+    # the loops, not for other processes, and may lag but not lose; refused by the OS, one warning
+    # and normal scheduling; 0 = normal. (integer)
+    realtime_priority: 20
     # Keep-last history depth of each subscription (5000: 5 s at 1 kHz, as the recorder may lag
     # behind real-time loops). (integer)
     depth: 5000

@@ -41,10 +41,11 @@ sim_arm:
     # root or a udev rule, else one info line and nothing changes); -1 = leave the system setting.
     # (integer)
     cpu_dma_latency: 0
-    # 1-99: SCHED_FIFO at this priority for every thread of the process (ros2_control's controller
-    # manager gives its update thread 50); needs root, CAP_SYS_NICE or an rtprio limit, else one
-    # warning line and normal scheduling; 0 = normal. (integer)
-    realtime_priority: 0
+    # 1-99: SCHED_FIFO at this priority for every thread of the process, by default 50 as
+    # ros2_control's controller manager gives its update thread; needs root, CAP_SYS_NICE or an
+    # rtprio limit, else ONE warning saying how to grant it (docs/realtime.md) and normal
+    # scheduling; 0 = normal (the explicit opt-out); lockstep asks for nothing. (integer)
+    realtime_priority: 50
     # CPU ids for every thread of the process, e.g. [0] (as ros2_control's cpu_affinity); CPUs this
     # process may not use are left out with a warning, and with none left it runs unpinned; [] =
     # every CPU. (integer_array)

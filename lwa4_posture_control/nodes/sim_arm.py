@@ -251,7 +251,8 @@ class SimArm(Node):
                                             stamp_of=lambda msg: msg.clock)
         self.cpu_latency = cpu_latency.hold(self, s.cpu_dma_latency)   # last: nothing half-starts
         # after every DDS entity (and its threads) exists, so all of them get the priority
-        self.priority = scheduling.hold(self, s.realtime_priority)
+        self.priority = scheduling.hold(self, s.realtime_priority, why_off=(
+            "lockstep: no deadline to keep" if s.mode == "lockstep" else ""))
         self.affinity = scheduling.hold_affinity(self, s.cpu_affinity)
         self.description_pub.publish(String(data=s.urdf_path.read_text()))
         self.get_logger().info(
