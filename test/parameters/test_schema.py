@@ -155,8 +155,9 @@ def test_a_setting_shared_by_nodes_is_typed_and_checked_alike():
     for name in SHARED:
         specs = [node_schema(n)[name] for n in NODES if name in node_schema(n)]
         assert len(specs) >= 2, name
-        assert len({(s.type, repr(dict(s.rules)), repr(s.default), s.read_only)
-                    for s in specs}) == 1, name
+        assert len({(s.type, repr(dict(s.rules)), s.read_only) for s in specs}) == 1, name
+        if name != "realtime_priority":   # the recorder's is below the loops' (docs/realtime.md)
+            assert len({repr(s.default) for s in specs}) == 1, name
 
 
 @pytest.mark.parametrize("leaf, message", [
