@@ -22,7 +22,7 @@ $(STAMP): setup.py
 	@mkdir -p $(VENV) && : > $(INSTALL_LOG); \
 	{ { test -x $(BIN)/python || $(PYTHON) -m venv $(VENV); } \
 	  && $(BIN)/python -m pip install --upgrade pip 'setuptools>=70.1,<80' \
-	  && $(BIN)/python -m pip install -e '.[test]'; } >> $(INSTALL_LOG) 2>&1 \
+	  && $(BIN)/python -m pip install -e '.[test,validation]'; } >> $(INSTALL_LOG) 2>&1 \
 	|| { echo "installing failed; the end of $(INSTALL_LOG):"; tail -n 25 $(INSTALL_LOG); exit 1; }
 	@$(BIN)/python -m lwa4_posture_control.core.offline.warmup
 	@touch $@
@@ -56,7 +56,7 @@ test-py312:
 	@if [ -z "$(PY312)" ]; then echo "test-py312: no python3.12 found, skipped"; exit 0; fi; \
 	set -e; test -x $(VENV312)/bin/python || $(PY312) -m venv $(VENV312); \
 	$(VENV312)/bin/python -m pip install -q --upgrade pip 'setuptools>=70.1,<80'; \
-	$(VENV312)/bin/python -m pip install -q -e '.[test]'; \
+	$(VENV312)/bin/python -m pip install -q -e '.[test,validation]'; \
 	$(VENV312)/bin/python -m lwa4_posture_control.core.offline.warmup; \
 	$(VENV312)/bin/python -m pytest -q -p no:cacheprovider test/core test/test_urdf.py test/test_resources.py
 

@@ -51,6 +51,8 @@ setup(
     ],
     extras_require={
         'test': ['pytest', 'hypothesis', 'colcon-common-extensions', 'websockets', 'protobuf'],
+        # lwa4 validate-contact: simulated collisions (MuJoCo's API changes between releases)
+        'validation': ['mujoco==4.2.0'],
     },
     python_requires='>=3.11',
     zip_safe=False,
