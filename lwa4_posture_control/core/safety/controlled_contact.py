@@ -1,0 +1,164 @@
+"""The peak transient contact force with the arm under its posture controller (beyond
+ISO/TS 15066; DESIGN.md "Validation against simulated collisions"; docs/contact-validation.md).
+
+The ISO/TS 15066 two-body model (``body_model.predicted_force``) takes the arm as a free mass
+m_R [kg] hitting the body region (mass m_H [kg], stiffness k [N/m]) at v_c [m/s]:
+F = v_c√(μk). Under the posture controller the arm is not free: the trajectory is held
+through the contact and eq. (2)–(4) push on while the contact point is held back.
+
+Linearised closed loop. Let δq be the arm's deviation from its undisturbed motion during the
+contact (M, J, J_c frozen over the contact; the objective's g = 0), F ≥ 0 the contact force
+on the arm along −u_c at p_c, w = J_cᵀu_c. With e = −Jδq, eq. (2) and (4) give
+
+    δq̈ = −P(K_p δq + K_v δq̇) − K_N N δq̇ − M⁻¹w F,     P = J⁺J, N = I − P.
+
+P and N are complementary orthogonal projectors, so the contact point's displacement along
+u_c, y = wᵀδq, splits into a task-space channel y_r = wᵀPδq and a null-space channel
+y_n = wᵀNδq, each a scalar system driven by the same F:
+
+    ÿ_r = −K_p y_r − K_v ẏ_r − a_r F,    a_r = wᵀPM⁻¹w   [1/kg]
+    ÿ_n = −K_N ẏ_n − a_n F,              a_n = wᵀNM⁻¹w,   a_r + a_n = 1/m_R.
+
+The body part: z̈ = F/m_H; penetration p = v_c t + y_r + y_n − z, F = k p while p > 0. With
+X = (y_r, ẏ_r, y_n, ẏ_n, p, ṗ), Ẋ = A X, X(0) = (0, 0, 0, 0, 0, v_c): a linear system with
+the closed-form solution X(t) = V e^{Λt} V⁻¹ X(0) (eigen-decomposition of A). The
+predicted peak F_ctl is the largest k·p(t) before p first returns to 0 (separation), or
+within ``HORIZON_PERIODS`` undamped contact periods 2π/ω (ω = √(k/μ)) while the controller
+keeps the contact closed. It is linear in v_c: F_ctl = κ·v_c√(μk).
+
+Special cases: a contact at the tip (w = Jᵀu_c: a_n = 0) is the 1-D model of the arm as a
+mass m_R held by a spring K_p·m_R and a damper K_v·m_R to its reference;
+K_p = K_v = K_N = 0 gives p = (v_c/ω) sin ωt, hence κ = 1, the ISO value.
+
+Assumptions: the contact is short against the change of posture; the torques stay below the
+effort limits; the null-space objective's gradient is not stiffened by the contact (g = 0:
+objective ``none``; with an objective, ∂g/∂q adds a null-space stiffness that the model
+leaves out); J⁺ undamped (away from singularities); frictionless contact, the body region
+free to move (not clamped). Not a certified safety function: an estimate in simulation.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ...errors import InvalidInput
+
+#: contact periods 2π/ω scanned for the peak when the contact does not open
+HORIZON_PERIODS = 3.0
+#: samples per undamped contact period of the grid that brackets the peak
+SAMPLES_PER_PERIOD = 64
+#: Newton steps on ṗ = 0 from the bracketed peak (quadratic convergence)
+NEWTON_STEPS = 8
+
+
+def _check(name: str, value: float, allow_zero: bool) -> float:
+    value = float(value)
+    if not (math.isfinite(value) and (value >= 0.0 if allow_zero else value > 0.0)):
+        raise InvalidInput(f"{name} must be a finite number {'>= 0' if allow_zero else '> 0'}, "
+                           f"got {value!r}")
+    return value
+
+
+def channel_inverse_masses(J, J_c, u_c, M_inv) -> tuple[float, float]:
+    """(a_r, a_n) [1/kg] (module docstring) from the tip Jacobian J (3×n), the contact
+    point's J_c (3×n) [m/rad], u_c and M⁻¹ [1/(kg·m²)]."""
+    J = np.asarray(J, dtype=float)
+    w = np.asarray(J_c, dtype=float).T @ np.asarray(u_c, dtype=float)
+    mobility = np.asarray(M_inv, dtype=float) @ w
+    task = np.linalg.pinv(J) @ (J @ mobility)          # P M⁻¹ w
+    a_r = float(w @ task)
+    return a_r, float(w @ mobility) - a_r
+
+
+def contact_system(a_r: float, a_n: float, m_H: float, stiffness: float, kp: float, kv: float,
+                   kn: float) -> np.ndarray:
+    """The 6×6 matrix A of Ẋ = A X (module docstring); a_r, a_n [1/kg] (a_r + a_n = 1/m_R
+    ≥ 0; 0: a contact point that cannot move along u_c), m_H [kg], k [N/m], K_p [1/s²],
+    K_v, K_N [1/s]."""
+    a_r, a_n = float(a_r), float(a_n)
+    if not (math.isfinite(a_r) and math.isfinite(a_n) and a_r + a_n >= 0.0):
+        raise InvalidInput(f"inverse masses a_r, a_n must be finite with a_r + a_n >= 0, got {a_r}, {a_n}")
+    m_H = _check("body mass m_H [kg]", m_H, False)
+    k = _check("stiffness k [N/m]", stiffness, False)
+    kp, kv, kn = (_check(name, value, True) for name, value in
+                  (("gain K_p [1/s²]", kp), ("gain K_v [1/s]", kv), ("gain K_N [1/s]", kn)))
+    A = np.zeros((6, 6))
+    A[0, 1] = A[2, 3] = A[4, 5] = 1.0
+    A[1, 0], A[1, 1], A[1, 4] = -kp, -kv, -a_r * k
+    A[3, 3], A[3, 4] = -kn, -a_n * k
+    A[5] = A[1] + A[3]
+    A[5, 4] -= k / m_H
+    return A
+
+
+class ClosedForm:
+    """X(t) = V e^{Λt} V⁻¹ X(0) of one contact (X(0) = (0, …, 0, v_c)); p is X[4]."""
+
+    def __init__(self, A: np.ndarray, approach_speed: float):
+        self.eigenvalues, vectors = np.linalg.eig(A)
+        start = np.zeros(A.shape[0])
+        start[-1] = float(approach_speed)
+        coefficients = np.linalg.solve(vectors, start)
+        self._p = vectors[-2] * coefficients
+        self._rate = vectors[-1] * coefficients
+
+    def penetration(self, times) -> tuple[np.ndarray, np.ndarray]:
+        """(p(t) [m], ṗ(t) [m/s]) at ``times`` [s]."""
+        modes = np.exp(np.outer(np.asarray(times, dtype=float), self.eigenvalues))
+        return np.real(modes @ self._p), np.real(modes @ self._rate)
+
+    def peak_between(self, lo: float, hi: float) -> float:
+        """p [m] at the root of ṗ in [lo, hi] [s] (ṗ(lo) > 0 ≥ ṗ(hi)): Newton steps on the
+        closed form (p̈ = Re Σ λ·(ṗ's mode)), bisection where a step leaves the bracket."""
+        t = 0.5 * (lo + hi)
+        for _ in range(NEWTON_STEPS):
+            modes = np.exp(self.eigenvalues * t)
+            rate = float(np.real(modes @ self._rate))
+            if rate > 0.0:
+                lo = t
+            else:
+                hi = t
+            slope = float(np.real(modes @ (self.eigenvalues * self._rate)))
+            step = t - rate / slope if slope < 0.0 else 0.5 * (lo + hi)
+            t = step if lo <= step <= hi else 0.5 * (lo + hi)
+        return float(np.real(np.exp(self.eigenvalues * t) @ self._p))
+
+
+def controlled_peak_force(a_r: float, a_n: float, m_H: float, stiffness: float, kp: float,
+                          kv: float, kn: float, approach_speed: float) -> float:
+    """F_ctl [N]: the largest k·p(t) of the linearised controlled contact (module docstring)
+    for an approach at v_c [m/s] (0 for v_c ≤ 0)."""
+    if not approach_speed > 0.0:
+        return 0.0
+    A = contact_system(a_r, a_n, m_H, stiffness, kp, kv, kn)
+    solution = ClosedForm(A, approach_speed)
+    k = float(stiffness)
+    period = 2.0 * math.pi / math.sqrt(k * (1.0 / m_H + max(a_r + a_n, 0.0)))
+    times = np.linspace(0.0, HORIZON_PERIODS * period, int(HORIZON_PERIODS * SAMPLES_PER_PERIOD) + 1)
+    p, rate = solution.penetration(times)
+    opened = np.flatnonzero(p[1:] <= 0.0)
+    end = opened[0] + 1 if opened.size else len(times) - 1
+    best = int(np.argmax(p[:end + 1]))
+    peak = float(p[best])
+    if 0 < best < end and rate[best - 1] > 0.0 >= rate[best + 1]:
+        peak = max(peak, solution.peak_between(times[best - 1], times[best + 1]))
+    return k * max(peak, 0.0)
+
+
+def one_dimensional_peak_force(m_R: float, m_H: float, stiffness: float, kp: float, kv: float,
+                               approach_speed: float) -> float:
+    """F_ctl [N] of the 1-D model (a contact at the tip: a_r = 1/m_R, a_n = 0)."""
+    m_R = float(m_R)
+    if not m_R > 0.0:
+        raise InvalidInput(f"reflected mass m_R must be > 0 kg, got {m_R!r}")
+    return controlled_peak_force(1.0 / m_R, 0.0, m_H, stiffness, kp, kv, 0.0, approach_speed)
+
+
+def controlled_force_factor(a_r: float, a_n: float, m_H: float, stiffness: float, kp: float,
+                            kv: float, kn: float) -> float:
+    """κ = F_ctl / (v_c√(μk)) [1], independent of v_c (module docstring)."""
+    inverse_mu = 1.0 / m_H + max(float(a_r) + float(a_n), 0.0)
+    iso = math.sqrt(float(stiffness) / inverse_mu)
+    return controlled_peak_force(a_r, a_n, m_H, stiffness, kp, kv, kn, 1.0) / iso
