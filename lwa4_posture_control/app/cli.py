@@ -1,6 +1,7 @@
 """The ``lwa4`` command: ``experiment`` (offline paper experiment), ``demo`` (the ROS 2 system
-as separate processes, recorded and analysed), ``analyze`` (metrics and figures from bags) and
-``sweep`` (scenario grids on Dask).
+as separate processes, recorded and analysed), ``analyze`` (metrics and figures from bags),
+``sweep`` (scenario grids on Dask) and ``validate-contact`` (the predicted contact force
+against simulated collisions).
 
 Each subcommand lives in its own module, which provides ``add_arguments(parser)`` and
 ``run(args) -> int``; this file only wires them together.
@@ -27,6 +28,9 @@ SUBCOMMANDS = {
     "sweep": ("lwa4_posture_control.sweep.cli",
               "run a grid of offline scenarios on Dask (local or a cluster): results.parquet "
               "and safety maps"),
+    "validate-contact": ("lwa4_posture_control.app.validate_contact",
+                         "the predicted contact force against simulated collisions (MuJoCo): "
+                         "results.parquet, figure, summary"),
 }
 
 
