@@ -87,10 +87,11 @@ CONTACT_NAMES = ("distance",                                  # m, 0 when penetr
                  "body_point_x", "body_point_y", "body_point_z",            # m, on the person
                  "reflected_mass",                            # kg, along u_c
                  "approach_speed",                            # m/s, u_cᵀJ_c q̇ (> 0: approaching)
-                 "permissible_speed",                         # m/s, v_max
+                 "permissible_speed",                         # m/s, v_max (÷ κ ≥ 1: controller-aware)
                  "predicted_force",                           # N, v_c √(μk) (0 if receding)
                  "force_limit",                               # N, F_T = c_T F_s
-                 "speed_ratio")                               # v_c / v_max
+                 "speed_ratio",                               # v_c / v_max
+                 "predicted_force_controlled")                # N, with the controller in the loop
 
 # --------------------------------------------------------------------------- decimation
 

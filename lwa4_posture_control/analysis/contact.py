@@ -50,11 +50,14 @@ class ContactRecomputed:
     def __init__(self, run: RunData, rec, model, config, body_model=None):
         from ..core.safety.body_model import load_body_model
         from ..core.safety.contact import ContactMonitor
+        from ..core.safety.controlled_contact import ControlledPrediction
         from ..core.safety.person import PersonInput
         self.run, self.rec = run, rec
         self.t = rec.t
         self.body_model = body_model or load_body_model(config.body_model_file or None)
-        monitor = ContactMonitor(model, self.body_model)
+        # as the node's session: the controller's gains, within pfl_distance
+        monitor = ContactMonitor(model, self.body_model,
+                                 ControlledPrediction.of(config.gains, config.pfl_distance))
         self.link_names = monitor.link_names
         person = PersonInput(config.human_timeout, config.human_body_region, config.human_radius,
                              config.body_point_regions, config.body_point_radii)

@@ -83,6 +83,8 @@ def contact_rows(log: dict, body_model=None) -> np.ndarray | None:
     else:
         with np.errstate(invalid="ignore", divide="ignore"):
             rows[:, 14] = v_c / v_max
+    # logs from before the controller-aware prediction: the ISO value (κ = 1)
+    rows[:, 15] = log.get("predicted_force_controlled", log["predicted_force"])
     return rows
 
 

@@ -97,6 +97,11 @@ class Collision:
     sticking: bool = False
     armature: float = 0.0
     joint_damping: float = 0.0
+    #: the body part's surface point [m, world] when the run starts before the touch (the
+    #: governed approach, ``governed.py``); None: p_c at q, the first touch at t = 0
+    touch_point: tuple | None = None
+    #: a person point [m, base frame] offered to the controller at every cycle (None: none)
+    human: tuple | None = None
 
     def __post_init__(self):
         if self.controller not in CONTROLLERS:
@@ -106,7 +111,8 @@ class Collision:
 @dataclass
 class SimulatedContact:
     """Peak contact force [N], contact duration [s] (the window if it never opened), the
-    physics step [s], whether the contact opened, the largest |τ_i|/τ_max,i [1]."""
+    physics step [s], whether the contact opened, the largest |τ_i|/τ_max,i [1]; the time of
+    the touch [s] and the controller's last ``Step`` before it (``touch_step``, controller on)."""
 
     peak_force: float
     duration: float
@@ -115,6 +121,8 @@ class SimulatedContact:
     effort_ratio: float = 0.0
     halvings: int = 0
     forces: np.ndarray = field(default=None, repr=False)
+    touch_time: float = 0.0
+    touch_step: object = field(default=None, repr=False)
 
 
 class _Controlled:
@@ -123,10 +131,12 @@ class _Controlled:
     def __init__(self, arm: ArmModel, collision: Collision):
         base = ControllerConfig.from_parameters(dict(collision.parameters))
         self.session = ControlSession(arm, HeldPathConfig.of(base, collision.tip_velocity))
-        self.limits = arm.limits.effort
+        self.human = None if collision.human is None else np.asarray(collision.human, dtype=float)
+        self.last = None
 
     def torque(self, q, qd, t):
-        return self.session.step(q, qd, t).output.tau
+        self.last = self.session.step(q, qd, t, human=self.human)
+        return self.last.output.tau
 
 
 def _peak_of(forces: np.ndarray) -> float:
@@ -140,9 +150,9 @@ def _peak_of(forces: np.ndarray) -> float:
 
 
 def simulate(collision: Collision, timestep: float, arm: ArmModel | None = None,
-             keep_forces: bool = False) -> SimulatedContact:
+             keep_forces: bool = False, stop_at_touch: bool = False) -> SimulatedContact:
     """Run ``collision`` at physics step ``timestep`` [s] (a whole fraction of the control
-    period when the controller is on)."""
+    period when the controller is on); ``stop_at_touch``: return at the first touch."""
     arm = arm or ArmModel()
     n = arm.n
     c = collision
@@ -155,6 +165,8 @@ def simulate(collision: Collision, timestep: float, arm: ArmModel | None = None,
     data_pin = arm.model.createData()
     pin.forwardKinematics(arm.model, data_pin, np.asarray(c.q, dtype=float))
     p0 = data_pin.oMi[arm.model.getJointId(c.link.replace("_link", "_joint"))].act(local)
+    if c.touch_point is not None:
+        p0 = np.asarray(c.touch_point, dtype=float)
     model = build_collision_model(arm.urdf_path, contact_point=p0, normal=normal,
                                   body_mass=c.region.mass, timestep=timestep, gravity=controlled,
                                   body=c.body, armature=c.armature, joint_damping=c.joint_damping)
@@ -164,7 +176,7 @@ def simulate(collision: Collision, timestep: float, arm: ArmModel | None = None,
     mujoco.mj_forward(model, data)
     link_id, part_id = model.body(c.link).id, model.body(BODY_NAME).id
     part_origin = data.xpos[part_id].copy()
-    p_start = body_point(model, data, link_id, local)
+    p_start = p0
     substeps = 1
     controller = None
     if controlled:
@@ -179,7 +191,7 @@ def simulate(collision: Collision, timestep: float, arm: ArmModel | None = None,
     effort_ratio, opened, touched = 0.0, False, False
     zero3 = np.zeros(3)
     limits = arm.limits.effort
-    last, peak_step = 0, 0
+    last, peak_step, touch_step = 0, 0, 0
     period_steps = int(math.ceil(c.period / timestep))
     for step in range(steps):
         if controller is not None and step % substeps == 0:
@@ -196,7 +208,10 @@ def simulate(collision: Collision, timestep: float, arm: ArmModel | None = None,
         applied[:n] = tau
         last = step
         if depth > 0.0:
-            touched = True
+            if not touched:
+                touched, touch_step, peak_step = True, step, step
+                if stop_at_touch:
+                    break
             force = k * depth * normal
             if c.sticking:
                 force = force + k * (relative - depth * normal)
@@ -211,10 +226,11 @@ def simulate(collision: Collision, timestep: float, arm: ArmModel | None = None,
             opened = True
             break
         mujoco.mj_step2(model, data)
-    forces = forces[:last + 1]
-    duration = (last + 1) * timestep
+    forces = forces[touch_step:last + 1]
+    duration = (last + 1 - touch_step) * timestep
     return SimulatedContact(_peak_of(forces), duration, timestep, opened, effort_ratio,
-                            forces=forces if keep_forces else None)
+                            forces=forces if keep_forces else None, touch_time=touch_step * timestep,
+                            touch_step=None if controller is None else controller.last)
 
 
 def converged_peak(collision: Collision, arm: ArmModel | None = None,

@@ -46,7 +46,11 @@ def model():
 
 @pytest.fixture(scope="module")
 def monitor(model):
-    return ContactMonitor(model, load_body_model())
+    from lwa4_posture_control.core.control.config import ControllerConfig
+    from lwa4_posture_control.core.safety.controlled_contact import ControlledPrediction
+    config = ControllerConfig.from_parameters({})     # the node's gains and pfl_distance
+    return ContactMonitor(model, load_body_model(),
+                          ControlledPrediction.of(config.gains, config.pfl_distance))
 
 
 STARTUP = 120.0    # s: a node's start-up (kernels loaded or compiled) on a loaded machine

@@ -22,7 +22,9 @@ person is known the contact monitor (``contact.py``) gives ``Step.contact`` (els
 ``human_radius`` in ``human_body_region``; it also steers u exactly as before. With
 ``objective_point: contact`` the sub-task is the objective at the contact point
 (``contact_objective.py``, blended over switches of the closest pair); with ``tip`` (the
-default) the torques are bit for bit those without the monitor.
+default) the torques are bit for bit those without the monitor. The monitor carries this
+controller's gains: within ``pfl_distance`` its permissible speed is the controller-aware one
+(``controlled_contact.py``: v_max/κ, κ ≥ 1), which the governor then keeps to.
 
 Speed governor (``speed_governor: iso_ts_15066``; ``governor.py``): the trajectory is sampled
 at its own time τ = t − t_start − held − ∫(1 − σ)dt, and x_d, ẋ_d = σx′, ẍ_d = σ²x″ + σ̇x′
@@ -42,6 +44,7 @@ from ...errors import InvalidInput
 from ..safety.body_model import load_body_model
 from .config import ControllerConfig
 from ..safety.contact import Contact, ContactMonitor
+from ..safety.controlled_contact import ControlledPrediction
 from .contact_objective import ContactSubtask
 from .controller import ControlOutput, PostureController, unit_direction
 from .force_direction import ForceDirection, HumanCheck
@@ -95,7 +98,7 @@ class ControlSession:
         self.held_time = 0.0            # s of trajectory time skipped while holding
         self.holding = False
         self.body_model = load_body_model(config.body_model_file)
-        self.contact_monitor = ContactMonitor(model, self.body_model)
+        self.contact_monitor = self._new_contact_monitor()
         self.person = self._new_person()
         self.contact_subtask = self._new_contact_subtask()
         self._contact_config = config
@@ -104,6 +107,12 @@ class ControlSession:
         self._governor_cycle = 0           # governed cycles with a near person (neighbour turns)
         self._neighbour_constraints = {}   # side (0: link − 1, 1: link + 1) -> (key, cycle, within)
         self._constraint_table = None      # the governor's rows (``_governor_constraints``)
+
+    def _new_contact_monitor(self) -> ContactMonitor:
+        """The monitor with the controller-aware prediction of this controller's gains within
+        pfl_distance (``controlled_contact.py``)."""
+        controlled = ControlledPrediction.of(self.controller.gains, self.config.pfl_distance)
+        return ContactMonitor(self.model, self.body_model, controlled)
 
     def _new_direction(self) -> ForceDirection:
         c = self.config
@@ -124,9 +133,10 @@ class ControlSession:
         and whether one was ever seen, are kept: a parameter change must not look like no
         person (which could make the arm faster)."""
         c = self.config
-        if c.body_model_file != self._contact_config.body_model_file:
+        if (c.body_model_file != self._contact_config.body_model_file
+                or c.pfl_distance != self._contact_config.pfl_distance):
             self.body_model = load_body_model(c.body_model_file)
-            self.contact_monitor = ContactMonitor(self.model, self.body_model)
+            self.contact_monitor = self._new_contact_monitor()
             self.contact_subtask.monitor = self.contact_monitor
         self.person.configure(c.human_timeout, c.human_body_region, c.human_radius,
                               c.body_point_regions, c.body_point_radii, self.body_model.names)

@@ -11,7 +11,9 @@ every step as the nodes' ``/human/position`` would be: u follows them, and the c
 monitor's closest pair is logged (docs/design.md "Interface contract", ``CONTACT_LOG_KEYS``):
 ``contact_distance`` (m), ``contact_point``, ``body_point`` (N×3, m), ``contact_link`` (index
 into ``contact_link_names``; −1 while no contact), ``reflected_mass`` (kg), ``approach_speed``,
-``permissible_speed`` (m/s), ``predicted_force``, ``force_limit`` (N), ``speed_ratio``,
+``permissible_speed`` (m/s; controller-aware within pfl_distance), ``predicted_force`` (the
+ISO/TS 15066 formula), ``predicted_force_controlled`` (with the controller in the loop,
+core/safety/controlled_contact.py), ``force_limit`` (N), ``speed_ratio``,
 ``contact_penetrating``; scalars ``body_region`` and ``safety_factor`` (the speed governor's
 setting). Samples without a contact hold NaN. ``path_duration`` [s] sets the lap
 time of the closed curve (None: the trajectory config's own).
@@ -52,7 +54,7 @@ PROGRESS_EVERY = 100   # steps between progress(t) calls of run_experiment
 #: log.npz keys of the contact monitor, one row per step (with a person); see the module doc
 CONTACT_LOG_KEYS = ("contact_distance", "contact_point", "body_point", "contact_link",
                     "reflected_mass", "approach_speed", "permissible_speed", "predicted_force",
-                    "force_limit", "speed_ratio", "contact_penetrating")
+                    "force_limit", "speed_ratio", "contact_penetrating", "predicted_force_controlled")
 #: log.npz keys of the speed governor, one row per step (the last three only with it on)
 GOVERNOR_LOG_KEYS = ("speed_scaling", "path_time", "self_motion_scale", "predicted_approach_speed",
                      "speed_budget")
@@ -201,7 +203,7 @@ def contact_log(contacts: np.ndarray, penetrating: np.ndarray, session: ControlS
            "contact_link_names": np.array(session.contact_monitor.link_names),
            "contact_penetrating": penetrating}
     for name in ("reflected_mass", "approach_speed", "permissible_speed", "predicted_force",
-                 "force_limit", "speed_ratio"):
+                 "force_limit", "speed_ratio", "predicted_force_controlled"):
         log[name] = contacts[:, column[name]].copy()
     log["body_region"] = np.array(session.config.human_body_region)
     log["safety_factor"] = np.float64(session.config.safety_factor)
@@ -226,6 +228,8 @@ def contact_metrics(log: dict) -> dict:
             "max_speed_ratio": float(np.nanmax(ratio)),
             "time_speed_ratio_above_1_s": float(np.count_nonzero(ratio > 1.0) * dt),
             "max_predicted_force_N": float(np.nanmax(log["predicted_force"])),
+            "max_predicted_force_controlled_N": float(np.nanmax(
+                log.get("predicted_force_controlled", log["predicted_force"]))),
             "force_limit_N": float(np.nanmax(log["force_limit"])),
             "penetrating_samples": int(np.count_nonzero(log["contact_penetrating"]))}
 

@@ -7,7 +7,9 @@ Public API:
     (finite, |coordinate| ≤ 1 km, radii ≥ 0); ``BodyPoints.single(point, radius, region)``.
     ``Contact``: the closest pair of one cycle and what follows from it (fields below);
     ``Contact.values`` is a float array in ``layout.CONTACT_NAMES`` order.
-    ``ContactMonitor(model, body_model)``: ``evaluate(state, body_points) -> Contact``;
+    ``ContactMonitor(model, body_model, controlled=None)``: ``evaluate(state, body_points) ->
+    Contact``; ``controlled`` (a ``ControlledPrediction``: the controller's gains) adds the
+    controller-aware prediction within its distance and divides v_max by κ where κ > 1;
     ``link_names`` (tuple: ``Contact.link_index`` → link name), ``penetrations`` (count);
     ``pair_contact(state, link_index, body_index)`` (a given pair, after ``evaluate``),
     ``evaluate_at(state, link_index, local_point, body_points, body_index)`` (a given point),
@@ -48,6 +50,7 @@ import pinocchio as pin
 from ...errors import InvalidInput
 from ...interface import CONTACT_NAMES
 from .body_model import BodyModel
+from .controlled_contact import ControlledPrediction
 from ..control.force_direction import MAX_HUMAN_COORDINATE
 from ..numerics.jit import jit
 from ..robot.model import M_ROW, ArmModel, ArmState
@@ -112,9 +115,10 @@ class BodyPoints:
             and np.array_equal(self.radii, other.radii)))
 
 
-# Packed layout of ``Contact.packed`` (float64): first the published ``CONTACT_NAMES`` values,
-# then the rest of the pair; the Jacobian blocks (3×n, row-major) come last.
-N_PUBLISHED = len(CONTACT_NAMES)
+# Packed layout of ``Contact.packed`` (float64): first the kernel's published ``CONTACT_NAMES``
+# values (up to ``speed_ratio``), then the rest of the pair; the Jacobian blocks (3×n,
+# row-major) come last. ``Contact.values`` appends the names after ``speed_ratio``.
+N_PUBLISHED = CONTACT_NAMES.index("speed_ratio") + 1
 (P_DISTANCE, P_LINK, P_REGION, P_CONTACT_POINT, P_BODY_POINT, P_REFLECTED_MASS, P_APPROACH_SPEED,
  P_PERMISSIBLE_SPEED, P_PREDICTED_FORCE, P_FORCE_LIMIT, P_SPEED_RATIO) = (0, 1, 2, 3, 6, 9, 10, 11, 12,
                                                                           13, 14)
@@ -145,15 +149,20 @@ class Contact:
     jacobian_rate J̇_c (3×n, m/rad, m/(rad·s)), joint_id (the Pinocchio joint of the link)
     and local_point (p_c in that joint's frame [m]), reflected_mass m_R [kg; inf if p_c cannot
     move along u_c], approach_speed v_c [m/s], permissible_speed v_max [m/s],
-    predicted_force F [N], force_limit F_T [N], speed_ratio v_c/v_max, region (name) and
-    region_index (into ``BodyModel.names``).
+    predicted_force F [N] (the ISO/TS 15066 formula), force_limit F_T [N], speed_ratio
+    v_c/v_max, region (name) and region_index (into ``BodyModel.names``);
+    controlled_factor κ ≥ 1 and predicted_force_controlled κ·F [N] (the controller-aware
+    prediction, ``controlled_contact.py``; κ = 1 without it). With κ > 1 the monitor's
+    permissible_speed is the ISO one divided by κ (and speed_ratio multiplied by it).
     """
 
-    __slots__ = ("packed", "link_name", "region", "_n")
+    __slots__ = ("packed", "link_name", "region", "_n", "controlled_factor")
 
-    def __init__(self, packed: np.ndarray, link_name: str, region: str):
+    def __init__(self, packed: np.ndarray, link_name: str, region: str,
+                 controlled_factor: float = 1.0):
         self.packed, self.link_name, self.region = packed, link_name, region
         self._n = (packed.shape[0] - P_JACOBIAN) // 6
+        self.controlled_factor = controlled_factor
 
     distance = _scalar(P_DISTANCE)
     signed_distance = _scalar(P_SIGNED_DISTANCE)
@@ -178,9 +187,14 @@ class Contact:
     jacobian_rate = property(lambda self: self.packed[P_JACOBIAN + 3 * self._n:].reshape(3, -1))
 
     @property
+    def predicted_force_controlled(self) -> float:
+        """κ·F [N]: the controller-aware peak force (= predicted_force when κ = 1)."""
+        return self.controlled_factor * self.predicted_force
+
+    @property
     def values(self) -> np.ndarray:
-        """The published vector, in ``layout.CONTACT_NAMES`` order (a copy)."""
-        return self.packed[:N_PUBLISHED].copy()
+        """The published vector, in ``interface.CONTACT_NAMES`` order (a copy)."""
+        return np.append(self.packed[:N_PUBLISHED], self.predicted_force_controlled)
 
     def __repr__(self) -> str:
         return (f"Contact({self.link_name} ↔ {self.region}: d={self.distance:.4f} m, "
@@ -295,8 +309,10 @@ class ContactMonitor:
         body_model: the body regions (``load_body_model()``).
     """
 
-    def __init__(self, model: ArmModel, body_model: BodyModel):
+    def __init__(self, model: ArmModel, body_model: BodyModel,
+                 controlled: ControlledPrediction | None = None):
         self.model = model
+        self.controlled = controlled
         self.body_model = body_model
         self._pin_model = model.model
         self._data = model.model.createData()     # own data: never disturbs ArmModel.state's
@@ -482,4 +498,13 @@ class ContactMonitor:
                        pin.getJointJacobianTimeVariation(model, data, joint_id, _LWA),
                        data.oMi[joint_id].homogeneous, self._points_work, state.values, self._base,
                        self._regions, region_index, link, body_index, joint_id, float(signed), packed)
-        return Contact(packed, self.link_names[link], self.body_model.regions[region_index].name)
+        region = self.body_model.regions[region_index]
+        factor = 1.0
+        controlled = self.controlled
+        if controlled is not None and packed[P_DISTANCE] <= controlled.distance:
+            n = self.model.n
+            factor = controlled.factor(state.J, packed[P_JACOBIAN:P_JACOBIAN + 3 * n].reshape(3, n),
+                                       packed[P_DIRECTION:P_DIRECTION + 3], state.M_inv, region)
+            packed[P_PERMISSIBLE_SPEED] /= factor       # the governor reads this one
+            packed[P_SPEED_RATIO] *= factor
+        return Contact(packed, self.link_names[link], region.name, factor)

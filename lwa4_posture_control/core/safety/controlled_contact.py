@@ -40,6 +40,7 @@ free to move (not clamped). Not a certified safety function: an estimate in simu
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -162,3 +163,32 @@ def controlled_force_factor(a_r: float, a_n: float, m_H: float, stiffness: float
     inverse_mu = 1.0 / m_H + max(float(a_r) + float(a_n), 0.0)
     iso = math.sqrt(float(stiffness) / inverse_mu)
     return controlled_peak_force(a_r, a_n, m_H, stiffness, kp, kv, kn, 1.0) / iso
+
+
+@dataclass(frozen=True)
+class ControlledPrediction:
+    """The controller-aware prediction as the contact monitor applies it: the controller's
+    gains K_p [1/s²], K_v, K_N [1/s] (the largest axis of each: per-axis gains are outside
+    the model) and the distance [m] within which it is evaluated (the speed governor's
+    ``pfl_distance``: farther, no contact can come before the governor acts, and the ISO
+    figures stand)."""
+
+    kp: float
+    kv: float
+    kn: float
+    distance: float = 0.3
+
+    @classmethod
+    def of(cls, gains, distance: float) -> "ControlledPrediction":
+        """From a ``control.controller.Gains`` (scalars or per-axis values)."""
+        return cls(float(np.max(gains.kp)), float(np.max(gains.kv)), float(np.max(gains.kn)),
+                   float(distance))
+
+    def factor(self, J, J_c, u_c, M_inv, region) -> float:
+        """max(1, κ) [1] at a contact point (J, J_c [m/rad] in one frame with u_c; M⁻¹) against
+        ``region`` (a ``body_model.BodyRegion``): conservative only."""
+        a_r, a_n = channel_inverse_masses(J, J_c, u_c, M_inv)
+        if not a_r + a_n > 0.0:
+            return 1.0
+        return max(1.0, controlled_force_factor(a_r, a_n, region.mass, region.stiffness,
+                                                self.kp, self.kv, self.kn))

@@ -10,7 +10,9 @@ import pytest
 
 from lwa4_posture_control.app.cli import main
 from lwa4_posture_control.core.safety.body_model import load_body_model
+from lwa4_posture_control.core.control.config import ControllerConfig
 from lwa4_posture_control.core.safety.contact import BodyPoints, ContactMonitor
+from lwa4_posture_control.core.safety.controlled_contact import ControlledPrediction
 from lwa4_posture_control.core.offline.experiment import (CONTACT_LOG_KEYS, log_metrics, preset,
                                                           run_experiment)
 from lwa4_posture_control.errors import InvalidInput
@@ -37,14 +39,17 @@ def test_contact_keys_and_shapes(contact_log):
 
 
 def test_logged_contact_equals_a_recomputation_from_the_logged_states(model, contact_log):
-    monitor = ContactMonitor(model, load_body_model())
+    config = ControllerConfig.from_parameters({})     # the run's gains and pfl_distance
+    monitor = ContactMonitor(model, load_body_model(),
+                             ControlledPrediction.of(config.gains, config.pfl_distance))
     person = BodyPoints.single(HUMAN, 0.15, "hands_fingers")
     for k in (0, 123, 599):
         c = monitor.evaluate(model.state(contact_log["q"][k], contact_log["qd"][k]), person)
         assert contact_log["contact_distance"][k] == pytest.approx(c.distance, abs=1e-12)
         assert contact_log["contact_point"][k] == pytest.approx(c.contact_point, abs=1e-12)
         assert contact_log["contact_link_names"][contact_log["contact_link"][k]] == c.link_name
-        for key in ("reflected_mass", "approach_speed", "permissible_speed", "predicted_force", "speed_ratio"):
+        for key in ("reflected_mass", "approach_speed", "permissible_speed", "predicted_force", "speed_ratio",
+                    "predicted_force_controlled"):
             assert contact_log[key][k] == pytest.approx(getattr(c, key), rel=1e-12, abs=1e-15), key
 
 

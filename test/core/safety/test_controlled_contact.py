@@ -114,3 +114,31 @@ def test_bad_input_is_one_clear_error():
         contact_system(0.5, 0.0, 40.0, 25000.0, 400.0, math.nan, 50.0)
     with pytest.raises(InvalidInput, match="inverse masses"):
         contact_system(-1.0, 0.0, 40.0, 25000.0, *GAINS)
+
+
+def test_monitor_applies_the_correction_within_its_distance_only():
+    from lwa4_posture_control.core.safety.contact import BodyPoints, ContactMonitor
+    from lwa4_posture_control.core.safety.controlled_contact import ControlledPrediction
+    arm = ArmModel()
+    body_model = load_body_model()
+    q = np.deg2rad([0, -25, 0, -35, 0, -10, 0])
+    state = arm.state(q, np.linalg.pinv(arm.state(q, np.zeros(arm.n)).J) @ np.array([-0.1, 0, 0]))
+    plain = ContactMonitor(arm, body_model)
+    controlled = ContactMonitor(arm, body_model, ControlledPrediction(*GAINS, distance=0.3))
+    near = BodyPoints.single(state.x + np.array([-0.25, 0.0, 0.0]), 0.15, "chest")
+    a, b = plain.evaluate(state, near), controlled.evaluate(state, near)
+    assert a.distance < 0.3 and a.controlled_factor == 1.0
+    assert b.controlled_factor > 1.01                      # chest: a long, soft contact
+    assert b.predicted_force == a.predicted_force          # the ISO value stays
+    assert b.predicted_force_controlled == pytest.approx(b.controlled_factor * a.predicted_force)
+    assert b.permissible_speed == pytest.approx(a.permissible_speed / b.controlled_factor)
+    assert b.speed_ratio == pytest.approx(a.speed_ratio * b.controlled_factor)
+    a_r, a_n = channel_inverse_masses(state.J, b.jacobian, b.direction, state.M_inv)
+    region = body_model.region("chest")
+    assert b.controlled_factor == pytest.approx(controlled_force_factor(
+        a_r, a_n, region.mass, region.stiffness, *GAINS), rel=1e-12)
+    assert b.values[-1] == b.predicted_force_controlled
+    far = BodyPoints.single(state.x + np.array([-0.8, 0.0, 0.0]), 0.15, "chest")
+    c = controlled.evaluate(state, far)
+    assert c.distance > 0.3 and c.controlled_factor == 1.0
+    assert c.permissible_speed == plain.evaluate(state, far).permissible_speed
