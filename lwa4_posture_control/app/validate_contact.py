@@ -2,11 +2,13 @@
 whole arm in MuJoCo (docs/contact-validation.md; the ``validation`` extra: mujoco).
 
     lwa4 validate-contact --out DIR [--samples N] [--controller off|on] [--seed S]
-                          [--workers N] [--scheduler ADDRESS]
+                          [--stress K] [--workers N] [--scheduler ADDRESS]
 
 Cross-checks M and m_R of MuJoCo against Pinocchio first (refuses beyond 1e-9 relative), runs
 the real runs whose postures it samples, simulates N collisions (on the sweep's Dask engine
-from ``DASK_FROM`` collisions on, or with --workers/--scheduler), and writes
+from ``DASK_FROM`` collisions on, or with --workers/--scheduler), with ``--stress K`` K more
+per stress case (``validation/stress.py``), with ``--controller on`` the governed approaches
+(``validation/governed.py``: the peak at the governor's v_max), and writes
 ``DIR/results.parquet`` (one row per collision), ``DIR/force_predicted_vs_simulated.png`` and
 ``DIR/summary.json``; the summary lines go to stdout. Simulated, not measured collisions: not
 a certified safety function.
@@ -40,6 +42,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"local Dask workers (default: one per core from {DASK_FROM} "
                              "collisions on; 0: run here)")
     parser.add_argument("--scheduler", default=None, help="address of a running Dask scheduler")
+    parser.add_argument("--stress", type=int, default=0, metavar="K",
+                        help="also K collisions per stress case (sticking, free body, armature, "
+                             "joint damping, welded), reported not tuned (default 0)")
 
 
 def run(args) -> int:
@@ -49,6 +54,8 @@ def run(args) -> int:
         raise InvalidInput("mujoco is not installed: pip install 'lwa4_posture_control[validation]'") from None
     if args.samples < 1:
         raise InvalidInput(f"--samples must be >= 1, got {args.samples}")
+    if args.stress < 0:
+        raise InvalidInput(f"--stress must be >= 0, got {args.stress}")
     if args.workers is not None and args.workers < 0:
         raise InvalidInput(f"--workers must be >= 0, got {args.workers}")
     import numpy as np
@@ -58,7 +65,9 @@ def run(args) -> int:
     from ..validation.campaign import grouped, run_cases, summary_lines, write_parquet
     from ..validation.cases import real_run_postures, sample_cases
     from ..validation.figures import FIGURE_NAME, scatter_figure
+    from ..validation.governed import governed_lines, governed_rows
     from ..validation.mujoco_model import cross_check
+    from ..validation.stress import stress_cases
 
     started = time.perf_counter()
     out = Path(args.out)
@@ -74,6 +83,7 @@ def run(args) -> int:
                            f"than {CROSS_CHECK_TOLERANCE:g}: the comparison would not mean anything")
     postures = real_run_postures(arm)
     cases = sample_cases(arm, body_model, postures, args.samples, args.controller, seed=args.seed)
+    cases += stress_cases(cases, args.stress)
     print(f"{len(cases)} collisions from {len(postures)} postures of the real runs "
           f"({time.perf_counter() - started:.0f} s so far)")
     bar = ProgressBar(len(cases))
@@ -86,6 +96,8 @@ def run(args) -> int:
     else:
         rows = run_cases(cases, None, bar.update)
     bar.close()
+    if args.controller == "on":
+        rows += governed_rows(arm)
     write_parquet(rows, out / "results.parquet")
     scatter_figure(rows, out / FIGURE_NAME)
     wall = time.perf_counter() - started
@@ -94,7 +106,7 @@ def run(args) -> int:
                "cross_check": check, "groups": grouped(rows), "wall_s": wall,
                "physics_steps_s": steps}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    for line in summary_lines(rows):
+    for line in summary_lines(rows) + governed_lines(rows):
         print(line)
     print("physics step (peak converged to 0.1 %): " + ", ".join(f"{s:g} s" for s in steps))
     print(f"wrote {out / 'results.parquet'}, {out / FIGURE_NAME} in {wall:.0f} s wall. "

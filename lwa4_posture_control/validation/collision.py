@@ -102,6 +102,8 @@ class Collision:
     touch_point: tuple | None = None
     #: a person point [m, base frame] offered to the controller at every cycle (None: none)
     human: tuple | None = None
+    #: the controller's contact monitor with the controller-aware prediction (False: ISO only)
+    monitor_correction: bool = True
 
     def __post_init__(self):
         if self.controller not in CONTROLLERS:
@@ -131,6 +133,8 @@ class _Controlled:
     def __init__(self, arm: ArmModel, collision: Collision):
         base = ControllerConfig.from_parameters(dict(collision.parameters))
         self.session = ControlSession(arm, HeldPathConfig.of(base, collision.tip_velocity))
+        if not collision.monitor_correction:
+            self.session.contact_monitor.controlled = None
         self.human = None if collision.human is None else np.asarray(collision.human, dtype=float)
         self.last = None
 
@@ -150,9 +154,12 @@ def _peak_of(forces: np.ndarray) -> float:
 
 
 def simulate(collision: Collision, timestep: float, arm: ArmModel | None = None,
-             keep_forces: bool = False, stop_at_touch: bool = False) -> SimulatedContact:
+             keep_forces: bool = False, stop_at_touch: bool = False,
+             stop_at_monitor_touch: bool = False) -> SimulatedContact:
     """Run ``collision`` at physics step ``timestep`` [s] (a whole fraction of the control
-    period when the controller is on); ``stop_at_touch``: return at the first touch."""
+    period when the controller is on); ``stop_at_touch``: return at the first touch;
+    ``stop_at_monitor_touch``: at the first cycle whose contact monitor finds the person
+    touched (distance 0), ``touch_step`` then holds that cycle."""
     arm = arm or ArmModel()
     n = arm.n
     c = collision
@@ -196,6 +203,10 @@ def simulate(collision: Collision, timestep: float, arm: ArmModel | None = None,
     for step in range(steps):
         if controller is not None and step % substeps == 0:
             raw = controller.torque(data.qpos[:n].copy(), data.qvel[:n].copy(), step * timestep)
+            if stop_at_monitor_touch and controller.last.contact is not None and (
+                    controller.last.contact.distance <= 0.0):
+                touch_step = last = step
+                break
             effort_ratio = max(effort_ratio, float(np.max(np.abs(raw) / limits)))
             tau = np.clip(raw, -limits, limits)
         mujoco.mj_step1(model, data)
