@@ -10,7 +10,8 @@ from ``DASK_FROM`` collisions on, or with --workers/--scheduler), with ``--stres
 per stress case (``validation/stress.py``), with ``--controller on`` the governed approaches
 (``validation/governed.py``: the peak at the governor's v_max), and writes
 ``DIR/results.parquet`` (one row per collision), ``DIR/force_predicted_vs_simulated.png`` and
-``DIR/summary.json``; the summary lines go to stdout. Simulated, not measured collisions: not
+``DIR/summary.json`` and ``DIR/report.md`` (the targets' table, ``validation/report.py``); the
+summary lines go to stdout. Simulated, not measured collisions: not
 a certified safety function.
 """
 
@@ -67,6 +68,7 @@ def run(args) -> int:
     from ..validation.figures import FIGURE_NAME, scatter_figure
     from ..validation.governed import governed_lines, governed_rows
     from ..validation.mujoco_model import cross_check
+    from ..validation.report import report_text
     from ..validation.stress import stress_cases
 
     started = time.perf_counter()
@@ -106,6 +108,9 @@ def run(args) -> int:
                "cross_check": check, "groups": grouped(rows), "wall_s": wall,
                "physics_steps_s": steps}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    title = (f"lwa4 validate-contact --samples {args.samples} --controller {args.controller} "
+             f"--seed {args.seed} --stress {args.stress}")
+    (out / "report.md").write_text(report_text(rows, check, wall, args.samples, title))
     for line in summary_lines(rows) + governed_lines(rows):
         print(line)
     print("physics step (peak converged to 0.1 %): " + ", ".join(f"{s:g} s" for s in steps))
