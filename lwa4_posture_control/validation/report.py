@@ -4,7 +4,8 @@ so that the documentation's figures come from a results file, not from hand:
 - ``targets_table``: the issue's targets against this run's figures;
 - ``duration_table``: where the plain ISO formula is non-conservative under the controller,
   by contact duration (simulated rows);
-- ``gain_table``: the controller factor κ of the linearised model by region and gain scale.
+- ``gain_table``: the controller factor κ of the linearised model by region and gain scale;
+- ``stress_table``: the stress cases against the unchanged prediction, expected directions.
 Simulated, not measured collisions: not a certified safety function.
 """
 
@@ -93,6 +94,21 @@ def gain_table(body_model, kp: float, kv: float, kn: float) -> str:
     return "\n".join(lines)
 
 
+def stress_table(rows) -> str:
+    """F_sim / F_pred of each stress case (the prediction unchanged) with its expected direction."""
+    from .stress import EXPECTED
+    lines = ["| stress case | controller | collisions | median | min | max | expected |",
+             "|---|---|---|---|---|---|---|"]
+    for name, expected in EXPECTED.items():
+        for controller in ("off", "on"):
+            r = np.array([row["ratio"] for row in rows if row["case"] == name
+                          and row["controller"] == controller and row["status"] == "ok"])
+            if r.size:
+                lines.append(f"| {name} | {controller} | {r.size} | {np.median(r):.4f} | {r.min():.4f} | "
+                             f"{r.max():.4f} | {expected} |")
+    return "\n".join(lines)
+
+
 def report_text(rows, cross_check: dict, wall_s: float, samples: int, title: str) -> str:
     """The whole ``report.md``: the targets, and with controller rows the duration and gain
     tables."""
@@ -103,6 +119,8 @@ def report_text(rows, cross_check: dict, wall_s: float, samples: int, title: str
         parts += ["## The ISO formula under the controller, by contact duration", "",
                   duration_table(rows), "", "## κ of the linearised model by gain scale", "",
                   gain_table(load_body_model(), *controller_gains()), ""]
+    if any(r["case"] in ("sticking", "free_body", "armature", "joint_damping", "welded") for r in rows):
+        parts += ["## Stress cases (reported, not tuned)", "", stress_table(rows), ""]
     parts.append("Simulated, not measured collisions: not a certified safety function.")
     return "\n".join(parts) + "\n"
 

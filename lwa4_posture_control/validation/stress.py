@@ -37,7 +37,8 @@ EXPECTED = {
                 "through the arm's inertia",
     "free_body": "none: the force acts through the body part's centre of mass",
     "armature": "up (non-conservative): the rotors add to the reflected mass",
-    "joint_damping": "down (conservative): friction slows the arm during the contact",
+    "joint_damping": "free arm: down (conservative), friction slows the arm; under the "
+                     "controller either way: its feedback works against the friction it does not know",
     "welded": "up (non-conservative): a clamped part has no m_H to recoil",
 }
 
