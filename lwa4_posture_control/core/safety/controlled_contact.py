@@ -35,6 +35,11 @@ effort limits; the null-space objective's gradient is not stiffened by the conta
 objective ``none``; with an objective, ∂g/∂q adds a null-space stiffness that the model
 leaves out); J⁺ undamped (away from singularities); frictionless contact, the body region
 free to move (not clamped). Not a certified safety function: an estimate in simulation.
+
+The monitor evaluates it every cycle for the pairs within ``pfl_distance``
+(``ControlledPrediction.factor``) with the compiled kernels ``channel_kernel`` and
+``factor_kernel`` (RK4 on the same equations, 256 steps per contact period: within 1e-6 of
+the closed form, tested); the closed form is the reference.
 """
 
 from __future__ import annotations
@@ -45,6 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...errors import InvalidInput
+from ..numerics.jit import jit
 
 #: contact periods 2π/ω scanned for the peak when the contact does not open
 HORIZON_PERIODS = 3.0
@@ -165,6 +171,104 @@ def controlled_force_factor(a_r: float, a_n: float, m_H: float, stiffness: float
     return controlled_peak_force(a_r, a_n, m_H, stiffness, kp, kv, kn, 1.0) / iso
 
 
+#: RK4 steps per undamped contact period of the monitor's kernel (``factor_kernel``)
+KERNEL_STEPS_PER_PERIOD = 256
+
+
+@jit
+def channel_kernel(J, J_c, u, M_inv):
+    """(a_r, a_n) [1/kg] as ``channel_inverse_masses``, J⁺ = Jᵀ(JJᵀ)⁻¹ (J full row rank;
+    (0, 1/m_R) when JJᵀ is singular: all of the mobility then counts as the null space's)."""
+    n = J.shape[1]
+    w = np.zeros(n)
+    for j in range(n):
+        for c in range(3):
+            w[j] += J_c[c, j] * u[c]
+    mobility = np.zeros(n)
+    for i in range(n):
+        for j in range(n):
+            mobility[i] += M_inv[i, j] * w[j]
+    total = 0.0
+    for j in range(n):
+        total += w[j] * mobility[j]
+    G = np.zeros((3, 3))
+    for a in range(3):
+        for b in range(3):
+            for j in range(n):
+                G[a, b] += J[a, j] * J[b, j]
+    det = (G[0, 0] * (G[1, 1] * G[2, 2] - G[1, 2] * G[2, 1])
+           - G[0, 1] * (G[1, 0] * G[2, 2] - G[1, 2] * G[2, 0])
+           + G[0, 2] * (G[1, 0] * G[2, 1] - G[1, 1] * G[2, 0]))
+    if not abs(det) > 1e-18:
+        return 0.0, total
+    Jm = np.zeros(3)
+    Jw = np.zeros(3)
+    for a in range(3):
+        for j in range(n):
+            Jm[a] += J[a, j] * mobility[j]
+            Jw[a] += J[a, j] * w[j]
+    inverse = np.empty((3, 3))        # (JJᵀ)⁻¹ by cofactors
+    for a in range(3):
+        for b in range(3):
+            a1, a2, b1, b2 = (b + 1) % 3, (b + 2) % 3, (a + 1) % 3, (a + 2) % 3
+            inverse[a, b] = (G[a1, b1] * G[a2, b2] - G[a1, b2] * G[a2, b1]) / det
+    a_r = 0.0                          # wᵀJᵀ(JJᵀ)⁻¹J M⁻¹w
+    for a in range(3):
+        for b in range(3):
+            a_r += Jw[a] * inverse[a, b] * Jm[b]
+    return a_r, total - a_r
+
+
+@jit
+def _derivative(x, a_r, a_n, m_H, k, kp, kv, kn, out):
+    force = k * x[4]
+    out[0] = x[1]
+    out[1] = -kp * x[0] - kv * x[1] - a_r * force
+    out[2] = x[3]
+    out[3] = -kn * x[3] - a_n * force
+    out[4] = x[5]
+    out[5] = out[1] + out[3] - force / m_H
+
+
+@jit
+def factor_kernel(a_r, a_n, m_H, k, kp, kv, kn, steps_per_period, periods):
+    """κ of the linearised controlled contact by RK4 on its equations (the monitor's
+    per-cycle form of ``controlled_force_factor``; the peak between samples from the
+    parabola through the largest sample and its neighbours)."""
+    inverse_mu = 1.0 / m_H + max(a_r + a_n, 0.0)
+    omega = math.sqrt(k * inverse_mu)
+    h = 2.0 * math.pi / omega / steps_per_period
+    x = np.zeros(6)
+    x[5] = 1.0
+    k1, k2, k3, k4, stage = np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6)
+    before, best, peak = 0.0, 0.0, 0.0
+    for _ in range(int(periods * steps_per_period)):
+        _derivative(x, a_r, a_n, m_H, k, kp, kv, kn, k1)
+        for i in range(6):
+            stage[i] = x[i] + 0.5 * h * k1[i]
+        _derivative(stage, a_r, a_n, m_H, k, kp, kv, kn, k2)
+        for i in range(6):
+            stage[i] = x[i] + 0.5 * h * k2[i]
+        _derivative(stage, a_r, a_n, m_H, k, kp, kv, kn, k3)
+        for i in range(6):
+            stage[i] = x[i] + h * k3[i]
+        _derivative(stage, a_r, a_n, m_H, k, kp, kv, kn, k4)
+        for i in range(6):
+            x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        p = x[4]
+        if p <= 0.0:
+            break
+        if best > before and best >= p:            # a local maximum at the previous sample
+            curvature = before - 2.0 * best + p
+            vertex = best - 0.125 * (before - p) ** 2 / curvature if curvature < 0.0 else best
+            if vertex > peak:
+                peak = vertex
+        if p > peak:
+            peak = p
+        before, best = best, p
+    return k * peak / math.sqrt(k / inverse_mu)
+
+
 @dataclass(frozen=True)
 class ControlledPrediction:
     """The controller-aware prediction as the contact monitor applies it: the controller's
@@ -187,8 +291,8 @@ class ControlledPrediction:
     def factor(self, J, J_c, u_c, M_inv, region) -> float:
         """max(1, κ) [1] at a contact point (J, J_c [m/rad] in one frame with u_c; M⁻¹) against
         ``region`` (a ``body_model.BodyRegion``): conservative only."""
-        a_r, a_n = channel_inverse_masses(J, J_c, u_c, M_inv)
+        a_r, a_n = channel_kernel(J, J_c, u_c, M_inv)
         if not a_r + a_n > 0.0:
             return 1.0
-        return max(1.0, controlled_force_factor(a_r, a_n, region.mass, region.stiffness,
-                                                self.kp, self.kv, self.kn))
+        return max(1.0, factor_kernel(a_r, a_n, region.mass, region.stiffness, self.kp, self.kv,
+                                      self.kn, KERNEL_STEPS_PER_PERIOD, HORIZON_PERIODS))

@@ -135,10 +135,30 @@ def test_monitor_applies_the_correction_within_its_distance_only():
     assert b.speed_ratio == pytest.approx(a.speed_ratio * b.controlled_factor)
     a_r, a_n = channel_inverse_masses(state.J, b.jacobian, b.direction, state.M_inv)
     region = body_model.region("chest")
-    assert b.controlled_factor == pytest.approx(controlled_force_factor(
-        a_r, a_n, region.mass, region.stiffness, *GAINS), rel=1e-12)
+    assert b.controlled_factor == pytest.approx(controlled_force_factor(   # the kernel's RK4
+        a_r, a_n, region.mass, region.stiffness, *GAINS), rel=1e-6)
     assert b.values[-1] == b.predicted_force_controlled
     far = BodyPoints.single(state.x + np.array([-0.8, 0.0, 0.0]), 0.15, "chest")
     c = controlled.evaluate(state, far)
     assert c.distance > 0.3 and c.controlled_factor == 1.0
     assert c.permissible_speed == plain.evaluate(state, far).permissible_speed
+
+
+@pytest.mark.parametrize("a_r, a_n, region", [(1 / 3.0, 0.0, "chest"), (0.2, 0.15, "abdomen"),
+                                             (0.8, -0.1, "face"), (2.0, 0.0, "hands_fingers"),
+                                             (1 / 30.0, 0.01, "thighs_knees")])
+def test_monitor_kernels_match_the_closed_form(a_r, a_n, region):
+    from lwa4_posture_control.core.safety.controlled_contact import (
+        KERNEL_STEPS_PER_PERIOD, channel_kernel, factor_kernel)
+    body = load_body_model().region(region)
+    fast = factor_kernel(a_r, a_n, body.mass, body.stiffness, *GAINS, KERNEL_STEPS_PER_PERIOD,
+                         HORIZON_PERIODS)
+    assert fast == pytest.approx(controlled_force_factor(a_r, a_n, body.mass, body.stiffness, *GAINS),
+                                 rel=1e-6)
+    arm = ArmModel()
+    state = arm.state(np.deg2rad([10, -25, 5, -35, 0, -10, 0]), np.zeros(arm.n))
+    J_c = state.J.copy()
+    J_c[:, 5:] = 0.0
+    u = np.array([0.6, 0.0, -0.8])
+    got = channel_kernel(np.ascontiguousarray(state.J), J_c, u, np.ascontiguousarray(state.M_inv))
+    assert got == pytest.approx(channel_inverse_masses(state.J, J_c, u, state.M_inv), rel=1e-9)
