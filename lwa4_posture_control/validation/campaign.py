@@ -26,7 +26,7 @@ from .mujoco_model import body_point, build_collision_model, reflected_mass
 #: results.parquet columns, in order (DESIGN.md "Interface contract" names the first ones)
 COLUMNS = ("region", "link", "oblique_deg", "controller", "approach_speed", "reflected_mass",
            "reflected_mass_mujoco", "predicted_force", "predicted_force_controlled",
-           "simulated_peak_force", "ratio", "ratio_iso", "case", "body", "physics_step",
+           "simulated_peak_force", "ratio", "ratio_iso", "first_peak_force", "case", "body", "physics_step",
            "halvings", "contact_duration", "contact_opened", "effort_ratio",
            "joint_speed_ratio", "force_limit", "source", "status", "error", "wall_s")
 
@@ -71,6 +71,7 @@ def case_row(case: Case) -> dict:
         row.update(simulated_peak_force=result.peak_force,
                    ratio=result.peak_force / prediction,
                    ratio_iso=result.peak_force / case.predicted_force,
+                   first_peak_force=result.first_peak_force,
                    physics_step=result.timestep, halvings=result.halvings,
                    contact_duration=result.duration, contact_opened=result.opened,
                    effort_ratio=result.effort_ratio, status="ok", error="")

@@ -125,6 +125,9 @@ class SimulatedContact:
     forces: np.ndarray = field(default=None, repr=False)
     touch_time: float = 0.0
     touch_step: object = field(default=None, repr=False)
+    #: the first local maximum of the force [N] (the transient peak; ``peak_force`` is larger
+    #: when the held path pushes on into the body part afterwards)
+    first_peak_force: float = math.nan
 
 
 class _Controlled:
@@ -141,6 +144,11 @@ class _Controlled:
     def torque(self, q, qd, t):
         self.last = self.session.step(q, qd, t, human=self.human)
         return self.last.output.tau
+
+
+def _first_peak_of(forces: np.ndarray) -> float:
+    falls = np.flatnonzero((forces[1:-1] >= forces[:-2]) & (forces[1:-1] > forces[2:]))
+    return _peak_of(forces[:falls[0] + 3]) if falls.size else _peak_of(forces)
 
 
 def _peak_of(forces: np.ndarray) -> float:
@@ -241,7 +249,8 @@ def simulate(collision: Collision, timestep: float, arm: ArmModel | None = None,
     duration = (last + 1 - touch_step) * timestep
     return SimulatedContact(_peak_of(forces), duration, timestep, opened, effort_ratio,
                             forces=forces if keep_forces else None, touch_time=touch_step * timestep,
-                            touch_step=None if controller is None else controller.last)
+                            touch_step=None if controller is None else controller.last,
+                            first_peak_force=_first_peak_of(forces))
 
 
 def converged_peak(collision: Collision, arm: ArmModel | None = None,

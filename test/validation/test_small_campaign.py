@@ -42,6 +42,7 @@ def test_free_arm_head_on_peak_is_the_iso_prediction(setting, link, region):
     assert row["reflected_mass_mujoco"] == pytest.approx(row["reflected_mass"], rel=1e-9)
     assert row["predicted_force_controlled"] == row["predicted_force"]
     assert abs(row["ratio"] - 1.0) <= 0.01, row
+    assert row["first_peak_force"] == pytest.approx(row["simulated_peak_force"], rel=1e-9)  # one peak
     assert row["halvings"] <= 3 and row["physics_step"] <= 1e-4   # converged to 0.1 %
 
 
