@@ -8,6 +8,8 @@
 - ``figures``       the scatter figure
 - ``stress``        cases outside the model's assumptions, reported not tuned
 - ``governed``      the governor in the loop: the simulated peak at its v_max
+- ``report``        the Markdown tables of a run (targets, durations, gains, stress)
 """
 
-__all__ = ["campaign", "cases", "collision", "figures", "mujoco_model"]
+__all__ = ["campaign", "cases", "collision", "figures", "governed", "mujoco_model", "report",
+           "stress"]

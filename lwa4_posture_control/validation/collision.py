@@ -31,6 +31,7 @@ from dataclasses import dataclass, field, fields
 
 import mujoco
 import numpy as np
+import pinocchio as pin
 
 from ..core.control.config import ControllerConfig
 from ..core.control.session import ControlSession
@@ -176,7 +177,6 @@ def simulate(collision: Collision, timestep: float, arm: ArmModel | None = None,
     local = np.asarray(c.local_point, dtype=float)
     controlled = c.controller == "on"
     # first touch: p_c at q; the MuJoCo world is the URDF root, as Pinocchio's
-    import pinocchio as pin
     data_pin = arm.model.createData()
     pin.forwardKinematics(arm.model, data_pin, np.asarray(c.q, dtype=float))
     p0 = data_pin.oMi[arm.model.getJointId(c.link.replace("_link", "_joint"))].act(local)

@@ -26,6 +26,7 @@ import math
 
 import mujoco
 import numpy as np
+import pinocchio as pin
 
 from ..errors import InvalidInput
 
@@ -107,7 +108,6 @@ def cross_check(arm, postures, rng=None) -> dict:
     m_R (at a point of each link's joint frame, along a random unit direction) over
     ``postures`` (q [rad] rows), both from ``arm.urdf_path``."""
     rng = np.random.default_rng(0) if rng is None else rng
-    import pinocchio as pin
     model = build_collision_model(arm.urdf_path, contact_point=np.zeros(3), normal=(0, 0, 1),
                                   body_mass=1.0, timestep=1e-3, body="welded")
     data = mujoco.MjData(model)
