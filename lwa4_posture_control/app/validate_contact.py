@@ -104,7 +104,8 @@ def run(args) -> int:
     scatter_figure(rows, out / FIGURE_NAME)
     wall = time.perf_counter() - started
     steps = sorted({row["physics_step"] for row in rows if row["status"] == "ok"})
-    summary = {"controller": args.controller, "samples": len(rows), "seed": args.seed,
+    summary = {"controller": args.controller, "samples": args.samples, "rows": len(rows),
+               "seed": args.seed, "stress_per_case": args.stress,
                "cross_check": check, "groups": grouped(rows), "wall_s": wall,
                "physics_steps_s": steps}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")

@@ -58,7 +58,7 @@ def targets_table(rows, cross_check: dict, wall_s: float, samples: int) -> str:
         pushed = sum(r["simulated_peak_force"] > 1.001 * r["first_peak_force"] for r in nominal_on)
         lines.append("| controller on, corrected, the first (transient) peak | (the same) | "
                      f"{100 * np.percentile(np.abs(first - 1), 95):.2f} %, lowest {first.min():.4f}, "
-                     f"highest {first.max():.4f} ({pushed} collisions pushed on to a later, higher peak) |")
+                     f"highest {first.max():.4f} ({pushed} collision(s) pushed on to a later, higher peak) |")
     governed = [r for r in rows if r["case"] == "governed" and r["status"] == "ok"]
     iso_only = [r for r in rows if r["case"] == "governed_iso_only" and r["status"] == "ok"]
     lines.append("| at the governor's v_max | simulated peak ≤ 1.02·F_T | " +
