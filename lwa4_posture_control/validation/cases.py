@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.control.config import ControllerConfig, load_ros_parameters
+from ..core.control.config import ControllerConfig
 from ..core.offline.experiment import ExperimentConfig, run_experiment, session_config
 from ..core.robot.model import ArmModel
 from ..core.safety.body_model import BodyModel, reduced_mass
@@ -38,6 +38,7 @@ from ..core.safety.controlled_contact import (HORIZON_PERIODS, channel_inverse_m
                                               controlled_peak_force)
 from ..errors import InvalidInput
 from .. import resources
+from ..parameters import load_ros_parameters
 from .collision import Collision
 
 SPEED_RANGE = (0.05, 0.5)        # m/s, approach speeds drawn uniformly
