@@ -188,8 +188,32 @@ class NoObjective(Objective):
         return np.zeros(state.q.size)
 
 
+class MaximizePflSpeed(Objective):
+    """Raise the path speed the ISO/TS 15066 limit permits: descend f, a smooth form of the
+    lap-time density 1/σ over every arm link × body point near the person (pfl_speed.py;
+    DESIGN.md "What the posture buys"). It acts at the contact points whatever
+    ``objective_point`` says, and needs a person and the path's x′: the session evaluates it
+    (``pfl_speed.PflSpeedSubtask``). At the tip alone there is nothing to raise: f = 1, g = 0."""
+
+    name = "maximize_pfl_speed"
+    ascend = False
+    unit = "1"
+    #: the session evaluates it at the contact points (``ControlSession``), not ``subtask``
+    acts_at_contacts = True
+
+    def value(self, state, u):
+        return 1.0
+
+    def gradient(self, state, u):
+        return np.zeros(state.q.size)
+
+    def gradient_rate(self, state, u, u_rate):
+        return np.zeros(state.q.size)
+
+
 OBJECTIVES: dict[str, type[Objective]] = {
-    cls.name: cls for cls in (MinimizeForce, MaximizeForce, MinimizeEffectiveMass, NoObjective)
+    cls.name: cls for cls in (MinimizeForce, MaximizeForce, MinimizeEffectiveMass, NoObjective,
+                              MaximizePflSpeed)
 }
 
 

@@ -43,6 +43,7 @@ from ..safety.body_model import load_body_model
 from .config import ControllerConfig
 from ..safety.contact import Contact, ContactMonitor
 from .contact_objective import ContactSubtask
+from .pfl_speed import PflSpeedSubtask
 from .controller import ControlOutput, PostureController, unit_direction
 from .force_direction import ForceDirection, HumanCheck
 from ..safety.governor import ConstraintTable, GovernorState, SpeedGovernor
@@ -98,6 +99,9 @@ class ControlSession:
         self.contact_monitor = ContactMonitor(model, self.body_model)
         self.person = self._new_person()
         self.contact_subtask = self._new_contact_subtask()
+        self.pfl_subtask = PflSpeedSubtask(self.contact_monitor, config.safety_factor,
+                                           config.pfl_distance)
+        self._cycle_points = None          # the fresh person's body points of this cycle
         self._contact_config = config
         self.governor = SpeedGovernor(config.governor)
         self._governor_config = config
@@ -128,6 +132,8 @@ class ControlSession:
             self.body_model = load_body_model(c.body_model_file)
             self.contact_monitor = ContactMonitor(self.model, self.body_model)
             self.contact_subtask.monitor = self.contact_monitor
+            self.pfl_subtask.monitor = self.contact_monitor
+        self.pfl_subtask.configure(c.safety_factor, c.pfl_distance)
         self.person.configure(c.human_timeout, c.human_body_region, c.human_radius,
                               c.body_point_regions, c.body_point_radii, self.body_model.names)
         self.contact_subtask.blend_time = c.contact_blend_time
@@ -148,6 +154,7 @@ class ControlSession:
             self.held_time, self.holding = 0.0, False
             self.person = self._new_person()
             self.contact_subtask = self._new_contact_subtask()
+            self.pfl_subtask.reset()
             self.governor.restart()
         elif self.holding:
             self.held_time += t - self.last_time
@@ -157,6 +164,7 @@ class ControlSession:
         check, points_check = self._offer_inputs(human, body_points, t, state.x)
         person_points, person = self.person.current(t)
         contact = None if person_points is None else self.contact_monitor.evaluate(state, person_points)
+        self._cycle_points = person_points
         u, u_rate = self.direction.update(state.x, t)
         if self.config.speed_governor != "off":
             return self._governed_step(state, t, u, u_rate, restarted, check, contact, person,
@@ -165,7 +173,7 @@ class ControlSession:
         x_d, xd_d, xdd_d = self.trajectory.sample(path_time)
         if self._update_hold(x_d, state):
             xd_d, xdd_d = _ZERO3, _ZERO3
-        subtask = self._contact_point_subtask(state, contact, t)
+        subtask = self._contact_point_subtask(state, contact, t, xd_d)
         out = self.controller.compute_from_state(state, x_d, xd_d, xdd_d, u, u_rate, subtask)
         return Step(state, out, restarted, check, contact, person, points_check, 1.0, path_time)
 
@@ -204,8 +212,13 @@ class ControlSession:
             return self.holding
         return False
 
-    def _contact_point_subtask(self, state, contact, t):
-        """(f, g, ġ) at the contact point with ``objective_point: contact``, else None."""
+    def _contact_point_subtask(self, state, contact, t, x_prime):
+        """(f, g, ġ) at the contact point with ``objective_point: contact``, else None; for an
+        objective that acts at every near pair (``maximize_pfl_speed``, pfl_speed.py) always,
+        with the path's x′ [m/s] (ẋ_d at σ = 1)."""
+        if getattr(self.controller.objective, "acts_at_contacts", False):
+            points = None if contact is None else self._cycle_points
+            return self.pfl_subtask.subtask(state, points, t, x_prime, self.controller.gains.k)
         if self.config.objective_point != "contact":
             return None
         contact_subtask = self.contact_subtask
@@ -262,7 +275,7 @@ class ControlSession:
         if self._update_hold(x_d, state):
             x_prime, x_second = _ZERO3, _ZERO3
         controller = self.controller
-        subtask = self._contact_point_subtask(state, contact, t)
+        subtask = self._contact_point_subtask(state, contact, t, x_prime)
         near = contact is not None and contact.distance <= governor.settings.pfl_distance
         scaling = governor.self_motion
         force_objective = None
