@@ -53,6 +53,8 @@ from ..safety.person import NO_PERSON, PersonInput
 
 
 _ZERO3 = np.zeros(3)
+#: other body points whose closest pair the governor re-evaluates per cycle (``_governor_constraints``)
+OTHER_BODIES_PER_CYCLE = 2
 _ZERO3.flags.writeable = False
 
 
@@ -108,6 +110,7 @@ class ControlSession:
         self._governor_cycle = 0           # governed cycles with a near person (neighbour turns)
         self._neighbour_constraints = {}   # side (0: link − 1, 1: link + 1) -> (key, cycle, within)
         self._constraint_table = None      # the governor's rows (``_governor_constraints``)
+        self._body_constraints = {}        # body index -> (cycle refreshed, within pfl_distance)
 
     def _new_direction(self) -> ForceDirection:
         c = self.config
@@ -232,11 +235,17 @@ class ControlSession:
         governor's target must not jump when it does). The two neighbours are evaluated on
         alternate cycles (each costs a contact evaluation); the other's row, a and b included,
         is then one cycle old, a change of a, b and v_max far below the governor's tolerance
-        at 1 kHz."""
+        at 1 kHz. Rows 3 + b: the closest pair of every other body point b within
+        pfl_distance (a second face approached while the first is closer must bind before it
+        becomes the closest), refreshed in turn, ``OTHER_BODIES_PER_CYCLE`` a cycle: a row is
+        at most ⌈(N − 1)/2⌉ cycles old for N body points."""
+        bodies = len(self._cycle_points) if self._cycle_points is not None else 1
         table = self._constraint_table
-        if table is None:
-            table = self._constraint_table = ConstraintTable(self.model.n)
+        if table is None or table.rows.shape[0] != 3 + bodies:
+            table = self._constraint_table = ConstraintTable(self.model.n, 3 + bodies)
+            self._body_constraints = {}
         table.refresh(0, contact)
+        self._other_body_constraints(state, contact, table, bodies)
         monitor, cache = self.contact_monitor, self._neighbour_constraints
         self._governor_cycle += 1
         for side, link in enumerate((contact.link_index - 1, contact.link_index + 1)):
@@ -263,6 +272,30 @@ class ControlSession:
             else:
                 table.keep(row, cached[2])
         return table
+
+    def _other_body_constraints(self, state, contact, table: ConstraintTable, bodies: int) -> None:
+        """Rows 3 + b of ``_governor_constraints``: body point b's closest pair, refreshed on
+        its turn (or when its row is older than a round), kept (a, b, v_max included) between."""
+        monitor, cache, cycle = self.contact_monitor, self._body_constraints, self._governor_cycle
+        stride = max(1, -(-(bodies - 1) // OTHER_BODIES_PER_CYCLE))
+        pfl_distance = self.governor.settings.pfl_distance
+        for body in range(bodies):
+            row = 3 + body
+            if body == contact.body_index:
+                table.keep(row, False)             # row 0 holds it
+                cache.pop(body, None)
+                continue
+            cached = cache.get(body)
+            if cached is None or cached[0] <= cycle - stride or (cycle + body) % stride == 0:
+                other = monitor.body_contact(state, body)
+                within = other.distance <= pfl_distance
+                cache[body] = (cycle, within)
+                if within:
+                    table.refresh(row, other)
+                else:
+                    table.keep(row, False)
+            else:
+                table.keep(row, cached[1])
 
     def _governed_step(self, state, t, u, u_rate, restarted, check, contact, person, points_check):
         """``step`` with the speed governor (module docstring; governor.py)."""

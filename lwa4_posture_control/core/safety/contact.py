@@ -452,6 +452,17 @@ class ContactMonitor:
         arm_index = self._pairs[best_pair][0]
         return self._pack(state, self._object_joint[arm_index], link_index, body_index, best)
 
+    def body_contact(self, state: ArmState, body_index: int) -> Contact:
+        """The closest pair between the arm and body point ``body_index`` — the closest pair
+        of that body point, not necessarily the overall closest — from the distances of the
+        last ``evaluate`` (call it first for the same ``state``; no new geometry query)."""
+        results, bodies = self._geometry_data.distanceResults, len(self._points)
+        if not 0 <= body_index < bodies:
+            raise InvalidInput(f"no body point {body_index} (the person has {bodies})")
+        arm = min(range(len(self._arm_objects)),   # pair index = arm object · bodies + body
+                  key=lambda a: results[a * bodies + body_index].min_distance)
+        return self.pair_contact(state, self._object_link[arm], body_index)
+
     def evaluate_at(self, state: ArmState, link_index: int, local_point, body_points: BodyPoints,
                     body_index: int) -> Contact:
         """The figures at a given arm point instead of the closest one: ``local_point`` [m] fixed

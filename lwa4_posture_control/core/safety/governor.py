@@ -268,9 +268,9 @@ class ConstraintTable:
 
     __slots__ = ("contacts", "rows")
 
-    def __init__(self, n: int):
-        self.contacts = np.zeros((CONSTRAINT_ROWS, packed_size(n)))
-        self.rows = np.zeros((CONSTRAINT_ROWS, C_SELF_MOTION_SPEED + 1))
+    def __init__(self, n: int, rows: int = CONSTRAINT_ROWS):
+        self.contacts = np.zeros((rows, packed_size(n)))
+        self.rows = np.zeros((rows, C_SELF_MOTION_SPEED + 1))
 
     def refresh(self, row: int, contact) -> None:
         """Row ``row`` is ``contact`` (a ``Contact``), its a and b computed this cycle."""

@@ -1,0 +1,31 @@
+"""One closed-loop run of a benchmark scenario (pfl_bench/run.py): the governor holds its
+bound when the binding body point is not the closest one (two faces, the arm receding from one
+while it approaches the other), and maximize_pfl_speed runs stable (joint speeds within
+speed_limit_fraction, ‖ė_N‖ bounded) through the switch of the binding pair."""
+
+from dataclasses import replace
+
+import pytest
+
+from lwa4_posture_control.core.safety.governor import BOUND_TOLERANCE
+from lwa4_posture_control.pfl_bench.run import run_scenario
+from lwa4_posture_control.pfl_bench.scenario import load_suite
+
+
+@pytest.fixture(scope="module")
+def swing():
+    """The two-face swing up to just after the second face starts to bind (τ ≈ 2.7 s)."""
+    scenario = next(s for s in load_suite() if s.name == "face_beside_wide_swing")
+    return replace(scenario, duration=3.4)
+
+
+@pytest.mark.parametrize("objective", ["none", "maximize_pfl_speed"])
+def test_bound_held_when_the_binding_face_is_not_the_closest(model, swing, objective):
+    result = run_scenario(swing, objective, model=model)
+    assert result["min_speed_scaling"] < 0.8, "the scenario must make the governor act"
+    assert result["bound_max_ratio_settled"] <= 1.0 + BOUND_TOLERANCE
+    assert result["max_speed_ratio_near"] <= 1.0
+    assert result["bound_held"]
+    fraction = swing.controller_config(objective).limits.speed_limit_fraction
+    assert result["max_speed_fraction"] <= fraction * (1 + BOUND_TOLERANCE)
+    assert result["max_subtask_error_after_2s"] < 0.05          # rad/s: no runaway
