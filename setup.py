@@ -28,6 +28,7 @@ setup(
         (SHARE, ['package.xml']),
         (os.path.join(SHARE, 'urdf'), _files_in('urdf')),
         (os.path.join(SHARE, 'config'), _files_in('config')),
+        (os.path.join(SHARE, 'config', 'pfl_bench'), _files_in(os.path.join('config', 'pfl_bench'))),
         (os.path.join(SHARE, 'launch'), _files_in('launch')),
     ],
     # PyPI names, for `pip install .` without ROS. A colcon (ament_python) build does not

@@ -1,6 +1,6 @@
 """The ``lwa4`` command: ``experiment`` (offline paper experiment), ``demo`` (the ROS 2 system
 as separate processes, recorded and analysed), ``analyze`` (metrics and figures from bags) and
-``sweep`` (scenario grids on Dask).
+``sweep`` (scenario grids on Dask) and ``pfl-bench`` (the power-and-force-limiting suite).
 
 Each subcommand lives in its own module, which provides ``add_arguments(parser)`` and
 ``run(args) -> int``; this file only wires them together.
@@ -27,6 +27,9 @@ SUBCOMMANDS = {
     "sweep": ("lwa4_posture_control.sweep.cli",
               "run a grid of offline scenarios on Dask (local or a cluster): results.parquet "
               "and safety maps"),
+    "pfl-bench": ("lwa4_posture_control.pfl_bench.cli",
+                  "the power-and-force-limiting benchmark suite on Dask: lap time per objective "
+                  "against the oracle's best (config/pfl_bench/)"),
 }
 
 

@@ -1,0 +1,89 @@
+"""The oracle (pfl_bench/oracle.py) against brute force on a tiny case: its IK samples lie on
+the self-motion manifold within the joint limits; σ*(q) against an independent computation
+(the approach speed as the central difference of coal's distance along the path's joint
+velocity numpy.linalg.pinv(J)x′, v_max from the body model); σ_best as the maximum over the
+postures; T_best as the sum over the path times."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from lwa4_posture_control.core.safety.body_model import load_body_model, permissible_speed
+from lwa4_posture_control.pfl_bench.oracle import Oracle, lap_time, path_times
+from lwa4_posture_control.pfl_bench.scenario import load_suite
+
+TAUS = (0.75, 2.6)       # s: the swing approaches the first face, then the second
+H = 1e-6
+
+
+@pytest.fixture(scope="module")
+def oracle(model):
+    scenario = next(s for s in load_suite() if s.name == "face_beside_wide_swing")
+    return Oracle(scenario, model)
+
+
+def _brute_sigma(oracle, q, tau):
+    """min(1, min_i 0.8·v_max,i/a_i) over pairs within pfl_distance, a_i = −ḋ_i along J⁺x′."""
+    model, monitor, config = oracle.model, oracle.monitor, oracle.config
+    person = oracle.scenario.person_at(tau)
+    body_model = load_body_model()
+    _, x_prime, _ = oracle.trajectory.sample(tau)
+    state = model.state(q, np.zeros(model.n))
+    qd = np.linalg.pinv(state.J) @ x_prime
+
+    def distances(q_eval):
+        s = model.state(q_eval, np.zeros(model.n))
+        monitor.evaluate(s, person)
+        return {(link, body): monitor.pair_contact(s, link, body).distance
+                for link in range(len(monitor.link_names)) for body in range(len(person))}
+
+    plus, minus = distances(q + H * qd), distances(q - H * qd)
+    monitor.evaluate(state, person)
+    sigma = 1.0
+    for (link, body), d_plus in plus.items():
+        contact = monitor.pair_contact(state, link, body)
+        if contact.distance > config.pfl_distance:
+            continue
+        a = -(d_plus - minus[(link, body)]) / (2 * H)
+        if a > 1e-9:
+            v_max = permissible_speed(body_model.region(contact.region), contact.reflected_mass)
+            sigma = min(sigma, config.safety_factor * v_max / a)
+    return sigma
+
+
+def test_samples_on_the_self_motion_manifold(oracle):
+    rng = np.random.default_rng(3)
+    limits = oracle.model.limits
+    for tau, q_ref in zip(TAUS, oracle.reference_postures(TAUS)):
+        x_d = oracle.trajectory.sample(tau)[0]
+        samples = oracle.postures(tau, q_ref, 20, rng)
+        assert len(samples) >= 10
+        for q in samples:
+            np.testing.assert_allclose(oracle.model.tip_position(q), x_d, atol=1e-9)
+            assert np.all(q >= limits.lower) and np.all(q <= limits.upper)
+        spread = np.ptp(np.array(samples), axis=0)
+        assert spread.max() > 1.0, "the samples must cover the manifold, not one posture"
+
+
+def test_sigma_and_its_maximum_against_brute_force(oracle):
+    rng = np.random.default_rng(4)
+    for tau, q_ref in zip(TAUS, oracle.reference_postures(TAUS)):
+        samples = oracle.postures(tau, q_ref, 12, rng)
+        brute = [_brute_sigma(oracle, q, tau) for q in samples]
+        mine = [oracle.sigma(q, tau)[0] for q in samples]
+        np.testing.assert_allclose(mine, brute, rtol=1e-5)
+        assert min(brute) < 1.0, "the tiny case must bind somewhere"
+        admissible = [s for s, q in zip(brute, samples) if oracle.sigma(q, tau)[1] > 0]
+        top, count = oracle.best_over(tau, samples)
+        assert count == len(admissible)
+        assert top == pytest.approx(max(admissible), rel=1e-5)
+
+
+def test_best_lap_time_is_the_sum_over_path_times(oracle):
+    taus = path_times(oracle.lap, 4)
+    result = oracle.best(taus, samples=6, seed=1)
+    sigma = np.array(result["sigma_best"])
+    assert np.all(sigma >= np.array(result["sigma_reference"]) - 1e-12)
+    assert lap_time(sigma, oracle.lap) == pytest.approx(np.sum(oracle.lap / 4 / sigma))
+    assert lap_time(np.ones(4), oracle.lap) == pytest.approx(oracle.lap)
+    assert lap_time(sigma, oracle.lap) >= oracle.lap
