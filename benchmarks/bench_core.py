@@ -4,7 +4,9 @@
 1. Controller cycle time (median, p99) of ``PostureController.compute`` and, in the same run,
    the bare Pinocchio calls one cycle makes (the floor), with their ratio. The kernels are
    compiled (or loaded from numba's cache) before timing starts.
-2. Contact monitor (issue 8 targets: median ≤ 60 µs with 1 body point, ≤ 150 µs with 15):
+2. Contact monitor (issue 8 targets: median ≤ 60 µs with 1 body point, ≤ 150 µs with 15;
+   issue 19: ≤ 150 µs with the governor on, 15 body points and maximize_pfl_speed, whose g*
+   is evaluated every pfl_speed.UPDATE_PERIOD, so p99 shows the evaluating cycles):
    one ``ControlSession.step`` per cycle — the node's core call — without a person (today's
    cycle, the baseline), with 1 body point and with 15 body points, interleaved in blocks so
    all see the same machine. The person is re-sent every ``--person-every`` cycles (33: a
@@ -121,7 +123,9 @@ def contact_benchmark(model, states, person_every: int) -> None:
     governor_far = config.with_changes(speed_governor="iso_ts_15066", pfl_distance=0.0)
     cases = {"no person (today's cycle)": (None, config), "1 body point": (1, config),
              "15 body points": (15, config), "governor, 1 body point": (1, governed),
-             "governor on, person far": (1, governor_far)}
+             "governor on, person far": (1, governor_far),
+             "governor, 15 points, none": (15, governed.with_changes(objective="none")),
+             "governor, 15 points, max PFL": (15, governed.with_changes(objective="maximize_pfl_speed"))}
     sessions = {name: ControlSession(model, case_config) for name, (_, case_config) in cases.items()}
     people = {name: [person(n, rng) for _ in range(8)] if n else None for name, (n, _) in cases.items()}
     clock = {name: 0 for name in cases}
@@ -149,12 +153,13 @@ def contact_benchmark(model, states, person_every: int) -> None:
     print(f"controller cycle with the contact monitor (ControlSession.step, {len(states)} states, "
           f"person re-sent every {person_every} cycles)")
     base = None
-    targets = {"1 body point": 60.0, "15 body points": 150.0, "governor, 1 body point": 80.0}
+    targets = {"1 body point": 60.0, "15 body points": 150.0, "governor, 1 body point": 80.0,
+               "governor, 15 points, max PFL": 150.0}
     for name in cases:
         t = np.concatenate(times[name])
         base = np.median(t) if base is None else base
         target = f"   (target median ≤ {targets[name]:g} µs)" if name in targets else ""
-        print(f"  {name:<26} median {np.median(t):7.1f} µs   p99 {np.percentile(t, 99):7.1f} µs   "
+        print(f"  {name:<28} median {np.median(t):7.1f} µs   p99 {np.percentile(t, 99):7.1f} µs   "
               f"{np.median(t) / base:5.2f} × the cycle without a person{target}")
 
 

@@ -53,10 +53,10 @@ from ..robot.model import ArmState, hessian_contraction_into
 from ..safety.contact import BodyPoints, Contact, ContactMonitor
 from ..safety.path_scaling import near_pairs
 
-SMOOTHNESS = 10.0          # β of the smooth maximum [1]
+SMOOTHNESS = 4.0           # β of the smooth maximum [1]
 CLEARANCE_BAND = 0.05      # δ [m]: c(d) rises from 0 at D to 1 at D − δ
 WEIGHT_CUTOFF = 1e-4       # π_i below which a pair is left out of ∇f
-GAIN_SCALE = 0.1           # rad/s per unit of ∇f (times the objective gain k)
+GAIN_SCALE = 1.0           # rad/s per unit of ∇f (times the objective gain k)
 BUDGET_SHARE = 0.5         # b_i ≤ this share of V_i
 UPDATE_PERIOD = 0.01       # s between evaluations of g*
 _ZERO3 = np.zeros(3)
@@ -224,6 +224,7 @@ class PflSpeedSubtask:
         self.measure.safety_factor, self.measure.pfl_distance = float(safety_factor), float(pfl_distance)
 
     def _target(self, state: ArmState, body_points: BodyPoints | None, x_prime, gain: float):
+        """(f, g*) [1, rad/s] for the path's x′ [m/s] (``subtask``)."""
         n = state.q.size
         if body_points is None:
             return 1.0, np.zeros(n)
