@@ -63,11 +63,11 @@ def run(args) -> int:
         print(f"\rlwa4 pfl-bench: {done}/{total} tasks", end="" if done < total else "\n",
               file=sys.stderr, flush=True)
 
+    meta = provenance()                  # the commit whose code runs, taken before it runs
     with dask_client(args.scheduler, args.workers, dashboard=False) as client:
-        workers = len(client.scheduler_info().get("workers", {}))
+        meta["workers"] = args.scheduler or str(len(client.scheduler_info().get("workers", {})))
         results = execute(tasks, client, progress)
     report = summarise(scenarios, results, objectives)
-    meta = provenance(args.scheduler or str(workers))
     text = write_results(out, report, results, meta, objectives)
     print(text, end="")
     print(f"lwa4 pfl-bench: {time.perf_counter() - started:.0f} s wall; wrote {out / 'results.md'} "

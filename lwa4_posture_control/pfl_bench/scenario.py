@@ -31,13 +31,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from .. import resources
 from ..errors import InvalidInput
 from ..core.control.config import ControllerConfig, flatten
 from ..core.safety.body_model import load_body_model
 from ..core.safety.contact import BodyPoints
+from ..sweep.spec import read_yaml
 
 SUITE_DIR = "pfl_bench"
 TOP_KEYS = ("description", "duration", "params", "person")
@@ -183,13 +183,7 @@ def parse_scenario(doc, name: str, source: str) -> BenchScenario:
 def load_scenario(path: str | Path) -> BenchScenario:
     """Read and validate one scenario file; its name is the file's stem."""
     path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise InvalidInput(f"{path}: cannot read it: {exc.strerror or exc}") from None
-    except yaml.YAMLError:
-        raise InvalidInput(f"{path}: not valid YAML") from None
-    return parse_scenario(doc, path.stem, str(path))
+    return parse_scenario(read_yaml(path), path.stem, str(path))
 
 
 def load_suite(paths=None) -> list[BenchScenario]:

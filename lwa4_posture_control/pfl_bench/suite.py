@@ -162,7 +162,7 @@ def table(report: dict, objectives=OBJECTIVES) -> str:
     return "\n".join(lines) + "\n"
 
 
-def provenance(workers: str) -> dict:
+def provenance(workers: str = "") -> dict:
     """Commit, CPU, cores and the command, for the results files."""
     try:
         commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,

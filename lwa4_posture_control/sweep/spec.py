@@ -86,18 +86,24 @@ class SweepSpec:
                 for objective, x, y, z in itertools.product(self.objectives, self.x, self.y, self.z)]
 
 
-def load_spec(path: str | Path) -> SweepSpec:
-    """Read and validate a scenario file; every problem is one ``InvalidInput`` line."""
-    path = Path(path)
+def read_yaml(path: Path, option: str = ""):
+    """The parsed YAML document of ``path``; one ``InvalidInput`` line when it cannot be read
+    (``option``, e.g. ``--scenarios``, leads that message) or is not YAML."""
     try:
-        doc = yaml.safe_load(path.read_text())
+        return yaml.safe_load(path.read_text())
     except OSError as exc:
-        raise InvalidInput(f"--scenarios {path}: cannot read it: {exc.strerror or exc}") from None
+        raise InvalidInput(f"{option + ' ' if option else ''}{path}: cannot read it: "
+                           f"{exc.strerror or exc}") from None
     except yaml.YAMLError as exc:
         where = getattr(exc, "problem_mark", None)
         line = f" (line {where.line + 1})" if where is not None else ""
         raise InvalidInput(f"{path}: not valid YAML{line}") from None
-    return parse_spec(doc, str(path), path.parent)
+
+
+def load_spec(path: str | Path) -> SweepSpec:
+    """Read and validate a scenario file; every problem is one ``InvalidInput`` line."""
+    path = Path(path)
+    return parse_spec(read_yaml(path, "--scenarios"), str(path), path.parent)
 
 
 def parse_spec(doc, source: str = "scenario file", base_dir: str | Path = ".") -> SweepSpec:

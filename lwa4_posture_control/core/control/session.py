@@ -263,22 +263,25 @@ class ControlSession:
                     cache[side] = (key, self._governor_cycle, False)
                     table.keep(row, False)
                     continue
-                within = other.distance <= self.governor.settings.pfl_distance
-                cache[side] = (key, self._governor_cycle, within)
-                if within:
-                    table.refresh(row, other)
-                else:
-                    table.keep(row, False)
+                cache[side] = (key, self._governor_cycle, self._refresh_within(table, row, other))
             else:
                 table.keep(row, cached[2])
         return table
+
+    def _refresh_within(self, table: ConstraintTable, row: int, contact) -> bool:
+        """Row ``row`` is ``contact`` if it is within pfl_distance (returned), else inactive."""
+        within = contact.distance <= self.governor.settings.pfl_distance
+        if within:
+            table.refresh(row, contact)
+        else:
+            table.keep(row, False)
+        return within
 
     def _other_body_constraints(self, state, contact, table: ConstraintTable, bodies: int) -> None:
         """Rows 3 + b of ``_governor_constraints``: body point b's closest pair, refreshed on
         its turn (or when its row is older than a round), kept (a, b, v_max included) between."""
         monitor, cache, cycle = self.contact_monitor, self._body_constraints, self._governor_cycle
         stride = max(1, -(-(bodies - 1) // OTHER_BODIES_PER_CYCLE))
-        pfl_distance = self.governor.settings.pfl_distance
         for body in range(bodies):
             row = 3 + body
             if body == contact.body_index:
@@ -287,13 +290,7 @@ class ControlSession:
                 continue
             cached = cache.get(body)
             if cached is None or cached[0] <= cycle - stride or (cycle + body) % stride == 0:
-                other = monitor.body_contact(state, body)
-                within = other.distance <= pfl_distance
-                cache[body] = (cycle, within)
-                if within:
-                    table.refresh(row, other)
-                else:
-                    table.keep(row, False)
+                cache[body] = (cycle, self._refresh_within(table, row, monitor.body_contact(state, body)))
             else:
                 table.keep(row, cached[1])
 
