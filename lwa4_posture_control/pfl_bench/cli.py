@@ -33,11 +33,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scheduler", metavar="ADDRESS",
                         help="an existing Dask scheduler, e.g. tcp://127.0.0.1:8786 "
                              "(default: a local cluster on 127.0.0.1)")
+    parser.add_argument("--table-only", action="store_true",
+                        help="run nothing: rewrite DIR/results.md from DIR/results.json")
     parser.add_argument("--workers", type=int,
                         help="local worker processes (default: one per core); ignored with --scheduler")
 
 
 def run(args) -> int:
+    if args.table_only:
+        from .suite import RESULTS_JSON, rerender
+        if not (args.out / RESULTS_JSON).is_file():
+            raise InvalidInput(f"--out {args.out}: no {RESULTS_JSON} to render (run the suite first)")
+        print(rerender(args.out), end="")
+        return 0
     scenarios = load_suite(args.scenarios)
     unknown = [o for o in args.objectives if o not in OBJECTIVES]
     if unknown:

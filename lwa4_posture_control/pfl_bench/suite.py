@@ -96,7 +96,8 @@ def summarise(scenarios, results: dict, objectives=OBJECTIVES) -> dict:
         runs = {objective: results[(name, objective)] for objective in objectives}
         t_none = runs["none"]["lap_time_s"] if "none" in runs else math.nan
         t_best = lap_time(sigma_best, lap)
-        row = {"scenario": name, "lap_s": lap, "binding_share": reference["binding_share"],
+        row = {"scenario": name, "lap_s": lap, "duration_s": scenario.duration,
+               "binding_share": reference["binding_share"],
                "criterion_met": bool(reference["binding_share"] >= CRITERION
                                      and reference["task_over_speed_limit_samples"] == 0),
                "ungoverned_max_speed_fraction": reference["max_speed_fraction"],
@@ -106,23 +107,34 @@ def summarise(scenarios, results: dict, objectives=OBJECTIVES) -> dict:
                "oracle_postures_min": int(min(c for _, chunk in chunks for c in chunk["postures"])),
                "objectives": {}}
         for objective, run in runs.items():
-            t = run["lap_time_s"]
+            # a lap not completed within the run: T > the run's duration, the gain at most that
+            completed = math.isfinite(run["lap_time_s"])
+            t = run["lap_time_s"] if completed else scenario.duration
             row["objectives"][objective] = {
-                "T_s": t, "percent_shorter": 100.0 * (t_none - t) / t_none,
-                "captured_share": _share(t_none, t, t_best), **run}
+                **run, "completed": completed, "T_s": t,
+                "percent_shorter": 100.0 * (t_none - t) / t_none,
+                "captured_share": _share(t_none, t, t_best)}
         row["max_tip_error_after_2s_m"] = max(r["max_tip_error_after_2s_m"] for r in runs.values())
         row["bound_held"] = all(r["bound_held"] for r in runs.values())
         rows.append(row)
+    return {"rows": rows, "summary": suite_summary(rows, objectives)}
+
+
+def suite_summary(rows, objectives=OBJECTIVES) -> dict:
+    """The suite's medians over the scenario ``rows`` of ``summarise``; an objective's figures
+    are bounds (``bounded``) when one of its laps was not completed."""
     summary = {"scenarios": len(rows), "criterion_met": sum(r["criterion_met"] for r in rows)}
     for objective in objectives:
-        shorter = [r["objectives"][objective]["percent_shorter"] for r in rows]
-        captured = [r["objectives"][objective]["captured_share"] for r in rows]
+        entries = [r["objectives"][objective] for r in rows]
+        shorter = [e["percent_shorter"] for e in entries]
+        captured = np.array([e["captured_share"] for e in entries], dtype=float)
         summary[objective] = {"median_percent_shorter": float(np.median(shorter)),
                               "worst_percent_shorter": float(np.min(shorter)),
                               "median_captured_share": float(np.nanmedian(captured))
-                              if np.isfinite(captured).any() else math.nan}
+                              if np.isfinite(captured).any() else math.nan,
+                              "bounded": not all(e["completed"] for e in entries)}
     summary["median_oracle_gain_percent"] = float(np.median([r["oracle_gain_percent"] for r in rows]))
-    return {"rows": rows, "summary": summary}
+    return summary
 
 
 def _label(objective: str) -> str:
@@ -141,21 +153,26 @@ def table(report: dict, objectives=OBJECTIVES) -> str:
     for r in report["rows"]:
         cells = [r["scenario"], f"{100 * r['binding_share']:.0f} %" + ("" if r["criterion_met"] else " (below 30 %)"),
                  f"{r['lap_s']:.2f}", f"{r['T_none_s']:.3f}"]
-        cells += [f"{r['objectives'][o]['T_s']:.3f}" for o in others]
+        cells += [f"{r['objectives'][o]['T_s']:.3f}" if r["objectives"][o]["completed"]
+                  else f"> {r['objectives'][o]['T_s']:.1f}" for o in others]
         cells += [f"{r['T_best_s']:.3f}", f"{r['oracle_gain_percent']:.1f} %"]
         for o in others:
             entry = r["objectives"][o]
             share = entry["captured_share"]
-            cells.append(f"{entry['percent_shorter']:+.1f} % / "
-                         + (f"{100 * share:.0f} %" if math.isfinite(share) else "n/a"))
+            bound = "" if entry["completed"] else "≤ "     # T only bounded: the gain at most this
+            cells.append(f"{bound}{entry['percent_shorter']:+.1f} % / "
+                         + (f"{bound}{100 * share:.0f} %" if math.isfinite(share) else "n/a"))
         cells += [f"{1e3 * r['max_tip_error_after_2s_m']:.4f}", "yes" if r["bound_held"] else "NO"]
         lines.append("| " + " | ".join(cells) + " |")
     s = report["summary"]
     lines.append("")
     lines.append(f"Median over the suite: oracle gain {s['median_oracle_gain_percent']:.1f} % of T_none; "
-                 + "; ".join(f"{_label(o)} {s[o]['median_percent_shorter']:+.1f} % shorter "
+                 + "; ".join(f"{_label(o)} {'at most ' if s[o]['bounded'] else ''}"
+                             f"{s[o]['median_percent_shorter']:+.1f} % shorter "
                              f"(worst {s[o]['worst_percent_shorter']:+.1f} %, median captured "
                              f"{100 * s[o]['median_captured_share']:.0f} %)" for o in others) + ".")
+    if any(s[o]["bounded"] for o in others):
+        lines.append("> T: the lap was not completed within the run; the figures beside it are bounds.")
     lines.append(f"ISO binds for >= 30 % of the ungoverned lap within the joint speed limits in "
                  f"{s['criterion_met']} of {s['scenarios']} scenarios.")
     lines.append("Estimates in simulation; not a certified safety function.")
@@ -181,6 +198,30 @@ def provenance(workers: str = "") -> dict:
             "workers": workers, "command": " ".join(["lwa4", *sys.argv[1:]]) if sys.argv else "lwa4 pfl-bench"}
 
 
+def rerender(out: Path) -> str:
+    """Rewrite DIR/results.md from DIR/results.json (its rows, objectives and provenance)."""
+    stored = json.loads((out / RESULTS_JSON).read_text())
+    rows = stored["rows"]
+    objectives = list(rows[0]["objectives"]) if rows else list(OBJECTIVES)
+    for row in rows:
+        for entry in row["objectives"].values():
+            entry["completed"] = math.isfinite(entry["lap_time_s"])
+            entry["T_s"] = entry["lap_time_s"] if entry["completed"] else row["duration_s"]
+            entry["percent_shorter"] = 100.0 * (row["T_none_s"] - entry["T_s"]) / row["T_none_s"]
+            entry["captured_share"] = _share(row["T_none_s"], entry["T_s"], row["T_best_s"])
+    report = {"rows": rows, "summary": suite_summary(rows, objectives)}
+    text = table(report, objectives)
+    (out / RESULTS_TABLE).write_text(_header(stored["meta"]) + text)
+    stored["summary"] = report["summary"]
+    (out / RESULTS_JSON).write_text(json.dumps(stored, indent=1, default=float) + "\n")
+    return text
+
+
+def _header(meta: dict) -> str:
+    return (f"<!-- generated by `{meta['command']}`: commit {meta['commit']}, {meta['cpu']}, "
+            f"{meta['cores']} cores, workers {meta['workers']} -->\n")
+
+
 def write_results(out: Path, report: dict, results: dict, meta: dict, objectives=OBJECTIVES) -> str:
     """DIR/results.json (report, the oracle's σ per path time, provenance) and DIR/results.md."""
     oracle = {}
@@ -195,9 +236,7 @@ def write_results(out: Path, report: dict, results: dict, meta: dict, objectives
         for name in entry:
             entry[name] = [entry[name][i] for i in order]
     text = table(report, objectives)
-    header = (f"<!-- generated by `{meta['command']}`: commit {meta['commit']}, {meta['cpu']}, "
-              f"{meta['cores']} cores, workers {meta['workers']} -->\n")
-    (out / RESULTS_TABLE).write_text(header + text)
+    (out / RESULTS_TABLE).write_text(_header(meta) + text)
     (out / RESULTS_JSON).write_text(json.dumps({"meta": meta, **report, "oracle": oracle}, indent=1,
                                                default=float) + "\n")
     return text
