@@ -22,12 +22,16 @@ person is known the contact monitor (``contact.py``) gives ``Step.contact`` (els
 ``human_radius`` in ``human_body_region``; it also steers u exactly as before. With
 ``objective_point: contact`` the sub-task is the objective at the contact point
 (``contact_objective.py``, blended over switches of the closest pair); with ``tip`` (the
-default) the torques are bit for bit those without the monitor.
+default) the torques are bit for bit those without the monitor. ``maximize_pfl_speed``
+(pfl_speed.py) acts at every near pair whatever ``objective_point`` says: the session gives it
+the cycle's person and the path's x′ (ẋ_d at σ = 1).
 
 Speed governor (``speed_governor: iso_ts_15066``; ``governor.py``): the trajectory is sampled
 at its own time τ = t − t_start − held − ∫(1 − σ)dt, and x_d, ẋ_d = σx′, ẍ_d = σ²x″ + σ̇x′
 are commanded; the self-motion's g (the objective's, at the tip or at the contact point) is
-scaled by s with ġ ← sġ + ṡg. ``Step.governor`` reports σ, τ and the prediction. With
+scaled by s with ġ ← sġ + ṡg. Its constraints are the closest pair, its neighbouring links and
+the closest pair of every other body point within pfl_distance (``_governor_constraints``).
+``Step.governor`` reports σ, τ and the prediction. With
 ``off`` (the default) none of this runs: the torques are bit for bit those without it, and
 ``Step.speed_scaling`` = 1, ``Step.path_time`` = t − t_start − held.
 """
