@@ -24,12 +24,16 @@ person is known the contact monitor (``contact.py``) gives ``Step.contact`` (els
 (``contact_objective.py``, blended over switches of the closest pair); with ``tip`` (the
 default) the torques are bit for bit those without the monitor. The monitor carries this
 controller's gains: within ``pfl_distance`` its permissible speed is the controller-aware one
-(``controlled_contact.py``: v_max/κ, κ ≥ 1), which the governor then keeps to.
+(``controlled_contact.py``: v_max/κ, κ ≥ 1), which the governor then keeps to. ``maximize_pfl_speed``
+(pfl_speed.py) acts at every near pair whatever ``objective_point`` says: the session gives it
+the cycle's person and the path's x′ (ẋ_d at σ = 1).
 
 Speed governor (``speed_governor: iso_ts_15066``; ``governor.py``): the trajectory is sampled
 at its own time τ = t − t_start − held − ∫(1 − σ)dt, and x_d, ẋ_d = σx′, ẍ_d = σ²x″ + σ̇x′
 are commanded; the self-motion's g (the objective's, at the tip or at the contact point) is
-scaled by s with ġ ← sġ + ṡg. ``Step.governor`` reports σ, τ and the prediction. With
+scaled by s with ġ ← sġ + ṡg. Its constraints are the closest pair, its neighbouring links and
+the closest pair of every other body point within pfl_distance (``_governor_constraints``).
+``Step.governor`` reports σ, τ and the prediction. With
 ``off`` (the default) none of this runs: the torques are bit for bit those without it, and
 ``Step.speed_scaling`` = 1, ``Step.path_time`` = t − t_start − held.
 """
@@ -46,6 +50,7 @@ from .config import ControllerConfig
 from ..safety.contact import Contact, ContactMonitor
 from ..safety.controlled_contact import ControlledPrediction
 from .contact_objective import ContactSubtask
+from .pfl_speed import PflSpeedSubtask
 from .controller import ControlOutput, PostureController, unit_direction
 from .force_direction import ForceDirection, HumanCheck
 from ..safety.governor import ConstraintTable, GovernorState, SpeedGovernor
@@ -55,6 +60,8 @@ from ..safety.person import NO_PERSON, PersonInput
 
 
 _ZERO3 = np.zeros(3)
+#: other body points whose closest pair the governor re-evaluates per cycle (``_governor_constraints``)
+OTHER_BODIES_PER_CYCLE = 2
 _ZERO3.flags.writeable = False
 
 
@@ -101,12 +108,16 @@ class ControlSession:
         self.contact_monitor = self._new_contact_monitor()
         self.person = self._new_person()
         self.contact_subtask = self._new_contact_subtask()
+        self.pfl_subtask = PflSpeedSubtask(self.contact_monitor, config.safety_factor,
+                                           config.pfl_distance)
+        self._cycle_points = None          # the fresh person's body points of this cycle
         self._contact_config = config
         self.governor = SpeedGovernor(config.governor)
         self._governor_config = config
         self._governor_cycle = 0           # governed cycles with a near person (neighbour turns)
         self._neighbour_constraints = {}   # side (0: link − 1, 1: link + 1) -> (key, cycle, within)
         self._constraint_table = None      # the governor's rows (``_governor_constraints``)
+        self._body_constraints = {}        # body index -> (cycle refreshed, within pfl_distance)
 
     def _new_contact_monitor(self) -> ContactMonitor:
         """The monitor with the controller-aware prediction of this controller's gains within
@@ -138,6 +149,12 @@ class ControlSession:
             self.body_model = load_body_model(c.body_model_file)
             self.contact_monitor = self._new_contact_monitor()
             self.contact_subtask.monitor = self.contact_monitor
+            self.pfl_subtask.monitor = self.contact_monitor
+        # the controller-aware prediction follows the gains too (a higher K_p or K_v pushes
+        # harder: a stale one would understate the force)
+        self.contact_monitor.controlled = ControlledPrediction.of(self.controller.gains,
+                                                                  c.pfl_distance)
+        self.pfl_subtask.configure(c.safety_factor, c.pfl_distance)
         self.person.configure(c.human_timeout, c.human_body_region, c.human_radius,
                               c.body_point_regions, c.body_point_radii, self.body_model.names)
         self.contact_subtask.blend_time = c.contact_blend_time
@@ -158,6 +175,7 @@ class ControlSession:
             self.held_time, self.holding = 0.0, False
             self.person = self._new_person()
             self.contact_subtask = self._new_contact_subtask()
+            self.pfl_subtask.reset()
             self.governor.restart()
         elif self.holding:
             self.held_time += t - self.last_time
@@ -167,6 +185,7 @@ class ControlSession:
         check, points_check = self._offer_inputs(human, body_points, t, state.x)
         person_points, person = self.person.current(t)
         contact = None if person_points is None else self.contact_monitor.evaluate(state, person_points)
+        self._cycle_points = person_points
         u, u_rate = self.direction.update(state.x, t)
         if self.config.speed_governor != "off":
             return self._governed_step(state, t, u, u_rate, restarted, check, contact, person,
@@ -175,7 +194,7 @@ class ControlSession:
         x_d, xd_d, xdd_d = self.trajectory.sample(path_time)
         if self._update_hold(x_d, state):
             xd_d, xdd_d = _ZERO3, _ZERO3
-        subtask = self._contact_point_subtask(state, contact, t)
+        subtask = self._contact_point_subtask(state, contact, t, xd_d)
         out = self.controller.compute_from_state(state, x_d, xd_d, xdd_d, u, u_rate, subtask)
         return Step(state, out, restarted, check, contact, person, points_check, 1.0, path_time)
 
@@ -214,8 +233,13 @@ class ControlSession:
             return self.holding
         return False
 
-    def _contact_point_subtask(self, state, contact, t):
-        """(f, g, ġ) at the contact point with ``objective_point: contact``, else None."""
+    def _contact_point_subtask(self, state, contact, t, x_prime):
+        """(f, g, ġ) at the contact point with ``objective_point: contact``, else None; for an
+        objective that acts at every near pair (``maximize_pfl_speed``, pfl_speed.py) always,
+        with the path's x′ [m/s] (ẋ_d at σ = 1)."""
+        if getattr(self.controller.objective, "acts_at_contacts", False):
+            points = None if contact is None else self._cycle_points
+            return self.pfl_subtask.subtask(state, points, t, x_prime, self.controller.gains.k)
         if self.config.objective_point != "contact":
             return None
         contact_subtask = self.contact_subtask
@@ -229,11 +253,17 @@ class ControlSession:
         governor's target must not jump when it does). The two neighbours are evaluated on
         alternate cycles (each costs a contact evaluation); the other's row, a and b included,
         is then one cycle old, a change of a, b and v_max far below the governor's tolerance
-        at 1 kHz."""
+        at 1 kHz. Rows 3 + b: the closest pair of every other body point b within
+        pfl_distance (a second face approached while the first is closer must bind before it
+        becomes the closest), refreshed in turn, ``OTHER_BODIES_PER_CYCLE`` a cycle: a row is
+        at most ⌈(N − 1)/2⌉ cycles old for N body points."""
+        bodies = len(self._cycle_points) if self._cycle_points is not None else 1
         table = self._constraint_table
-        if table is None:
-            table = self._constraint_table = ConstraintTable(self.model.n)
+        if table is None or table.rows.shape[0] != 3 + bodies:
+            table = self._constraint_table = ConstraintTable(self.model.n, 3 + bodies)
+            self._body_constraints = {}
         table.refresh(0, contact)
+        self._other_body_constraints(state, contact, table, bodies)
         monitor, cache = self.contact_monitor, self._neighbour_constraints
         self._governor_cycle += 1
         for side, link in enumerate((contact.link_index - 1, contact.link_index + 1)):
@@ -251,15 +281,36 @@ class ControlSession:
                     cache[side] = (key, self._governor_cycle, False)
                     table.keep(row, False)
                     continue
-                within = other.distance <= self.governor.settings.pfl_distance
-                cache[side] = (key, self._governor_cycle, within)
-                if within:
-                    table.refresh(row, other)
-                else:
-                    table.keep(row, False)
+                cache[side] = (key, self._governor_cycle, self._refresh_within(table, row, other))
             else:
                 table.keep(row, cached[2])
         return table
+
+    def _refresh_within(self, table: ConstraintTable, row: int, contact) -> bool:
+        """Row ``row`` is ``contact`` if it is within pfl_distance (returned), else inactive."""
+        within = contact.distance <= self.governor.settings.pfl_distance
+        if within:
+            table.refresh(row, contact)
+        else:
+            table.keep(row, False)
+        return within
+
+    def _other_body_constraints(self, state, contact, table: ConstraintTable, bodies: int) -> None:
+        """Rows 3 + b of ``_governor_constraints``: body point b's closest pair, refreshed on
+        its turn (or when its row is older than a round), kept (a, b, v_max included) between."""
+        monitor, cache, cycle = self.contact_monitor, self._body_constraints, self._governor_cycle
+        stride = max(1, -(-(bodies - 1) // OTHER_BODIES_PER_CYCLE))
+        for body in range(bodies):
+            row = 3 + body
+            if body == contact.body_index:
+                table.keep(row, False)             # row 0 holds it
+                cache.pop(body, None)
+                continue
+            cached = cache.get(body)
+            if cached is None or cached[0] <= cycle - stride or (cycle + body) % stride == 0:
+                cache[body] = (cycle, self._refresh_within(table, row, monitor.body_contact(state, body)))
+            else:
+                table.keep(row, cached[1])
 
     def _governed_step(self, state, t, u, u_rate, restarted, check, contact, person, points_check):
         """``step`` with the speed governor (module docstring; governor.py)."""
@@ -272,7 +323,7 @@ class ControlSession:
         if self._update_hold(x_d, state):
             x_prime, x_second = _ZERO3, _ZERO3
         controller = self.controller
-        subtask = self._contact_point_subtask(state, contact, t)
+        subtask = self._contact_point_subtask(state, contact, t, x_prime)
         near = contact is not None and contact.distance <= governor.settings.pfl_distance
         scaling = governor.self_motion
         force_objective = None
