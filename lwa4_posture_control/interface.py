@@ -17,7 +17,8 @@ older bag finds a prefix of today's names.
     publishes ``AUXILIARY_TOPICS`` thinned to ``auxiliary_rate`` (``auxiliary_slot``); older
     bags have them at every cycle and lack the appended names. The analysis reads either.
     ``CONTACT_NAMES``: the contact monitor's closest pair and its ISO/TS 15066 figures
-    (distance m, indices, points m, reflected mass kg, speeds m/s, forces N, ratio 1).
+    (distance m, indices, points m, reflected mass kg, speeds m/s, forces N, ratio 1), then
+    ``CLAMPING_CONTACT_NAMES`` appended (F_clamp and F_s [N]; older bags lack them).
 
 The command label. The controller labels each effort command with the stamp of the joint
 state it answers: ``layout.dim[0].label = "state_stamp:<sec>.<nanosec:09d>"``.
@@ -91,6 +92,10 @@ CONTACT_NAMES = ("distance",                                  # m, 0 when penetr
                  "predicted_force",                           # N, v_c √(μk) (0 if receding)
                  "force_limit",                               # N, F_T = c_T F_s
                  "speed_ratio")                               # v_c / v_max
+#: appended: the quasi-static (clamping) contact at the same point (core/safety/clamping.py)
+CLAMPING_CONTACT_NAMES = ("clamping_force",                   # N, F_clamp under the effort limits
+                          "clamping_force_limit")             # N, F_s of the region
+CONTACT_NAMES = CONTACT_NAMES + CLAMPING_CONTACT_NAMES
 
 # --------------------------------------------------------------------------- decimation
 

@@ -50,3 +50,46 @@ def format_table(metrics: dict, names) -> str:
             cells.append(f" {text:>{col}}")
         lines.append(label.ljust(width) + "".join(cells))
     return "\n".join(lines)
+
+
+def _figure(m: dict, key: str, fmt: str, unit: str, clearance_key: str) -> str | None:
+    value, clearance = m.get(key), m.get(clearance_key)
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return None
+    at = "" if clearance is None or clearance != clearance else f" at {clearance:.3f} m"
+    return f"{fmt.format(value)}{unit}{at}"
+
+
+def format_contact_maxima(m: dict) -> str:
+    """The ISO maxima of one run (``core.offline.metrics.contact_maxima`` keys): within
+    pfl_distance first, each at its clearance, then the all-samples ones (secondary)."""
+    parts = {}
+    for suffix in ("_near", ""):
+        figures = [_figure(m, f"max_speed_ratio{suffix}", "{:.3f}", "", f"clearance_at_max_speed_ratio{suffix}_m"),
+                   _figure(m, f"max_predicted_force{suffix}_N", "{:.1f}", " N",
+                           f"clearance_at_max_predicted_force{suffix}_m"),
+                   _figure(m, f"max_clamping_force{suffix}_N", "{:.0f}", " N",
+                           f"clearance_at_max_clamping_force{suffix}_m")]
+        labels = ("max v_c/v_max", "max F", "max F_clamp")
+        parts[suffix] = ", ".join(f"{label} {text}" for label, text in zip(labels, figures) if text)
+    limits = []
+    if m.get("force_limit_N") is not None:
+        limits.append(f"F_T {m['force_limit_N']:.0f} N")
+    if m.get("clamping_force_limit_N") is not None:
+        limits.append(f"F_s {m['clamping_force_limit_N']:.0f} N")
+    near = parts["_near"] or "no sample"
+    return (f"within pfl_distance {m.get('pfl_distance_m', math.nan):g} m: {near}"
+            + (f" ({', '.join(limits)})" if limits else "") + f"; all samples: {parts[''] or '-'}")
+
+
+def describe_clamping_comparison(comparison: dict) -> list[str]:
+    """Lines: what ``minimize_force`` buys in ISO units against each reference."""
+    lines = []
+    for other, c in comparison["against"].items():
+        if not c["samples"]:
+            lines.append(f"clamping force F_clamp {comparison['run']} vs {other}: no common samples")
+            continue
+        lines.append(f"clamping force F_clamp {comparison['run']} vs {other} (same path time): lower "
+                     f"{100 * c['fraction_of_time_lower']:.0f} % of the time, median change "
+                     f"{c['median_change_N']:+.1f} N ({c['median_change_percent']:+.1f} %)")
+    return lines

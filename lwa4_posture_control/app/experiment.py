@@ -66,7 +66,9 @@ def format_table(metrics: dict, objectives) -> str:
 
 
 def format_contact(metrics: dict, objectives) -> str:
-    """One line per objective: the closest approach and its ISO/TS 15066 figures."""
+    """Per objective: the closest approach, then its ISO/TS 15066 maxima within pfl_distance
+    (each at its clearance; the all-samples ones beside them); then what ``minimize_force``
+    buys in clamping force against ``none`` and ``maximize_force``."""
     lines = ["contact (estimates in simulation, not a certified safety function):"]
     for name in objectives:
         m = metrics[name]
@@ -74,15 +76,18 @@ def format_contact(metrics: dict, objectives) -> str:
             lines.append(f"  {name}: no contact evaluated")
             continue
         lines.append(f"  {name}: min distance {m['min_distance_m'] * 1e3:.1f} mm ({m['closest_link']}, "
-                     f"{m['body_region']}), min v_max {m['min_permissible_speed']:.3f} m/s, "
-                     f"max v_c/v_max {m['max_speed_ratio']:.3f}, max F {m['max_predicted_force_N']:.1f} "
-                     f"of {m['force_limit_N']:.0f} N")
+                     f"{m['body_region']}), min v_max {m['min_permissible_speed']:.3f} m/s")
+        lines.append(f"    {metrics_table.format_contact_maxima(m)}")
+    clamping = metrics.get("clamping_comparison")
+    if clamping:
+        lines += [f"  {line}" for line in metrics_table.describe_clamping_comparison(clamping)]
     return "\n".join(lines)
 
 
 def format_governor(metrics: dict, objectives) -> str:
-    """Per objective: lap time, min σ, max v_c/v_max, max F against F_T and the bound's worst
-    margin; then the lap-time ratio against ``none`` (docs/speed-governor.md)."""
+    """Per objective: lap time, min σ, max v_c/v_max and max F against F_T within
+    pfl_distance, the bound's worst margin and whether it held; then the lap-time ratio
+    against ``none`` (docs/speed-governor.md)."""
     lines = ["speed governor iso_ts_15066 (estimates in simulation, not a certified safety function):"]
     for name in objectives:
         m = metrics[name]
@@ -90,13 +95,15 @@ def format_governor(metrics: dict, objectives) -> str:
         text = (f"  {name}: lap {'not completed' if lap != lap else f'{lap:.2f} s'} "
                 f"(τ at the end {m.get('end_path_time_s', float('nan')):.2f} s), "
                 f"min σ {m.get('min_speed_scaling', float('nan')):.3f}")
-        if m.get("contact_samples"):
-            text += (f", max v_c/v_max {m['max_speed_ratio']:.3f}, max F "
-                     f"{m['max_predicted_force_N']:.1f} of {m['force_limit_N']:.0f} N")
+        if m.get("contact_samples_near"):
+            text += (f", within pfl_distance max v_c/v_max {m['max_speed_ratio_near']:.3f} at "
+                     f"{m['clearance_at_max_speed_ratio_near_m']:.3f} m, max F "
+                     f"{m['max_predicted_force_near_N']:.1f} of {m['force_limit_N']:.0f} N")
         if "bound_worst_margin_m_s" in m:
             text += (f"; bound v_c ≤ sf·v_max: worst margin {m['bound_worst_margin_m_s']:+.4f} m/s "
                      f"(settled {m.get('bound_worst_margin_settled_m_s', float('nan')):+.4f}), "
-                     f"person within pfl_distance {m['time_within_pfl_distance_s']:.2f} s")
+                     f"person within pfl_distance {m['time_within_pfl_distance_s']:.2f} s: "
+                     f"{'held' if m.get('bound_held') else 'EXCEEDED'}")
         lines.append(text)
     comparison = metrics.get("lap_comparison")
     if comparison:

@@ -12,8 +12,10 @@ monitor's closest pair is logged (docs/design.md "Interface contract", ``CONTACT
 ``contact_distance`` (m), ``contact_point``, ``body_point`` (N×3, m), ``contact_link`` (index
 into ``contact_link_names``; −1 while no contact), ``reflected_mass`` (kg), ``approach_speed``,
 ``permissible_speed`` (m/s), ``predicted_force``, ``force_limit`` (N), ``speed_ratio``,
-``contact_penetrating``; scalars ``body_region`` and ``safety_factor`` (the speed governor's
-setting). Samples without a contact hold NaN. ``path_duration`` [s] sets the lap
+``contact_penetrating``, ``clamping_force`` and ``clamping_force_limit`` (N: F_clamp at the
+contact point under the effort limits and the region's F_s, ``safety/clamping.py``); scalars
+``body_region``, ``safety_factor`` and ``pfl_distance`` [m] (the speed governor's settings).
+Samples without a contact hold NaN. ``path_duration`` [s] sets the lap
 time of the closed curve (None: the trajectory config's own).
 
 Every log also holds ``speed_scaling`` (σ of the speed governor, ``governor.py``; 1 while it
@@ -39,8 +41,8 @@ from ..control.config import ControllerConfig
 from ..control.control_output import output_layout
 from ..control.controller import PostureController, unit_direction
 from ..control.force_direction import MAX_HUMAN_COORDINATE
-from ..safety.governor import stop_time
-from .metrics import compare_force_runs, tracking_metrics
+from ..safety.governor import BOUND_TOLERANCE, stop_time
+from .metrics import clamping_comparison, compare_force_runs, contact_maxima, tracking_metrics
 from ..robot.model import ArmModel, as_vector
 from ..control.session import ControlSession
 from ..robot.simulator import ArmSimulator, physics_substeps
@@ -52,7 +54,8 @@ PROGRESS_EVERY = 100   # steps between progress(t) calls of run_experiment
 #: log.npz keys of the contact monitor, one row per step (with a person); see the module doc
 CONTACT_LOG_KEYS = ("contact_distance", "contact_point", "body_point", "contact_link",
                     "reflected_mass", "approach_speed", "permissible_speed", "predicted_force",
-                    "force_limit", "speed_ratio", "contact_penetrating")
+                    "force_limit", "speed_ratio", "contact_penetrating", "clamping_force",
+                    "clamping_force_limit")
 #: log.npz keys of the speed governor, one row per step (the last three only with it on)
 GOVERNOR_LOG_KEYS = ("speed_scaling", "path_time", "self_motion_scale", "predicted_approach_speed",
                      "speed_budget")
@@ -201,31 +204,42 @@ def contact_log(contacts: np.ndarray, penetrating: np.ndarray, session: ControlS
            "contact_link_names": np.array(session.contact_monitor.link_names),
            "contact_penetrating": penetrating}
     for name in ("reflected_mass", "approach_speed", "permissible_speed", "predicted_force",
-                 "force_limit", "speed_ratio"):
+                 "force_limit", "speed_ratio", "clamping_force", "clamping_force_limit"):
         log[name] = contacts[:, column[name]].copy()
     log["body_region"] = np.array(session.config.human_body_region)
     log["safety_factor"] = np.float64(session.config.safety_factor)
+    log["pfl_distance"] = np.float64(session.config.pfl_distance)
     return log
 
 
 def contact_metrics(log: dict) -> dict:
-    """Per-run contact figures (the sweep's columns, docs/sweep.md, among them) of a log with a person."""
+    """Per-run contact figures (the sweep's columns, docs/sweep.md, among them) of a log with a person:
+    the ISO maxima within pfl_distance with their clearance (``metrics.contact_maxima``:
+    ``max_speed_ratio_near``, ``max_predicted_force_near_N``, ``max_clamping_force_near_N``),
+    the all-samples ones beside them (``max_speed_ratio``, ``max_predicted_force_N``,
+    ``max_clamping_force_N``) and F_clamp at the closest approach."""
     distance, ratio = log["contact_distance"], log["speed_ratio"]
     if not np.isfinite(distance).any():
         return {"contact_samples": 0}
     closest = int(np.nanargmin(distance))
     link = int(log["contact_link"][closest])
     dt = float(log["dt"])
-    return {"contact_samples": int(np.count_nonzero(np.isfinite(distance))),
+    columns = {"speed_ratio": (ratio, ""), "predicted_force": (log["predicted_force"], "_N")}
+    clamping = {}
+    if "clamping_force" in log:
+        columns["clamping_force"] = (log["clamping_force"], "_N")
+        clamping = {"clamping_force_at_min_distance_N": float(log["clamping_force"][closest]),
+                    "clamping_force_limit_N": float(np.nanmax(log["clamping_force_limit"]))}
+    pfl_distance = float(log.get("pfl_distance", ControllerConfig.pfl_distance))
+    return {**contact_maxima(distance, pfl_distance, columns), **clamping,
+            "contact_samples": int(np.count_nonzero(np.isfinite(distance))),
             "min_distance_m": float(np.nanmin(distance)),
             "closest_link": str(log["contact_link_names"][link]) if link >= 0 else "",
             "body_region": str(log["body_region"]),
             "min_permissible_speed": float(np.nanmin(log["permissible_speed"])),
             "min_reflected_mass_kg": float(np.nanmin(log["reflected_mass"])),
             "max_approach_speed": float(np.nanmax(log["approach_speed"])),
-            "max_speed_ratio": float(np.nanmax(ratio)),
             "time_speed_ratio_above_1_s": float(np.count_nonzero(ratio > 1.0) * dt),
-            "max_predicted_force_N": float(np.nanmax(log["predicted_force"])),
             "force_limit_N": float(np.nanmax(log["force_limit"])),
             "penetrating_samples": int(np.count_nonzero(log["contact_penetrating"]))}
 
@@ -236,7 +250,9 @@ def governor_metrics(log: dict, lap: float) -> dict:
     within pfl_distance: ``speed_budget`` finite; ``time_within_pfl_distance_s``): the bound
     v_c ≤ safety_factor·v_max checked on the simulated
     approach speed, as the worst margin [m/s] and ratio v_c/(safety_factor·v_max) over all
-    such samples and over the settled ones (from ``stop_time()`` after each entry on)."""
+    such samples and over the settled ones (from ``stop_time()`` after each entry on);
+    ``bound_held``: the settled ratio within ``BOUND_TOLERANCE`` of 1 and v_c ≤ v_max at every
+    sample within pfl_distance."""
     t, path_time = log["t"], log["path_time"]
     reached = np.flatnonzero(path_time >= lap - 1e-9)
     result = {"lap_time_s": float(t[reached[0]]) if reached.size else float("nan"),
@@ -258,6 +274,12 @@ def governor_metrics(log: dict, lap: float) -> dict:
         if mask.any():
             result[f"bound_worst_margin_{name}m_s"] = float(np.min(budget[mask] - v_c[mask]))
             result[f"bound_max_ratio_{name.rstrip('_') or 'all'}"] = float(np.max(v_c[mask] / budget[mask]))
+    near = np.nan_to_num(log["contact_distance"], nan=np.inf) <= float(
+        log.get("pfl_distance", ControllerConfig.pfl_distance))
+    # DESIGN.md's two claims: v_c ≤ safety_factor·v_max once settled (within the tolerance of
+    # the controller's tracking) and v_c ≤ v_max at every sample within pfl_distance
+    result["bound_held"] = bool(result.get("bound_max_ratio_settled", 0.0) <= 1.0 + BOUND_TOLERANCE
+                                and not np.any(log["speed_ratio"][near] > 1.0))
     return result
 
 
@@ -295,7 +317,9 @@ def log_metrics(log: dict, model: ArmModel, lap: float | None = None) -> dict:
 def run_objectives(config: ExperimentConfig, objectives, out_dir: str | Path | None = None,
                    model: ArmModel | None = None, progress=None) -> dict:
     """Run ``config`` once per objective; optionally write ``<out>/<objective>/log.npz`` and
-    ``<out>/metrics.json``. Returns {objective: metrics} (+ ``comparison`` for min vs max).
+    ``<out>/metrics.json``. Returns {objective: metrics} (+ ``comparison`` for min vs max,
+    ``lap_comparison`` with the governor, ``clamping_comparison``: F_clamp of
+    ``minimize_force`` against ``none`` and ``maximize_force``, ``metrics.clamping_comparison``).
     ``progress(objective, t)`` (if given) reports each run's simulated time t [s]."""
     model = model or ArmModel()
     logs, metrics = {}, {}
@@ -309,6 +333,10 @@ def run_objectives(config: ExperimentConfig, objectives, out_dir: str | Path | N
         metrics["comparison"] = compare_force_runs(a["t"], a["force_measure"], b["t"], b["force_measure"])
     if config.controller.speed_governor != "off" and "none" in logs and len(logs) > 1:
         metrics["lap_comparison"] = lap_comparison(metrics)
+    clamping = clamping_comparison({name: (log["path_time"], log["clamping_force"])
+                                    for name, log in logs.items() if "clamping_force" in log})
+    if clamping is not None:
+        metrics["clamping_comparison"] = clamping
     if out_dir is not None:
         out = Path(out_dir)
         for name, log in logs.items():

@@ -32,7 +32,9 @@ At the contact point p_c (held fixed in its link for the cycle; all in the base 
     v_c = u_cᵀ J_c q̇ [m/s] (> 0: approaching);
     m_R = 1/(u_cᵀ J_c M⁻¹ J_cᵀ u_c) [kg] (Khatib 1995; ∞ if p_c cannot move along u_c);
     v_max, F, F_T from the body region (``body_model.py``); speed_ratio = v_c/v_max (< 0
-    while receding).
+    while receding);
+    F_clamp: the quasi-static (clamping) force the arm can press with at p_c along u_c under
+    its effort limits, against the region's F_s (``clamping.py``).
 Not a certified safety function: an estimate in simulation.
 """
 
@@ -48,6 +50,7 @@ import pinocchio as pin
 from ...errors import InvalidInput
 from ...interface import CONTACT_NAMES
 from .body_model import BodyModel
+from .clamping import clamping_force
 from ..control.force_direction import MAX_HUMAN_COORDINATE
 from ..numerics.jit import jit
 from ..robot.model import M_ROW, ArmModel, ArmState
@@ -118,8 +121,12 @@ N_PUBLISHED = len(CONTACT_NAMES)
 (P_DISTANCE, P_LINK, P_REGION, P_CONTACT_POINT, P_BODY_POINT, P_REFLECTED_MASS, P_APPROACH_SPEED,
  P_PERMISSIBLE_SPEED, P_PREDICTED_FORCE, P_FORCE_LIMIT, P_SPEED_RATIO) = (0, 1, 2, 3, 6, 9, 10, 11, 12,
                                                                           13, 14)
-(P_SIGNED_DISTANCE, P_BODY_INDEX, P_JOINT_ID) = (15, 16, 17)
-P_DIRECTION, P_DIRECTION_RATE, P_BODY_CENTRE, P_LOCAL_POINT, P_JACOBIAN = 18, 21, 24, 27, 30
+P_CLAMPING_FORCE, P_CLAMPING_FORCE_LIMIT = 15, 16
+(P_SIGNED_DISTANCE, P_BODY_INDEX, P_JOINT_ID) = (17, 18, 19)
+P_DIRECTION, P_DIRECTION_RATE, P_BODY_CENTRE, P_LOCAL_POINT, P_JACOBIAN = 20, 23, 26, 29, 32
+if N_PUBLISHED != P_SIGNED_DISTANCE:
+    raise ImportError(f"interface.CONTACT_NAMES has {N_PUBLISHED} names, the contact kernel "
+                      f"publishes {P_SIGNED_DISTANCE}")
 
 
 def packed_size(n: int) -> int:
@@ -145,8 +152,10 @@ class Contact:
     jacobian_rate J̇_c (3×n, m/rad, m/(rad·s)), joint_id (the Pinocchio joint of the link)
     and local_point (p_c in that joint's frame [m]), reflected_mass m_R [kg; inf if p_c cannot
     move along u_c], approach_speed v_c [m/s], permissible_speed v_max [m/s],
-    predicted_force F [N], force_limit F_T [N], speed_ratio v_c/v_max, region (name) and
-    region_index (into ``BodyModel.names``).
+    predicted_force F [N], force_limit F_T [N], speed_ratio v_c/v_max, clamping_force F_clamp
+    [N; 0 if gravity alone exceeds an effort limit, inf if no joint carries a force along u_c]
+    and clamping_force_limit F_s [N] (``clamping.py``), region (name) and region_index (into
+    ``BodyModel.names``).
     """
 
     __slots__ = ("packed", "link_name", "region", "_n")
@@ -174,6 +183,8 @@ class Contact:
     predicted_force = _scalar(P_PREDICTED_FORCE)
     force_limit = _scalar(P_FORCE_LIMIT)
     speed_ratio = _scalar(P_SPEED_RATIO)
+    clamping_force = _scalar(P_CLAMPING_FORCE)
+    clamping_force_limit = _scalar(P_CLAMPING_FORCE_LIMIT)
     jacobian = property(lambda self: self.packed[P_JACOBIAN:P_JACOBIAN + 3 * self._n].reshape(3, -1))
     jacobian_rate = property(lambda self: self.packed[P_JACOBIAN + 3 * self._n:].reshape(3, -1))
 
@@ -190,16 +201,17 @@ class Contact:
 
 @jit
 def contact_kernel(J6, J6dot, joint_placement, points, state, base, regions, region_index,
-                   link, body_index, joint_id, signed, out):
+                   link, body_index, joint_id, signed, gravity, effort, out):
     """Fill ``out`` (``packed_size(n)``) at the contact point (see the module docstring).
 
     J6, J6dot: 6×n Jacobian of the link's joint and its time variation (world-aligned, at
     the joint origin); joint_placement: 4×4 homogeneous placement of the joint frame in the
     world (rotation [:3, :3], origin [:3, 3]); points: 4×3 world points p_c, body point,
     sphere centre c, coal's normal; state: ``ArmState.values``; base: 4×3 base frame (as
-    ``pack_state``); regions: (F_T [N], m_H [kg], k [N/m]) per body region, the contact's
-    row ``region_index``; link, body_index, joint_id: the pair's indices; signed: coal's
-    signed distance [m].
+    ``pack_state``); regions: (F_T [N], m_H [kg], k [N/m], F_s [N]) per body region, the
+    contact's row ``region_index``; link, body_index, joint_id: the pair's indices; signed:
+    coal's signed distance [m]; gravity: g(q) [N·m] and effort: τ_max [N·m] per joint (for
+    F_clamp).
     """
     n = J6.shape[1]
     qd = state[M_ROW + 2 * n + 2]
@@ -285,6 +297,8 @@ def contact_kernel(J6, J6dot, joint_placement, points, state, base, regions, reg
     out[P_PREDICTED_FORCE] = v_c * root if v_c > 0.0 else 0.0
     out[P_FORCE_LIMIT] = force_limit
     out[P_SPEED_RATIO] = v_c / v_max
+    out[P_CLAMPING_FORCE] = clamping_force(w, gravity, effort)
+    out[P_CLAMPING_FORCE_LIMIT] = regions[region_index, 3]
 
 
 class ContactMonitor:
@@ -319,7 +333,9 @@ class ContactMonitor:
         self._object_joint = [int(obj.parentJoint) for obj in self._arm_objects]
         self._R_base, self._p_base, self._base = model._R_base, model._p_base, model._base
         self._points_work = np.empty((4, 3))
-        self._regions = np.array([(r.force_limit, r.mass, r.stiffness) for r in body_model.regions])
+        self._regions = np.array([(r.force_limit, r.mass, r.stiffness, r.max_force)
+                                  for r in body_model.regions])
+        self._effort = np.ascontiguousarray(model.limits.effort, dtype=float)
         self._packed_size = packed_size(model.n)
         self.penetrations = 0
         self._points = None
@@ -481,5 +497,6 @@ class ContactMonitor:
         contact_kernel(pin.getJointJacobian(model, data, joint_id, _LWA),
                        pin.getJointJacobianTimeVariation(model, data, joint_id, _LWA),
                        data.oMi[joint_id].homogeneous, self._points_work, state.values, self._base,
-                       self._regions, region_index, link, body_index, joint_id, float(signed), packed)
+                       self._regions, region_index, link, body_index, joint_id, float(signed),
+                       state.gravity, self._effort, packed)
         return Contact(packed, self.link_names[link], self.body_model.regions[region_index].name)
