@@ -7,21 +7,32 @@ clamped body part can receive at the contact point p_c along u_c is
 
     F_clamp = max F ≥ 0  s.t.  |g_i(q) + w_i F| ≤ τ_max,i  for every joint i,   w = J_cᵀu_c [m]
 
-(static equilibrium τ = g(q) + J_cᵀ(F u_c): the person pushes back with −F u_c). With the
-constraints at F = 0 satisfied, every joint with w_i ≠ 0 bounds F from one side only:
+(static equilibrium τ = g(q) + J_cᵀ(F u_c): the person pushes back with −F u_c). Each joint
+with |w_i| > MIN_LEVER confines F to an interval, lo_i ≤ F ≤ hi_i with
 
-    F_clamp = min over {i : |w_i| > MIN_LEVER} of (τ_max,i − sign(w_i)·g_i) / |w_i|   [N]
+    hi_i = (τ_max,i − sign(w_i)·g_i)/|w_i|,   lo_i = (−τ_max,i − sign(w_i)·g_i)/|w_i|   [N]
 
-Edge cases, both stated by the model and tested:
-    - gravity alone beyond a limit (|g_i| > τ_max,i for some joint): the LP is infeasible (the
-      arm cannot even hold itself there); F_clamp = 0 — it cannot press with a force it
-      controls, and the figure never claims more than the effort limits allow;
+and a joint with w_i ≈ 0 needs |g_i| ≤ τ_max,i whatever F. So F_clamp = min_i hi_i whenever
+max(0, max_i lo_i) ≤ min_i hi_i: with gravity within the limits (lo_i ≤ 0) this is DESIGN.md's
+closed form min_i (τ_max,i − sign(w_i)·g_i)/|w_i|.
+
+Edge cases, each stated here and tested against the LP (test/core/safety/test_clamping.py):
+    - gravity alone beyond a limit that a push along u_c relieves (lo_i > 0: the arm leans on
+      the person): the LP is feasible and F_clamp is its maximum as above — the person then
+      carries at least max_i lo_i, and the figure does not understate what a clamped body part
+      can receive;
+    - no static equilibrium at any F ≥ 0 (gravity beyond a limit of a joint that the contact
+      cannot relieve, or the intervals do not meet): the LP is infeasible and F_clamp = 0 —
+      the arm cannot be held still in that posture, so there is no quasi-static (clamping)
+      contact to speak of; its drives saturate and it moves, which the transient figures
+      (v_c, m_R, F) describe;
     - no joint carries the force (|w_i| ≤ MIN_LEVER for all i: u_c along the structure's
       bearings): the effort limits do not bound it, F_clamp = ∞.
 
-Assumptions: quasi-static (q̇ = q̈ = 0, no friction, no gear back-drive), the effort limits
-of the model (URDF) as the drives' torque limits, a point contact at p_c and the force along
-u_c. An estimate in simulation, not a certified safety function.
+Assumptions: quasi-static (q̇ = q̈ = 0; no friction, no gear back-drive torque), the model's
+(URDF) effort limits as the drives' torque limits, a point contact at p_c with the force along
+u_c, the arm's own mass only (no payload). An estimate in simulation, not a certified safety
+function.
 
 Public API: ``clamping_force(w, gravity, effort)`` (the compiled kernel, floats in, a float
 out; the contact kernel calls it), ``clamping_force_at(model, q, jacobian, direction)``
@@ -45,18 +56,20 @@ MIN_LEVER = 1e-9
 @jit
 def clamping_force(w, gravity, effort):
     """F_clamp [N] for lever arms w = J_cᵀu_c (n,) [m], gravity torques g(q) (n,) [N·m] and
-    effort limits τ_max (n,) [N·m]; 0 when gravity alone exceeds a limit, ∞ when no joint
-    carries the force (module docstring)."""
-    best = math.inf
+    effort limits τ_max (n,) [N·m]: the maximum of the LP in the module docstring; 0 when it
+    is infeasible, ∞ when no joint carries the force."""
+    low, high = 0.0, math.inf
     for i in range(w.shape[0]):
-        if abs(gravity[i]) > effort[i]:
-            return 0.0
         lever = w[i]
         if lever > MIN_LEVER:
-            best = min(best, (effort[i] - gravity[i]) / lever)
+            high = min(high, (effort[i] - gravity[i]) / lever)
+            low = max(low, (-effort[i] - gravity[i]) / lever)
         elif lever < -MIN_LEVER:
-            best = min(best, (effort[i] + gravity[i]) / -lever)
-    return best
+            high = min(high, (effort[i] + gravity[i]) / -lever)
+            low = max(low, (gravity[i] - effort[i]) / -lever)
+        elif abs(gravity[i]) > effort[i]:
+            return 0.0
+    return high if low <= high else 0.0
 
 
 def clamping_force_at(model, q, jacobian, direction) -> float:
