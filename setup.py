@@ -50,7 +50,8 @@ setup(
         'foxglove-sdk',
     ],
     extras_require={
-        'test': ['pytest', 'hypothesis', 'colcon-common-extensions', 'websockets', 'protobuf'],
+        # scipy: the independent LP (linprog) that F_clamp is tested against
+        'test': ['pytest', 'hypothesis', 'colcon-common-extensions', 'websockets', 'protobuf', 'scipy'],
     },
     python_requires='>=3.11',
     zip_safe=False,

@@ -90,6 +90,12 @@ def describe_clamping_comparison(comparison: dict) -> list[str]:
             lines.append(f"clamping force F_clamp {comparison['run']} vs {other}: no common samples")
             continue
         lines.append(f"clamping force F_clamp {comparison['run']} vs {other} (same path time): lower "
-                     f"{100 * c['fraction_of_time_lower']:.0f} % of the time, median change "
-                     f"{c['median_change_N']:+.1f} N ({c['median_change_percent']:+.1f} %)")
+                     f"{_number(c['fraction_of_time_lower'], '{:.0f}', 100)} % of the time, median "
+                     f"change {_number(c['median_change_N'], '{:+.1f}')} N "
+                     f"({_number(c['median_change_percent'], '{:+.1f}')} %)")
     return lines
+
+
+def _number(value, fmt: str, scale: float = 1.0) -> str:
+    """``fmt`` of value·scale, ``-`` for None or NaN (metrics.json writes NaN as null)."""
+    return "-" if value is None or value != value else fmt.format(value * scale)

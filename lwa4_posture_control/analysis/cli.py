@@ -12,7 +12,9 @@ the figures ``contact_distance_mass.png``, ``contact_speeds.png`` and, with two 
 ``path_time`` (the speed governor) get ``"governor"`` (lap time, min σ, the bound
 v_c ≤ safety_factor·v_max checked on the recomputed contact, its worst margin;
 ``analysis.governor``), the figure ``speed_scaling.png`` and, with a run of objective ``none``
-among several, ``"lap_comparison"`` and ``lap_times.png``.
+among several, ``"lap_comparison"`` and ``lap_times.png``. With a ``minimize_force`` run and a
+``none`` or ``maximize_force`` run, ``"clamping_comparison"`` says how often and by how much its
+clamping force F_clamp is lower at the same path time (``core.offline.metrics``).
 
 Runs are named after their bag directory, or its parent when that is ambiguous (``lwa4 demo``
 writes ``<out>/<objective>/bag``). A bag that cannot be read is reported in one line and
@@ -31,7 +33,8 @@ import time
 from pathlib import Path
 
 from ..errors import BagError, ModelError
-from ..metrics_table import format_table
+from ..core.offline.metrics import clamping_comparison
+from ..metrics_table import describe_clamping_comparison, format_table
 from ..core.offline.warmup import warm_up_if_needed
 from ..output_paths import prepare_output_dir
 
@@ -221,6 +224,13 @@ def analyze(bags, out: Path, figures: bool = True, gif: bool = True, stream=None
         results["lap_comparison"] = laps
         for line in speed_governor.describe_lap_comparison(laps):
             print(line, file=stream)
+    clamping = clamping_comparison({   # at equal path time τ (t where τ was not recorded)
+        name: (grecs[name].path_time if name in grecs else crec.t, crec.column("clamping_force"))
+        for name, crec in crecs.items()})
+    if clamping is not None:
+        results["clamping_comparison"] = clamping
+        for line in describe_clamping_comparison(clamping):
+            print(line, file=stream)
     try:
         out.mkdir(parents=True, exist_ok=True)
         (out / "metrics.json").write_text(json.dumps(_clean(results), indent=2) + "\n")
@@ -284,7 +294,8 @@ def run(args) -> int:
             raise BagError(f"--params {args.params}: {' '.join(str(exc).split())}") from None
     result = analyze(args.bags, args.out, figures=not args.no_figures, gif=not args.no_gif,
                      controller_config=config)
-    runs = [k for k in result["metrics"] if k not in ("comparison", "lap_comparison")]
+    runs = [k for k in result["metrics"] if k not in ("comparison", "lap_comparison",
+                                                      "clamping_comparison")]
     print(f"lwa4 analyze: {len(runs)} run(s) "
           f"in {time.perf_counter() - start:.1f} s")
     return 1 if result["skipped"] else 0

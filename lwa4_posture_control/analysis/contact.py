@@ -18,8 +18,9 @@ person update can differ from the topic: ``fraction_agreeing`` counts all sample
 controller must have had the same input; ``agree`` is judged on those.
 
 Per run (``contact_metrics``): minimum distance [m] (its time, body region, link), minimum
-v_max [m/s], maximum speed ratio v_c/v_max, time with ratio > 1 [s], penetrating samples and
-samples with a person. Nothing here is a certified safety function: these are estimates from
+v_max [m/s], the ISO maxima within the controller's ``pfl_distance`` with the clearance at each
+(``core.offline.metrics.contact_maxima``: v_c/v_max, F [N], F_clamp [N]) beside the
+all-samples ones, time with ratio > 1 [s], penetrating samples and samples with a person. Nothing here is a certified safety function: these are estimates from
 a simulation with estimated inertias.
 """
 
@@ -29,7 +30,9 @@ import math
 
 import numpy as np
 
+from ..core.offline.metrics import contact_maxima
 from ..interface import CONTACT_NAMES, CONTACT_TOPIC
+from ..metrics_table import format_contact_maxima
 from .bag import RunData
 from .metrics import align, human_on_state_clock
 
@@ -37,7 +40,8 @@ AGREEMENT_REL_TOL = 1e-6
 AGREEMENT_ABS_TOL = 1e-9
 PERSON_SETTLE_S = 0.02       # s after a person message in which the controller may lag (< 1/30 s)
 #: the recomputed quantities compared with the contact topic (names of layout.CONTACT_NAMES)
-COMPARED = ("distance", "reflected_mass", "approach_speed", "permissible_speed", "speed_ratio")
+COMPARED = ("distance", "reflected_mass", "approach_speed", "permissible_speed", "speed_ratio",
+            "clamping_force")
 _COLUMN = {name: i for i, name in enumerate(CONTACT_NAMES)}
 
 
@@ -53,6 +57,7 @@ class ContactRecomputed:
         from ..core.safety.person import PersonInput
         self.run, self.rec = run, rec
         self.t = rec.t
+        self.pfl_distance = float(config.pfl_distance)
         self.body_model = body_model or load_body_model(config.body_model_file or None)
         monitor = ContactMonitor(model, self.body_model)
         self.link_names = monitor.link_names
@@ -177,6 +182,12 @@ def contact_metrics(crec: ContactRecomputed) -> dict:
         "max_speed_ratio": float(np.nanmax(ratio)),
         "time_speed_ratio_above_1_s": _time_over(crec.t, np.nan_to_num(ratio) > 1.0),
         "max_predicted_force_n": float(np.nanmax(crec.column("predicted_force"))),
+        "clamping_force_at_min_distance_N": float(crec.column("clamping_force")[k]),
+        "clamping_force_limit_N": float(np.nanmax(crec.column("clamping_force_limit"))),
+        "force_limit_N": float(np.nanmax(crec.column("force_limit"))),
+        **contact_maxima(distance, crec.pfl_distance, {
+            "speed_ratio": (ratio, ""), "predicted_force": (crec.column("predicted_force"), "_N"),
+            "clamping_force": (crec.column("clamping_force"), "_N")}),
     })
     topic = crec.run.contact
     if topic is not None and len(topic):
@@ -258,7 +269,8 @@ def describe_contact(m: dict) -> list[str]:
              f", {m['closest_link']}, m_R {m['reflected_mass_at_closest_kg']:.2f} kg); min v_max "
              f"{m['min_permissible_speed_m_s']:.3f} m/s ({m['min_permissible_speed_region']}); max "
              f"v_c/v_max {m['max_speed_ratio']:.3f}, {m['time_speed_ratio_above_1_s']:.3f} s above "
-             f"1; {m['penetrating_samples']} penetrating samples"]
+             f"1; {m['penetrating_samples']} penetrating samples",
+             f"  {format_contact_maxima(m)}"]
     agreement = m.get("agreement_with_contact_topic") or {}
     if agreement:
         lines.append("  recomputed vs contact topic (all samples / > "

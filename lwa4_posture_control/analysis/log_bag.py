@@ -14,7 +14,8 @@ contact keys of the interface contract (docs/design.md) (``contact_distance``, `
 ``contact_link``, ``reflected_mass``, ``approach_speed``, ``permissible_speed``,
 ``predicted_force`` and the scalar ``body_region``) gives /posture_controller/contact per
 step in ``layout.CONTACT_NAMES`` order, with ``force_limit`` F_T of the region and
-``speed_ratio`` v_c/v_max taken from the log or computed here (``body_model`` gives the region
+``speed_ratio`` v_c/v_max taken from the log or computed here, ``clamping_force`` and
+``clamping_force_limit`` from the log (NaN and the region's F_s if it has none) (``body_model`` gives the region
 index; default the package's). Rows whose ``contact_distance`` is NaN (no person known) are
 not written. A log's ``human`` (the experiment's standing person) is the default position.
 
@@ -83,6 +84,9 @@ def contact_rows(log: dict, body_model=None) -> np.ndarray | None:
     else:
         with np.errstate(invalid="ignore", divide="ignore"):
             rows[:, 14] = v_c / v_max
+    # F_clamp and F_s: from the log (NaN for logs written before they were logged)
+    rows[:, 15] = log["clamping_force"] if "clamping_force" in log else np.nan
+    rows[:, 16] = log["clamping_force_limit"] if "clamping_force_limit" in log else region.max_force
     return rows
 
 

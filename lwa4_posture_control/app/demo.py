@@ -340,19 +340,24 @@ def _analysis_metrics(metrics_file: Path) -> dict:
 
 def contact_summary(metrics_file: Path, runs) -> list[str]:
     """Per run, the contact safety recomputed by the analysis (``metrics.json``'s "contact"):
-    min distance, min v_max, max speed ratio and the body region of the closest approach."""
+    min distance, min v_max and the body region of the closest approach; the ISO maxima
+    within pfl_distance at their clearance, the all-samples ones beside them; then what
+    ``minimize_force`` buys in clamping force (``"clamping_comparison"``)."""
+    from ..metrics_table import describe_clamping_comparison, format_contact_maxima
     metrics = _analysis_metrics(metrics_file)
     lines = []
     for run in runs:
         contact = (metrics.get(run) or {}).get("contact") or {}
         if contact.get("min_distance_m") is None:
             continue
-        ratio = contact.get("max_speed_ratio")
         lines.append(f"  contact {run}: min distance {contact['min_distance_m']:.3f} m "
                      f"({contact.get('closest_region')}, {contact.get('closest_link')}), min v_max "
-                     f"{contact['min_permissible_speed_m_s']:.3f} m/s, max v_c/v_max "
-                     + ("-" if ratio is None else f"{ratio:.3f}")
-                     + " (estimates in simulation, not a certified safety function)")
+                     f"{contact['min_permissible_speed_m_s']:.3f} m/s "
+                     "(estimates in simulation, not a certified safety function)")
+        lines.append(f"    {format_contact_maxima(contact)}")
+    clamping = metrics.get("clamping_comparison")
+    if clamping:
+        lines += [f"  {line}" for line in describe_clamping_comparison(clamping)]
     return lines
 
 

@@ -81,6 +81,9 @@ def run(args) -> int:
         for objective in spec.objectives[1:]:
             print("lwa4 sweep: " + figures.summary_line(table, spec.objectives[0], objective))
             print("lwa4 sweep: " + figures.lap_time_line(table, spec.objectives[0], objective))
+        if spec.shared.get("governor") != "off":
+            for objective in spec.objectives:
+                print("lwa4 sweep: " + figures.bound_line(table, objective))
     return 0
 
 

@@ -1,7 +1,8 @@
 """Safety maps from a sweep's results: heat maps over the person's position and the
 comparison between objectives.
 
-- ``map_<metric>.png`` for min v_max [m/s], max speed ratio v_c/v_max and lap time [s]: one
+- ``map_<metric>.png`` for min v_max [m/s], max speed ratio v_c/v_max within pfl_distance
+  (where a contact can follow) and over all samples, and lap time [s]: one
   row per objective, one column per person height z, cells over the person's x–y [m].
 - ``difference_min_permissible_speed.png``: v_max(objective) − v_max(reference) per position,
   reference = the first objective of the scenario file; > 0 where the self-motion lets the arm
@@ -26,7 +27,8 @@ import numpy as np  # noqa: E402
 
 #: (column, title, colour map); "lower is worse" for v_max, "higher is worse" for the others.
 MAPPED = (("min_permissible_speed", "min permissible speed v_max [m/s]", "viridis"),
-          ("max_speed_ratio", "max speed ratio v_c / v_max", "magma"),
+          ("max_speed_ratio_near", "max speed ratio v_c / v_max within pfl_distance", "magma"),
+          ("max_speed_ratio", "max speed ratio v_c / v_max, all samples", "magma"),
           ("completion_time_s", "lap time [s]", "cividis"))
 DIFFERENCE_COLUMN = "min_permissible_speed"
 
@@ -83,6 +85,24 @@ def summary_line(table, reference: str, objective: str) -> str:
             f"{100 * result['share_higher']:.0f} % of {result['positions']} positions, "
             f"median gain {result['median_gain']:+.3f} m/s "
             f"({100 * result['median_relative_gain']:+.1f} %)")
+
+
+def bound_line(table, objective: str) -> str:
+    """One line: in how many ok scenarios of ``objective`` the governor's bound held
+    (``bound_held``: v_c ≤ safety_factor·v_max settled, v_c ≤ v_max within pfl_distance), and
+    the largest v_c/v_max within pfl_distance with its clearance."""
+    columns = _columns(table)
+    chosen = (columns["objective"] == objective) & (columns["status"] == "ok")
+    held = columns["bound_held"][chosen] if "bound_held" in columns else np.array([])
+    held = held[np.isfinite(held)]
+    if not held.size:
+        return f"bound, {objective}: no scenario with the governor acting near the person"
+    ratio = columns["max_speed_ratio_near"][chosen]
+    k = int(np.nanargmax(ratio)) if np.isfinite(ratio).any() else None
+    worst = ("" if k is None else f"; max v_c/v_max within pfl_distance {ratio[k]:.3f} at "
+             f"{columns['clearance_at_max_speed_ratio_near_m'][chosen][k]:.3f} m")
+    return (f"bound, {objective}: held in {int(held.sum())} of {held.size} scenarios{worst} "
+            "(estimates in simulation, not a certified safety function)")
 
 
 def lap_time_line(table, reference: str, objective: str) -> str:

@@ -27,7 +27,14 @@ CONTRACT_METRICS = ("max_tip_error_m", "min_distance_m", "min_permissible_speed"
                     "max_speed_ratio", "completion_time_s", "wall_s")
 EXTRA_METRICS = ("rms_tip_error_m", "max_speed_fraction", "force_measure_end",
                  "effective_mass_end_kg", "min_speed_scaling", "min_reflected_mass_kg",
-                 "max_predicted_force_N", "time_speed_ratio_above_1_s")
+                 "max_predicted_force_N", "time_speed_ratio_above_1_s",
+                 # the ISO maxima within pfl_distance, at their clearance [m] (the all-samples
+                 # max_speed_ratio and max_predicted_force_N above are the secondary figures)
+                 "max_speed_ratio_near", "clearance_at_max_speed_ratio_near_m",
+                 "max_predicted_force_near_N", "clearance_at_max_predicted_force_near_m",
+                 "max_clamping_force_N", "max_clamping_force_near_N", "clamping_force_limit_N",
+                 # the bound (1.0 held / 0.0 exceeded, DESIGN.md; NaN without the governor)
+                 "bound_max_ratio_settled", "bound_held")
 METRICS = CONTRACT_METRICS + EXTRA_METRICS
 #: result column -> metrics.json key, where the names differ
 _METRICS_KEYS = {"completion_time_s": "lap_time_s"}

@@ -56,6 +56,9 @@ def test_recomputed_contact_equals_the_in_loop_contact_and_agrees_with_the_topic
                                rtol=1e-9, atol=1e-15)
     np.testing.assert_allclose(crec.column("permissible_speed"), log["permissible_speed"],
                                rtol=1e-12)
+    np.testing.assert_allclose(crec.column("clamping_force"), log["clamping_force"], rtol=1e-12)
+    assert metrics["max_clamping_force_N"] == pytest.approx(np.nanmax(log["clamping_force"]),
+                                                            rel=1e-12)
     assert metrics["samples_with_person"] == len(log["t"])
     assert metrics["min_distance_m"] == pytest.approx(np.nanmin(log["contact_distance"]), rel=1e-12)
     assert metrics["min_permissible_speed_m_s"] == pytest.approx(np.nanmin(log["permissible_speed"]),
@@ -66,7 +69,7 @@ def test_recomputed_contact_equals_the_in_loop_contact_and_agrees_with_the_topic
     assert metrics["closest_link"] == str(log["contact_link_names"][log["contact_link"][k]])
     topic = metrics["agreement_with_contact_topic"]
     assert set(topic) == {"distance", "reflected_mass", "approach_speed", "permissible_speed",
-                          "speed_ratio"}
+                          "speed_ratio", "clamping_force"}
     assert all(v["agree"] and v["fraction_agreeing"] == 1.0 for v in topic.values()), topic
 
 

@@ -43,7 +43,8 @@ def test_sweep_on_a_running_scheduler_writes_results_and_figures(cli_sweep, caps
     assert code == 0
     table = pq.read_table(out / "results.parquet")
     assert len(table) == 4 and set(table.column("status").to_pylist()) == {"ok"}
-    for name in ("map_min_permissible_speed", "map_max_speed_ratio", "map_completion_time_s",
+    for name in ("map_min_permissible_speed", "map_max_speed_ratio_near", "map_max_speed_ratio",
+                 "map_completion_time_s",
                  "difference_min_permissible_speed"):
         assert (out / "figures" / f"{name}.png").stat().st_size > 1000
 

@@ -28,7 +28,7 @@ def _table(failed=()):
         key = (settings["objective"], settings["human_x"], settings["human_y"], settings["human_z"])
         if key not in failed:
             row.update(status="ok", error="", min_permissible_speed=_v_max(*key),
-                       max_speed_ratio=0.5, completion_time_s=20.0)
+                       max_speed_ratio=0.5, max_speed_ratio_near=0.4, completion_time_s=20.0)
         rows.append(row)
     return rows_to_table(rows)
 
@@ -80,11 +80,12 @@ def test_no_permissible_speed_gives_an_honest_summary_and_blank_maps(tmp_path):
     table = rows_to_table(rows)
     assert "no permissible speeds to compare" in figures.summary_line(table, "none", "minimize_force")
     paths = figures.make_figures(table, DOC["objectives"], tmp_path)
-    assert len(paths) == 4 and all(p.stat().st_size > 1000 for p in paths)
+    assert len(paths) == 5 and all(p.stat().st_size > 1000 for p in paths)
 
 
 def test_the_maps_are_written(tmp_path):
     paths = figures.make_figures(_table(), DOC["objectives"], tmp_path)
     assert sorted(p.name for p in paths) == sorted(
-        ["map_min_permissible_speed.png", "map_max_speed_ratio.png", "map_completion_time_s.png",
+        ["map_min_permissible_speed.png", "map_max_speed_ratio_near.png", "map_max_speed_ratio.png",
+         "map_completion_time_s.png",
          "difference_min_permissible_speed.png"])
