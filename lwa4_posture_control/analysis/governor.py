@@ -52,7 +52,9 @@ def bound_check(t, approach_speed, permissible_speed, distance, safety_factor: f
                 pfl_distance: float, settle_time: float) -> dict:
     """Worst margin [m/s] of v_c ≤ safety_factor·v_max and the largest ratio v_c/(sf·v_max)
     over the samples within pfl_distance, and over the settled ones (``settle_time`` [s]
-    after each entry excluded); ``samples`` counts both."""
+    after each entry excluded); ``samples`` counts both; ``max_speed_ratio_near`` the largest
+    v_c/v_max within pfl_distance; ``held``: the settled ratio within ``BOUND_TOLERANCE`` of 1
+    and v_c ≤ v_max at every sample within pfl_distance."""
     near = np.nan_to_num(distance, nan=math.inf) <= pfl_distance
     result = {"samples": int(near.sum()), "safety_factor": safety_factor,
               "pfl_distance_m": pfl_distance}
@@ -71,8 +73,12 @@ def bound_check(t, approach_speed, permissible_speed, distance, safety_factor: f
             result[f"{label}worst_margin_t_s"] = float(t[mask][worst])
             result[f"{label}max_ratio"] = float(np.max(approach_speed[mask] / budget[mask]))
     result["settled_samples"] = int(settled.sum())
+    result["max_speed_ratio_near"] = float(np.max(approach_speed[near] / permissible_speed[near]))
     from ..core.safety.governor import BOUND_TOLERANCE
-    result["held"] = bool(result.get("settled_max_ratio", math.inf) <= 1.0 + BOUND_TOLERANCE)
+    # DESIGN.md's two claims: v_c ≤ sf·v_max once settled (within the controller's tracking
+    # tolerance) and v_c ≤ v_max at every sample within pfl_distance
+    result["held"] = bool(result.get("settled_max_ratio", math.inf) <= 1.0 + BOUND_TOLERANCE
+                          and result["max_speed_ratio_near"] <= 1.0)
     return result
 
 
@@ -126,7 +132,8 @@ def describe_governor(m: dict) -> list[str]:
         lines.append(f"  bound v_c ≤ {b['safety_factor']:g}·v_max (recomputed, within "
                      f"{b['pfl_distance_m']:g} m): worst margin {b['worst_margin_m_s']:+.4f} m/s at "
                      f"t={b['worst_margin_t_s']:.2f} s; settled {b.get('settled_worst_margin_m_s', math.nan):+.4f}"
-                     f" m/s (max ratio {b.get('settled_max_ratio', math.nan):.4f}): "
+                     f" m/s (max ratio {b.get('settled_max_ratio', math.nan):.4f}), max v_c/v_max "
+                     f"{b.get('max_speed_ratio_near', math.nan):.4f}: "
                      f"{'held' if held else 'EXCEEDED'} (tolerance {100 * BOUND_TOLERANCE:g} %)")
     elif b:
         lines.append(f"  bound: no sample within pfl_distance {b['pfl_distance_m']:g} m")

@@ -25,6 +25,7 @@ def test_contact_maxima_are_taken_within_pfl_distance_with_their_clearance():
     distance[rng.random(500) < 0.1] = np.nan                 # no person known
     ratio, force = rng.uniform(0.0, 1.5, 500), rng.uniform(0.0, 90.0, 500)
     force[7] = np.nan
+    distance[11], ratio[11] = 0.6, 2.0                       # the all-samples maximum, far away
     got = contact_maxima(distance, 0.3, {"speed_ratio": (ratio, ""), "predicted_force": (force, "_N")})
     for name, values, unit in (("speed_ratio", ratio, ""), ("predicted_force", force, "_N")):
         for suffix, limit in (("_near", 0.3), ("", math.inf)):
@@ -35,7 +36,8 @@ def test_contact_maxima_are_taken_within_pfl_distance_with_their_clearance():
             assert got[f"max_{name}{suffix}{unit}"] == best
             assert got[f"clearance_at_max_{name}{suffix}_m"] == clearance
     assert got["contact_samples_near"] == int(np.sum(np.nan_to_num(distance, nan=9.0) <= 0.3))
-    assert got["max_speed_ratio_near"] < got["max_speed_ratio"]   # the all-samples one differs
+    assert got["max_speed_ratio"] == 2.0 and got["clearance_at_max_speed_ratio_m"] == 0.6
+    assert got["max_speed_ratio_near"] < 1.5
     far = contact_maxima(distance + 1.0, 0.3, {"speed_ratio": (ratio, "")})
     assert far["contact_samples_near"] == 0 and math.isnan(far["max_speed_ratio_near"])
     assert "within pfl_distance 0.3 m: no sample" in format_contact_maxima(far)
