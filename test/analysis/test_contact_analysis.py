@@ -185,3 +185,26 @@ def test_a_person_on_the_wall_clock_is_matched_by_bag_time(contact_logs, model, 
     assert metrics["samples_with_person"] == len(log["t"])
     np.testing.assert_allclose(crec.column("distance"), log["contact_distance"], rtol=1e-12)
     assert all(v["agree"] for v in metrics["agreement_with_contact_topic"].values())
+
+
+def test_analyze_compares_the_clamping_force_of_minimize_force_with_maximize_force(
+        contact_logs, model, tmp_path):
+    """From the bags' joint states: F_clamp recomputed per run, and how often minimize_force's
+    is lower at the same path time (here τ = t: no governor), as from the logs directly."""
+    bags = []
+    for objective, log in contact_logs.items():
+        bags.append(tmp_path / objective / "bag")
+        write_log_bag(log, bags[-1], human_position=PERSON, auxiliary_rate=100.0)
+    stream = io.StringIO()
+    result = analyze(bags, tmp_path / "out", figures=False, stream=stream)
+    comparison = result["metrics"]["clamping_comparison"]
+    assert comparison["run"] == "minimize_force" and list(comparison["against"]) == ["maximize_force"]
+    c = comparison["against"]["maximize_force"]
+    a, b = contact_logs["minimize_force"]["clamping_force"], contact_logs["maximize_force"]["clamping_force"]
+    assert c["samples"] == a.size
+    assert c["fraction_of_time_lower"] == pytest.approx(np.mean(a < b), abs=1e-12)
+    assert c["median_change_N"] == pytest.approx(np.median(a - b), rel=1e-9)
+    assert "clamping force F_clamp minimize_force vs maximize_force (same path time)" in stream.getvalue()
+    contact = result["metrics"]["minimize_force"]["contact"]
+    assert contact["clamping_force_limit_N"] == 140.0                # F_s of the chest
+    assert contact["agreement_with_contact_topic"]["clamping_force"]["agree"]
