@@ -336,6 +336,11 @@ class ContactMonitor:
         self._regions = np.array([(r.force_limit, r.mass, r.stiffness, r.max_force)
                                   for r in body_model.regions])
         self._effort = np.ascontiguousarray(model.limits.effort, dtype=float)
+        # g(q) for F_clamp, once per state (the closest pair and its neighbours share it), in
+        # own data: a plain Pinocchio call, the state's q being validated already
+        self._gravity_data = model.model.createData()
+        self._gravity = np.zeros(model.n)
+        self._gravity_state = None
         self._packed_size = packed_size(model.n)
         self.penetrations = 0
         self._points = None
@@ -493,10 +498,13 @@ class ContactMonitor:
         """Run ``contact_kernel`` for the points in ``_points_work`` (world frame)."""
         model, data = self._pin_model, self._data
         region_index = self._region_indices[body_index]
+        if self._gravity_state is not state:
+            self._gravity[:] = pin.computeGeneralizedGravity(model, self._gravity_data, state.q)
+            self._gravity_state = state
         packed = np.empty(self._packed_size)
         contact_kernel(pin.getJointJacobian(model, data, joint_id, _LWA),
                        pin.getJointJacobianTimeVariation(model, data, joint_id, _LWA),
                        data.oMi[joint_id].homogeneous, self._points_work, state.values, self._base,
                        self._regions, region_index, link, body_index, joint_id, float(signed),
-                       state.gravity, self._effort, packed)
+                       self._gravity, self._effort, packed)
         return Contact(packed, self.link_names[link], self.body_model.regions[region_index].name)
