@@ -153,7 +153,7 @@ class Contact:
     and local_point (p_c in that joint's frame [m]), reflected_mass m_R [kg; inf if p_c cannot
     move along u_c], approach_speed v_c [m/s], permissible_speed v_max [m/s],
     predicted_force F [N], force_limit F_T [N], speed_ratio v_c/v_max, clamping_force F_clamp
-    [N; 0 if gravity alone exceeds an effort limit, inf if no joint carries a force along u_c]
+    [N; 0 where no static equilibrium exists, inf if no joint carries a force along u_c]
     and clamping_force_limit F_s [N] (``clamping.py``), region (name) and region_index (into
     ``BodyModel.names``).
     """
