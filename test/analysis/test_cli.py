@@ -20,7 +20,8 @@ def test_analyze_two_bags(bags, tmp_path, capsys):
     printed = capsys.readouterr().out
     assert code == 0, printed
     metrics = json.loads((out / "metrics.json").read_text(), parse_constant=lambda c: 1 / 0)
-    assert set(metrics) == {"minimize_force", "maximize_force", "comparison"}
+    assert set(metrics) == {"minimize_force", "maximize_force", "comparison", "clamping_comparison"}
+    assert list(metrics["clamping_comparison"]["against"]) == ["maximize_force"]
     assert metrics["comparison"]["runs"] == ["minimize_force", "maximize_force"]
     assert "speed-scaled samples (s < 1)" in printed   # the bags carry the appended names
     assert "max tip error [mm]" in printed and "uᵀJJᵀu minimize_force vs maximize_force" in printed
