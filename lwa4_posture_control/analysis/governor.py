@@ -75,7 +75,7 @@ def bound_check(t, approach_speed, permissible_speed, distance, safety_factor: f
     result["settled_samples"] = int(settled.sum())
     result["max_speed_ratio_near"] = float(np.max(approach_speed[near] / permissible_speed[near]))
     from ..core.safety.governor import BOUND_TOLERANCE
-    # DESIGN.md's two claims: v_c ≤ sf·v_max once settled (within the controller's tracking
+    # the two claims of docs/clamping.md: v_c ≤ sf·v_max once settled (within the controller's tracking
     # tolerance) and v_c ≤ v_max at every sample within pfl_distance
     result["held"] = bool(result.get("settled_max_ratio", math.inf) <= 1.0 + BOUND_TOLERANCE
                           and result["max_speed_ratio_near"] <= 1.0)

@@ -33,7 +33,7 @@ EXTRA_METRICS = ("rms_tip_error_m", "max_speed_fraction", "force_measure_end",
                  "max_speed_ratio_near", "clearance_at_max_speed_ratio_near_m",
                  "max_predicted_force_near_N", "clearance_at_max_predicted_force_near_m",
                  "max_clamping_force_N", "max_clamping_force_near_N", "clamping_force_limit_N",
-                 # the bound (1.0 held / 0.0 exceeded, DESIGN.md; NaN without the governor)
+                 # the bound (1.0 held / 0.0 exceeded, docs/clamping.md; NaN without the governor)
                  "bound_max_ratio_settled", "bound_held")
 METRICS = CONTRACT_METRICS + EXTRA_METRICS
 #: result column -> metrics.json key, where the names differ

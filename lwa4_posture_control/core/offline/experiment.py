@@ -276,7 +276,7 @@ def governor_metrics(log: dict, lap: float) -> dict:
             result[f"bound_max_ratio_{name.rstrip('_') or 'all'}"] = float(np.max(v_c[mask] / budget[mask]))
     near = np.nan_to_num(log["contact_distance"], nan=np.inf) <= float(
         log.get("pfl_distance", ControllerConfig.pfl_distance))
-    # DESIGN.md's two claims: v_c ≤ safety_factor·v_max once settled (within the tolerance of
+    # the two claims of docs/clamping.md: v_c ≤ safety_factor·v_max once settled (within the tolerance of
     # the controller's tracking) and v_c ≤ v_max at every sample within pfl_distance
     result["bound_held"] = bool(result.get("bound_max_ratio_settled", 0.0) <= 1.0 + BOUND_TOLERANCE
                                 and not np.any(log["speed_ratio"][near] > 1.0))

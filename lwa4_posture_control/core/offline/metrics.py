@@ -82,8 +82,8 @@ def _max_with_clearance(values: np.ndarray, distance: np.ndarray, mask: np.ndarr
 
 
 def contact_maxima(distance, pfl_distance: float, columns: dict) -> dict:
-    """The ISO/TS 15066 maxima where they mean something (DESIGN.md "Report where it means
-    something"): over the samples with the person within ``pfl_distance`` [m], where a
+    """The ISO/TS 15066 maxima where they mean something (docs/clamping.md, "Maxima
+    where they mean something"): over the samples with the person within ``pfl_distance`` [m], where a
     contact can follow before the speed governor has acted, and, as the secondary figure,
     over every sample with a person; each with the clearance [m] at which it occurred.
 

@@ -1,6 +1,6 @@
-"""Quasi-static (clamping) contact in ISO/TS 15066 units (DESIGN.md "What the posture buys, in
-ISO units"): the largest force the arm can press with at a contact point under its joint
-effort limits, to compare with the body region's quasi-static limit F_s.
+"""Quasi-static (clamping) contact in ISO/TS 15066 units (docs/clamping.md): the largest force
+the arm can press with at a contact point under its joint effort limits, to compare with the
+body region's quasi-static limit F_s.
 
 A computed-torque arm that is blocked raises its torques until they saturate, so the force a
 clamped body part can receive at the contact point p_c along u_c is
@@ -13,8 +13,8 @@ with |w_i| > MIN_LEVER confines F to an interval, lo_i ≤ F ≤ hi_i with
     hi_i = (τ_max,i − sign(w_i)·g_i)/|w_i|,   lo_i = (−τ_max,i − sign(w_i)·g_i)/|w_i|   [N]
 
 and a joint with w_i ≈ 0 needs |g_i| ≤ τ_max,i whatever F. So F_clamp = min_i hi_i whenever
-max(0, max_i lo_i) ≤ min_i hi_i: with gravity within the limits (lo_i ≤ 0) this is DESIGN.md's
-closed form min_i (τ_max,i − sign(w_i)·g_i)/|w_i|.
+max(0, max_i lo_i) ≤ min_i hi_i: with gravity within the limits (lo_i ≤ 0) this is the closed
+form min_i (τ_max,i − sign(w_i)·g_i)/|w_i|.
 
 Edge cases, each stated here and tested against the LP (test/core/safety/test_clamping.py):
     - gravity alone beyond a limit that a push along u_c relieves (lo_i > 0: the arm leans on

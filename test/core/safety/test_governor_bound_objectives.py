@@ -1,5 +1,5 @@
 """The speed governor's bound holds for EVERY registered objective, in the closed loop
-(controller ↔ simulator, offline), DESIGN.md "Contact safety" and issue 19 point 6:
+(controller ↔ simulator, offline), docs/speed-governor.md and docs/clamping.md:
 
 - v_c ≤ safety_factor·v_max at every settled sample (from ``stop_time()`` after each entry
   into pfl_distance on) within ``governor.BOUND_TOLERANCE`` (1 %, the controller's tracking of
