@@ -37,7 +37,7 @@ import numpy as np
 from ...errors import InvalidInput
 from ...interface import CONTACT_NAMES
 from ..safety.body_model import load_body_model
-from ..control.config import ControllerConfig
+from ..control.config import ControllerConfig, default_controller_parameters
 from ..control.control_output import output_layout
 from ..control.controller import PostureController, unit_direction
 from ..control.force_direction import MAX_HUMAN_COORDINATE
@@ -212,6 +212,13 @@ def contact_log(contacts: np.ndarray, penetrating: np.ndarray, session: ControlS
     return log
 
 
+def _pfl_distance(log: dict) -> float:
+    """The run's pfl_distance [m]: logged, or the controller's default for older logs."""
+    if "pfl_distance" in log:
+        return float(log["pfl_distance"])
+    return float(default_controller_parameters()["pfl_distance"])
+
+
 def contact_metrics(log: dict) -> dict:
     """Per-run contact figures (the sweep's columns, docs/sweep.md, among them) of a log with a person:
     the ISO maxima within pfl_distance with their clearance (``metrics.contact_maxima``:
@@ -230,7 +237,7 @@ def contact_metrics(log: dict) -> dict:
         columns["clamping_force"] = (log["clamping_force"], "_N")
         clamping = {"clamping_force_at_min_distance_N": float(log["clamping_force"][closest]),
                     "clamping_force_limit_N": float(np.nanmax(log["clamping_force_limit"]))}
-    pfl_distance = float(log.get("pfl_distance", ControllerConfig.pfl_distance))
+    pfl_distance = _pfl_distance(log)
     return {**contact_maxima(distance, pfl_distance, columns), **clamping,
             "contact_samples": int(np.count_nonzero(np.isfinite(distance))),
             "min_distance_m": float(np.nanmin(distance)),
@@ -274,8 +281,7 @@ def governor_metrics(log: dict, lap: float) -> dict:
         if mask.any():
             result[f"bound_worst_margin_{name}m_s"] = float(np.min(budget[mask] - v_c[mask]))
             result[f"bound_max_ratio_{name.rstrip('_') or 'all'}"] = float(np.max(v_c[mask] / budget[mask]))
-    near = np.nan_to_num(log["contact_distance"], nan=np.inf) <= float(
-        log.get("pfl_distance", ControllerConfig.pfl_distance))
+    near = np.nan_to_num(log["contact_distance"], nan=np.inf) <= _pfl_distance(log)
     # the two claims of docs/clamping.md: v_c ≤ safety_factor·v_max once settled (within the tolerance of
     # the controller's tracking) and v_c ≤ v_max at every sample within pfl_distance
     result["bound_held"] = bool(result.get("bound_max_ratio_settled", 0.0) <= 1.0 + BOUND_TOLERANCE
