@@ -51,7 +51,8 @@ setup(
         'foxglove-sdk',
     ],
     extras_require={
-        'test': ['pytest', 'hypothesis', 'colcon-common-extensions', 'websockets', 'protobuf'],
+        # scipy: the independent LP (linprog) that F_clamp is tested against
+        'test': ['pytest', 'hypothesis', 'colcon-common-extensions', 'websockets', 'protobuf', 'scipy'],
         # lwa4 validate-contact: simulated collisions (MuJoCo's API changes between releases)
         'validation': ['mujoco==4.2.0'],
     },
