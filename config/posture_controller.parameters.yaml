@@ -23,9 +23,9 @@ posture_controller:
     type: string
     default_value: minimize_force
     read_only: false
-    description: The objective f of the self-motion, eq. (4) (core/control/objectives.py).
+    description: The objective f of the self-motion, eq. (4) (core/control/objectives.py); maximize_pfl_speed raises the path speed the ISO/TS 15066 limit permits (core/control/pfl_speed.py, needs a person).
     validation:
-      one_of<>: [[minimize_force, maximize_force, minimize_effective_mass, none]]
+      one_of<>: [[minimize_force, maximize_force, minimize_effective_mass, none, maximize_pfl_speed]]
   compensation:
     type: string
     default_value: full

@@ -10,7 +10,9 @@ posture_controller:
     joints: [arm_1_joint, arm_2_joint, arm_3_joint, arm_4_joint, arm_5_joint, arm_6_joint, arm_7_joint]
     # URDF of the arm; empty = the package's urdf/lwa4d.urdf. (string)
     robot_description_file: ''
-    # The objective f of the self-motion, eq. (4) (core/control/objectives.py). (string, runtime)
+    # The objective f of the self-motion, eq. (4) (core/control/objectives.py); maximize_pfl_speed
+    # raises the path speed the ISO/TS 15066 limit permits (core/control/pfl_speed.py, needs a
+    # person). (string, runtime)
     objective: minimize_force
     # Dynamics compensation: full (N_c = C q̇ + g) or paper (N_c = g). (string, runtime)
     compensation: full

@@ -137,7 +137,8 @@ def test_monitor_applies_the_correction_within_its_distance_only():
     region = body_model.region("chest")
     assert b.controlled_factor == pytest.approx(controlled_force_factor(   # the kernel's RK4
         a_r, a_n, region.mass, region.stiffness, *GAINS), rel=1e-6)
-    assert b.values[-1] == b.predicted_force_controlled
+    from lwa4_posture_control.interface import CONTACT_NAMES
+    assert b.values[CONTACT_NAMES.index("predicted_force_controlled")] == b.predicted_force_controlled
     far = BodyPoints.single(state.x + np.array([-0.8, 0.0, 0.0]), 0.15, "chest")
     c = controlled.evaluate(state, far)
     assert c.distance > 0.3 and c.controlled_factor == 1.0
