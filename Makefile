@@ -22,7 +22,7 @@ $(STAMP): setup.py
 	@mkdir -p $(VENV) && : > $(INSTALL_LOG); \
 	{ { test -x $(BIN)/python || $(PYTHON) -m venv $(VENV); } \
 	  && $(BIN)/python -m pip install --upgrade pip 'setuptools>=70.1,<80' \
-	  && $(BIN)/python -m pip install -e '.[test]'; } >> $(INSTALL_LOG) 2>&1 \
+	  && $(BIN)/python -m pip install -e '.[test,robots]'; } >> $(INSTALL_LOG) 2>&1 \
 	|| { echo "installing failed; the end of $(INSTALL_LOG):"; tail -n 25 $(INSTALL_LOG); exit 1; }
 	@$(BIN)/python -m lwa4_posture_control.core.offline.warmup
 	@touch $@

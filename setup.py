@@ -28,6 +28,7 @@ setup(
         (SHARE, ['package.xml']),
         (os.path.join(SHARE, 'urdf'), _files_in('urdf')),
         (os.path.join(SHARE, 'config'), _files_in('config')),
+        (os.path.join(SHARE, 'config', 'robots'), _files_in(os.path.join('config', 'robots'))),
         (os.path.join(SHARE, 'launch'), _files_in('launch')),
     ],
     # PyPI names, for `pip install .` without ROS. A colcon (ament_python) build does not
@@ -51,6 +52,8 @@ setup(
     ],
     extras_require={
         'test': ['pytest', 'hypothesis', 'colcon-common-extensions', 'websockets', 'protobuf'],
+        # --robot panda | ur5: the models of Pinocchio's robot set (config/robots/*.yaml)
+        'robots': ['example-robot-data==6.0.0'],
     },
     python_requires='>=3.11',
     zip_safe=False,

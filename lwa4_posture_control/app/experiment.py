@@ -8,12 +8,12 @@ from dataclasses import replace
 from pathlib import Path
 
 from .. import metrics_table
-from ..core.control.config import (OBJECTIVE_POINTS, ControllerConfig, load_ros_parameters,
+from ..core.control.config import (OBJECTIVE_POINTS, load_ros_parameters,
                                    CONTROLLER_NODE)
-from ..core.offline.experiment import PAPER_OBJECTIVES, preset, run_objectives
+from ..core.offline.experiment import PAPER_OBJECTIVES, controller_defaults, preset, run_objectives
 from ..analysis.governor import sooner
 from ..core.safety.governor import GOVERNORS
-from ..core.robot.model import ArmModel
+from ..core.robot.description import add_robot_argument, load_robot
 from ..core.control.objectives import OBJECTIVES
 from ..errors import InvalidInput
 from ..output_paths import prepare_output_dir
@@ -24,6 +24,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=Path("out/experiment"),
                         help="output directory for <objective>/log.npz and metrics.json "
                              "(default: %(default)s)")
+    add_robot_argument(parser)
     parser.add_argument("--preset", choices=("default", "paper"), default="default",
                         help="default: 1 kHz, full compensation; paper: 100 Hz, gravity-only")
     parser.add_argument("--objective", nargs="+", choices=sorted(OBJECTIVES), metavar="NAME",
@@ -35,8 +36,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--params", type=Path,
                         help="a posture_controller ros__parameters YAML overriding the defaults")
     parser.add_argument("--human", type=float, nargs=3, metavar=("X", "Y", "Z"),
-                        help="a person standing at X Y Z m in arm_base_link: u follows them and "
-                             "the contact monitor logs the closest pair (docs/design.md)")
+                        help="a person standing at X Y Z m in the robot's base frame: u follows "
+                             "them and the contact monitor logs the closest pair (docs/design.md)")
     parser.add_argument("--body-region", metavar="NAME",
                         help="the person's body region in config/body_model.yaml "
                              "(default: the controller's human_body_region, chest)")
@@ -129,17 +130,18 @@ def run(args) -> int:
         overrides["duration"] = args.duration
     if args.rate is not None:
         overrides["rate"] = args.rate
-    config = preset(args.preset, **overrides)
+    robot = load_robot(args.robot)
+    config = preset(args.preset, robot, **overrides)
     if args.params is not None:
         params = load_ros_parameters(args.params, CONTROLLER_NODE)
-        controller = ControllerConfig.from_parameters(params)
+        controller = controller_defaults(robot, params)
         if args.preset == "paper":
             controller = controller.with_changes(compensation="paper")
         config = replace(config, controller=controller)
     config = _with_person(config, args)
     prepare_output_dir(args.out, "--out")   # before the runs, not after them
     warm_up_if_needed(print)                 # a first compile is announced, not silent
-    model = ArmModel()
+    model = robot.build_model()
     start = time.perf_counter()
     progress = RunsProgress(args.objective, config.duration)
     try:
@@ -147,7 +149,7 @@ def run(args) -> int:
     finally:
         progress.finish()
     elapsed = time.perf_counter() - start
-    print(f"lwa4 experiment: preset {args.preset}, {config.rate:g} Hz, "
+    print(f"lwa4 experiment: robot {robot.name}, preset {args.preset}, {config.rate:g} Hz, "
           f"{config.controller.compensation} compensation, {config.duration:g} s simulated per "
           f"objective, {elapsed:.1f} s wall")
     print(format_table(metrics, args.objective))

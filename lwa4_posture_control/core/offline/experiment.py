@@ -41,6 +41,7 @@ from ..control.controller import PostureController, unit_direction
 from ..control.force_direction import MAX_HUMAN_COORDINATE
 from ..safety.governor import stop_time
 from .metrics import compare_force_runs, tracking_metrics
+from ..robot.description import RobotDescription, RobotDescriptionError
 from ..robot.model import ArmModel, as_vector
 from ..control.session import ControlSession
 from ..robot.simulator import ArmSimulator, physics_substeps
@@ -119,16 +120,35 @@ class ExperimentConfig:
         return 1.0 / self.rate
 
 
-def preset(name: str, **overrides) -> ExperimentConfig:
-    """``default`` (1 kHz, full compensation) or ``paper`` (100 Hz, gravity-only N_c)."""
-    base = ControllerConfig.from_parameters({})
+def preset(name: str, robot: RobotDescription | None = None, **overrides) -> ExperimentConfig:
+    """``default`` (1 kHz, full compensation) or ``paper`` (100 Hz, gravity-only N_c), for
+    ``robot`` (a ``load_robot`` description: its q0, default direction, path and gains over
+    the package's; None: the package's defaults, which are the LWA4D's)."""
+    base = controller_defaults(robot)
     if name == "default":
         cfg = ExperimentConfig(controller=base)
     elif name == "paper":
         cfg = ExperimentConfig(controller=base.with_changes(compensation="paper"), rate=100.0)
     else:
         raise InvalidInput(f"unknown preset {name!r}; accepted: default, paper")
+    if robot is not None:
+        cfg = replace(cfg, q0=robot.q0, u=robot.scene.default_direction)
     return replace(cfg, **overrides)
+
+
+def controller_defaults(robot: RobotDescription | None = None, params: dict | None = None
+                        ) -> ControllerConfig:
+    """The controller settings of ``robot`` (its ``controller_parameters`` over the package's
+    defaults) with ``params`` (flat posture_controller parameters, e.g. a ``--params`` file's)
+    over them; a bad value of the robot's is refused naming its file."""
+    robot_params = {} if robot is None else robot.controller_parameters()
+    if robot_params:
+        try:
+            ControllerConfig.from_parameters(robot_params)
+        except InvalidInput as exc:
+            raise RobotDescriptionError(f"robot {robot.name} ({robot.source}): controller: "
+                                        f"{' '.join(str(exc).split())}") from None
+    return ControllerConfig.from_parameters({**robot_params, **(params or {})})
 
 
 def run_experiment(config: ExperimentConfig, model: ArmModel | None = None, *,
@@ -183,6 +203,8 @@ def run_experiment(config: ExperimentConfig, model: ArmModel | None = None, *,
         log[key] = governor_rows[:, i].copy()
     log["dt"] = np.float64(period)
     log["joint_names"] = np.array(model.joint_names)
+    log["robot"], log["base_frame"] = np.array(model.name), np.array(model.base_frame)
+    log["tip_frame"] = np.array(model.tip_frame)
     log["limit_violations"] = np.array([sim.violations.position, sim.violations.velocity,
                                         sim.violations.effort_clamped])
     if human is not None:

@@ -225,17 +225,31 @@ class ArmModel:
         urdf_path: URDF file; default the package's ``urdf/lwa4d.urdf``.
         base_frame: frame in which Cartesian quantities are expressed.
         tip_frame: frame whose origin is the controlled tip point.
+        pin_model: the Pinocchio model to use instead of the URDF's own (a robot description's:
+            grippers locked, limits overridden; ``core/robot/description.py``); the URDF still
+            supplies the collision geometry.
+        package_dirs: directories that resolve the URDF's ``package://`` mesh paths.
+        collision_links: the links whose collision geometry the contact monitor uses (None:
+            every moving link).
+        name: the robot's name (logs, ``lwa4 analyze``); default the URDF file's stem.
     """
 
     def __init__(self, urdf_path: str | Path | None = None, base_frame: str = "arm_base_link",
-                 tip_frame: str = "arm_ee_link"):
+                 tip_frame: str = "arm_ee_link", *, pin_model: pin.Model | None = None,
+                 package_dirs=(), collision_links=None, name: str | None = None):
         path = Path(urdf_path) if urdf_path is not None else resources.urdf_path()
         if not path.is_file():
             raise ModelError(f"URDF file not found: {path}")
-        try:
-            self.model = pin.buildModelFromUrdf(str(path))
-        except Exception as exc:  # Pinocchio raises plain RuntimeError/ValueError
-            raise ModelError(f"cannot load URDF {path}: {exc}") from exc
+        if pin_model is not None:
+            self.model = pin_model
+        else:
+            try:
+                self.model = pin.buildModelFromUrdf(str(path))
+            except Exception as exc:  # Pinocchio raises plain RuntimeError/ValueError
+                raise ModelError(f"cannot load URDF {path}: {exc}") from exc
+        self.name = name or path.stem
+        self.package_dirs = tuple(str(d) for d in package_dirs)
+        self.collision_links = None if collision_links is None else tuple(collision_links)
         self.urdf_path = path
         model = self.model
         for j in range(1, model.njoints):

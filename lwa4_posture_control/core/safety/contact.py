@@ -302,10 +302,14 @@ class ContactMonitor:
         self._data = model.model.createData()     # own data: never disturbs ArmModel.state's
         self._point_data = model.model.createData()   # for point_jacobian at other postures
         try:
-            arm = pin.buildGeomFromUrdf(model.model, str(model.urdf_path), pin.COLLISION)
+            arm = pin.buildGeomFromUrdf(model.model, str(model.urdf_path), pin.COLLISION,
+                                        package_dirs=list(model.package_dirs))
         except Exception as exc:
-            raise InvalidInput(f"cannot read the collision geometry of {model.urdf_path}: {exc}") from None
-        self._arm_objects = [obj for obj in arm.geometryObjects if obj.parentJoint != 0]
+            raise InvalidInput(f"cannot read the collision geometry of {model.urdf_path}: "
+                               f"{' '.join(str(exc).split())}") from None
+        links = model.collision_links
+        self._arm_objects = [obj for obj in arm.geometryObjects if obj.parentJoint != 0 and (
+            links is None or model.model.frames[obj.parentFrame].name in links)]
         if not self._arm_objects:
             raise InvalidInput(f"{model.urdf_path} has no <collision> geometry on a moving link")
         frames = model.model.frames
