@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 from ..core.offline.warmup import warm_up_if_needed
+from ..core.robot.description import add_robot_argument
 from ..errors import InvalidInput, SweepError
 from .scenario import experiment_config
 from .spec import load_spec, scenario_id
@@ -27,6 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "figures/); an existing one with the same spec is resumed")
     parser.add_argument("--scenarios", type=Path, required=True,
                         help="scenario file (YAML; see config/sweep_example.yaml)")
+    add_robot_argument(parser, default=None, help_tail="; replaces the scenario file's robot")
     parser.add_argument("--scheduler", metavar="ADDRESS",
                         help="an existing Dask scheduler, e.g. tcp://127.0.0.1:8786 "
                              "(default: a local cluster on 127.0.0.1)")
@@ -41,7 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
-    spec = load_spec(args.scenarios)
+    spec = load_spec(args.scenarios, args.robot)
     scenarios = spec.scenarios()
     for settings in scenarios:   # a setting the core refuses: one line, before any work
         try:

@@ -15,8 +15,9 @@ import time
 from dataclasses import replace
 
 from ..core.control.config import ControllerConfig
-from ..core.offline.experiment import (ExperimentConfig, lap_duration, log_metrics, preset,
-                                       run_experiment)
+from ..core.offline.experiment import (ExperimentConfig, controller_defaults, lap_duration,
+                                       log_metrics, preset, run_experiment)
+from ..core.robot.description import DEFAULT_ROBOT, load_robot
 from ..core.robot.model import ArmModel
 from .spec import scenario_id
 
@@ -37,10 +38,11 @@ def experiment_config(settings: dict) -> ExperimentConfig:
     """The offline experiment of one scenario: what ``lwa4 experiment --objective O
     --duration D --rate R [--params FILE] --human X Y Z --body-region B --path-duration P
     --objective-point . --governor .`` builds (the default preset with these settings)."""
-    controller = _controller_config(settings["controller_params"]).with_changes(
+    robot = settings.get("robot", DEFAULT_ROBOT)
+    controller = _controller_config(settings["controller_params"], robot).with_changes(
         objective=settings["objective"], objective_point=settings["objective_point"],
         speed_governor=settings["governor"])
-    return replace(_default_preset(), duration=settings["duration"], rate=settings["rate"],
+    return replace(_default_preset(robot), duration=settings["duration"], rate=settings["rate"],
                    controller=controller,
                    human=(settings["human_x"], settings["human_y"], settings["human_z"]),
                    body_region=settings["body_region"], path_duration=settings["path_duration"])
@@ -48,29 +50,36 @@ def experiment_config(settings: dict) -> ExperimentConfig:
 
 # Building a ControllerConfig reads several YAML files (~50 ms on the loaded VM): once per
 # process and parameter set, not once per scenario. Both are frozen dataclasses.
-@functools.lru_cache(maxsize=1)
-def _default_preset() -> ExperimentConfig:
-    return preset("default")
+@functools.lru_cache(maxsize=4)
+def _robot(name: str):
+    return load_robot(name)
+
+
+@functools.lru_cache(maxsize=4)
+def _default_preset(robot: str = DEFAULT_ROBOT) -> ExperimentConfig:
+    return preset("default", None if robot == DEFAULT_ROBOT else _robot(robot))
 
 
 @functools.lru_cache(maxsize=8)
-def _controller_config(params_json: str) -> ControllerConfig:
-    return ControllerConfig.from_parameters(json.loads(params_json) if params_json else {})
+def _controller_config(params_json: str, robot: str = DEFAULT_ROBOT) -> ControllerConfig:
+    return controller_defaults(None if robot == DEFAULT_ROBOT else _robot(robot),
+                               json.loads(params_json) if params_json else {})
 
 
-@functools.lru_cache(maxsize=1)
-def _model() -> ArmModel:
-    return ArmModel()   # one per process: building it parses the URDF
+@functools.lru_cache(maxsize=4)
+def _model(robot: str = DEFAULT_ROBOT) -> ArmModel:
+    return _robot(robot).build_model()   # one per process and robot: building it parses the URDF
 
 
 def run_scenario(settings: dict) -> dict:
     """Run one scenario and return its row: settings, ``scenario_id``, ``status`` "ok", an
     empty ``error`` and ``METRICS``. Exceptions propagate (``scenario_task`` records them)."""
     started = time.perf_counter()
-    model = _model()
+    model = _model(settings.get("robot", DEFAULT_ROBOT))
     config = experiment_config(settings)
     metrics = log_metrics(run_experiment(config, model), model, lap_duration(config))
-    row = {"scenario_id": scenario_id(settings), **settings, "status": "ok", "error": ""}
+    row = {"scenario_id": scenario_id(settings), "robot": DEFAULT_ROBOT, **settings, "status": "ok",
+           "error": ""}
     for column in METRICS:
         row[column] = float(metrics.get(_METRICS_KEYS.get(column, column), math.nan))
     row["wall_s"] = time.perf_counter() - started
@@ -94,5 +103,5 @@ def describe_error(exc: BaseException) -> str:
 
 def failed_row(settings: dict, error: str) -> dict:
     """The row of a scenario that raised (or whose worker was lost): NaN metrics."""
-    return {"scenario_id": scenario_id(settings), **settings, "status": "failed",
+    return {"scenario_id": scenario_id(settings), "robot": DEFAULT_ROBOT, **settings, "status": "failed",
             "error": error, **{name: math.nan for name in METRICS}}

@@ -11,9 +11,11 @@ params: pfl_scenario.yaml  # optional: posture_controller parameters (ros__param
                            # trajectory; the keys above win over it (governor, objective_point:
                            # default from it)
 objectives: [none, minimize_force]     # the first one is the reference of the comparison
+robot: lwa4d               # optional: the arm, a packaged name or a robot description file
+                           # (relative to this file; `lwa4 sweep --robot` wins; default lwa4d)
 human:
   body_region: hands_fingers   # a region of the body model (config/body_model.yaml)
-  x: [-0.9, -0.6, -0.3]    # person positions [m] in arm_base_link; a number or a list
+  x: [-0.9, -0.6, -0.3]    # person positions [m] in the robot's base frame; a number or a list
   y: [-0.3, 0.0, 0.3]
   z: 0.9
 ```
@@ -23,7 +25,10 @@ settings. The ``params`` file's parameters are part of the settings (``controlle
 their canonical JSON), so workers on other machines need not see the file and a changed file
 is a changed sweep. A scenario's settings are one flat dict (the settings columns of the results); its
 id is the first 16 hex digits of the sha256 of their canonical JSON (sorted keys, numbers as
-floats), so it does not depend on the file's layout, order or number spelling.
+floats), so it does not depend on the file's layout, order or number spelling. The robot is
+a setting (``robot``: its name, or its file's absolute path) only when it is not the default
+``lwa4d``, so the LWA4D's scenario ids are those of the files written before robots were
+selectable.
 """
 
 from __future__ import annotations
@@ -40,6 +45,8 @@ import yaml
 from ..core.safety.body_model import load_body_model
 from ..core.control.config import (CONTROLLER_NODE, OBJECTIVE_POINTS, ControllerConfig,
                                    load_ros_parameters)
+from ..core.offline.experiment import controller_defaults
+from ..core.robot.description import DEFAULT_ROBOT, load_robot
 from ..core.safety.governor import GOVERNORS
 from ..core.control.objectives import OBJECTIVES
 from ..errors import InvalidInput
@@ -50,7 +57,7 @@ NUMBER_DEFAULTS = {"duration": 20.0, "rate": 1000.0, "path_duration": 20.0}
 #: gives the default (the packaged defaults or the ``params`` file: off, tip).
 CHOICES = {"governor": (GOVERNORS, "speed_governor"),
            "objective_point": (OBJECTIVE_POINTS, "objective_point")}
-TOP_LEVEL_KEYS = (*NUMBER_DEFAULTS, *CHOICES, "params", "objectives", "human")
+TOP_LEVEL_KEYS = (*NUMBER_DEFAULTS, *CHOICES, "params", "objectives", "human", "robot")
 HUMAN_KEYS = ("body_region", "x", "y", "z")
 ID_HEX_DIGITS = 16
 
@@ -86,8 +93,9 @@ class SweepSpec:
                 for objective, x, y, z in itertools.product(self.objectives, self.x, self.y, self.z)]
 
 
-def load_spec(path: str | Path) -> SweepSpec:
-    """Read and validate a scenario file; every problem is one ``InvalidInput`` line."""
+def load_spec(path: str | Path, robot: str | None = None) -> SweepSpec:
+    """Read and validate a scenario file; every problem is one ``InvalidInput`` line.
+    ``robot`` (``--robot``) replaces the file's ``robot``."""
     path = Path(path)
     try:
         doc = yaml.safe_load(path.read_text())
@@ -97,6 +105,9 @@ def load_spec(path: str | Path) -> SweepSpec:
         where = getattr(exc, "problem_mark", None)
         line = f" (line {where.line + 1})" if where is not None else ""
         raise InvalidInput(f"{path}: not valid YAML{line}") from None
+    if robot is not None and isinstance(doc, dict):
+        doc = {**doc, "robot": str(Path(robot).resolve()) if Path(robot).suffix in (".yaml", ".yml")
+               else robot}
     return parse_spec(doc, str(path), path.parent)
 
 
@@ -107,12 +118,16 @@ def parse_spec(doc, source: str = "scenario file", base_dir: str | Path = ".") -
         raise InvalidInput(f"{source}: expected a mapping with keys {', '.join(TOP_LEVEL_KEYS)}")
     _no_unknown_keys(doc, TOP_LEVEL_KEYS, source, "")
     params = _controller_params(doc.get("params"), Path(base_dir), source)
-    controller = ControllerConfig.from_parameters(params)
+    robot_name = _robot_argument(doc.get("robot", DEFAULT_ROBOT), Path(base_dir), source)
+    robot = load_robot(robot_name)
+    controller = controller_defaults(robot, params)
     defaults = {**NUMBER_DEFAULTS,   # the lap time defaults to the configured trajectory's
                 "path_duration": controller.trajectory.get("duration", NUMBER_DEFAULTS["path_duration"])}
     shared = {name: _positive_number(doc.get(name, default), f"{source}: {name}")
               for name, default in defaults.items()}
     shared["controller_params"] = canonical_json(params) if params else ""
+    if robot_name != DEFAULT_ROBOT:
+        shared["robot"] = robot_name
     for name, (accepted, field_name) in CHOICES.items():
         value = doc.get(name, getattr(controller, field_name))
         if value is False and "off" in accepted:   # YAML 1.1 reads a bare `off` as false
@@ -148,6 +163,16 @@ def _controller_params(value, base_dir: Path, source: str) -> dict:
     except InvalidInput as exc:
         raise InvalidInput(f"{source}: params {path}: {exc}") from None
     return params
+
+
+def _robot_argument(value, base_dir: Path, source: str) -> str:
+    """A packaged robot's name as it is, a robot file as its absolute path."""
+    if not isinstance(value, str) or not value:
+        raise InvalidInput(f"{source}: robot: expected a robot name or file, got {value!r}")
+    path = Path(value)
+    if path.suffix in (".yaml", ".yml"):
+        return str(path if path.is_absolute() else (base_dir / path).resolve())
+    return value
 
 
 def _no_unknown_keys(mapping: dict, accepted, source: str, prefix: str) -> None:

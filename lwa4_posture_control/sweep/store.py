@@ -34,7 +34,7 @@ SCENARIO_DIR = "scenarios"
 SPEC_FORMAT = 1
 
 TEXT_COLUMNS = ("scenario_id", "objective", "body_region", "governor", "objective_point",
-                "controller_params", "status", "error")
+                "controller_params", "robot", "status", "error")
 NUMBER_COLUMNS = ("human_x", "human_y", "human_z", *NUMBER_DEFAULTS, *METRICS)
 SCHEMA = pa.schema([(name, pa.string()) for name in TEXT_COLUMNS]
                    + [(name, pa.float64()) for name in NUMBER_COLUMNS])
