@@ -9,4 +9,5 @@ foxglove_server:
     # topics: [...]           # default: every topic of the system but /rosout (layout.SYSTEM_TOPICS)
     max_rate: 60.0            # Hz per topic: the 1 kHz streams are thinned for the viewer
     link_frames: true         # the arm's link frames from /joint_states as FrameTransforms on /tf
-    robot_description_file: ""   # URDF for the link frames until /robot_description arrives
+    robot: lwa4d              # the arm (config/robots/<name>.yaml or a file): its link frames until /robot_description arrives
+    robot_description_file: ""   # a URDF replacing the robot's model ("" = its own)

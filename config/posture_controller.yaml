@@ -3,7 +3,8 @@
 posture_controller:
   ros__parameters:
     joints: [arm_1_joint, arm_2_joint, arm_3_joint, arm_4_joint, arm_5_joint, arm_6_joint, arm_7_joint]
-    robot_description_file: ""        # empty: the package's urdf/lwa4d.urdf
+    robot: lwa4d                      # the arm: config/robots/<name>.yaml or a robot description file (docs/robots.md); joints and gains for it: RobotDescription.node_parameters
+    robot_description_file: ""        # empty: the robot's own model (lwa4d: the package's urdf/lwa4d.urdf)
     objective: minimize_force         # minimize_force | maximize_force | minimize_effective_mass | none
     compensation: full                # full (N_c = C q̇ + g) | paper (N_c = g)
     kp: 400.0                         # task-space stiffness K_p [1/s²]

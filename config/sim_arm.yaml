@@ -4,7 +4,8 @@ sim_arm:
     mode: realtime                    # realtime (wall clock, zero-order hold) | lockstep (one step per answered state)
     rate: 1000.0                      # control/state rate [Hz]
     physics_dt: 0.001                 # RK4 physics step [s]; must divide 1/rate
-    robot_description_file: ""        # empty: the package's urdf/lwa4d.urdf
+    robot: lwa4d                      # the arm: config/robots/<name>.yaml or a robot description file (docs/robots.md)
+    robot_description_file: ""        # empty: the robot's own model (lwa4d: the package's urdf/lwa4d.urdf)
     # rest posture q0 = [0, -25, 0, -35, 0, -10, 0] deg, in the `joints` order [rad]
     initial_positions: [0.0, -0.4363323129985824, 0.0, -0.6108652381980153, 0.0, -0.17453292519943295, 0.0]
     command_timeout: 0.1              # s without a valid command -> brakes (simulated time in realtime, wall time in lockstep)

@@ -28,8 +28,10 @@ import math
 import sys
 import tempfile
 import time
+import warnings as warnings_module
 from pathlib import Path
 
+from ..core.robot.description import DEFAULT_ROBOT, add_robot_argument, from_urdf, load_robot
 from ..errors import BagError, ModelError
 from ..metrics_table import format_table
 from ..core.offline.warmup import warm_up_if_needed
@@ -50,6 +52,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "and radius for the contact recomputation, the lap "
                              "(trajectory.duration), safety_factor and pfl_distance for the speed "
                              "governor's check, e.g. config/pfl_scenario.yaml")
+    add_robot_argument(parser, default=None,
+                       help_tail="; default: the one the bag's /robot_description names, else lwa4d")
 
 
 def run_labels(paths) -> list[str]:
@@ -144,36 +148,70 @@ def describe_comparison(c: dict) -> str:
             f"{c['end_ratio_a_over_b']:.3f}; higher at the end: {c['higher_at_end']}")
 
 
+class _Arms:
+    """The model of each bag's robot: ``robot`` if given (``--robot``), else the description
+    the bag's /robot_description carries (sim_arm records it), else the LWA4D; one model per
+    robot file."""
+
+    def __init__(self, robot=None):
+        self.robot, self._models = robot, {}
+
+    def model_of(self, contents):
+        from .bag import ROBOT_DESCRIPTION_TOPIC
+        robot, recorded = self.robot, None
+        if robot is None:
+            descriptions = contents.messages(ROBOT_DESCRIPTION_TOPIC)
+            recorded = from_urdf(descriptions[-1].data) if descriptions else None
+            robot = recorded
+        if robot is None:
+            robot = load_robot(DEFAULT_ROBOT)
+        key = str(robot.source), str(robot.model_file)
+        if key not in self._models:
+            self._models[key] = robot.build_model()
+        return self._models[key], (self.robot or recorded) is not None
+
+
 def analyze(bags, out: Path, figures: bool = True, gif: bool = True, stream=None,
-            controller_config=None) -> dict:
+            controller_config=None, robot=None) -> dict:
     """Analyse ``bags`` into ``out``; returns {"metrics", "skipped", "figures", "warnings"}.
     Prints to ``stream`` (default: sys.stdout at call time). ``controller_config``: the
     ``ControllerConfig`` the runs used (default: the packaged one), for the contact
-    recomputation and the speed governor's check (``analysis.governor``)."""
+    recomputation and the speed governor's check (``analysis.governor``). ``robot``: the
+    ``RobotDescription`` of every bag (default: the one each bag records, else the LWA4D)."""
     stream = stream or sys.stdout
     from ..core.control.config import ControllerConfig
     from . import governor as speed_governor
-    config = controller_config or ControllerConfig.from_parameters({})
+    if controller_config is None:
+        from ..core.offline.experiment import controller_defaults
+        controller_config = controller_defaults(robot) if robot is not None else \
+            ControllerConfig.from_parameters({})
+    config = controller_config
     lap_duration = float(config.trajectory.get("duration", 20.0))
     safety_factor, pfl_distance = config.safety_factor, config.pfl_distance
     grecs = {}   # run -> speed_governor.GovernorRecord
     from ..core.robot.model import ArmModel
     from . import figures as fig
-    from .bag import load_run
+    from .bag import build_run, read_bag
     from .metrics import compare_runs, run_metrics
     from . import contact as contact_safety
     default_model = ArmModel()
+    arms = _Arms(robot)
     labels = run_labels([Path(b) for b in bags])
     results, recs, skipped, written, general = {}, {}, [], [], []
     crecs = {}   # run -> contact_safety.ContactRecomputed
     for bag, label in zip(bags, labels):
         try:
-            run = load_run(bag, default_model.joint_names, name=label)
+            with warnings_module.catch_warnings():
+                warnings_module.simplefilter("ignore")
+                contents = read_bag(bag)
+            model, named = arms.model_of(contents)
+            run = build_run(contents, model.joint_names, label)
         except BagError as exc:
             skipped.append(f"{label}: {exc}")
             print(f"lwa4 analyze: error: {exc}", file=sys.stderr)
             continue
-        model = _model_for(run, default_model, run.warnings)
+        if not named:   # a bag recorded before robots were named: its URDF, if it differs
+            model = _model_for(run, default_model, run.warnings)
         metrics, rec = run_metrics(run, model)
         results[label] = metrics
         if rec is not None:
@@ -274,16 +312,18 @@ def run(args) -> int:
     start = time.perf_counter()
     prepare_output_dir(args.out, "--out")   # before reading any bag
     warm_up_if_needed(print)                 # a first compile is announced, not silent
-    config = None
+    from ..core.offline.experiment import controller_defaults
+    robot = None if getattr(args, "robot", None) is None else load_robot(args.robot)
+    config = None if robot is None else controller_defaults(robot)
     if getattr(args, "params", None) is not None:
-        from ..core.control.config import CONTROLLER_NODE, ControllerConfig, load_ros_parameters
+        from ..core.control.config import CONTROLLER_NODE, load_ros_parameters
         from ..errors import InvalidInput
         try:
-            config = ControllerConfig.from_parameters(load_ros_parameters(args.params, CONTROLLER_NODE))
+            config = controller_defaults(robot, load_ros_parameters(args.params, CONTROLLER_NODE))
         except (InvalidInput, OSError) as exc:
             raise BagError(f"--params {args.params}: {' '.join(str(exc).split())}") from None
     result = analyze(args.bags, args.out, figures=not args.no_figures, gif=not args.no_gif,
-                     controller_config=config)
+                     controller_config=config, robot=robot)
     runs = [k for k in result["metrics"] if k not in ("comparison", "lap_comparison")]
     print(f"lwa4 analyze: {len(runs)} run(s) "
           f"in {time.perf_counter() - start:.1f} s")

@@ -33,10 +33,12 @@ from datetime import datetime
 from pathlib import Path
 
 from .. import resources
+from ..core.robot.description import DEFAULT_ROBOT, add_robot_argument, load_robot
 from ..nodes import scheduling
 from ..core.offline.warmup import warm_up_if_needed
 from ..output_paths import prepare_output_dir
 from ..progress import ProgressFollower, RunsProgress
+from .robot_parameters import parameter_files
 from .processes import (DEFAULT_OBJECTIVES, NODES, DemoError, Group, environment, find_executable,
                         have_module, parse_overrides, terminate)
 from ..interface import (CLOCK_TOPIC, COMMANDS_TOPIC, CONTACT_TOPIC, DIAGNOSTICS_TOPIC, FORCE_DIRECTION_TOPIC, HUMAN_BODY_POINTS_TOPIC, HUMAN_POSITION_TOPIC, JOINT_STATES_TOPIC, MARKERS_TOPIC, TIP_POSITION_DESIRED_TOPIC, TIP_POSITION_TOPIC)
@@ -81,6 +83,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="wall-clock limit per run [s] (default: generous, from --duration)")
     parser.add_argument("--no-analysis", action="store_true",
                         help="record the bags but do not run lwa4 analyze on them")
+    add_robot_argument(parser, help_tail="; its joints, rest posture, scene and gains reach the "
+                       "nodes as a parameter file in --out")
     parser.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
                         dest="overrides",
                         help="override one node parameter (repeatable), e.g. "
@@ -171,6 +175,7 @@ def run_once(objective: str, args, env: dict, out: Path, record: bool,
     if bag.exists():
         raise DemoError(f"{bag} exists already; choose another --out")
     group = Group(env, log_dir, parse_overrides(getattr(args, "overrides", [])))
+    robot_files = tuple(getattr(args, "robot_parameter_files", ()))
     result = RunResult(objective, 0.0, bag=bag if record else None)
     started = time.monotonic()
     lockstep = args.mode == "lockstep"
@@ -190,7 +195,7 @@ def run_once(objective: str, args, env: dict, out: Path, record: bool,
             # its t = 0 sample, held until the controller and the recorder subscribed: they
             # have the person before sim_arm's state 0 (human_publisher's start sample)
             person["wait_for_subscribers"] = 1 + int(record)
-            group.start("human_publisher", person)
+            group.start("human_publisher", person, robot_files)
         # the controller subscribes /joint_states only once sim_arm (and the recorder) read
         # its commands and the recorder its diagnostics, so the bag misses none of them
         # realtime: the two loop processes at SCHED_FIFO (nodes/scheduling.py), unless --set
@@ -204,7 +209,7 @@ def run_once(objective: str, args, env: dict, out: Path, record: bool,
                                            "objective": objective,
                                            "wait_for_command_subscribers": 1 + int(record),
                                            "wait_for_diagnostics_subscribers": int(record)},
-                    (resources.config_path(GOVERNOR_PARAMS),) if governed else ())
+                    robot_files + ((resources.config_path(GOVERNOR_PARAMS),) if governed else ()))
         person_topics = (() if args.no_human else
                          (HUMAN_POSITION_TOPIC,) if governed else (HUMAN_POSITION_TOPIC, HUMAN_BODY_POINTS_TOPIC))
         if record:
@@ -232,7 +237,7 @@ def run_once(objective: str, args, env: dict, out: Path, record: bool,
                          "progress_period": PROGRESS_PERIOD_S}
         if lockstep:
             sim_overrides["command_timeout"] = LOCKSTEP_COMMAND_TIMEOUT_S
-        sim = group.start("sim_arm", sim_overrides)
+        sim = group.start("sim_arm", sim_overrides, robot_files)
         follower = ProgressFollower(sim.log)
         limit = args.timeout or (STARTUP_GRACE_S + args.duration * (30.0 if lockstep else 1.5))
         while True:
@@ -286,6 +291,12 @@ def run_analysis(bags: list[Path], out: Path, params: Path | None = None) -> int
 
 
 def run(args) -> int:
+    robot = load_robot(getattr(args, "robot", None) or DEFAULT_ROBOT)
+    if getattr(args, "governor_scenario", False) and robot.argument != DEFAULT_ROBOT:
+        raise DemoError(f"--governor-scenario is the LWA4D's scenario (config/pfl_scenario.yaml); "
+                        f"for {robot.name}, run lwa4 experiment --robot {robot.name} --governor "
+                        "iso_ts_15066 (docs/robots.md)")
+    args.robot_description = robot
     if getattr(args, "live", False):
         from .live import run_live
         return run_live(args)
@@ -299,6 +310,7 @@ def run(args) -> int:
         args.objective = list(GOVERNOR_OBJECTIVES)
     out = prepare_output_dir(args.out or Path("out") / f"demo-{datetime.now():%Y%m%d-%H%M%S}",
                              "--out")
+    args.robot_parameter_files = parameter_files(robot, out)
     for name in NODES:
         if name != "recorder":
             find_executable(name)
@@ -306,7 +318,8 @@ def run(args) -> int:
     env = environment()
     previous = signal.signal(signal.SIGTERM, terminate)
     try:
-        print(f"lwa4 demo: {args.mode}, {args.duration:g} s simulated per run, objectives "
+        print(f"lwa4 demo: robot {robot.name}, {args.mode}, {args.duration:g} s simulated per run, "
+              "objectives "
               f"{', '.join(args.objective)}; ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}; output {out}",
               flush=True)
         warm_up_if_needed(print)   # compile once here, announced; the nodes then load

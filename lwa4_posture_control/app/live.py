@@ -23,6 +23,7 @@ from .processes import (DEFAULT_OBJECTIVES, DemoError, Group, environment, find_
                         parse_overrides, terminate)
 from ..core.offline.warmup import warm_up_if_needed
 from ..output_paths import prepare_output_dir
+from .robot_parameters import parameter_files
 
 LIVE_NODES = ("foxglove_server", "human_publisher", "posture_controller", "sim_arm")
 LAYOUT_FILE = "foxglove_layout.json"
@@ -64,19 +65,20 @@ def run_live(args) -> int:
     log_dir.mkdir(parents=True, exist_ok=True)
     env = environment()
     group = Group(env, log_dir, overrides)
+    files = parameter_files(getattr(args, "robot_description", None), out)   # the robot's
     previous = signal.signal(signal.SIGTERM, terminate)
     objective = args.objective[0]
     try:
         warm_up_if_needed(print)   # compile the kernels once here, announced; the nodes load
-        server = group.start("foxglove_server", {"port": int(args.port)})
+        server = group.start("foxglove_server", {"port": int(args.port)}, files)
         url = _wait_for_url(group, server, SERVER_START_S)
         if not args.no_human:
-            group.start("human_publisher", {"use_sim_time": True})
+            group.start("human_publisher", {"use_sim_time": True}, files)
         group.start("posture_controller", {"objective": objective,
-                                           "wait_for_command_subscribers": 1})
+                                           "wait_for_command_subscribers": 1}, files)
         sim = group.start("sim_arm", {"mode": "realtime", "duration": duration,
                                       "wait_for_subscribers": 1,
-                                      "wait_for_clock_subscribers": int(not args.no_human)})
+                                      "wait_for_clock_subscribers": int(not args.no_human)}, files)
         print(f"lwa4 demo --live: {objective}, realtime, "
               + (f"{duration:g} s simulated" if duration else "until Ctrl-C")
               + f"; ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}; logs {log_dir}", flush=True)

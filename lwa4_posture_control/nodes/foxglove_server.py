@@ -12,8 +12,9 @@ Parameters (config/foxglove_server.yaml):
     link_frames (bool): publish the arm's link frames from /joint_states as Foxglove
         ``FrameTransforms`` on ``/tf`` (default true), so the 3D panel's URDF layer can place
         the model (the PyPI path has no tf2_msgs and no robot_state_publisher).
-    robot_description_file (string): URDF for the link frames until /robot_description
-        arrives ("" = the package's urdf/lwa4d.urdf); the received description replaces it.
+    robot (string): the arm (default lwa4d; nodes/robot_parameter.py): its model gives the
+        link frames until /robot_description arrives; the received description replaces it.
+    robot_description_file (string): a URDF replacing the robot's model ("" = the robot's own).
 
 Channels: one per topic, message encoding ``cdr``, schema encoding ``ros2msg``, schema name the
 ROS type (``sensor_msgs/msg/JointState``) and schema text ``analysis.bag.message_definition``:
@@ -65,6 +66,7 @@ DEFAULTS = {
     "topics": [t for t in SYSTEM_TOPICS if t != ROSOUT_TOPIC],
     "max_rate": 60.0,
     "link_frames": True,
+    "robot": "lwa4d",
     "robot_description_file": "",
 }
 
@@ -164,7 +166,7 @@ class FoxgloveServer:
                                "absolute names such as /joint_states")
         self.topics = list(dict.fromkeys(topics))
         self.link_frames_on = common.boolean(params, "link_frames")
-        self.link_frames = self._load_link_frames(common.text(params, "robot_description_file"))
+        self.link_frames = self._load_link_frames(params)
         self._check_address()
         self.logger = self.node.get_logger()
         # The SDK logs through Python's logging: silent until the server is up (a failure to
@@ -212,12 +214,15 @@ class FoxgloveServer:
             f"app{layout_hint()}")
 
     # -- start-up ----------------------------------------------------------------------------
-    def _load_link_frames(self, path: str):
+    def _load_link_frames(self, params: dict):
+        """The link frames of the ``robot`` parameter's model (nodes/robot_parameter.py)."""
         if not self.link_frames_on:
             return None
         from ..core.robot.link_frames import LinkFrames
+        from .robot_parameter import load_description
+        robot = load_description(params)
         try:
-            return LinkFrames.from_urdf(path or None)
+            return LinkFrames.from_urdf(robot.model_file, robot.locked_joints)
         except ModelError as exc:
             raise StartupError("robot_description_file", str(exc), "a URDF file") from None
 

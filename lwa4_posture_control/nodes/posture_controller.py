@@ -64,7 +64,8 @@ Behaviour (README "Safety behaviour" copies this list)
       controlled joint, whose position/velocity arrays do not match its names, or that the
       core refuses (e.g. non-finite q from a broken simulator) gets NO command and a
       rate-limited warning; a NaN torque is never published.
-    - /human/position must have header.frame_id ``arm_base_link`` (no tf is used). Any other
+    - /human/position must have header.frame_id ``arm_base_link`` (no tf is used; another
+      ``robot``: its base frame, which every published point and marker also uses). Any other
       frame, including an empty one, is rejected with a rate-limited warning and u is kept.
     - A human position that is not finite, or closer to the tip than ``min_human_distance``,
       is ignored (warning, rate-limited); the last valid u is kept.
@@ -138,19 +139,19 @@ from ..core.control.controller import COMPENSATIONS
 from ..core.control.force_direction import HUMAN
 from ..core.safety.person import PERSON_FRESH, PERSON_STALE
 from ..core.control.session import ControlSession
-from ..core.robot.model import ArmModel
 from ..core.control.objectives import OBJECTIVES, make_objective
 from ..core.robot import visual
-from ..errors import InvalidInput, Lwa4Error, ModelError, UnknownObjective
+from ..errors import InvalidInput, UnknownObjective
 from . import common
 from . import cpu_latency
+from . import robot_parameter
 from . import scheduling
 from . import timer_slack
 from .serialized import (SerializedMessage, fill_data, fill_point, fill_position, fill_vector,
                          parse_joint_state, parse_point_stamped, parse_pose_array, set_label)
 
 NODE_NAME = "posture_controller"
-FRAME = "arm_base_link"
+FRAME = "arm_base_link"   # the LWA4D's base frame; another robot's: ``self.frame`` (its base_frame)
 DIAGNOSTIC_NAMES = list(common.DIAGNOSTIC_NAMES)
 #: diagnostics copied from the core's packed output (name -> ControlOutput field[, element]);
 #: the others (direction_from_human, speed_scaling, path_time) are the session's
@@ -262,7 +263,8 @@ class PostureControllerNode(Node):
         self._auxiliary_period_ns = round(1e9 / rate) if rate > 0 else 0
         self._auxiliary_slot = None     # layout.auxiliary_slot of the last auxiliary publish
         self._auxiliary_published = 0   # messages on each auxiliary topic (the exit line)
-        self.model = self._startup_model(self._params["robot_description_file"])
+        self.robot, self.model = robot_parameter.load_arm(self._params)
+        self.frame = self.model.base_frame   # of every published point, marker and person input
         joints = common.string_list(self._params, "joints")
         unknown = [j for j in joints if j not in self.model.joint_names]
         if unknown or len(joints) != self.model.n:
@@ -422,14 +424,6 @@ class PostureControllerNode(Node):
             error = common.startup_error_from(exc, accepted=ACCEPTED.get(error.parameter, ""))
             raise error from None
 
-    @staticmethod
-    def _startup_model(path: str) -> ArmModel:
-        try:
-            return ArmModel(path or None)
-        except (ModelError, Lwa4Error) as exc:
-            raise common.StartupError("robot_description_file", " ".join(str(exc).split()),
-                                      "empty (the package URDF) or a readable URDF file") from None
-
     def _preallocate_messages(self) -> None:
         """Serialized templates of the five per-cycle messages (``SerializedMessage``)."""
         n = self.model.n
@@ -443,7 +437,7 @@ class PostureControllerNode(Node):
         contact = JointState()
         contact.name = list(common.CONTACT_NAMES)
         for msg in (tip, desired, direction, diagnostics, contact):
-            msg.header.frame_id = FRAME
+            msg.header.frame_id = self.frame
         self._tip_msg = SerializedMessage(tip, fill_point, 3)
         self._desired_msg = SerializedMessage(desired, fill_point, 3)
         self._direction_msg = SerializedMessage(direction, fill_vector, 3)
@@ -487,13 +481,13 @@ class PostureControllerNode(Node):
         frame, point = message
         if not frame:  # its own call site, so it is not throttled together with other frames
             self.get_logger().warning(
-                f"/human/position with an empty frame_id ignored: it must be {FRAME!r} (no tf is "
-                "used); u keeps its last value", throttle_duration_sec=2.0)
+                f"/human/position with an empty frame_id ignored: it must be {self.frame!r} (no tf "
+                "is used); u keeps its last value", throttle_duration_sec=2.0)
             return
-        if frame != FRAME:
+        if frame != self.frame:
             self.get_logger().warning(
-                f"/human/position in frame {frame!r} ignored: it must be {FRAME!r} (no tf is used); "
-                "u keeps its last value", throttle_duration_sec=2.0)
+                f"/human/position in frame {frame!r} ignored: it must be {self.frame!r} (no tf is "
+                "used); u keeps its last value", throttle_duration_sec=2.0)
             return
         if common.HUMAN_POSITION_TOPIC not in self._person_topics_heard:
             self._log_first_person_message(common.HUMAN_POSITION_TOPIC)
@@ -508,10 +502,10 @@ class PostureControllerNode(Node):
         if message is None:
             return
         frame, points = message
-        if frame != FRAME:
+        if frame != self.frame:
             self.get_logger().warning(
                 f"{common.HUMAN_BODY_POINTS_TOPIC} in frame {frame!r} ignored: it must be "
-                f"{FRAME!r} (no tf is used); the previous body points are kept",
+                f"{self.frame!r} (no tf is used); the previous body points are kept",
                 throttle_duration_sec=2.0)
             return
         if common.HUMAN_BODY_POINTS_TOPIC not in self._person_topics_heard:
@@ -780,7 +774,7 @@ class PostureControllerNode(Node):
         m = self._marker_cache.get((ns, marker_id))
         if m is None:
             m = self._marker_cache[(ns, marker_id)] = Marker(ns=ns, id=marker_id, type=kind)
-            m.header.frame_id = FRAME
+            m.header.frame_id = self.frame
             m.pose.orientation.w = 1.0
         m.action, m.color, m.header.stamp = Marker.ADD, color, stamp
         return m

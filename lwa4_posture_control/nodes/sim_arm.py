@@ -1,4 +1,9 @@
-"""``sim_arm``: the simulated LWA4D behind the ros2_control-style effort interface.
+"""``sim_arm``: the simulated arm behind the ros2_control-style effort interface.
+
+The arm is the ``robot`` parameter's (default ``lwa4d``; nodes/robot_parameter.py); its
+``joints`` and ``initial_positions`` are parameters of their own (the LWA4D's by default,
+``RobotDescription.node_parameters("sim_arm")`` for another arm). /robot_description is the
+model's URDF with the robot description as an XML comment, so a recorded run names its robot.
 
 Subscribes ``/effort_controller/commands`` (Float64MultiArray, one torque per joint in the
 ``joints`` order, matched to the model by name), integrates ``core.robot.simulator.ArmSimulator``
@@ -41,8 +46,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import common, cpu_latency, scheduling, timer_slack
-from ..errors import InvalidInput, ModelError
+from . import common, cpu_latency, robot_parameter, scheduling, timer_slack
+from ..errors import InvalidInput
 from ..progress import PROGRESS_PREFIX
 
 NODE_NAME = "sim_arm"
@@ -65,6 +70,7 @@ def default_parameters() -> dict:
         "mode": "realtime",
         "rate": 1000.0,
         "physics_dt": 0.001,
+        "robot": robot_parameter.DEFAULT_ROBOT,
         "robot_description_file": "",
         "initial_positions": list(PAPER_Q0),
         "command_timeout": 0.1,
@@ -100,6 +106,7 @@ class Settings:
     progress_period: float = 0.0    # wall s between "progress:" lines on stdout (0 = none)
     realtime_priority: int = 0      # SCHED_FIFO priority of the process (0 = normal)
     cpu_affinity: tuple = ()        # CPUs of every thread of the process (() = every CPU)
+    robot_description: str = ""     # what /robot_description carries (the URDF, robot annotated)
 
     @property
     def steps(self) -> int:
@@ -109,8 +116,6 @@ class Settings:
 
 def read_settings(params: dict):
     """Validate the raw parameters; returns (Settings, ArmModel). Raises StartupError."""
-    from .. import resources
-    from ..core.robot.model import ArmModel
     mode = common.choice(params, "mode", MODES)
     rate = common.number(params, "rate", minimum=0.0, exclusive_minimum=True, unit="Hz")
     physics_dt = common.number(params, "physics_dt", minimum=0.0, exclusive_minimum=True, unit="s")
@@ -133,16 +138,8 @@ def read_settings(params: dict):
     progress =  common.number(params, "progress_period", minimum=0.0,
                              unit="s of wall time between progress lines, 0 = none")
 
-    urdf = common.text(params, "robot_description_file")
-    urdf_path = Path(urdf) if urdf else resources.urdf_path()
-    if not urdf_path.is_file():
-        raise common.StartupError("robot_description_file", f"no such file: {urdf_path}",
-                                  "a readable URDF file, or \"\" for the package URDF")
-    try:
-        model = ArmModel(urdf_path)
-    except (ModelError, ValueError, RuntimeError) as exc:
-        raise common.StartupError("robot_description_file", f"cannot load {urdf_path}: {exc}",
-                                  "a URDF of the arm") from None
+    robot, model = robot_parameter.load_arm(params)
+    urdf_path = robot.model_file
 
     joints = common.string_list(params, "joints")
     accepted_joints = "the URDF's joints in any order: " + ", ".join(model.joint_names)
@@ -168,7 +165,7 @@ def read_settings(params: dict):
         raise common.StartupError("friction", "must be >= 0", "numbers >= 0 (N·m·s/rad)")
     settings = Settings(mode, rate, physics_dt, urdf_path, q0[to_model], timeout, joints, to_model,
                         friction, duration, state_log, wait_for, wait_for_clock, latency,
-                        progress, priority, affinity)
+                        progress, priority, affinity, robot.annotated_urdf())
     return settings, model
 
 
@@ -285,7 +282,7 @@ def _make_node_class():
             # after every DDS entity (and its threads) exists, so all of them get the priority
             self.priority = scheduling.hold(self, s.realtime_priority)
             self.affinity = scheduling.hold_affinity(self, s.cpu_affinity)
-            self.description_pub.publish(String(data=s.urdf_path.read_text()))
+            self.description_pub.publish(String(data=s.robot_description or s.urdf_path.read_text()))
             self.get_logger().info(
                 f"{s.mode} at {s.rate:g} Hz, physics dt {s.physics_dt:g} s, command timeout "
                 f"{s.command_timeout:g} s ({'wall' if s.mode == 'lockstep' else 'simulated'} time)"

@@ -162,6 +162,9 @@ class RobotDescription:
                    if not lo <= q0[i] <= hi]
         if outside:
             raise RobotDescriptionError(f"{where}: q0 outside the joint limits: {'; '.join(outside)}")
+        unknown = [link for link in self.collision_links or () if not model.existFrame(link)]
+        if unknown:
+            raise RobotDescriptionError(f"{where}: unknown collision links {', '.join(unknown)}")
         try:
             return ArmModel(self.model_file, self.base_frame, self.tip_frame,
                             pin_model=model if model is not full or self.limit_overrides else None,
@@ -426,11 +429,5 @@ def load_robot(robot: str | Path | None = None, *, check: bool = True) -> RobotD
         raise RobotDescriptionError(f"{source}: cannot read: {' '.join(str(exc).split())}") from None
     description = parse(doc, source)
     if check:
-        model = description.build_model()
-        if description.collision_links is not None:
-            known = {f.name for f in model.model.frames}
-            unknown = [link for link in description.collision_links if link not in known]
-            if unknown:
-                raise RobotDescriptionError(f"robot {description.name} ({source}): unknown collision "
-                                            f"links {', '.join(unknown)}")
+        description.build_model()
     return description

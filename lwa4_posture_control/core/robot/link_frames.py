@@ -13,7 +13,9 @@ RobotModel) draws every link from these transforms; nothing here is used by the 
 ``LinkFrames.from_urdf(path)`` / ``LinkFrames.from_urdf_text(xml)`` load the model;
 ``positions(names, values)`` picks q out of a joint state by joint NAME (None if a joint is
 missing or a value is not finite); ``transforms(q)`` gives one ``LinkTransform`` per joint,
-parents before children.
+parents before children. Joints a robot description locks (a gripper's fingers; ``locked``,
+or read from a /robot_description that carries its description) hold their locked value
+and need not be in the joint state.
 """
 
 from __future__ import annotations
@@ -46,8 +48,9 @@ class LinkFrames:
         model: a Pinocchio model built from a URDF (``from_urdf`` / ``from_urdf_text``).
     """
 
-    def __init__(self, model: pin.Model):
+    def __init__(self, model: pin.Model, locked: dict | None = None):
         self.model = model
+        self.locked = dict(locked or {})
         self.data = model.createData()
         self.joint_names = [model.names[j] for j in range(1, model.njoints)]
         for j in range(1, model.njoints):
@@ -68,13 +71,14 @@ class LinkFrames:
         self.link_names = [model.frames[c].name for _, c in self.edges]
 
     @classmethod
-    def from_urdf(cls, path: str | Path | None = None) -> "LinkFrames":
+    def from_urdf(cls, path: str | Path | None = None, locked: dict | None = None) -> "LinkFrames":
         """From a URDF file (default: the package's ``urdf/lwa4d.urdf``); ``ModelError`` if it
-        is missing or not a URDF."""
+        is missing or not a URDF. ``locked``: {joint: value} held fixed."""
         path = Path(path) if path is not None else resources.urdf_path()
         if not path.is_file():
             raise ModelError(f"URDF file not found: {path}")
-        return cls.from_urdf_text(path.read_text(errors="replace"), str(path))
+        frames = cls.from_urdf_text(path.read_text(errors="replace"), str(path))
+        return frames if locked is None else cls(frames.model, locked)
 
     @classmethod
     def from_urdf_text(cls, xml: str, source: str = "robot_description") -> "LinkFrames":
@@ -84,7 +88,9 @@ class LinkFrames:
         except Exception as exc:  # Pinocchio raises plain RuntimeError/ValueError
             raise ModelError(f"cannot load the URDF of {source}: {' '.join(str(exc).split())}") \
                 from None
-        return cls(model)
+        from .description import from_urdf
+        robot = from_urdf(xml)
+        return cls(model, None if robot is None else robot.locked_joints)
 
     def positions(self, names, values) -> np.ndarray | None:
         """q [rad] in ``joint_names`` order picked from a joint state's ``names``/``values`` by
@@ -93,6 +99,9 @@ class LinkFrames:
         if len(names) != len(values):
             return None
         q = np.full(len(self.joint_names), math.nan)
+        for name, value in self.locked.items():
+            if name in self._index:
+                q[self._index[name]] = value
         for name, value in zip(names, values):
             i = self._index.get(name)
             if i is not None:
