@@ -1,0 +1,51 @@
+"""Another arm over DDS: sim_arm + posture_controller in lockstep with the robot's node
+parameters (the file ``lwa4 demo --robot`` passes, app/robot_parameters.py) reproduce the
+offline runner on that arm (core.offline.experiment.run_experiment with preset(robot))."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from ros_helpers import domain_id, start_node, stop_process  # noqa: E402
+
+from lwa4_posture_control.app.robot_parameters import write_parameter_file  # noqa: E402
+from lwa4_posture_control.core.offline.experiment import preset, run_experiment  # noqa: E402
+from lwa4_posture_control.core.robot.description import load_robot, package_share  # noqa: E402
+
+DURATION = 0.5  # simulated s
+#: the nodes import this checkout's package (a worktree beside an editable install too)
+REPO = Path(__file__).resolve().parents[2]
+
+
+@pytest.mark.parametrize("name", ["panda", "ur5"])
+def test_lockstep_over_dds_reproduces_the_offline_runner_on_the_arm(name, tmp_path):
+    if package_share("example-robot-data") is None:
+        pytest.skip("example-robot-data is not installed (pip install .[robots])")
+    robot = load_robot(name)
+    params = write_parameter_file(robot, tmp_path / "robot.parameters.yaml")
+    log = tmp_path / "state.npz"
+    env = {"PYTHONPATH": str(REPO)}
+    domain = domain_id()
+    sim = start_node("sim_arm", {"mode": "lockstep", "duration": DURATION, "state_log": str(log),
+                                 "command_timeout": 5.0, "wait_for_subscribers": 1},
+                     params_file=params, domain=domain, env=env, log_dir=tmp_path)
+    controller = start_node("posture_controller", params_file=params, domain=domain, env=env,
+                            log_dir=tmp_path)
+    try:
+        code = sim.wait(120)
+    finally:
+        stop_process(sim)
+        stop_process(controller)
+    assert code == 0, sim.output() + controller.output()
+    assert "timeouts 0" in sim.stderr and "stale 0" in sim.stderr, sim.output()
+    assert robot.joints[0] in controller.stderr, controller.output()   # its start-up line
+    run = dict(np.load(log))
+    offline = run_experiment(preset("default", robot, duration=DURATION), robot.build_model())
+    assert run["q"].shape == offline["q"].shape == (round(DURATION * 1000), len(robot.joints))
+    np.testing.assert_array_equal(run["t"], offline["t"])
+    assert np.abs(run["q"] - offline["q"]).max() <= 1e-9
+    assert np.abs(run["qd"] - offline["qd"]).max() <= 1e-6
+    assert np.abs(run["q"][-1] - run["q"][0]).max() > 1e-5     # the arm moved
