@@ -14,7 +14,12 @@
 3. Offline experiment speed: simulated seconds per wall second at 1 kHz (full 20 s run), and
    the share of it spent in the simulator.
 
-Usage: python benchmarks/bench_core.py [--cycles N] [--duration S] [--person-every N]
+With ``--robot NAME|FILE`` (default lwa4d; config/robots/) every figure is that arm's: its
+model, rest posture, default path and gains; the person's points are placed beside its rest
+tip. The cycle-to-floor ratio (target ≤ 4×) is then that arm's own, measured in the same run.
+
+Usage: python benchmarks/bench_core.py [--robot NAME|FILE] [--cycles N] [--duration S]
+       [--person-every N]
 """
 
 from __future__ import annotations
@@ -27,12 +32,11 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from lwa4_posture_control.core.control.config import ControllerConfig
 from lwa4_posture_control.core.safety.contact import BodyPoints
 from lwa4_posture_control.core.control.controller import PostureController
 from lwa4_posture_control.core.control.session import ControlSession
-from lwa4_posture_control.core.offline.experiment import PAPER_Q0, preset, run_experiment
-from lwa4_posture_control.core.robot.model import ArmModel
+from lwa4_posture_control.core.offline.experiment import controller_defaults, preset, run_experiment
+from lwa4_posture_control.core.robot.description import add_robot_argument, load_robot
 from lwa4_posture_control.core.robot.simulator import ArmSimulator
 from lwa4_posture_control.core.offline.warmup import warm_up
 
@@ -51,19 +55,27 @@ def _timings(fn, args_list):
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    add_robot_argument(parser)
     parser.add_argument("--cycles", type=int, default=20000)
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--person-every", type=int, default=33,
                         help="cycles between person inputs in the contact benchmark (default 33)")
     args = parser.parse_args()
-    results = Results("bench_core")
+    # one results file per arm: bench_core.json is the LWA4D's (the default)
+    results = Results("bench_core" if args.robot in (None, "lwa4d")
+                      else f"bench_core_{Path(str(args.robot)).stem}")
 
     warm_up()
-    model = ArmModel()
-    controller = PostureController(model, "minimize_force")
+    robot = load_robot(args.robot)
+    model = robot.build_model()
+    gains = controller_defaults(robot).gains
+    controller = PostureController(model, "minimize_force", gains)
     rng = np.random.default_rng(0)
-    q0 = np.array(PAPER_Q0)
-    states = [(q0 + rng.normal(scale=0.05, size=7), rng.normal(scale=0.1, size=7)) for _ in range(args.cycles)]
+    q0 = np.array(robot.q0)
+    n = model.n
+    states = [(q0 + rng.normal(scale=0.05, size=n), rng.normal(scale=0.1, size=n))
+              for _ in range(args.cycles)]
+    print(f"robot {robot.name} ({n} joints, {robot.model_file.name})")
     x_d = model.tip_position(q0)
     zero3, u = np.zeros(3), np.array([1.0, 0.0, 0.0])
     m, d, fid = model.model, model.model.createData(), model.tip_frame_id
@@ -102,12 +114,12 @@ def main() -> None:
     results.add("cycle_floor_ratio", np.median(cycle_t) / np.median(floor_t), "×",
                 label="cycle / floor (medians)", target="<= 4")
 
-    contact_benchmark(model, states, args.person_every, results)
+    contact_benchmark(model, states, args.person_every, results, robot)
 
     sim = ArmSimulator(model, q0)
     tau = model.gravity_torque(q0)
     sim_t = _timings(lambda: sim.step(tau), [()] * 2000)
-    cfg = preset("default", duration=args.duration)
+    cfg = preset("default", robot, duration=args.duration)
     t0 = time.perf_counter()
     run_experiment(cfg, model)
     wall = time.perf_counter() - t0
@@ -120,9 +132,9 @@ def main() -> None:
     results.write()
 
 
-def person(count: int, rng) -> BodyPoints:
+def person(count: int, rng, centre=(-0.45, 0.45, 0.75)) -> BodyPoints:
     """``count`` body points of a person ~0.3-0.6 m beside the rest tip (hands and torso)."""
-    centre = np.array([-0.45, 0.45, 0.75])
+    centre = np.asarray(centre)
     points = centre + rng.uniform(-0.25, 0.25, size=(count, 3))
     regions = ["hands_fingers", "lower_arms_wrists", "chest", "face", "upper_arms_elbows"]
     return BodyPoints(points, np.full(count, 0.06), [regions[i % len(regions)] for i in range(count)])
@@ -134,10 +146,14 @@ CASE_KEYS = {"no person": "no_person", "1 body point": "1_body_point",
              "governor on, person far": "governor_person_far"}
 
 
-def contact_benchmark(model, states, person_every: int, results) -> None:
+def contact_benchmark(model, states, person_every: int, results, robot=None) -> None:
     """``ControlSession.step`` without a person, with 1 and with 15 body points (module doc)."""
     rng = np.random.default_rng(1)
-    config = ControllerConfig.from_parameters({})
+    config = controller_defaults(robot)
+    # the person's centre (-0.45, 0.45, 0.75) m beside the LWA4D's rest tip: the same offset
+    # from each arm's approach point (its rest tip)
+    tip = np.array(robot.scene.approach_point if robot is not None else (-0.496, 0.0, 0.727))
+    centre = tuple(tip + np.array([0.046, 0.45, 0.023]))
     # the speed governor acting every cycle (pfl_distance beyond the person): its worst case;
     # and on, but with the person beyond pfl_distance (0 m): the cycle while nothing limits
     governed = config.with_changes(speed_governor="iso_ts_15066", pfl_distance=2.0)
@@ -146,7 +162,8 @@ def contact_benchmark(model, states, person_every: int, results) -> None:
              "15 body points": (15, config), "governor, 1 body point": (1, governed),
              "governor on, person far": (1, governor_far)}
     sessions = {name: ControlSession(model, case_config) for name, (_, case_config) in cases.items()}
-    people = {name: [person(n, rng) for _ in range(8)] if n else None for name, (n, _) in cases.items()}
+    people = {name: [person(n, rng, centre) for _ in range(8)] if n else None
+              for name, (n, _) in cases.items()}
     clock = {name: 0 for name in cases}
 
     def stepper(name):
