@@ -18,15 +18,13 @@ import time
 from datetime import datetime
 from pathlib import Path
 
-from .. import resources
 from .processes import (DEFAULT_OBJECTIVES, DemoError, Group, environment, find_executable,
                         parse_overrides, terminate)
 from ..core.offline.warmup import warm_up_if_needed
 from ..output_paths import prepare_output_dir
-from .robot_parameters import parameter_files
+from .robot_parameters import foxglove_layout, parameter_files
 
 LIVE_NODES = ("foxglove_server", "human_publisher", "posture_controller", "sim_arm")
-LAYOUT_FILE = "foxglove_layout.json"
 SERVER_START_S = 60.0         # the server's "serving ... on ws://..." line within this
 _URL = re.compile(r"on (ws://\S+) \(read-only\)")
 
@@ -83,7 +81,8 @@ def run_live(args) -> int:
               + (f"{duration:g} s simulated" if duration else "until Ctrl-C")
               + f"; ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}; logs {log_dir}", flush=True)
         print(f"  open {url} in the Foxglove app (Open connection > Foxglove WebSocket)", flush=True)
-        print(f"  layout: {resources.config_path(LAYOUT_FILE)} (Layouts > Import from file)",
+        layout = foxglove_layout(getattr(args, "robot_description", None), out)
+        print(f"  layout: {layout} (Layouts > Import from file)",
               flush=True)
         while sim.popen.poll() is None:
             for process in group.processes:
