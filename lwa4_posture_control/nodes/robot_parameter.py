@@ -36,10 +36,20 @@ def load_description(params: dict) -> RobotDescription:
 
 
 def load_arm(params: dict):
-    """(description, ``ArmModel``) of ``params``; ``StartupError`` naming the parameter."""
+    """(description, ``ArmModel``) of ``params``; ``StartupError`` naming the parameter.
+
+    A ``robot_description_file`` of a robot without locked joints is taken as it is, with the
+    robot's frames and collision links (its joints are then checked against the ``joints``
+    parameter, as before robots were named); with locked joints it must fit the description."""
     robot = load_description(params)
     try:
+        if params.get("robot_description_file") and not robot.locked_joints:
+            from ..core.robot.model import ArmModel
+            return robot, ArmModel(robot.model_file, robot.base_frame, robot.tip_frame,
+                                   collision_links=robot.collision_links, name=robot.name)
         return robot, robot.build_model()
     except (ModelError, Lwa4Error) as exc:
-        parameter = "robot_description_file" if params.get("robot_description_file") else "robot"
-        raise StartupError(parameter, " ".join(str(exc).split()), accepted_robots()) from None
+        if params.get("robot_description_file"):
+            raise StartupError("robot_description_file", " ".join(str(exc).split()),
+                               "a URDF of the arm, or \"\" for the robot's own model") from None
+        raise StartupError("robot", " ".join(str(exc).split()), accepted_robots()) from None
