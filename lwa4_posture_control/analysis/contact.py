@@ -65,7 +65,7 @@ class ContactRecomputed:
         self.status = [""] * n
         self.rejected = 0
         self.matched_by = None
-        events = self._events(run, rec)
+        events = self._events(run, rec, model.base_frame)
         keys = run.q.log_ns if self.by_log else rec.stamps     # a state's key, as the events'
         #: samples within PERSON_SETTLE_S after a person message (the controller may lag)
         event_keys = np.array([e[0] for e in events], dtype=np.int64)
@@ -90,7 +90,7 @@ class ContactRecomputed:
             self.region[k], self.link[k] = contact.region, contact.link_name
         self.penetrations = monitor.penetrations
 
-    def _events(self, run: RunData, rec) -> list:
+    def _events(self, run: RunData, rec, frame: str = "arm_base_link") -> list:
         """(key ns, kind, payload) of every person message, sorted: the key is its header
         stamp, or its bag time when the person is on another clock (module docstring)."""
         none = np.empty(0, dtype=np.int64)
@@ -107,7 +107,7 @@ class ContactRecomputed:
             sets = run.body_points
             keys = sets.log_ns if self.by_log else sets.stamp_ns
             events += [(int(key), "body_points", sets.points[i]) for i, key in enumerate(keys)
-                       if sets.frames[i] == "arm_base_link"]
+                       if sets.frames[i] == frame]   # the controller's rule: its base frame only
         events.sort(key=lambda item: item[0])
         return events
 

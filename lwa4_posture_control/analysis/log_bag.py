@@ -109,6 +109,7 @@ def write_log_bag(log: dict, path: str | Path, human_position=None, robot_descri
     Layout, Dim = T["std_msgs/msg/MultiArrayLayout"], T["std_msgs/msg/MultiArrayDimension"]
     String = T["std_msgs/msg/String"]
     names = [str(n) for n in log["joint_names"]]
+    frame = str(log.get("base_frame", "arm_base_link"))   # the robot's (a log names it)
     n = len(names)
     empty = np.empty(0, dtype=np.float64)
     topics = {
@@ -158,7 +159,7 @@ def write_log_bag(log: dict, path: str | Path, human_position=None, robot_descri
                 next_flush += flush_period
             ns = int(round(float(t) * 1e9))
             stamp = Time(sec=ns // _NS, nanosec=ns % _NS)
-            header = Header(stamp=stamp, frame_id="arm_base_link")
+            header = Header(stamp=stamp, frame_id=frame)
             put(CLOCK_TOPIC, ns, Clock(clock=stamp))
             put(JOINT_STATES_TOPIC, ns, JointState(header=Header(stamp=stamp, frame_id=""), name=names,
                                                 position=log["q"][k], velocity=log["qd"][k],
@@ -196,7 +197,7 @@ def write_log_bag(log: dict, path: str | Path, human_position=None, robot_descri
             if person and t >= next_human:
                 human_ns = ns if human_clock == "sim" else wall_start_ns + ns
                 human_header = Header(stamp=Time(sec=human_ns // _NS, nanosec=human_ns % _NS),
-                                      frame_id="arm_base_link")
+                                      frame_id=frame)
                 if human_position is not None:
                     p = human_position(float(t)) if callable(human_position) else human_position
                     put(HUMAN_POSITION_TOPIC, ns, PointStamped(header=human_header,
