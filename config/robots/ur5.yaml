@@ -1,6 +1,6 @@
 # Universal Robots UR5 (CB series, 6 joints) from example-robot-data (pip install .[robots]):
 # ur5_robot.urdf, collision geometry as meshes (package:// paths resolved against the package's
-# share directory). The 3-D tip task leaves 3 redundant joints. Limits are the URDF's (±2π,
+# share directory), taken as their convex hulls. The 3-D tip task leaves 3 redundant joints. Limits are the URDF's (±2π,
 # elbow ±π; 3.15/3.2 rad/s; 150/28 N·m).
 name: ur5
 description: Universal Robots UR5 (CB series), 6 revolute joints (example-robot-data)
@@ -12,6 +12,8 @@ locked_joints: {}
 q0_deg: [0.0, -70.0, 85.0, -105.0, -90.0, 0.0]   # elbow up, the tool pointing down
 limit_overrides: {}
 collision_links: all             # every moving link's mesh (the base is fixed)
+collision_meshes: convex_hull    # each mesh's convex hull: its distance is at most the mesh's
+                                 # (conservative), and one evaluation costs ~100x less
 scene:
   default_direction: [1.0, 0.0, 0.0]
   path_amplitudes: [0.08, 0.08, -0.04]

@@ -46,7 +46,8 @@ def load_arm(params: dict):
         if params.get("robot_description_file") and not robot.locked_joints:
             from ..core.robot.model import ArmModel
             return robot, ArmModel(robot.model_file, robot.base_frame, robot.tip_frame,
-                                   collision_links=robot.collision_links, name=robot.name)
+                                   collision_links=robot.collision_links, name=robot.name,
+                                   convex_meshes=robot.convex_meshes)
         return robot, robot.build_model()
     except (ModelError, Lwa4Error) as exc:
         if params.get("robot_description_file"):

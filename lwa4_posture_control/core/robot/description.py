@@ -12,6 +12,8 @@ A robot description is a YAML file ``config/robots/<name>.yaml`` (or any path) w
     q0_deg: the rest posture [deg], one per controlled joint, within the limits
     limit_overrides: {joint: {lower, upper [rad], velocity [rad/s], effort [N·m], source: text}}
     collision_links: all | [link, ...]   (the links whose <collision> geometry the contact monitor uses)
+    collision_meshes: as_is | convex_hull   (meshes as they are, or their convex hulls: at most
+        the mesh's distance, a conservative and much cheaper contact evaluation)
     scene: {default_direction: [x, y, z], path_amplitudes: [a_x, a_y, a_z] [m],
             approach_point: [x, y, z] [m] (where the simulated person steps toward; the tip at q0),
             person: {center: [x, y], radii: [r_x, r_y], height: z} [m] (the simulated person's walk)
@@ -53,7 +55,8 @@ URDF_MARKER = "lwa4_posture_control robot:"
 #: the extra that installs the models of other packages (setup.py)
 INSTALL_HINTS = {"example-robot-data": "pip install .[robots]"}
 _KEYS = {"name", "model", "base_frame", "tip_frame", "joints", "locked_joints", "q0_deg",
-         "limit_overrides", "collision_links", "scene", "controller", "description"}
+         "limit_overrides", "collision_links", "collision_meshes", "scene", "controller",
+         "description"}
 _REQUIRED = ("name", "model", "base_frame", "tip_frame", "joints", "q0_deg")
 _LIMIT_KEYS = ("lower", "upper", "velocity", "effort")
 _SCENE_KEYS = {"default_direction", "path_amplitudes", "approach_point", "person"}
@@ -99,6 +102,7 @@ class RobotDescription:
     q0: tuple                      # rad
     limit_overrides: dict
     collision_links: tuple | None  # None: every moving link
+    convex_meshes: bool = False    # collision_meshes: convex_hull
     scene: Scene = field(default_factory=Scene)
     controller: dict = field(default_factory=dict)
 
@@ -169,7 +173,7 @@ class RobotDescription:
             return ArmModel(self.model_file, self.base_frame, self.tip_frame,
                             pin_model=model if model is not full or self.limit_overrides else None,
                             package_dirs=self.package_dirs, collision_links=self.collision_links,
-                            name=self.name)
+                            name=self.name, convex_meshes=self.convex_meshes)
         except ModelError as exc:
             raise RobotDescriptionError(f"{where}: {' '.join(str(exc).split())}") from None
 
@@ -184,6 +188,7 @@ class RobotDescription:
             "locked_joints": self.locked_joints, "q0_deg": np.rad2deg(self.q0).tolist(),
             "limit_overrides": self.limit_overrides,
             "collision_links": "all" if self.collision_links is None else list(self.collision_links),
+            "collision_meshes": "convex_hull" if self.convex_meshes else "as_is",
             "scene": {"default_direction": list(s.default_direction),
                       "path_amplitudes": list(s.path_amplitudes),
                       **({} if s.approach_point is None else {"approach_point": list(s.approach_point)}),
@@ -409,14 +414,18 @@ def parse(doc: dict, source: Path) -> RobotDescription:
     links = doc.get("collision_links", "all")
     if links != "all" and (not isinstance(links, list) or not all(isinstance(x, str) for x in links)):
         raise RobotDescriptionError(f"{source}: collision_links must be all or a list of link names")
+    meshes = doc.get("collision_meshes", "as_is")
+    if meshes not in ("as_is", "convex_hull"):
+        raise RobotDescriptionError(f"{source}: collision_meshes must be as_is or convex_hull, "
+                                    f"got {meshes!r}")
     controller = doc.get("controller") or {}
     if not isinstance(controller, dict):
         raise RobotDescriptionError(f"{source}: controller must map posture_controller parameters "
                                     "to values")
     return RobotDescription(name, source, model_file, package_dirs, str(doc["base_frame"]),
                             str(doc["tip_frame"]), tuple(joints), locked, q0, overrides,
-                            None if links == "all" else tuple(links), _scene(doc.get("scene"), source),
-                            _flat(controller))
+                            None if links == "all" else tuple(links), meshes == "convex_hull",
+                            _scene(doc.get("scene"), source), _flat(controller))
 
 
 def load_robot(robot: str | Path | None = None, *, check: bool = True) -> RobotDescription:

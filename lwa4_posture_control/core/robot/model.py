@@ -232,11 +232,13 @@ class ArmModel:
         collision_links: the links whose collision geometry the contact monitor uses (None:
             every moving link).
         name: the robot's name (logs, ``lwa4 analyze``); default the URDF file's stem.
+        convex_meshes: the contact monitor uses the convex hull of each collision mesh.
     """
 
     def __init__(self, urdf_path: str | Path | None = None, base_frame: str = "arm_base_link",
                  tip_frame: str = "arm_ee_link", *, pin_model: pin.Model | None = None,
-                 package_dirs=(), collision_links=None, name: str | None = None):
+                 package_dirs=(), collision_links=None, name: str | None = None,
+                 convex_meshes: bool = False):
         path = Path(urdf_path) if urdf_path is not None else resources.urdf_path()
         if not path.is_file():
             raise ModelError(f"URDF file not found: {path}")
@@ -248,6 +250,7 @@ class ArmModel:
             except Exception as exc:  # Pinocchio raises plain RuntimeError/ValueError
                 raise ModelError(f"cannot load URDF {path}: {exc}") from exc
         self.name = name or path.stem
+        self.convex_meshes = bool(convex_meshes)
         self.package_dirs = tuple(str(d) for d in package_dirs)
         self.collision_links = None if collision_links is None else tuple(collision_links)
         self.urdf_path = path

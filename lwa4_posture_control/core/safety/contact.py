@@ -15,7 +15,9 @@ Public API:
     body_index)`` (a point held in its link, and a pair's closest point, at another posture q).
 
 Geometry: the arm is the URDF's collision geometry of the moving links (a pin.GeometryModel
-built by Pinocchio's URDF parser; the fixed pedestal is left out: it cannot approach anyone);
+built by Pinocchio's URDF parser; the fixed pedestal is left out: it cannot approach anyone),
+meshes replaced by their convex hulls where the robot description asks for it
+(``collision_meshes: convex_hull``: the distance to the hull is at most the mesh's);
 each body point is a coal sphere fixed in the world. One C++ call per cycle,
 ``pin.computeDistances``, evaluates every pair arm link × body sphere and returns the closest;
 the spheres' placements are written only when the person input changes. Coal reports a
@@ -310,6 +312,11 @@ class ContactMonitor:
         links = model.collision_links
         self._arm_objects = [obj for obj in arm.geometryObjects if obj.parentJoint != 0 and (
             links is None or model.model.frames[obj.parentFrame].name in links)]
+        if model.convex_meshes:     # a mesh's convex hull: distances ≤ the mesh's, ~100× faster
+            for obj in self._arm_objects:
+                if isinstance(obj.geometry, coal.BVHModelBase):
+                    obj.geometry.buildConvexHull(True, "Qt")   # qhull: the true hull
+                    obj.geometry = obj.geometry.convex
         if not self._arm_objects:
             raise InvalidInput(f"{model.urdf_path} has no <collision> geometry on a moving link")
         frames = model.model.frames

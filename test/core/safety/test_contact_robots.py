@@ -94,3 +94,22 @@ def test_the_panda_monitor_uses_its_primitives_and_its_locked_hand():
     assert {monitor._object_joint[i] for i, link in enumerate(monitor._object_link)
             if monitor.link_names[link] in ("panda_leftfinger", "panda_hand")} == {
         model.getJointId("panda_joint7")}
+
+
+def test_convex_hulls_are_never_farther_than_the_meshes():
+    """ur5 (collision_meshes: convex_hull): the distance to a link's hull is at most the
+    distance to its mesh (the hull encloses it), at postures and people drawn at random."""
+    from dataclasses import replace
+    robot = _robot("ur5")
+    assert robot.convex_meshes
+    hulls = ContactMonitor(robot.build_model(), load_body_model())
+    meshes_model = replace(robot, convex_meshes=False).build_model()
+    meshes = ContactMonitor(meshes_model, load_body_model())
+    rng = np.random.default_rng(3)
+    for _ in range(8):
+        q = np.array(robot.q0) + rng.uniform(-0.5, 0.5, 6)
+        state = meshes_model.state(q, np.zeros(6))
+        person = BodyPoints(state.x + rng.normal(size=(3, 3)) * 0.3, [0.05] * 3, ["face"] * 3)
+        hull, mesh = hulls.evaluate(state, person), meshes.evaluate(state, person)
+        assert hull.distance <= mesh.distance + 1e-9
+        assert mesh.distance - hull.distance < 0.03     # a hull close to its mesh
