@@ -116,6 +116,22 @@ class RobotDescription:
         except Exception as exc:  # Pinocchio raises plain RuntimeError/ValueError
             raise RobotDescriptionError(f"{where}: cannot load {self.model_file}: "
                                         f"{' '.join(str(exc).split())}") from None
+        self._check_joints(full, where)
+        model = self._locked(full, where)
+        self._apply_limits(model, where)
+        unknown = [link for link in self.collision_links or () if not model.existFrame(link)]
+        if unknown:
+            raise RobotDescriptionError(f"{where}: unknown collision links {', '.join(unknown)}")
+        try:
+            return ArmModel(self.model_file, self.base_frame, self.tip_frame,
+                            pin_model=model if model is not full or self.limit_overrides else None,
+                            package_dirs=self.package_dirs, collision_links=self.collision_links,
+                            name=self.name, convex_meshes=self.convex_meshes)
+        except ModelError as exc:
+            raise RobotDescriptionError(f"{where}: {' '.join(str(exc).split())}") from None
+
+    def _check_joints(self, full, where: str) -> None:
+        """Every controlled joint known and revolute, every other joint locked."""
         names = [full.names[j] for j in range(1, full.njoints)]
         for name in list(self.joints) + list(self.locked_joints):
             if name not in names:
@@ -130,6 +146,12 @@ class RobotDescription:
         if others:
             raise RobotDescriptionError(f"{where}: joints {', '.join(others)} are neither in "
                                         "joints nor in locked_joints")
+
+    def _locked(self, full, where: str):
+        """The model with the locked joints held at their values (``buildReducedModel``), its
+        joints in the order of ``joints``."""
+        import pinocchio as pin
+        model = full
         if self.locked_joints:
             q_ref = pin.neutral(full)
             for name, value in self.locked_joints.items():
@@ -138,44 +160,35 @@ class RobotDescription:
                     raise RobotDescriptionError(f"{where}: locked joint {name!r} has {joint.nq} "
                                                 "coordinates; only 1-DoF joints can be locked")
                 q_ref[joint.idx_q] = value
-            model = pin.buildReducedModel(full, [full.getJointId(n) for n in self.locked_joints], q_ref)
-        else:
-            model = full
+            model = pin.buildReducedModel(full, [full.getJointId(n) for n in self.locked_joints],
+                                          q_ref)
         order = [model.names[j] for j in range(1, model.njoints)]
         if order != list(self.joints):
             raise RobotDescriptionError(f"{where}: joints must be listed in the model's kinematic "
                                         f"order: {', '.join(order)}")
-        for name, override in self.limit_overrides.items():
-            i = model.joints[model.getJointId(name)].idx_q
-            for key, target in (("lower", model.lowerPositionLimit), ("upper", model.upperPositionLimit),
-                                ("velocity", model.velocityLimit), ("effort", model.effortLimit)):
-                if key in override:
-                    target[i] = override[key]
+        return model
+
+    def _apply_limits(self, model, where: str) -> None:
+        """The overrides written into ``model``; then every limit finite and q0 within them."""
         limits = {"lower": model.lowerPositionLimit, "upper": model.upperPositionLimit,
                   "velocity": model.velocityLimit, "effort": model.effortLimit}
+        for name, override in self.limit_overrides.items():
+            i = model.joints[model.getJointId(name)].idx_q
+            for key, target in limits.items():
+                if key in override:
+                    target[i] = override[key]
         for key, values in limits.items():
             for i, value in enumerate(values):
                 if not math.isfinite(value) or (key in ("velocity", "effort") and value <= 0):
                     raise RobotDescriptionError(
-                        f"{where}: joint {order[i]} has {key} limit {value}: give a finite one "
-                        f"(> 0 for speed and effort) in limit_overrides with its source")
-        q0 = np.array(self.q0)
-        outside = [f"{order[i]} {math.degrees(q0[i]):.4g} deg not in [{math.degrees(lo):.4g}, "
-                   f"{math.degrees(hi):.4g}]" for i, (lo, hi) in
-                   enumerate(zip(model.lowerPositionLimit, model.upperPositionLimit))
-                   if not lo <= q0[i] <= hi]
+                        f"{where}: joint {self.joints[i]} has {key} limit {value}: give a finite "
+                        "one (> 0 for speed and effort) in limit_overrides with its source")
+        lower, upper = limits["lower"], limits["upper"]
+        outside = [f"{self.joints[i]} {math.degrees(q):.4g} deg not in "
+                   f"[{math.degrees(lower[i]):.4g}, {math.degrees(upper[i]):.4g}]"
+                   for i, q in enumerate(self.q0) if not lower[i] <= q <= upper[i]]
         if outside:
             raise RobotDescriptionError(f"{where}: q0 outside the joint limits: {'; '.join(outside)}")
-        unknown = [link for link in self.collision_links or () if not model.existFrame(link)]
-        if unknown:
-            raise RobotDescriptionError(f"{where}: unknown collision links {', '.join(unknown)}")
-        try:
-            return ArmModel(self.model_file, self.base_frame, self.tip_frame,
-                            pin_model=model if model is not full or self.limit_overrides else None,
-                            package_dirs=self.package_dirs, collision_links=self.collision_links,
-                            name=self.name, convex_meshes=self.convex_meshes)
-        except ModelError as exc:
-            raise RobotDescriptionError(f"{where}: {' '.join(str(exc).split())}") from None
 
     def to_text(self) -> str:
         """The description as one line of JSON in the file's own format (model path absolute):
