@@ -78,6 +78,7 @@ def test_pip_install_into_a_fresh_venv(tmp_path):
     expected = [venv / 'bin' / name for name in EXECUTABLES] + [
         share / 'urdf' / 'lwa4d.urdf',
         share / 'package.xml',
+        share / 'config' / 'robots' / 'lwa4d.yaml',
         venv / 'share' / 'ament_index' / 'resource_index' / 'packages' / PACKAGE,
     ]
     assert not _missing(expected), f'missing after pip install: {_missing(expected)}'
@@ -88,6 +89,13 @@ def test_pip_install_into_a_fresh_venv(tmp_path):
                     'from lwa4_posture_control import resources; print(resources.urdf_path())'],
                    cwd=outside, env=env).stdout.strip()
     assert Path(located) == share / 'urdf' / 'lwa4d.urdf'
+    # the default robot resolves to the installed description and the installed URDF
+    robot = _run([str(new_python), '-c',
+                  'from lwa4_posture_control.core.robot.description import load_robot; '
+                  'r = load_robot(); print(r.source); print(r.model_file)'],
+                 cwd=outside, env=env).stdout.split()
+    assert [Path(p) for p in robot] == [share / 'config' / 'robots' / 'lwa4d.yaml',
+                                        share / 'urdf' / 'lwa4d.urdf']
 
 
 def test_colcon_build_gives_the_ros_layout(tmp_path):
