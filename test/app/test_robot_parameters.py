@@ -42,3 +42,15 @@ def test_the_layout_follows_the_base_frame(tmp_path):
     packaged = resources.config_path("foxglove_layout.json").read_text()
     assert "arm_base_link" in packaged and "arm_base_link" not in text and "panda_link0" in text
     assert json.loads(text) == json.loads(packaged.replace("arm_base_link", "panda_link0"))
+
+
+def test_the_lwa4d_governor_scenario_is_refused_for_another_arm(tmp_path, capsys):
+    if package_share("example-robot-data") is None:
+        pytest.skip("example-robot-data is not installed (pip install .[robots])")
+    from lwa4_posture_control.app import cli
+    assert cli.main(["demo", "--robot", "panda", "--governor-scenario",
+                     "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("lwa4 demo: error: --governor-scenario is the "
+                                               "LWA4D's scenario"), err
+    assert not (tmp_path / "out").exists()      # refused before anything started
