@@ -11,7 +11,7 @@ human_publisher:
   ros__parameters:
     rate: 30.0                        # publish rate [Hz]
     mode: walk                        # fixed | walk
-    frame_id: arm_base_link           # header.frame_id (posture_controller accepts only arm_base_link)
+    frame_id: arm_base_link           # header.frame_id (posture_controller accepts only its robot's base frame)
     position: [0.0, 1.0, 0.9]         # mode fixed: the person's position [m]
     # mode walk: an ellipse around the arm at chest height (core/human_path.py)
     center: [0.0, 0.0]                # ellipse centre (x, y) [m]
