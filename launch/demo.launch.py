@@ -10,8 +10,11 @@ live:=bridge adds robot_state_publisher (/tf from /joint_states) and foxglove_br
 viewer). Either way open ws://127.0.0.1:8765 in Foxglove with config/foxglove_layout.json.
 
 Parameters come from the package's config/*.yaml, then the robot's (robot:=NAME|FILE, default
-lwa4d: config/robots/<name>.yaml's joints, rest posture, scene and gains,
-``RobotDescription.node_parameters``; docs/robots.md); the launch arguments override them.
+lwa4d: config/robots/<name>.yaml's joints, rest posture, frames, scene and gains,
+``RobotDescription.node_parameters``; docs/robots.md); the launch arguments override them. The
+loops run at SCHED_FIFO 50 and the recorder at 20 (their realtime_priority defaults, as with
+`ros2 run`); mode:=lockstep gives the controller and the recorder realtime_priority 0 (sim_arm
+asks for nothing in lockstep), as `lwa4 demo --mode lockstep` does.
 (`lwa4 demo` starts the same executables as processes where `ros2 launch` is unavailable.)
 """
 
@@ -25,6 +28,8 @@ from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+from launch_ros.parameter_descriptions import ParameterValue
+from lwa4_posture_control.nodes.scheduling import LOCKSTEP_PARAMETERS
 
 PACKAGE = 'lwa4_posture_control'
 
@@ -33,45 +38,37 @@ def _config(name):
     return os.path.join(get_package_share_directory(PACKAGE), 'config', name)
 
 
-def _robot(context):
-    """The robot:= argument's description (config/robots/<name>.yaml or a file)."""
-    from lwa4_posture_control.core.robot.description import load_robot
-    return load_robot(LaunchConfiguration('robot').perform(context))
-
-
 def _robot_nodes(context):
-    """The nodes whose parameters and model follow the robot (resolved at launch time)."""
-    mode = LaunchConfiguration('mode')
-    objective = LaunchConfiguration('objective')
-    duration = LaunchConfiguration('duration')
-    robot = _robot(context)
+    """The nodes whose model and parameters follow robot:= (resolved at launch time);
+    lockstep: the controller and the recorder at normal scheduling (LOCKSTEP_PARAMETERS)."""
+    from lwa4_posture_control.core.robot.description import load_robot
+    robot = load_robot(LaunchConfiguration('robot').perform(context))
+    lockstep = LaunchConfiguration('mode').perform(context) == 'lockstep'
+    scheduling = [LOCKSTEP_PARAMETERS] if lockstep else []
 
-    def params(node):
-        return robot.node_parameters(node)
+    def node(executable, *extra, condition=None):
+        return Node(package=PACKAGE, executable=executable, name=executable, output='screen',
+                    parameters=[_config(f'{executable}.yaml'), robot.node_parameters(executable),
+                                *extra], condition=condition)
 
-    sim_arm = Node(
-        package=PACKAGE, executable='sim_arm', name='sim_arm', output='screen',
-        parameters=[_config('sim_arm.yaml'), params('sim_arm'),
-                    {'mode': mode, 'duration': duration}])
-    controller = Node(
-        package=PACKAGE, executable='posture_controller', name='posture_controller',
-        output='screen',
-        parameters=[_config('posture_controller.yaml'), params('posture_controller'),
-                    {'objective': objective}])
-    human = Node(
-        package=PACKAGE, executable='human_publisher', name='human_publisher', output='screen',
-        parameters=[_config('human_publisher.yaml'), params('human_publisher')])
+    controller = node('posture_controller', {'objective': LaunchConfiguration('objective')},
+                      *scheduling)
+    recorder = Node(
+        package=PACKAGE, executable='recorder', name='recorder', output='screen',
+        parameters=[_config('recorder.yaml'), {'output': LaunchConfiguration('bag')}] + scheduling,
+        condition=IfCondition(LaunchConfiguration('record')))
+    # a double (the schema's type) also for duration:=10 on the command line
+    sim_arm = node('sim_arm', {'mode': LaunchConfiguration('mode'),
+                               'duration': ParameterValue(LaunchConfiguration('duration'),
+                                                          value_type=float)})
     # the live view, ROS install: the standard nodes; PyPI-style: our foxglove_server
     state_publisher = Node(
         package='robot_state_publisher', executable='robot_state_publisher',
         name='robot_state_publisher', output='screen',
         parameters=[{'robot_description': robot.annotated_urdf()}],
         condition=LaunchConfigurationEquals('live', 'bridge'))
-    live_server = Node(
-        package=PACKAGE, executable='foxglove_server', name='foxglove_server', output='screen',
-        parameters=[_config('foxglove_server.yaml'), params('foxglove_server')],
-        condition=LaunchConfigurationEquals('live', 'server'))
-    return [state_publisher, live_server, human, controller, sim_arm,
+    live_server = node('foxglove_server', condition=LaunchConfigurationEquals('live', 'server'))
+    return [state_publisher, live_server, recorder, controller, node('human_publisher'), sim_arm,
             # The run ends when the simulation does (duration > 0): stop everything else.
             RegisterEventHandler(OnProcessExit(
                 target_action=sim_arm,
@@ -79,12 +76,6 @@ def _robot_nodes(context):
 
 
 def generate_launch_description():
-    record = LaunchConfiguration('record')
-    bag = LaunchConfiguration('bag')
-    recorder = Node(
-        package=PACKAGE, executable='recorder', name='recorder', output='screen',
-        parameters=[_config('recorder.yaml'), {'output': bag}],
-        condition=IfCondition(record))
     bridge = Node(
         package='foxglove_bridge', executable='foxglove_bridge', name='foxglove_bridge',
         output='screen', parameters=[{'address': '127.0.0.1', 'port': 8765}],
@@ -109,6 +100,5 @@ def generate_launch_description():
                               description='the arm: lwa4d | panda | ur5 (config/robots/) or a '
                                           'robot description file'),
         bridge,
-        recorder,
         OpaqueFunction(function=_robot_nodes),
     ])

@@ -55,8 +55,6 @@ LOCKSTEP_COMMAND_TIMEOUT_S = 2.0  # wall time; a loaded 2-core machine must not 
 # are thinned to auxiliary_rate (interface.AUXILIARY_TOPICS).
 SIM_STEP_TOPICS = (JOINT_STATES_TOPIC, CLOCK_TOPIC)
 CONTROLLER_STEP_TOPICS = (COMMANDS_TOPIC, DIAGNOSTICS_TOPIC)
-REALTIME_PRIORITY = 50           # realtime mode: SCHED_FIFO of sim_arm and the controller
-RECORDER_PRIORITY = 20           # ... and of the recorder, below them (it may lag, not lose)
 BAG_COMPLETE_TIMEOUT_S = 30.0    # after sim_arm's exit: the recorder catching up (see below)
 
 
@@ -133,12 +131,12 @@ def wait_for_log_lines(group: Group, node: str, topics, timeout: float, line: st
 
 def sim_rate(group: "Group") -> float:
     """sim_arm's state rate [Hz] in this run: a ``--set sim_arm.rate=`` override, else the
-    package config's."""
+    default of its schema (config/sim_arm.yaml holds the same)."""
     override = group.user_overrides.get("sim_arm", {}).get("rate")
     if override is not None:
         return float(override)
-    from ..core.control.config import load_ros_parameters
-    return float(load_ros_parameters(resources.config_path("sim_arm.yaml"), "sim_arm")["rate"])
+    from ..parameters import node_schema
+    return node_schema("sim_arm")["rate"].default
 
 
 def wait_for_complete_bag(bag: Path, expected: dict, timeout: float) -> None:
@@ -182,7 +180,7 @@ def run_once(objective: str, args, env: dict, out: Path, record: bool,
     try:
         readers = 1
         if record:
-            group.start("recorder", {**({} if lockstep else {"realtime_priority": RECORDER_PRIORITY}),
+            group.start("recorder", {**(scheduling.LOCKSTEP_PARAMETERS if lockstep else {}),
                                      **group.user_overrides.get("recorder", {}),
                                      "output": str(bag)})
             readers += 1
@@ -198,9 +196,10 @@ def run_once(objective: str, args, env: dict, out: Path, record: bool,
             group.start("human_publisher", person, robot_files)
         # the controller subscribes /joint_states only once sim_arm (and the recorder) read
         # its commands and the recorder its diagnostics, so the bag misses none of them
-        # realtime: the two loop processes at SCHED_FIFO (nodes/scheduling.py), unless --set
-        # gives another realtime_priority; lockstep has no deadline to keep
-        loop = {} if lockstep else {"realtime_priority": REALTIME_PRIORITY}
+        # realtime: the nodes' own realtime_priority (SCHED_FIFO 50 for the loops, 20 for the
+        # recorder: nodes/scheduling.py, config/<node>.yaml), as ros2 run / ros2 launch start
+        # them; lockstep has no deadline to keep: normal scheduling (0), unless --set says else
+        loop = scheduling.LOCKSTEP_PARAMETERS if lockstep else {}
         # lockstep: each loop on a CPU of its own (cpu_affinity, nodes/scheduling.py), unless
         # --set gives another; the two alternate, so each finds its caches warm
         sim_cpus, controller_cpus = scheduling.loop_cpus() if lockstep else ((), ())

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from ..core.robot.description import DEFAULT_ROBOT, RobotDescription, load_robot, robot_names
 from ..errors import Lwa4Error, ModelError
-from .common import StartupError, text
+from .parameters import StartupError
 
 def accepted_robots() -> str:
     return f"{', '.join(robot_names())} or a robot description file (.yaml)"
@@ -23,10 +23,10 @@ def accepted_robots() -> str:
 def load_description(params: dict) -> RobotDescription:
     """The robot of ``params`` (``robot``, ``robot_description_file``), validated."""
     try:
-        robot = load_robot(text(params, "robot") or DEFAULT_ROBOT, check=False)
+        robot = load_robot(str(params["robot"]) or DEFAULT_ROBOT, check=False)
     except Lwa4Error as exc:
         raise StartupError("robot", " ".join(str(exc).split()), accepted_robots()) from None
-    urdf = text(params, "robot_description_file") if "robot_description_file" in params else ""
+    urdf = str(params.get("robot_description_file") or "")
     if urdf:
         if not Path(urdf).is_file():
             raise StartupError("robot_description_file", f"no such file: {urdf}",
