@@ -20,13 +20,17 @@ from lwa4_posture_control.core.offline.experiment import preset, run_experiment 
 DURATION = 1.0  # simulated s
 
 
-def _lockstep_run(tmp_path: Path, name: str) -> dict:
+def _lockstep_run(tmp_path: Path, name: str, params_file=None, env=None,
+                  duration: float = DURATION) -> dict:
+    """One lockstep run of ``duration`` s: sim_arm's state log (``params_file``: both nodes'
+    parameter file, e.g. a robot's; ``env``: extra environment)."""
     log = tmp_path / f"{name}.npz"
     # a generous wall-clock command timeout: a loaded machine must not brake the run
-    sim = start_node("sim_arm", {"mode": "lockstep", "duration": DURATION, "state_log": str(log),
+    sim = start_node("sim_arm", {"mode": "lockstep", "duration": duration, "state_log": str(log),
                                  "command_timeout": 5.0, "wait_for_subscribers": 1},
-                     domain=domain_id(), log_dir=tmp_path / name)
-    controller = start_node("posture_controller", domain=domain_id(), log_dir=tmp_path / name)
+                     params_file=params_file, domain=domain_id(), env=env, log_dir=tmp_path / name)
+    controller = start_node("posture_controller", params_file=params_file, domain=domain_id(),
+                            env=env, log_dir=tmp_path / name)
     try:
         code = sim.wait(90)
     finally:

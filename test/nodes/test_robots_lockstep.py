@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from ros_helpers import check_startup_errors, domain_id, start_node, stop_process  # noqa: E402
+from ros_helpers import check_startup_errors  # noqa: E402
+from test_closed_loop import _lockstep_run  # noqa: E402
 
 from lwa4_posture_control.app.robot_parameters import write_parameter_file  # noqa: E402
 from lwa4_posture_control.core.offline.experiment import preset, run_experiment  # noqa: E402
@@ -26,23 +27,7 @@ def test_lockstep_over_dds_reproduces_the_offline_runner_on_the_arm(name, tmp_pa
         pytest.skip("example-robot-data is not installed (pip install .[robots])")
     robot = load_robot(name)
     params = write_parameter_file(robot, tmp_path / "robot.parameters.yaml")
-    log = tmp_path / "state.npz"
-    env = {"PYTHONPATH": str(REPO)}
-    domain = domain_id()
-    sim = start_node("sim_arm", {"mode": "lockstep", "duration": DURATION, "state_log": str(log),
-                                 "command_timeout": 5.0, "wait_for_subscribers": 1},
-                     params_file=params, domain=domain, env=env, log_dir=tmp_path)
-    controller = start_node("posture_controller", params_file=params, domain=domain, env=env,
-                            log_dir=tmp_path)
-    try:
-        code = sim.wait(120)
-    finally:
-        stop_process(sim)
-        stop_process(controller)
-    assert code == 0, sim.output() + controller.output()
-    assert "timeouts 0" in sim.stderr and "stale 0" in sim.stderr, sim.output()
-    assert robot.joints[0] in controller.stderr, controller.output()   # its start-up line
-    run = dict(np.load(log))
+    run = _lockstep_run(tmp_path, name, params, {"PYTHONPATH": str(REPO)}, DURATION)
     offline = run_experiment(preset("default", robot, duration=DURATION), robot.build_model())
     assert run["q"].shape == offline["q"].shape == (round(DURATION * 1000), len(robot.joints))
     np.testing.assert_array_equal(run["t"], offline["t"])
