@@ -29,6 +29,7 @@ setup(
         (os.path.join(SHARE, 'urdf'), _files_in('urdf')),
         (os.path.join(SHARE, 'config'), _files_in('config')),
         (os.path.join(SHARE, 'config', 'pfl_bench'), _files_in(os.path.join('config', 'pfl_bench'))),
+        (os.path.join(SHARE, 'config', 'robots'), _files_in(os.path.join('config', 'robots'))),
         (os.path.join(SHARE, 'launch'), _files_in('launch')),
     ],
     # PyPI names, for `pip install .` without ROS. A colcon (ament_python) build does not
@@ -55,6 +56,8 @@ setup(
         'test': ['pytest', 'hypothesis', 'colcon-common-extensions', 'websockets', 'protobuf', 'scipy'],
         # lwa4 validate-contact: simulated collisions (MuJoCo's API changes between releases)
         'validation': ['mujoco==4.2.0'],
+        # --robot panda | ur5: the models of Pinocchio's robot set (config/robots/*.yaml)
+        'robots': ['example-robot-data==6.0.0'],
     },
     python_requires='>=3.11',
     zip_safe=False,

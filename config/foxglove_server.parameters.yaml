@@ -51,8 +51,17 @@ foxglove_server:
     default_value: true
     read_only: true
     description: Publish the arm's link frames from /joint_states as Foxglove FrameTransforms on /tf.
+  robot:
+    type: string
+    default_value: lwa4d
+    read_only: true
+    description: >-
+      The arm: a packaged robot (config/robots/<name>.yaml: lwa4d, panda, ur5) or a robot
+      description file (docs/robots.md); its model, frames, locked joints and collision
+      geometry. Its joints, rest posture, scene and gains are parameters of their own
+      (lwa4 demo --robot and the launch file's robot:= pass them).
   robot_description_file:
     type: string
     default_value: ""
     read_only: true
-    description: URDF for the link frames until /robot_description arrives; empty = the package's urdf/lwa4d.urdf.
+    description: A URDF replacing the robot's model for the link frames until /robot_description arrives; empty = the robot's own.

@@ -19,6 +19,11 @@ foxglove_server:
     max_rate: 30.0
     # Publish the arm's link frames from /joint_states as Foxglove FrameTransforms on /tf. (bool)
     link_frames: true
-    # URDF for the link frames until /robot_description arrives; empty = the package's
-    # urdf/lwa4d.urdf. (string)
+    # The arm: a packaged robot (config/robots/<name>.yaml: lwa4d, panda, ur5) or a robot
+    # description file (docs/robots.md); its model, frames, locked joints and collision geometry.
+    # Its joints, rest posture, scene and gains are parameters of their own (lwa4 demo --robot and
+    # the launch file's robot:= pass them). (string)
+    robot: lwa4d
+    # A URDF replacing the robot's model for the link frames until /robot_description arrives; empty
+    # = the robot's own. (string)
     robot_description_file: ''

@@ -25,7 +25,7 @@ human_publisher:
     type: string
     default_value: arm_base_link
     read_only: true
-    description: header.frame_id of the messages (posture_controller accepts only arm_base_link).
+    description: header.frame_id of the messages (posture_controller accepts only its robot's base frame; lwa4d arm_base_link).
   position:
     type: double_array
     default_value: [0.0, 1.0, 0.9]

@@ -10,7 +10,8 @@ human_publisher:
     # fixed: the person stands at position; walk: an ellipse around the arm
     # (core/safety/person_path.py). (string)
     mode: walk
-    # header.frame_id of the messages (posture_controller accepts only arm_base_link). (string)
+    # header.frame_id of the messages (posture_controller accepts only its robot's base frame; lwa4d
+    # arm_base_link). (string)
     frame_id: arm_base_link
     # Mode fixed: the person's position [m]. (double_array)
     position: [0.0, 1.0, 0.9]

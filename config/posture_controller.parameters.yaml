@@ -14,11 +14,20 @@ posture_controller:
     validation:
       not_empty<>: []
       unique<>: []
+  robot:
+    type: string
+    default_value: lwa4d
+    read_only: true
+    description: >-
+      The arm: a packaged robot (config/robots/<name>.yaml: lwa4d, panda, ur5) or a robot
+      description file (docs/robots.md); its model, frames, locked joints and collision
+      geometry. Its joints, rest posture, scene and gains are parameters of their own
+      (lwa4 demo --robot and the launch file's robot:= pass them).
   robot_description_file:
     type: string
     default_value: ""
     read_only: true
-    description: URDF of the arm; empty = the package's urdf/lwa4d.urdf.
+    description: A URDF replacing the robot's model; empty = the robot's own (for lwa4d the package's urdf/lwa4d.urdf).
   objective:
     type: string
     default_value: minimize_force

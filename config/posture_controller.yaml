@@ -8,7 +8,13 @@ posture_controller:
     # Order of the joints in the commands; each of the URDF's joints once (joint states are matched
     # by name). (string_array)
     joints: [arm_1_joint, arm_2_joint, arm_3_joint, arm_4_joint, arm_5_joint, arm_6_joint, arm_7_joint]
-    # URDF of the arm; empty = the package's urdf/lwa4d.urdf. (string)
+    # The arm: a packaged robot (config/robots/<name>.yaml: lwa4d, panda, ur5) or a robot
+    # description file (docs/robots.md); its model, frames, locked joints and collision geometry.
+    # Its joints, rest posture, scene and gains are parameters of their own (lwa4 demo --robot and
+    # the launch file's robot:= pass them). (string)
+    robot: lwa4d
+    # A URDF replacing the robot's model; empty = the robot's own (for lwa4d the package's
+    # urdf/lwa4d.urdf). (string)
     robot_description_file: ''
     # The objective f of the self-motion, eq. (4) (core/control/objectives.py); maximize_pfl_speed
     # raises the path speed the ISO/TS 15066 limit permits (core/control/pfl_speed.py, needs a

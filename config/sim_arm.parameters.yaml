@@ -29,11 +29,20 @@ sim_arm:
     description: RK4 physics step [s]; must divide 1/rate.
     validation:
       gt<>: [0.0]
+  robot:
+    type: string
+    default_value: lwa4d
+    read_only: true
+    description: >-
+      The arm: a packaged robot (config/robots/<name>.yaml: lwa4d, panda, ur5) or a robot
+      description file (docs/robots.md); its model, frames, locked joints and collision
+      geometry. Its joints, rest posture, scene and gains are parameters of their own
+      (lwa4 demo --robot and the launch file's robot:= pass them).
   robot_description_file:
     type: string
     default_value: ""
     read_only: true
-    description: URDF of the arm; empty = the package's urdf/lwa4d.urdf.
+    description: A URDF replacing the robot's model; empty = the robot's own (for lwa4d the package's urdf/lwa4d.urdf).
   initial_positions:
     type: double_array
     default_value: [0.0, -0.4363323129985824, 0.0, -0.6108652381980153, 0.0, -0.17453292519943295, 0.0]

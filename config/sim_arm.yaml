@@ -14,7 +14,13 @@ sim_arm:
     rate: 1000.0
     # RK4 physics step [s]; must divide 1/rate. (double)
     physics_dt: 0.001
-    # URDF of the arm; empty = the package's urdf/lwa4d.urdf. (string)
+    # The arm: a packaged robot (config/robots/<name>.yaml: lwa4d, panda, ur5) or a robot
+    # description file (docs/robots.md); its model, frames, locked joints and collision geometry.
+    # Its joints, rest posture, scene and gains are parameters of their own (lwa4 demo --robot and
+    # the launch file's robot:= pass them). (string)
+    robot: lwa4d
+    # A URDF replacing the robot's model; empty = the robot's own (for lwa4d the package's
+    # urdf/lwa4d.urdf). (string)
     robot_description_file: ''
     # Start posture [rad], in the joints order, one value per joint; default the paper's rest
     # posture q0 = [0, -25, 0, -35, 0, -10, 0] deg. (double_array)

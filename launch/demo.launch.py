@@ -3,12 +3,15 @@
     ros2 launch lwa4_posture_control demo.launch.py [mode:=realtime|lockstep]
         [objective:=minimize_force|maximize_force|minimize_effective_mass|none]
         [duration:=0.0] [record:=true] [bag:=lwa4_demo_bag] [live:=none|bridge|server]
+        [robot:=lwa4d|panda|ur5|/path/to/robot.yaml]
 
 live:=bridge adds robot_state_publisher (/tf from /joint_states) and foxglove_bridge on
 127.0.0.1:8765; live:=server adds this package's foxglove_server instead (the PyPI path's
 viewer). Either way open ws://127.0.0.1:8765 in Foxglove with config/foxglove_layout.json.
 
-Parameters come from the package's config/*.yaml; the launch arguments override them. The
+Parameters come from the package's config/*.yaml, then the robot's (robot:=NAME|FILE, default
+lwa4d: config/robots/<name>.yaml's joints, rest posture, frames, scene and gains,
+``RobotDescription.node_parameters``; docs/robots.md); the launch arguments override them. The
 loops run at SCHED_FIFO 50 and the recorder at 20 (their realtime_priority defaults, as with
 `ros2 run`); mode:=lockstep gives the controller and the recorder realtime_priority 0 (sim_arm
 asks for nothing in lockstep), as `lwa4 demo --mode lockstep` does.
@@ -35,54 +38,48 @@ def _config(name):
     return os.path.join(get_package_share_directory(PACKAGE), 'config', name)
 
 
-def _urdf_text():
-    path = os.path.join(get_package_share_directory(PACKAGE), 'urdf', 'lwa4d.urdf')
-    with open(path) as stream:
-        return stream.read()
-
-
-def _controller_and_recorder(context):
-    """posture_controller and the recorder; lockstep: normal scheduling (LOCKSTEP_PARAMETERS)."""
+def _robot_nodes(context):
+    """The nodes whose model and parameters follow robot:= (resolved at launch time);
+    lockstep: the controller and the recorder at normal scheduling (LOCKSTEP_PARAMETERS)."""
+    from lwa4_posture_control.core.robot.description import load_robot
+    robot = load_robot(LaunchConfiguration('robot').perform(context))
     lockstep = LaunchConfiguration('mode').perform(context) == 'lockstep'
     scheduling = [LOCKSTEP_PARAMETERS] if lockstep else []
-    controller = Node(
-        package=PACKAGE, executable='posture_controller', name='posture_controller',
-        output='screen',
-        parameters=[_config('posture_controller.yaml'),
-                    {'objective': LaunchConfiguration('objective')}] + scheduling)
+
+    def node(executable, *extra, condition=None):
+        return Node(package=PACKAGE, executable=executable, name=executable, output='screen',
+                    parameters=[_config(f'{executable}.yaml'), robot.node_parameters(executable),
+                                *extra], condition=condition)
+
+    controller = node('posture_controller', {'objective': LaunchConfiguration('objective')},
+                      *scheduling)
     recorder = Node(
         package=PACKAGE, executable='recorder', name='recorder', output='screen',
         parameters=[_config('recorder.yaml'), {'output': LaunchConfiguration('bag')}] + scheduling,
         condition=IfCondition(LaunchConfiguration('record')))
-    return [recorder, controller]
-
-
-def generate_launch_description():
-    mode = LaunchConfiguration('mode')
-    duration = LaunchConfiguration('duration')
-
-    sim_arm = Node(
-        package=PACKAGE, executable='sim_arm', name='sim_arm', output='screen',
-        parameters=[_config('sim_arm.yaml'),
-                    # a double (the schema's type) also for duration:=10 on the command line
-                    {'mode': mode, 'duration': ParameterValue(duration, value_type=float)}])
-    human = Node(
-        package=PACKAGE, executable='human_publisher', name='human_publisher', output='screen',
-        parameters=[_config('human_publisher.yaml')])
+    # a double (the schema's type) also for duration:=10 on the command line
+    sim_arm = node('sim_arm', {'mode': LaunchConfiguration('mode'),
+                               'duration': ParameterValue(LaunchConfiguration('duration'),
+                                                          value_type=float)})
     # the live view, ROS install: the standard nodes; PyPI-style: our foxglove_server
     state_publisher = Node(
         package='robot_state_publisher', executable='robot_state_publisher',
         name='robot_state_publisher', output='screen',
-        parameters=[{'robot_description': _urdf_text()}],
+        parameters=[{'robot_description': robot.annotated_urdf()}],
         condition=LaunchConfigurationEquals('live', 'bridge'))
+    live_server = node('foxglove_server', condition=LaunchConfigurationEquals('live', 'server'))
+    return [state_publisher, live_server, recorder, controller, node('human_publisher'), sim_arm,
+            # The run ends when the simulation does (duration > 0): stop everything else.
+            RegisterEventHandler(OnProcessExit(
+                target_action=sim_arm,
+                on_exit=[EmitEvent(event=Shutdown(reason='sim_arm exited'))]))]
+
+
+def generate_launch_description():
     bridge = Node(
         package='foxglove_bridge', executable='foxglove_bridge', name='foxglove_bridge',
         output='screen', parameters=[{'address': '127.0.0.1', 'port': 8765}],
         condition=LaunchConfigurationEquals('live', 'bridge'))
-    live_server = Node(
-        package=PACKAGE, executable='foxglove_server', name='foxglove_server', output='screen',
-        parameters=[_config('foxglove_server.yaml')],
-        condition=LaunchConfigurationEquals('live', 'server'))
 
     return LaunchDescription([
         DeclareLaunchArgument('mode', default_value='realtime',
@@ -99,13 +96,9 @@ def generate_launch_description():
         DeclareLaunchArgument('live', default_value='none',
                               description='live view: none | bridge (robot_state_publisher + '
                                           'foxglove_bridge) | server (foxglove_server)'),
-        state_publisher,
+        DeclareLaunchArgument('robot', default_value='lwa4d',
+                              description='the arm: lwa4d | panda | ur5 (config/robots/) or a '
+                                          'robot description file'),
         bridge,
-        live_server,
-        OpaqueFunction(function=_controller_and_recorder),
-        human,
-        sim_arm,
-        # The run ends when the simulation does (duration > 0): stop everything else.
-        RegisterEventHandler(OnProcessExit(target_action=sim_arm,
-                                           on_exit=[EmitEvent(event=Shutdown(reason='sim_arm exited'))])),
+        OpaqueFunction(function=_robot_nodes),
     ])

@@ -18,14 +18,13 @@ import time
 from datetime import datetime
 from pathlib import Path
 
-from .. import resources
 from .processes import (DEFAULT_OBJECTIVES, DemoError, Group, environment, find_executable,
                         parse_overrides, terminate)
 from ..core.offline.warmup import warm_up_if_needed
 from ..output_paths import prepare_output_dir
+from .robot_parameters import foxglove_layout, parameter_files
 
 LIVE_NODES = ("foxglove_server", "human_publisher", "posture_controller", "sim_arm")
-LAYOUT_FILE = "foxglove_layout.json"
 SERVER_START_S = 60.0         # the server's "serving ... on ws://..." line within this
 _URL = re.compile(r"on (ws://\S+) \(read-only\)")
 
@@ -64,24 +63,26 @@ def run_live(args) -> int:
     log_dir.mkdir(parents=True, exist_ok=True)
     env = environment()
     group = Group(env, log_dir, overrides)
+    files = parameter_files(getattr(args, "robot_description", None), out)   # the robot's
     previous = signal.signal(signal.SIGTERM, terminate)
     objective = args.objective[0]
     try:
         warm_up_if_needed(print)   # compile the kernels once here, announced; the nodes load
-        server = group.start("foxglove_server", {"port": int(args.port)})
+        server = group.start("foxglove_server", {"port": int(args.port)}, files)
         url = _wait_for_url(group, server, SERVER_START_S)
         if not args.no_human:
-            group.start("human_publisher", {"use_sim_time": True})
+            group.start("human_publisher", {"use_sim_time": True}, files)
         group.start("posture_controller", {"objective": objective,
-                                           "wait_for_command_subscribers": 1})
+                                           "wait_for_command_subscribers": 1}, files)
         sim = group.start("sim_arm", {"mode": "realtime", "duration": duration,
                                       "wait_for_subscribers": 1,
-                                      "wait_for_clock_subscribers": int(not args.no_human)})
+                                      "wait_for_clock_subscribers": int(not args.no_human)}, files)
         print(f"lwa4 demo --live: {objective}, realtime, "
               + (f"{duration:g} s simulated" if duration else "until Ctrl-C")
               + f"; ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}; logs {log_dir}", flush=True)
         print(f"  open {url} in the Foxglove app (Open connection > Foxglove WebSocket)", flush=True)
-        print(f"  layout: {resources.config_path(LAYOUT_FILE)} (Layouts > Import from file)",
+        layout = foxglove_layout(getattr(args, "robot_description", None), out)
+        print(f"  layout: {layout} (Layouts > Import from file)",
               flush=True)
         while sim.popen.poll() is None:
             for process in group.processes:

@@ -154,7 +154,7 @@ class FoxgloveServer:
                                "absolute names such as /joint_states")
         self.topics = list(dict.fromkeys(topics))
         self.link_frames_on = params["link_frames"]
-        self.link_frames = self._load_link_frames(params["robot_description_file"])
+        self.link_frames = self._load_link_frames(params)
         self._check_address()
         self.logger = self.node.get_logger()
         # The SDK logs through Python's logging: silent until the server is up (a failure to
@@ -205,12 +205,15 @@ class FoxgloveServer:
             f"app{layout_hint()}")
 
     # -- start-up ----------------------------------------------------------------------------
-    def _load_link_frames(self, path: str):
+    def _load_link_frames(self, params: dict):
+        """The link frames of the ``robot`` parameter's model (nodes/robot_parameter.py)."""
         if not self.link_frames_on:
             return None
         from ..core.robot.link_frames import LinkFrames
+        from .robot_parameter import load_description
+        robot = load_description(params)
         try:
-            return LinkFrames.from_urdf(path or None)
+            return LinkFrames.from_urdf(robot.model_file, robot.locked_joints)
         except ModelError as exc:
             raise StartupError("robot_description_file", str(exc), "a URDF file") from None
 

@@ -51,7 +51,7 @@ from ..interface import (COMMANDS_TOPIC, CONTACT_NAMES, CONTACT_TOPIC, DIAGNOSTI
                          TIP_POSITION_DESIRED_TOPIC, TIP_POSITION_TOPIC, auxiliary_slot)
 from ..interface import DIAGNOSTIC_NAMES as _DIAGNOSTIC_NAMES
 from . import cpu_latency, scheduling, timer_slack
-from .posture_controller_markers import FRAME, ControllerMarkers
+from .posture_controller_markers import FRAME, ControllerMarkers  # noqa: F401 (FRAME: tests)
 from .posture_controller_parameters import NODE_NAME, on_set_parameters, read_startup
 from .qos import stream_qos
 from .serialized import (SerializedMessage, fill_data, fill_point, fill_position, fill_vector,
@@ -105,6 +105,7 @@ class PostureControllerNode(Node):
         super().__init__(NODE_NAME)
         startup = read_startup(self)
         self._params, self.config, self.model = startup.params, startup.config, startup.model
+        self.frame = self.model.base_frame   # of every published point, marker and person input
         self.joints, gate = startup.joints, startup.gate
         self._auxiliary_period_ns = startup.auxiliary_period_ns
         self._auxiliary_slot = None     # interface.auxiliary_slot of the last auxiliary publish
@@ -212,7 +213,7 @@ class PostureControllerNode(Node):
         contact = JointState()
         contact.name = list(CONTACT_NAMES)
         for msg in (tip, desired, direction, diagnostics, contact):
-            msg.header.frame_id = FRAME
+            msg.header.frame_id = self.frame
         self._tip_msg = SerializedMessage(tip, fill_point, 3)
         self._desired_msg = SerializedMessage(desired, fill_point, 3)
         self._direction_msg = SerializedMessage(direction, fill_vector, 3)
@@ -256,13 +257,13 @@ class PostureControllerNode(Node):
         frame, point = message
         if not frame:  # its own call site, so it is not throttled together with other frames
             self.get_logger().warning(
-                f"/human/position with an empty frame_id ignored: it must be {FRAME!r} (no tf is "
-                "used); u keeps its last value", throttle_duration_sec=2.0)
+                f"/human/position with an empty frame_id ignored: it must be {self.frame!r} (no tf "
+                "is used); u keeps its last value", throttle_duration_sec=2.0)
             return
-        if frame != FRAME:
+        if frame != self.frame:
             self.get_logger().warning(
-                f"/human/position in frame {frame!r} ignored: it must be {FRAME!r} (no tf is used); "
-                "u keeps its last value", throttle_duration_sec=2.0)
+                f"/human/position in frame {frame!r} ignored: it must be {self.frame!r} (no tf is "
+                "used); u keeps its last value", throttle_duration_sec=2.0)
             return
         if HUMAN_POSITION_TOPIC not in self._person_topics_heard:
             self._log_first_person_message(HUMAN_POSITION_TOPIC)
@@ -277,10 +278,10 @@ class PostureControllerNode(Node):
         if message is None:
             return
         frame, points = message
-        if frame != FRAME:
+        if frame != self.frame:
             self.get_logger().warning(
                 f"{HUMAN_BODY_POINTS_TOPIC} in frame {frame!r} ignored: it must be "
-                f"{FRAME!r} (no tf is used); the previous body points are kept",
+                f"{self.frame!r} (no tf is used); the previous body points are kept",
                 throttle_duration_sec=2.0)
             return
         if HUMAN_BODY_POINTS_TOPIC not in self._person_topics_heard:

@@ -28,7 +28,7 @@ from ..errors import InvalidInput
 from ..interface import MARKERS_TOPIC
 from .stamps import nanoseconds_to_stamp
 
-FRAME = "arm_base_link"
+FRAME = "arm_base_link"   # the LWA4D's base frame; another robot's: the node's ``frame``
 MARKER_PERIOD = 0.1      # s (wall): 10 Hz, as RViz users commonly publish heavy markers
 PATH_MARKER_EVERY = 10   # marker rounds (~1 s) between two copies of the static desired_path
 MARKER_DEFER_MAX_AGE = 0.1   # s (wall): markers wait for the next control callback if one came this recently
@@ -88,7 +88,7 @@ class ControllerMarkers:
         m = self._cache.get((ns, marker_id))
         if m is None:
             m = self._cache[(ns, marker_id)] = Marker(ns=ns, id=marker_id, type=kind)
-            m.header.frame_id = FRAME
+            m.header.frame_id = self.node.frame
             m.pose.orientation.w = 1.0
         m.action, m.color, m.header.stamp = Marker.ADD, color, stamp
         return m

@@ -17,8 +17,9 @@ from rcl_interfaces.msg import SetParametersResult
 from ..core.control.config import ControllerConfig
 from ..core.control.objectives import make_objective
 from ..core.robot.model import ArmModel
-from ..errors import InvalidInput, Lwa4Error, ModelError
+from ..errors import InvalidInput
 from ..parameters import node_schema
+from . import robot_parameter
 from .parameters import StartupError, declare, startup_error_from
 
 NODE_NAME = "posture_controller"
@@ -52,10 +53,11 @@ class Startup:
 
 def read_startup(node) -> Startup:
     """Declare the schema on ``node`` and check everything that can be checked before the
-    first state (``StartupError``: the one start-up error line)."""
+    first state (``StartupError``: the one start-up error line). The arm is the ``robot``
+    parameter's (nodes/robot_parameter.py)."""
     params = declare(node, NODE_NAME)
     config = startup_config(params)
-    model = startup_model(params["robot_description_file"])
+    robot, model = robot_parameter.load_arm(params)
     joints = params["joints"]
     if [j for j in joints if j not in model.joint_names] or len(joints) != model.n:
         raise StartupError("joints", f"{joints!r} is not an ordering of the model's joints",
@@ -80,15 +82,6 @@ def startup_config(params: dict) -> ControllerConfig:
         error = startup_error_from(exc)
         raise startup_error_from(exc, accepted=error.accepted
                                  or ACCEPTED.get(error.parameter, "")) from None
-
-
-def startup_model(path: str) -> ArmModel:
-    """The arm of ``robot_description_file`` ("" = the package's URDF), else ``StartupError``."""
-    try:
-        return ArmModel(path or None)
-    except (ModelError, Lwa4Error) as exc:
-        raise StartupError("robot_description_file", " ".join(str(exc).split()),
-                           "empty (the package URDF) or a readable URDF file") from None
 
 
 def on_set_parameters(node, parameters) -> SetParametersResult:

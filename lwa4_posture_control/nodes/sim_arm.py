@@ -1,4 +1,9 @@
-"""``sim_arm``: the simulated LWA4D behind the ros2_control-style effort interface.
+"""``sim_arm``: the simulated arm behind the ros2_control-style effort interface.
+
+The arm is the ``robot`` parameter's (default ``lwa4d``; nodes/robot_parameter.py); its
+``joints`` and ``initial_positions`` are parameters of their own (the LWA4D's by default,
+``RobotDescription.node_parameters("sim_arm")`` for another arm). /robot_description is the
+model's URDF with the robot description as an XML comment, so a recorded run names its robot.
 
 Subscribes ``/effort_controller/commands`` (Float64MultiArray, one torque per joint in the
 ``joints`` order, matched to the model by name), integrates ``core.robot.simulator.ArmSimulator``
@@ -49,14 +54,12 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
-from .. import resources
-from ..core.robot.model import ArmModel
 from ..core.robot.simulator import ArmSimulator, physics_substeps
-from ..errors import InvalidInput, ModelError
+from ..errors import InvalidInput
 from ..interface import (CLOCK_TOPIC, COMMANDS_TOPIC, JOINT_STATES_TOPIC, ROBOT_DESCRIPTION_TOPIC,
                          labels_state_stamp)
 from ..progress import PROGRESS_PREFIX
-from . import cpu_latency, scheduling, timer_slack
+from . import cpu_latency, robot_parameter, scheduling, timer_slack
 from .parameters import StartupError, declare
 from .qos import latched_qos, stream_qos
 from .serialized import SerializedMessage, fill_joint_state, parse_command
@@ -94,6 +97,7 @@ class Settings:
     progress_period: float = 0.0    # wall s between "progress:" lines on stdout (0 = none)
     realtime_priority: int = 0      # SCHED_FIFO priority of the process (0 = normal)
     cpu_affinity: tuple = ()        # CPUs of every thread of the process (() = every CPU)
+    robot_description: str = ""     # what /robot_description carries (the URDF, robot annotated)
 
     @property
     def steps(self) -> int:
@@ -110,16 +114,8 @@ def read_settings(params: dict):
     except InvalidInput:
         raise StartupError("physics_dt", f"{physics_dt} s does not divide the control "
                            f"period 1/rate = {1.0 / rate} s", "a divisor of 1/rate (s)") from None
-    urdf = params["robot_description_file"]
-    urdf_path = Path(urdf) if urdf else resources.urdf_path()
-    if not urdf_path.is_file():
-        raise StartupError("robot_description_file", f"no such file: {urdf_path}",
-                           "a readable URDF file, or \"\" for the package URDF")
-    try:
-        model = ArmModel(urdf_path)
-    except (ModelError, ValueError, RuntimeError) as exc:
-        raise StartupError("robot_description_file", f"cannot load {urdf_path}: {exc}",
-                           "a URDF of the arm") from None
+    robot, model = robot_parameter.load_arm(params)
+    urdf_path = robot.model_file
 
     joints = params["joints"]
     accepted_joints = "the URDF's joints in any order: " + ", ".join(model.joint_names)
@@ -146,7 +142,7 @@ def read_settings(params: dict):
                         params["state_log"], params["wait_for_subscribers"],
                         params["wait_for_clock_subscribers"], params["cpu_dma_latency"],
                         params["progress_period"], params["realtime_priority"],
-                        tuple(params["cpu_affinity"]))
+                        tuple(params["cpu_affinity"]), robot.annotated_urdf())
     return settings, model
 
 
@@ -254,7 +250,7 @@ class SimArm(Node):
         self.priority = scheduling.hold(self, s.realtime_priority, why_off=(
             "lockstep: no deadline to keep" if s.mode == "lockstep" else ""))
         self.affinity = scheduling.hold_affinity(self, s.cpu_affinity)
-        self.description_pub.publish(String(data=s.urdf_path.read_text()))
+        self.description_pub.publish(String(data=s.robot_description or s.urdf_path.read_text()))
         self.get_logger().info(
             f"{s.mode} at {s.rate:g} Hz, physics dt {s.physics_dt:g} s, command timeout "
             f"{s.command_timeout:g} s ({'wall' if s.mode == 'lockstep' else 'simulated'} time)"

@@ -147,7 +147,7 @@ def test_defaults_agree_with_the_code_they_stand_for():
 
 
 # the same setting on several nodes (rate, mode, topics are different things per node)
-SHARED = ("joints", "robot_description_file", "cpu_dma_latency", "realtime_priority",
+SHARED = ("joints", "robot", "robot_description_file", "cpu_dma_latency", "realtime_priority",
           "cpu_affinity")
 
 
