@@ -36,18 +36,17 @@ def _default(spec) -> str:
 
 
 def readme_tables() -> str:
-    """The README's block: one table per node (parameter, default, runtime, meaning)."""
+    """The README's block: one row per node with its parameters' names, the runtime ones apart;
+    types, defaults, bounds and meanings are in docs/parameters.md (``parameters_markdown``)."""
     out = [README_BEGIN,
-           "<!-- generated from config/<node>.parameters.yaml by tools/parameter_docs.py -->", ""]
+           "<!-- generated from config/<node>.parameters.yaml by tools/parameter_docs.py -->", "",
+           "| node | start-up parameters | also at runtime (`ros2 param set`) |", "|---|---|---|"]
     for schema in schemas():
-        out += [f"#### `{schema.node}` parameters", "",
-                "| parameter | default | runtime | meaning |", "|---|---|---|---|"]
-        for spec in schema.parameters.values():
-            runtime = "yes" if not spec.read_only else ""
-            out.append(f"| `{spec.name}` | {_cell(_default(spec))} | {runtime} | "
-                       f"{_cell(spec.description)} |")
-        out.append("")
-    out.append(README_END)
+        fixed = [f"`{p.name}`" for p in schema.parameters.values() if p.read_only]
+        runtime = [f"`{p.name}`" for p in schema.parameters.values() if not p.read_only]
+        out.append(f"| [`{schema.node}`](docs/parameters.md#{schema.node}) | {', '.join(fixed)} | "
+                   f"{', '.join(runtime) or '—'} |")
+    out += ["", README_END]
     return "\n".join(out)
 
 
