@@ -31,7 +31,6 @@ from ..core.offline.experiment import PAPER_Q0, governor_metrics
 from ..core.robot.model import ArmModel
 from ..core.robot.simulator import ArmSimulator
 from ..core.control.session import ControlSession
-from ..core.safety.governor import BOUND_TOLERANCE
 from ..core.safety.path_scaling import path_joint_velocity, permissible_scaling
 from .scenario import BenchScenario
 
@@ -99,17 +98,16 @@ def _figures(log: dict, lap: float, governed: bool, scaling: np.ndarray, config,
               "max_speed_fraction": float(np.max(log["speed_fraction"])),
               "min_distance_m": float(np.nanmin(log["contact_distance"])), "wall_s": wall}
     if governed:
+        speed_ratio = log["approach_speed"] / log["permissible_speed"]
         g = governor_metrics({"t": t, "path_time": log["path_time"], "speed_scaling": log["speed_scaling"],
                               "speed_budget": log["speed_budget"], "approach_speed": log["approach_speed"],
-                              "dt": 1.0 / RATE}, lap)
-        near = log["contact_distance"] <= config.pfl_distance
-        ratio = log["approach_speed"][near] / log["permissible_speed"][near]
-        settled = g.get("bound_max_ratio_settled", math.nan)
+                              "contact_distance": log["contact_distance"], "speed_ratio": speed_ratio,
+                              "pfl_distance": config.pfl_distance, "dt": 1.0 / RATE}, lap)
+        ratio = speed_ratio[log["contact_distance"] <= config.pfl_distance]
         result.update({"min_speed_scaling": g["min_speed_scaling"],
-                       "bound_max_ratio_settled": settled,
-                       "max_speed_ratio_near": float(np.max(ratio)) if ratio.size else math.nan})
-        result["bound_held"] = bool((not math.isfinite(settled) or settled <= 1.0 + BOUND_TOLERANCE)
-                                    and (not ratio.size or np.max(ratio) <= 1.0))
+                       "bound_max_ratio_settled": g.get("bound_max_ratio_settled", math.nan),
+                       "max_speed_ratio_near": float(np.max(ratio)) if ratio.size else math.nan,
+                       "bound_held": g["bound_held"] if "bound_held" in g else True})
     else:
         result.update({"binding_share": float(np.mean(scaling < 1.0)) if scaling.size else 0.0,
                        "static_lap_time_s": float(np.mean(1.0 / np.maximum(scaling, 1e-9)) * lap)

@@ -36,7 +36,7 @@ def _stand_ins() -> dict:
     modules = {name: types.ModuleType(name) for name in (
         "ament_index_python", "ament_index_python.packages", "launch", "launch.actions",
         "launch.conditions", "launch.event_handlers", "launch.events", "launch.substitutions",
-        "launch_ros", "launch_ros.actions")}
+        "launch_ros", "launch_ros.actions", "launch_ros.parameter_descriptions")}
     modules["ament_index_python.packages"].get_package_share_directory = lambda p: str(REPO)
     modules["launch"].LaunchDescription = _Recorded
     for name in ("DeclareLaunchArgument", "EmitEvent", "OpaqueFunction", "RegisterEventHandler"):
@@ -47,6 +47,7 @@ def _stand_ins() -> dict:
     modules["launch.events"].Shutdown = _Recorded
     modules["launch.substitutions"].LaunchConfiguration = _LaunchConfiguration
     modules["launch_ros.actions"].Node = _Recorded
+    modules["launch_ros.parameter_descriptions"].ParameterValue = _Recorded
     return modules
 
 
@@ -57,7 +58,7 @@ def _nodes(mode: str, monkeypatch) -> dict:
     namespace = {"__name__": "demo_launch"}
     exec(compile(LAUNCH_FILE.read_text(), str(LAUNCH_FILE), "exec"), namespace)
     description = namespace["generate_launch_description"]()
-    context = types.SimpleNamespace(arguments={"mode": mode})
+    context = types.SimpleNamespace(arguments={"mode": mode, "robot": "lwa4d"})
     actions = list(description.args[0])
     for action in list(actions):
         if type(action).__name__ == "OpaqueFunction":

@@ -43,6 +43,10 @@ def test_every_parameter_is_in_the_readme_block_and_the_reference():
     readme = (REPO / "README.md").read_text()
     block = readme[readme.index(README_BEGIN):readme.index(README_END)]
     reference = (REPO / "docs" / "parameters.md").read_text()
+    rows = {line.split("`")[1]: line for line in block.splitlines() if line.startswith("| [`")}
     for node in NODES:
+        names = rows[node].split(" | ", 1)[1]          # the row's parameter cells
         for spec in node_schema(node).parameters.values():
-            assert f"| `{spec.name}` |" in block and f"| `{spec.name}` |" in reference, spec.name
+            assert f"`{spec.name}`" in names and f"| `{spec.name}` |" in reference, spec.name
+            # a runtime parameter sits in the row's last cell, a start-up one before it
+            assert (f"`{spec.name}`" in names.rsplit(" | ", 1)[1]) == (not spec.read_only), spec.name
