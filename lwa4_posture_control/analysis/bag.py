@@ -493,14 +493,14 @@ def build_run(contents: BagContents, joint_names, name: str | None = None) -> Ru
     diagnostics, diagnostic_names = _diagnostics(diag_msgs, warnings)
     descriptions = contents.messages(ROBOT_DESCRIPTION_TOPIC)
     rosout = [(stamp_ns(m.stamp), m.name, int(m.level), m.msg) for m in contents.messages(ROSOUT_TOPIC)]
-    human_messages, human_log_times = _sorted_with_log_times(contents, HUMAN_POSITION_TOPIC)
+    person_messages, person_log_times = _sorted_with_log_times(contents, HUMAN_POSITION_TOPIC)
     body_messages, body_log_times = _sorted_with_log_times(contents, HUMAN_BODY_POINTS_TOPIC)
     contact_msgs = sorted(contents.messages(CONTACT_TOPIC), key=lambda m: stamp_ns(m.header.stamp))
     contact, contact_names = _diagnostics(contact_msgs, warnings, CONTACT_TOPIC)
     return RunData(
         name=name or contents.path.name, contents=contents, joint_names=list(joint_names),
         q=q, qd=qd, effort=effort, commands=commands,
-        human=_point_series(human_messages, "point", human_log_times),
+        human=_point_series(person_messages, "point", person_log_times),
         tip=points(TIP_POSITION_TOPIC, "point", "tip"),
         tip_desired=points(TIP_POSITION_DESIRED_TOPIC, "point", "tip_desired"),
         force_direction=points(FORCE_DIRECTION_TOPIC, "vector", "force_direction"),

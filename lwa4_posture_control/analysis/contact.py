@@ -10,7 +10,7 @@ with the recomputation (``agreement_with_contact_topic``).
 Timing: a person message is offered at the first joint state at or after it, with that
 state's time (as the node does: it uses a person input with the time of the state it
 answers). Messages are matched by header stamp when the person uses the joint states' clock
-(``metrics.human_on_state_clock``: human_publisher with use_sim_time, as ``lwa4 demo`` starts
+(``metrics.person_on_state_clock``: human_publisher with use_sim_time, as ``lwa4 demo`` starts
 it), else by bag (receive) time. Over DDS the controller may receive a person message a few
 states later than its stamp says (a lockstep demo: 1–12 states), so samples right after a
 person update can differ from the topic: ``fraction_agreeing`` counts all samples, and
@@ -34,7 +34,7 @@ from ..core.offline.metrics import contact_maxima
 from ..interface import CONTACT_NAMES, CONTACT_TOPIC
 from ..metrics_table import format_contact_maxima
 from .bag import RunData
-from .metrics import align, human_on_state_clock
+from .metrics import align, person_on_state_clock
 
 AGREEMENT_REL_TOL = 1e-6
 AGREEMENT_ABS_TOL = 1e-9
@@ -104,7 +104,7 @@ class ContactRecomputed:
         none = np.empty(0, dtype=np.int64)
         all_stamps = np.concatenate([run.human.stamp_ns if len(run.human) else none,
                                      none if run.body_points is None else run.body_points.stamp_ns])
-        self.by_log = bool(all_stamps.size) and not human_on_state_clock(all_stamps, rec.stamps)
+        self.by_log = bool(all_stamps.size) and not person_on_state_clock(all_stamps, rec.stamps)
         self.matched_by = None if not all_stamps.size else ("bag time" if self.by_log
                                                             else "header stamp")
         events = []

@@ -39,7 +39,7 @@ def _every(size: int, limit: int = MAX_LINE_POINTS) -> slice:
     return slice(None, None, max(1, -(-size // limit)))
 
 
-def _human_points(rec, limit: int = 1000):
+def _person_points(rec, limit: int = 1000):
     """The recorded human positions in time order (held per sample in ``rec.human``),
     at most about ``limit`` of them."""
     if rec.human is None:
@@ -184,7 +184,7 @@ def postures_figure(rec, model, path: Path, label: str = "", count: int = 6,
     length = _arrow_length(placements[0]) if placements else 0.1
     path_points = rec.x_desired[np.isfinite(rec.x_desired).all(axis=1)]
     path_points = path_points[_every(len(path_points), 1000)]
-    human = _human_points(rec)
+    human = _person_points(rec)
     for ax, (title, i0, i1) in zip(axes, VIEWS):
         ax.plot(path_points[:, i0], path_points[:, i1], color="k", ls="--", lw=0.8,
                 label="desired tip path")
@@ -234,7 +234,7 @@ def posture_animation(rec, model, path: Path, label: str = "", frames: int = 60,
     length = _arrow_length(placements[0])
     path_points = rec.x_desired[np.isfinite(rec.x_desired).all(axis=1)]
     path_points = path_points[_every(len(path_points), 500)]
-    human = _human_points(rec)
+    human = _person_points(rec)
     if human is not None:
         allpts = np.vstack([allpts, human])
     for ax, (title, i0, i1) in zip(axes, VIEWS):

@@ -157,7 +157,7 @@ def write_log_bag(log: dict, path: str | Path, human_position=None, robot_descri
                 writer.write_message(conns[topic], wall_start_ns + ns, msg)
 
         put(ROBOT_DESCRIPTION_TOPIC, 0, String(data=robot_description))
-        next_human = 0
+        next_person = 0
         next_flush = flush_period
         for k, t in enumerate(log["t"]):
             if next_flush is not None and t >= next_flush:
@@ -200,13 +200,13 @@ def write_log_bag(log: dict, path: str | Path, human_position=None, robot_descri
                     header=header, name=list(CONTACT_NAMES), position=contact[k], velocity=empty,
                     effort=empty))
             person = human_position is not None or human_body_points is not None
-            if person and t >= next_human:
-                human_ns = ns if human_clock == "sim" else wall_start_ns + ns
-                human_header = Header(stamp=Time(sec=human_ns // _NS, nanosec=human_ns % _NS),
+            if person and t >= next_person:
+                person_ns = ns if human_clock == "sim" else wall_start_ns + ns
+                person_header = Header(stamp=Time(sec=person_ns // _NS, nanosec=person_ns % _NS),
                                       frame_id=frame)
                 if human_position is not None:
                     p = human_position(float(t)) if callable(human_position) else human_position
-                    put(HUMAN_POSITION_TOPIC, ns, PointStamped(header=human_header,
+                    put(HUMAN_POSITION_TOPIC, ns, PointStamped(header=person_header,
                                                             point=Point(x=p[0], y=p[1], z=p[2])))
                 if human_body_points is not None:
                     pts = (human_body_points(float(t)) if callable(human_body_points)
@@ -214,6 +214,6 @@ def write_log_bag(log: dict, path: str | Path, human_position=None, robot_descri
                     poses = [Pose(position=Point(x=float(c[0]), y=float(c[1]), z=float(c[2])),
                                   orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0))
                              for c in np.asarray(pts, dtype=float).reshape(-1, 3)]
-                    put(HUMAN_BODY_POINTS_TOPIC, ns, PoseArray(header=human_header, poses=poses))
-                next_human += 1.0 / 30.0
+                    put(HUMAN_BODY_POINTS_TOPIC, ns, PoseArray(header=person_header, poses=poses))
+                next_person += 1.0 / 30.0
         return dict(writer.counts)

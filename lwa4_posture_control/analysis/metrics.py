@@ -47,16 +47,16 @@ def time_origin_ns(run: RunData) -> int:
 CLOCK_MARGIN_NS = 1_000_000_000
 
 
-def human_on_state_clock(human_stamps: np.ndarray, state_stamps: np.ndarray) -> bool:
+def person_on_state_clock(person_stamps: np.ndarray, state_stamps: np.ndarray) -> bool:
     """Whether the human stamps use the joint states' clock: most of them (≥ half) lie within
     the joint-state stamp range widened by ``CLOCK_MARGIN_NS`` (a person published from before
     the first or after the last state still counts). Wall-clock stamps (~1.7e18 ns) against
     simulated time from 0 are never within it."""
-    if not human_stamps.size or not state_stamps.size:
+    if not person_stamps.size or not state_stamps.size:
         return False
     lo, hi = state_stamps.min() - CLOCK_MARGIN_NS, state_stamps.max() + CLOCK_MARGIN_NS
-    inside = np.count_nonzero((human_stamps >= lo) & (human_stamps <= hi))
-    return 2 * inside >= human_stamps.size
+    inside = np.count_nonzero((person_stamps >= lo) & (person_stamps <= hi))
+    return 2 * inside >= person_stamps.size
 
 
 def align(series: Series, stamps: np.ndarray) -> np.ndarray:
@@ -155,11 +155,11 @@ class Recomputed:
 
     def _human(self, run: RunData, stamps):
         """The human position held on the joint-state samples: by header stamp when both use
-        the same clock (``human_on_state_clock``: human_publisher with use_sim_time, as
+        the same clock (``person_on_state_clock``: human_publisher with use_sim_time, as
         ``lwa4 demo`` starts it), else (wall-clock stamps against simulated time) by bag time."""
         if not len(run.human) or not len(stamps):
             return None
-        if human_on_state_clock(run.human.stamp_ns, stamps):
+        if person_on_state_clock(run.human.stamp_ns, stamps):
             self.human_matched_by = "header stamp"
             return hold(run.human, stamps)
         if run.human.log_ns is None or run.q.log_ns is None:

@@ -1,6 +1,7 @@
 """ROS-free core: the arm model, the controller, contact safety and the offline runner.
 
-Subpackages, arrows pointing down (a module imports only from its own room or rooms below):
+Subpackages, from the top (``offline`` runs ``control``; ``control`` and ``safety`` use each
+other's leaf modules, no module imports back into its importer: test/test_architecture.py):
 
 - ``offline``   the closed loop in one process (``run_experiment``), run metrics, kernel warm-up
 - ``control``   the posture controller, paper eq. (2)–(4), its objectives and one cycle's session

@@ -71,7 +71,7 @@ DIAGNOSTICS_FROM_OUTPUT = {
     **{f"tip_{a}": ("x", i) for i, a in enumerate("xyz")},
     **{f"tip_desired_{a}": ("x_desired", i) for i, a in enumerate("xyz")},
     **{f"force_direction_{a}": ("u", i) for i, a in enumerate("xyz")}}
-_FROM_HUMAN = DIAGNOSTIC_NAMES.index("direction_from_human")
+_FROM_PERSON = DIAGNOSTIC_NAMES.index("direction_from_human")
 _SIGMA = DIAGNOSTIC_NAMES.index("speed_scaling")     # σ, then path_time τ
 
 
@@ -119,9 +119,9 @@ class PostureControllerNode(Node):
 
         # episode state (the trajectory, u filter and restarts live in the core session)
         self._last_stamp_ns = None
-        self._pending_human = None      # latest frame-valid human point, offered next cycle
+        self._pending_person = None      # latest frame-valid human point, offered next cycle
         self._pending_body_points = None  # latest frame-valid body points (N×3), next cycle
-        self._human_point = None        # latest accepted point, for the marker
+        self._person_point = None        # latest accepted point, for the marker
         self._body_points = None        # latest accepted body points, for the marker
         self._contact = None            # this cycle's core Contact (None: no fresh person)
         self._person = None             # core.person status of the last cycle
@@ -156,7 +156,7 @@ class PostureControllerNode(Node):
                                        self._speed_scaling_pub)]
         self._gate_timer = None
         self._person_topics_heard = set()   # person topics whose first message was logged
-        self.create_subscription(PointStamped, HUMAN_POSITION_TOPIC, self._on_human, 10,
+        self.create_subscription(PointStamped, HUMAN_POSITION_TOPIC, self._on_person_position, 10,
                                  raw=True)
         self.create_subscription(PoseArray, HUMAN_BODY_POINTS_TOPIC, self._on_body_points,
                                  10, raw=True)
@@ -249,7 +249,7 @@ class PostureControllerNode(Node):
         return msg.header.frame_id, np.array(
             [(p.position.x, p.position.y, p.position.z) for p in msg.poses], dtype=float).reshape(-1, 3)
 
-    def _on_human(self, data) -> None:
+    def _on_person_position(self, data) -> None:
         message = self._person_message(data, parse_point_stamped, PointStamped,
                                        HUMAN_POSITION_TOPIC)
         if message is None:
@@ -267,7 +267,7 @@ class PostureControllerNode(Node):
             return
         if HUMAN_POSITION_TOPIC not in self._person_topics_heard:
             self._log_first_person_message(HUMAN_POSITION_TOPIC)
-        self._pending_human = point
+        self._pending_person = point
         self._offer_pending_person()
 
     def _on_body_points(self, data) -> None:
@@ -356,7 +356,7 @@ class PostureControllerNode(Node):
 
     def _compute(self, q, qd, stamp_ns: int):
         """One core step (``core.control.session``); the node only logs what happened."""
-        human, self._pending_human = self._pending_human, None
+        human, self._pending_person = self._pending_person, None
         body_points, self._pending_body_points = self._pending_body_points, None
         step = self.session.step(q, qd, stamp_ns / 1e9, human, body_points)
         if step.restarted:
@@ -382,7 +382,7 @@ class PostureControllerNode(Node):
         """Warnings (rate-limited) for refused person inputs; the accepted ones for the markers."""
         if check is not None:
             if check.accepted:
-                self._human_point = human
+                self._person_point = human
             elif "finite" in check.reason:  # one call site (throttle) per reason
                 self.get_logger().warning(f"human position ignored: {check.reason}; u keeps its "
                                           "last valid value", throttle_duration_sec=2.0)
@@ -402,11 +402,11 @@ class PostureControllerNode(Node):
         time, so the next state's callback does not pay for it (late answers clustered at the
         person's 30 Hz phase otherwise). Before the first state it stays pending and the first
         cycle takes it."""
-        human, body_points = self._pending_human, self._pending_body_points
+        human, body_points = self._pending_person, self._pending_body_points
         checks = self.session.offer_person(human, body_points)
         if checks is None:       # before the first cycle: the next step takes them
             return
-        self._pending_human = self._pending_body_points = None
+        self._pending_person = self._pending_body_points = None
         self._person_checks(human, checks[0], body_points, checks[1])
 
     def _log_person_change(self, person: str) -> None:
@@ -440,7 +440,7 @@ class PostureControllerNode(Node):
         diagnostics = self._diagnostics
         values = diagnostics.values
         values[self._diagnostics_to] = out.values[self._diagnostics_from]
-        values[_FROM_HUMAN] = 1.0 if self.session.direction.source == HUMAN else 0.0
+        values[_FROM_PERSON] = 1.0 if self.session.direction.source == HUMAN else 0.0
         values[_SIGMA], values[_SIGMA + 1] = self._governor     # σ, path_time τ [s]
         diagnostics.set_stamp(sec, nanosec)
         self._diagnostics_pub.publish(diagnostics.payload())

@@ -74,7 +74,7 @@ class ControllerMarkers:
         state, out, stamp_ns, contact = latest
         stamp = nanoseconds_to_stamp(stamp_ns, Time())
         try:
-            markers = (self._markers(state, out, stamp, node._human_point)
+            markers = (self._markers(state, out, stamp, node._person_point)
                        + self._contact_markers(contact, stamp, node._body_points))
         except (InvalidInput, ValueError) as exc:
             node.get_logger().warning(f"markers skipped: {exc}", throttle_duration_sec=5.0)

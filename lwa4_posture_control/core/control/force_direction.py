@@ -1,6 +1,6 @@
 """The force direction u toward the person, updated live (docs/design.md "Mathematics").
 
-u = (p_human − x)/‖p_human − x‖, with these rules (docs/faults.md):
+u = (p_person − x)/‖p_person − x‖, with these rules (docs/faults.md):
 
 - a human position that is not finite (or absurd, a coordinate beyond 1 km), or closer
   than ``min_distance`` to the tip, is
@@ -23,14 +23,14 @@ from ...errors import InvalidInput
 from .controller import unit_direction
 from ..numerics.jit import jit
 
-MAX_HUMAN_COORDINATE = 1e3   # m; larger coordinates are treated as broken measurements
+MAX_PERSON_COORDINATE = 1e3   # m; larger coordinates are treated as broken measurements
 
 HUMAN = "human"          # u points at a recent valid human position
 DEFAULT = "default"      # no recent human position: default_direction
 
 
 @dataclass
-class HumanCheck:
+class PersonCheck:
     """Outcome of offering one human position: ``accepted`` or the reason it was not."""
 
     accepted: bool
@@ -56,7 +56,7 @@ class ForceDirection:
         self.u_rate = np.zeros(3)
         self.source = DEFAULT
         self._human = None          # latest valid human position
-        self._human_time = -math.inf
+        self._person_time = -math.inf
         self._target = self.default_direction.copy()
         self._time = None
         self.rejected = {"not_finite": 0, "too_close": 0}
@@ -64,24 +64,24 @@ class ForceDirection:
     def set_default_direction(self, direction) -> None:
         self.default_direction = unit_direction(direction)
 
-    def offer_human(self, position, time: float, tip) -> HumanCheck:
+    def offer_human(self, position, time: float, tip) -> PersonCheck:
         """Offer a human position measured at ``time`` [s] given the current tip position."""
         p = np.asarray(position, dtype=float).reshape(-1)
-        if p.shape != (3,) or not np.all(np.isfinite(p)) or np.any(np.abs(p) > MAX_HUMAN_COORDINATE):
+        if p.shape != (3,) or not np.all(np.isfinite(p)) or np.any(np.abs(p) > MAX_PERSON_COORDINATE):
             self.rejected["not_finite"] += 1
-            return HumanCheck(False, "human position is not finite (or beyond "
-                                     f"{MAX_HUMAN_COORDINATE:g} m)")
+            return PersonCheck(False, "human position is not finite (or beyond "
+                                     f"{MAX_PERSON_COORDINATE:g} m)")
         distance = float(np.linalg.norm(p - np.asarray(tip, dtype=float)))
         if distance < max(self.min_distance, 1e-9):
             self.rejected["too_close"] += 1
-            return HumanCheck(False, f"human is {distance:.3f} m from the tip, closer than "
+            return PersonCheck(False, f"human is {distance:.3f} m from the tip, closer than "
                                      f"min_human_distance {self.min_distance} m")
-        self._human, self._human_time = p, float(time)
-        return HumanCheck(True)
+        self._human, self._person_time = p, float(time)
+        return PersonCheck(True)
 
     def update(self, tip, time: float):
         """Advance the filter to ``time`` [s] for tip position ``tip`` [m]: returns (u, u̇)."""
-        if self._human is not None and time - self._human_time <= self.human_timeout:
+        if self._human is not None and time - self._person_time <= self.human_timeout:
             delta = self._human - np.asarray(tip, dtype=float)
             distance = float(np.linalg.norm(delta))
             if distance >= max(self.min_distance, 1e-9):

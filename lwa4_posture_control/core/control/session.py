@@ -52,7 +52,7 @@ from ..safety.controlled_contact import ControlledPrediction
 from .contact_objective import ContactSubtask
 from .pfl_speed import PflSpeedSubtask
 from .controller import ControlOutput, PostureController, unit_direction
-from .force_direction import ForceDirection, HumanCheck
+from .force_direction import ForceDirection, PersonCheck
 from ..safety.governor import ConstraintTable, GovernorState, SpeedGovernor
 from ..robot.model import ArmModel, ArmState
 from .objectives import FORCE_MEASURE
@@ -72,10 +72,10 @@ class Step:
     state: ArmState
     output: ControlOutput
     restarted: bool                 # the trajectory was (re-)anchored at this state
-    human: HumanCheck | None        # outcome of the offered human position, if any
+    human: PersonCheck | None        # outcome of the offered human position, if any
     contact: Contact | None = None  # closest pair arm ↔ person; None while no fresh person
     person: str = NO_PERSON         # person.NO_PERSON | PERSON_FRESH | PERSON_STALE
-    body_points: HumanCheck | None = None   # outcome of the offered body points, if any
+    body_points: PersonCheck | None = None   # outcome of the offered body points, if any
     speed_scaling: float = 1.0      # σ of the speed governor (1 without it)
     path_time: float = 0.0          # τ [s], the trajectory's own time
     governor: GovernorState | None = None   # the governor's cycle (None while it is off)

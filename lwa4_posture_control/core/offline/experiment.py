@@ -42,7 +42,7 @@ from ..safety.body_model import load_body_model
 from ..control.config import ControllerConfig, default_controller_parameters
 from ..control.control_output import output_layout
 from ..control.controller import PostureController, unit_direction
-from ..control.force_direction import MAX_HUMAN_COORDINATE
+from ..control.force_direction import MAX_PERSON_COORDINATE
 from ..safety.governor import BOUND_TOLERANCE, stop_time
 from .metrics import clamping_comparison, compare_force_runs, contact_maxima, tracking_metrics
 from ..robot.description import RobotDescription, RobotDescriptionError
@@ -107,8 +107,8 @@ class ExperimentConfig:
     def __post_init__(self):
         if self.human is not None:
             human = as_vector(self.human, 3, "human")
-            if np.any(np.abs(human) > MAX_HUMAN_COORDINATE):
-                raise InvalidInput(f"human must be within {MAX_HUMAN_COORDINATE:g} m, got {human.tolist()}")
+            if np.any(np.abs(human) > MAX_PERSON_COORDINATE):
+                raise InvalidInput(f"human must be within {MAX_PERSON_COORDINATE:g} m, got {human.tolist()}")
             object.__setattr__(self, "human", tuple(human.tolist()))
         if self.path_duration is not None and not (np.isfinite(self.path_duration) and self.path_duration > 0):
             raise InvalidInput(f"path_duration must be > 0 s, got {self.path_duration}")

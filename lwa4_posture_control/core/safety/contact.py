@@ -56,7 +56,7 @@ from ...interface import CONTACT_NAMES
 from .body_model import BodyModel
 from .clamping import clamping_force
 from .controlled_contact import ControlledPrediction
-from ..control.force_direction import MAX_HUMAN_COORDINATE
+from ..control.force_direction import MAX_PERSON_COORDINATE
 from ..numerics.jit import jit
 from ..robot.model import M_ROW, ArmModel, ArmState
 
@@ -92,8 +92,8 @@ class BodyPoints:
         if radii.shape != (n,) or len(regions) != n:
             raise InvalidInput(f"body points: {n} points need {n} radii and {n} regions, got "
                                f"{radii.size} and {len(regions)}")
-        if not np.isfinite(points).all() or np.any(np.abs(points) > MAX_HUMAN_COORDINATE):
-            raise InvalidInput(f"body points must be finite (and within {MAX_HUMAN_COORDINATE:g} m "
+        if not np.isfinite(points).all() or np.any(np.abs(points) > MAX_PERSON_COORDINATE):
+            raise InvalidInput(f"body points must be finite (and within {MAX_PERSON_COORDINATE:g} m "
                                f"of the base), got {points.tolist()}")
         if not np.isfinite(radii).all() or np.any(radii < 0):
             raise InvalidInput(f"body point radii must be finite numbers >= 0 m, got {radii.tolist()}")

@@ -25,7 +25,7 @@ import numpy as np
 
 from ...errors import InvalidInput
 from .contact import BodyPoints
-from ..control.force_direction import HumanCheck
+from ..control.force_direction import PersonCheck
 
 NO_PERSON, PERSON_FRESH, PERSON_STALE = "none", "fresh", "stale"
 
@@ -57,23 +57,23 @@ class PersonInput:
         self.body_point_regions = tuple(body_point_regions)
         self.body_point_radii = tuple(float(r) for r in body_point_radii)
 
-    def offer_point(self, position, time: float) -> HumanCheck:
+    def offer_point(self, position, time: float) -> PersonCheck:
         """One body point (a PointStamped's position) measured at ``time``."""
         last = self._point
         if (last is not None and type(position) is np.ndarray and position.shape == (3,)
                 and np.array_equal(position, last.points[0]) and last.regions[0] == self.human_body_region
                 and last.radii[0] == self.human_radius):
             self._point_time = float(time)   # the same point again: keep its spheres
-            return HumanCheck(True)
+            return PersonCheck(True)
         try:
             points = BodyPoints.single(position, self.human_radius, self.human_body_region)
         except InvalidInput as exc:
             self.rejected["point"] += 1
-            return HumanCheck(False, f"human position rejected: {exc}")
+            return PersonCheck(False, f"human position rejected: {exc}")
         self._point, self._point_time, self.seen = points, float(time), True
-        return HumanCheck(True)
+        return PersonCheck(True)
 
-    def offer_body_points(self, body_points, time: float) -> HumanCheck:
+    def offer_body_points(self, body_points, time: float) -> PersonCheck:
         """Several body points: a ``BodyPoints``, or an (N, 3) array [m] whose rows take the
         configured ``body_point_regions`` / ``body_point_radii``."""
         try:
@@ -91,9 +91,9 @@ class PersonInput:
                 raise InvalidInput(f"unknown body region {unknown[0]!r}")
         except (InvalidInput, TypeError, ValueError) as exc:
             self.rejected["body_points"] += 1
-            return HumanCheck(False, f"body points rejected: {exc}")
+            return PersonCheck(False, f"body points rejected: {exc}")
         self._points, self._points_time, self.seen = body_points, float(time), True
-        return HumanCheck(True)
+        return PersonCheck(True)
 
     def current(self, time: float):
         """(BodyPoints or None, status) at ``time`` [s]: the inputs younger than the timeout."""
