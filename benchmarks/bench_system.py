@@ -387,7 +387,7 @@ def add_results(results: Results, runs: list[dict], live_view: bool) -> None:
     results.add("on_time_percent", min(answered), "%",
                 label=f"steps applying a command that answers the state, worst of {len(runs)} runs{scope}",
                 target=">= 99", digits=4)
-    results.add("overruns_percent", max(overruns), "%", label="overruns, worst run", target="<= 1")
+    results.add("overruns_percent", max(overruns), "%", label="overruns, worst run", target="<= 0.5")
     results.add("brakes", sum(f["brakes"] for f in runs), "", label="brake episodes, all runs", target="<= 0")
     results.add("lost", sum(v for f in runs for v in f["lost"].values() if v is not None), "",
                 label="messages lost by the recorder, all runs", target="<= 0")
@@ -395,7 +395,10 @@ def add_results(results: Results, runs: list[dict], live_view: bool) -> None:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
-    results = Results("bench_system", argv=None if argv is None else [sys.argv[0], *argv])
+    # one results file per way of starting the system, so the configurations sit side by side
+    name = ("bench_system" + ("_defaults" if args.defaults else "")
+            + ("_live_view" if args.live_view else "") + ("_subscribe_all" if args.subscribe_all else ""))
+    results = Results(name, argv=None if argv is None else [sys.argv[0], *argv])
     runs = []
     root = args.out or Path(tempfile.mkdtemp(prefix="lwa4-bench-system-"))
     print(f"bench_system: {args.runs} x {args.seconds:g} s at 1 kHz realtime"

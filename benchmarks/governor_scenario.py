@@ -4,7 +4,9 @@
 Runs the documented command (docs/speed-governor.md): the wide 10 s lap of
 ``config/pfl_scenario.yaml`` past a face standing at (−0.45, −0.35, 0.73) m, the objectives at
 the contact point, the governor ``iso_ts_15066``, for ``none``, ``minimize_force`` and
-``minimize_effective_mass``; and ``none`` once more with the governor off (the exceedance the
+``minimize_effective_mass`` and ``maximize_force`` (the clamping force of ``minimize_force``
+against ``none`` and ``maximize_force`` at the same path time, docs/clamping.md); and ``none``
+once more with the governor off (the exceedance the
 governor prevents). Writes ``benchmarks/results/governor_scenario.json``. Estimates in
 simulation, not a certified safety function.
 
@@ -25,7 +27,7 @@ from results import ROOT, Results  # noqa: E402
 SCENARIO = ["--params", str(ROOT / "config" / "pfl_scenario.yaml"), "--human", "-0.45", "-0.35", "0.73",
             "--body-region", "face", "--path-duration", "10", "--duration", "14",
             "--objective-point", "contact"]
-OBJECTIVES = ("none", "minimize_force", "minimize_effective_mass")
+OBJECTIVES = ("none", "minimize_force", "minimize_effective_mass", "maximize_force")
 
 
 def _run(lwa4, out: Path, governor: str, objectives) -> dict:
@@ -66,6 +68,16 @@ def main(argv=None) -> None:
         if isinstance(c, dict):
             results.add(f"{objective}.percent_sooner", c["percent_sooner"], "%",
                         label=f"governed lap of {objective}, % sooner than none")
+    for other, c in on["clamping_comparison"]["against"].items():
+        results.add(f"clamping.minimize_force_vs_{other}.fraction_of_time_lower",
+                    100.0 * c["fraction_of_time_lower"], "%",
+                    label=f"F_clamp of minimize_force lower than {other}'s, share of the path")
+        results.add(f"clamping.minimize_force_vs_{other}.median_change_percent",
+                    c["median_change_percent"], "%",
+                    label=f"F_clamp of minimize_force against {other}, median change")
+    results.add("clamping.max_clamping_force_near_N", on["minimize_force"]["max_clamping_force_near_N"],
+                "N", label="max F_clamp within pfl_distance, governed, minimize_force "
+                           f"(F_s {on['minimize_force']['clamping_force_limit_N']:.0f} N)")
     results.write()
 
 

@@ -182,11 +182,17 @@ TABLES = {
         ("governed lap past a face, minimize_force vs none [% sooner; < 0: later]", "governor_scenario", "minimize_force.percent_sooner"),
         ("max v_c/v_max past the face, governor off (none)", "governor_scenario", "off_none.max_speed_ratio"),
         ("max v_c/(0.8·v_max) in settled samples, governed (none)", "governor_scenario", "none.bound_max_ratio_settled"),
+        ("F_clamp of minimize_force lower than none's, governed, share of the path [%]", "governor_scenario", "clamping.minimize_force_vs_none.fraction_of_time_lower"),
+        ("F_clamp of minimize_force against maximize_force, median change [%]", "governor_scenario", "clamping.minimize_force_vs_maximize_force.median_change_percent"),
         ("PostureController.compute per cycle, median [µs]", "bench_core", "cycle_median_us"),
         ("ControlSession.step, 15 body points, median [µs]", "bench_core", "step_15_body_points_median_us"),
         ("ControlSession.step, governor acting, median [µs]", "bench_core", "step_governed_median_us"),
         ("offline experiment speed [× real time]", "bench_core", "offline_real_time_factor"),
         ("realtime 1 kHz, whole system: steps answering the state [%]", "bench_system", "on_time_percent"),
+        ("the same, nodes as users start them, live view subscribed to every channel [%]", "bench_system_defaults_live_view_subscribe_all", "on_time_percent"),
+        ("overruns, the same [%]", "bench_system_defaults_live_view_subscribe_all", "overruns_percent"),
+        ("foxglove_server CPU per control cycle, the same [µs]", "bench_system_defaults_live_view_subscribe_all", "run1.cpu_us.foxglove_server"),
+        ("the same with the layout's channels [%]", "bench_system_defaults_live_view", "on_time_percent"),
     ],
 }
 
