@@ -91,8 +91,12 @@ def _server(port: int, max_rate: float, log_dir: Path):
 
 
 def _publishers(probe):
+    """Reliable publishers that keep every message of a run: a recorder that falls behind (it
+    runs below the loops' priority, and a loaded machine starves it) catches up from their
+    history instead of losing what a keep-last 100 writer overwrote."""
     from sensor_msgs.msg import JointState
-    return [probe.publisher(topic, JointState) for topic in TOPICS]
+    from lwa4_posture_control.nodes.qos import stream_qos
+    return [probe.publisher(topic, JointState, stream_qos(LIMITED_N)) for topic in TOPICS]
 
 
 def test_client_sees_at_most_the_rate_per_channel_and_the_recorder_everything(tmp_path):
