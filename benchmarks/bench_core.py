@@ -145,7 +145,9 @@ def person(count: int, rng, centre=(-0.45, 0.45, 0.75)) -> BodyPoints:
 #: case -> results key of its figures (``step_<key>_median_us``, ``…_p99_us``)
 CASE_KEYS = {"no person": "no_person", "1 body point": "1_body_point",
              "15 body points": "15_body_points", "governor, 1 body point": "governed",
-             "governor on, person far": "governor_person_far"}
+             "governor on, person far": "governor_person_far",
+             "governor, 15 points, none": "governed_15_points_none",
+             "governor, 15 points, max PFL": "governed_15_points_max_pfl"}
 
 
 def contact_benchmark(model, states, person_every: int, results, robot=None) -> None:

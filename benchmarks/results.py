@@ -188,6 +188,7 @@ TABLES = {
         ("ControlSession.step, 15 body points, median [µs]", "bench_core", "step_15_body_points_median_us"),
         ("ControlSession.step, governor acting, median [µs]", "bench_core", "step_governed_median_us"),
         ("offline experiment speed [× real time]", "bench_core", "offline_real_time_factor"),
+        ("ControlSession.step, governor, 15 body points, maximize_pfl_speed, median [µs]", "bench_core", "step_governed_15_points_max_pfl_median_us"),
         ("realtime 1 kHz, whole system: steps answering the state [%]", "bench_system", "on_time_percent"),
         ("the same, nodes as users start them, live view subscribed to every channel [%]", "bench_system_defaults_live_view_subscribe_all", "on_time_percent"),
         ("overruns, the same [%]", "bench_system_defaults_live_view_subscribe_all", "overruns_percent"),
