@@ -150,10 +150,11 @@ class ControlSession:
             self.contact_monitor = self._new_contact_monitor()
             self.contact_subtask.monitor = self.contact_monitor
             self.pfl_subtask.monitor = self.contact_monitor
-        # the controller-aware prediction follows the gains too (a higher K_p or K_v pushes
-        # harder: a stale one would understate the force)
-        self.contact_monitor.controlled = ControlledPrediction.of(self.controller.gains,
-                                                                  c.pfl_distance)
+        else:
+            # the controller-aware prediction follows the gains too (a higher K_p or K_v pushes
+            # harder: a stale one would understate the force); a new monitor has them already
+            self.contact_monitor.controlled = ControlledPrediction.of(self.controller.gains,
+                                                                      c.pfl_distance)
         self.pfl_subtask.configure(c.safety_factor, c.pfl_distance)
         self.person.configure(c.human_timeout, c.human_body_region, c.human_radius,
                               c.body_point_regions, c.body_point_radii, self.body_model.names)

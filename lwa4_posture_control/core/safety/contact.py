@@ -55,10 +55,10 @@ from ...errors import InvalidInput
 from ...interface import CONTACT_NAMES
 from .body_model import BodyModel
 from .clamping import clamping_force
-from .controlled_contact import ControlledPrediction
+from .controlled_contact import ControlledPrediction, controlled_factor
 from ..control.force_direction import MAX_PERSON_COORDINATE
 from ..numerics.jit import jit
-from ..robot.model import M_ROW, ArmModel, ArmState
+from ..robot.model import J_ROWS, M_ROW, ArmModel, ArmState
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: below this u_cᵀJ_cM⁻¹J_cᵀu_c [1/kg] the contact point cannot move along u_c: m_R = ∞
@@ -222,8 +222,9 @@ class Contact:
 
 @jit
 def contact_kernel(J6, J6dot, joint_placement, points, state, base, regions, region_index,
-                   link, body_index, joint_id, signed, gravity, effort, out):
-    """Fill ``out`` (``packed_size(n)``) at the contact point (see the module docstring).
+                   link, body_index, joint_id, signed, gravity, effort, controlled, out):
+    """Fill ``out`` (``packed_size(n)``) at the contact point (see the module docstring);
+    returns κ (``controlled_contact.controlled_factor``; 1 outside its distance).
 
     J6, J6dot: 6×n Jacobian of the link's joint and its time variation (world-aligned, at
     the joint origin); joint_placement: 4×4 homogeneous placement of the joint frame in the
@@ -232,7 +233,8 @@ def contact_kernel(J6, J6dot, joint_placement, points, state, base, regions, reg
     ``pack_state``); regions: (F_T [N], m_H [kg], k [N/m], F_s [N]) per body region, the
     contact's row ``region_index``; link, body_index, joint_id: the pair's indices; signed:
     coal's signed distance [m]; gravity: g(q) [N·m] and effort: τ_max [N·m] per joint (for
-    F_clamp).
+    F_clamp); controlled: (K_p [1/s²], K_v, K_N [1/s], distance [m]) of the controller-aware
+    prediction, evaluated within that distance (< 0: never), v_max then divided by κ.
     """
     n = J6.shape[1]
     qd = state[M_ROW + 2 * n + 2]
@@ -320,6 +322,13 @@ def contact_kernel(J6, J6dot, joint_placement, points, state, base, regions, reg
     out[P_SPEED_RATIO] = v_c / v_max
     out[P_CLAMPING_FORCE] = clamping_force(w, gravity, effort)
     out[P_CLAMPING_FORCE_LIMIT] = regions[region_index, 3]
+    if not out[P_DISTANCE] <= controlled[3]:
+        return 1.0
+    factor = controlled_factor(state[J_ROWS:J_ROWS + 3], jac.reshape((3, n)), u, M_inv, m_H,
+                               stiffness, controlled[0], controlled[1], controlled[2])
+    out[P_PERMISSIBLE_SPEED] /= factor          # the governor reads this one
+    out[P_SPEED_RATIO] *= factor
+    return factor
 
 
 class ContactMonitor:
@@ -333,7 +342,7 @@ class ContactMonitor:
     def __init__(self, model: ArmModel, body_model: BodyModel,
                  controlled: ControlledPrediction | None = None):
         self.model = model
-        self.controlled = controlled
+        self.controlled = controlled                 # (the kernel's ``controlled``)
         self.body_model = body_model
         self._pin_model = model.model
         self._data = model.model.createData()     # own data: never disturbs ArmModel.state's
@@ -379,6 +388,17 @@ class ContactMonitor:
         self._pairs_of = {}
         self._radii_key = None
         self._geometry = None
+
+    @property
+    def controlled(self) -> ControlledPrediction | None:
+        """The controller-aware prediction applied within its distance (None: none)."""
+        return self._controlled_prediction
+
+    @controlled.setter
+    def controlled(self, prediction: ControlledPrediction | None) -> None:
+        self._controlled_prediction = prediction
+        self._controlled = (np.array([-1.0] * 4) if prediction is None else np.array(
+            [prediction.kp, prediction.kv, prediction.kn, prediction.distance]))
 
     # --- person geometry ------------------------------------------------------------------
     def _build(self, body_points: BodyPoints) -> None:
@@ -545,18 +565,10 @@ class ContactMonitor:
             self._gravity[:] = pin.computeGeneralizedGravity(model, self._gravity_data, state.q)
             self._gravity_state = state
         packed = np.empty(self._packed_size)
-        contact_kernel(pin.getJointJacobian(model, data, joint_id, _LWA),
-                       pin.getJointJacobianTimeVariation(model, data, joint_id, _LWA),
-                       data.oMi[joint_id].homogeneous, self._points_work, state.values, self._base,
-                       self._regions, region_index, link, body_index, joint_id, float(signed),
-                       self._gravity, self._effort, packed)
+        factor = contact_kernel(pin.getJointJacobian(model, data, joint_id, _LWA),
+                                pin.getJointJacobianTimeVariation(model, data, joint_id, _LWA),
+                                data.oMi[joint_id].homogeneous, self._points_work, state.values,
+                                self._base, self._regions, region_index, link, body_index, joint_id,
+                                float(signed), self._gravity, self._effort, self._controlled, packed)
         region = self.body_model.regions[region_index]
-        factor = 1.0
-        controlled = self.controlled
-        if controlled is not None and packed[P_DISTANCE] <= controlled.distance:
-            n = self.model.n
-            factor = controlled.factor(state.J, packed[P_JACOBIAN:P_JACOBIAN + 3 * n].reshape(3, n),
-                                       packed[P_DIRECTION:P_DIRECTION + 3], state.M_inv, region)
-            packed[P_PERMISSIBLE_SPEED] /= factor       # the governor reads this one
-            packed[P_SPEED_RATIO] *= factor
         return Contact(packed, self.link_names[link], region.name, factor)

@@ -37,9 +37,15 @@ leaves out); J⁺ undamped (away from singularities); frictionless contact, the 
 free to move (not clamped). Not a certified safety function: an estimate in simulation.
 
 The monitor evaluates it every cycle for the pairs within ``pfl_distance``
-(``ControlledPrediction.factor``) with the compiled kernels ``channel_kernel`` and
-``factor_kernel`` (RK4 on the same equations, 256 steps per contact period: within 1e-6 of
-the closed form, tested); the closed form is the reference.
+(``controlled_factor``, inside the contact kernel; ``ControlledPrediction.factor``) with
+the compiled kernels ``channel_kernel`` and ``controlled_factor_kernel``: in time ωt and
+lengths v_c/ω the system is Ẋ = ÃX with coefficients of order 1 and κ = max p (y_n, which
+no other state depends on, left out: five states); X is
+advanced over the closed form's sample grid by the exact propagator e^{Ãh} (a Taylor
+series) and each local maximum refined by the closed form's Newton steps on the Taylor
+series at its sample: the closed form's number to rounding without an eigen-decomposition
+or complex arithmetic, tested against it over a grid of regions, masses and gains.
+The closed form is the reference.
 """
 
 from __future__ import annotations
@@ -171,10 +177,6 @@ def controlled_force_factor(a_r: float, a_n: float, m_H: float, stiffness: float
     return controlled_peak_force(a_r, a_n, m_H, stiffness, kp, kv, kn, 1.0) / iso
 
 
-#: RK4 steps per undamped contact period of the monitor's kernel (``factor_kernel``)
-KERNEL_STEPS_PER_PERIOD = 256
-
-
 @jit
 def channel_kernel(J, J_c, u, M_inv):
     """(a_r, a_n) [1/kg] as ``channel_inverse_masses``, J⁺ = Jᵀ(JJᵀ)⁻¹ (J full row rank;
@@ -219,54 +221,139 @@ def channel_kernel(J, J_c, u, M_inv):
     return a_r, total - a_r
 
 
+#: the propagator's steps: ‖Ãh‖₁ ≤ MAX_STEP_NORM (``controlled_factor_kernel``)
+MAX_STEP_NORM = 0.5
+#: Taylor terms of e^{Ãh} and of the refinement's series (remainder < 1e-19 at ‖Ãh‖₁ ≤ 1/2)
+TAYLOR_TERMS = 16
+
+
 @jit
-def _derivative(x, a_r, a_n, m_H, k, kp, kv, kn, out):
-    force = k * x[4]
+def _apply(x, coefficients, out):
+    """out = Ã x for X = (y_r, ẏ_r, ẏ_n, p, ṗ) in time ωt and lengths v_c/ω (y_n, which
+    nothing depends on, left out), with ``coefficients`` (K_p/ω², K_v/ω, K_N/ω, α_r, α_n,
+    α_H), α = (a_r, a_n, 1/m_H)·μ."""
     out[0] = x[1]
-    out[1] = -kp * x[0] - kv * x[1] - a_r * force
-    out[2] = x[3]
-    out[3] = -kn * x[3] - a_n * force
-    out[4] = x[5]
-    out[5] = out[1] + out[3] - force / m_H
+    out[1] = -coefficients[0] * x[0] - coefficients[1] * x[1] - coefficients[3] * x[3]
+    out[2] = -coefficients[2] * x[2] - coefficients[4] * x[3]
+    out[3] = x[4]
+    out[4] = out[1] + out[2] - coefficients[5] * x[3]
 
 
 @jit
-def factor_kernel(a_r, a_n, m_H, k, kp, kv, kn, steps_per_period, periods):
-    """κ of the linearised controlled contact by RK4 on its equations (the monitor's
-    per-cycle form of ``controlled_force_factor``; the peak between samples from the
-    parabola through the largest sample and its neighbours)."""
+def _polynomial(c, t):
+    """Σ c[i] tⁱ (Horner)."""
+    total = c[c.shape[0] - 1]
+    for i in range(c.shape[0] - 2, -1, -1):
+        total = c[i] + total * t
+    return total
+
+
+@jit
+def _refined_peak(x, h, coefficients):
+    """p at the root of ṗ within ±h of the sample x = X(t_j) (ṗ(t_j − h) > 0 ≥ ṗ(t_j + h)):
+    Newton steps as ``ClosedForm.peak_between``, on the Taylor series p(t_j + τ) =
+    Σ τⁱ/i! (Ãⁱx)[3] (exact to rounding: ‖Ãh‖₁ ≤ MAX_STEP_NORM)."""
+    series = np.empty(TAYLOR_TERMS + 3)            # (Ãⁱx)[3]/i!
+    v, w = x.copy(), np.empty(5)
+    series[0] = v[3]
+    for i in range(1, TAYLOR_TERMS + 3):
+        _apply(v, coefficients, w)
+        scale = 1.0 / i
+        for r in range(5):
+            v[r] = w[r] * scale
+        series[i] = v[3]
+    p = series[:TAYLOR_TERMS + 1]
+    rate, slope = np.empty(TAYLOR_TERMS + 1), np.empty(TAYLOR_TERMS + 1)
+    for i in range(TAYLOR_TERMS + 1):
+        rate[i] = (i + 1) * series[i + 1]
+        slope[i] = (i + 1) * (i + 2) * series[i + 2]
+    lo, hi, t = -h, h, 0.0
+    for _ in range(NEWTON_STEPS):
+        value = _polynomial(rate, t)
+        if value > 0.0:
+            lo = t
+        else:
+            hi = t
+        curvature = _polynomial(slope, t)
+        step = t - value / curvature if curvature < 0.0 else 0.5 * (lo + hi)
+        step = step if lo <= step <= hi else 0.5 * (lo + hi)
+        if step == t:
+            break
+        t = step
+    return _polynomial(p, t)
+
+
+@jit
+def controlled_factor_kernel(a_r, a_n, m_H, k, kp, kv, kn):
+    """κ of the linearised controlled contact (``controlled_force_factor``'s number, to rounding;
+    a_r + a_n > 0), in the monitor's cycle: X advanced by the exact propagator e^{Ãh} (a
+    Taylor series, h a power-of-2 fraction of the reference grid's step 2π/SAMPLES_PER_PERIOD
+    with ‖Ãh‖₁ ≤ MAX_STEP_NORM), every local maximum of p on that grid refined by Newton
+    steps, the contact taken as open where p ≤ 0 at a reference grid sample. The closed form
+    refines only the largest sample of its grid, a subset of this one: κ is not below its
+    number but by rounding."""
     inverse_mu = 1.0 / m_H + max(a_r + a_n, 0.0)
     omega = math.sqrt(k * inverse_mu)
-    h = 2.0 * math.pi / omega / steps_per_period
-    x = np.zeros(6)
-    x[5] = 1.0
-    k1, k2, k3, k4, stage = np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6)
-    before, best, peak = 0.0, 0.0, 0.0
-    for _ in range(int(periods * steps_per_period)):
-        _derivative(x, a_r, a_n, m_H, k, kp, kv, kn, k1)
-        for i in range(6):
-            stage[i] = x[i] + 0.5 * h * k1[i]
-        _derivative(stage, a_r, a_n, m_H, k, kp, kv, kn, k2)
-        for i in range(6):
-            stage[i] = x[i] + 0.5 * h * k2[i]
-        _derivative(stage, a_r, a_n, m_H, k, kp, kv, kn, k3)
-        for i in range(6):
-            stage[i] = x[i] + h * k3[i]
-        _derivative(stage, a_r, a_n, m_H, k, kp, kv, kn, k4)
-        for i in range(6):
-            x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        p = x[4]
-        if p <= 0.0:
+    coefficients = np.array((kp / (omega * omega), kv / omega, kn / omega, a_r / inverse_mu,
+                             a_n / inverse_mu, 1.0 / (m_H * inverse_mu)))
+    unit, column = np.zeros(5), np.empty(5)
+    norm = 0.0                                   # ‖Ã‖₁: the largest column sum
+    for c in range(5):
+        unit[c] = 1.0
+        _apply(unit, coefficients, column)
+        unit[c] = 0.0
+        norm = max(norm, abs(column[0]) + abs(column[1]) + abs(column[2]) + abs(column[3])
+                   + abs(column[4]))
+    substeps = 1
+    h = 2.0 * math.pi / SAMPLES_PER_PERIOD
+    while norm * h > MAX_STEP_NORM:
+        substeps *= 2
+        h *= 0.5
+    P = np.empty((5, 5))                       # e^{Ãh} = Σ (Ãh)ⁱ/i!, column by column
+    term = np.empty(5)
+    for c in range(5):
+        unit[:] = 0.0
+        unit[c] = 1.0
+        P[:, c] = unit
+        for i in range(1, TAYLOR_TERMS + 1):
+            _apply(unit, coefficients, term)
+            scale = h / i
+            for r in range(5):
+                unit[r] = term[r] * scale
+                P[r, c] += unit[r]
+    x0 = x1 = x2 = x3 = 0.0
+    x4 = 1.0                                    # X(0): ṗ = v_c
+    before = np.empty(5)
+    p_before = rate_before = peak = 0.0          # p, ṗ two samples back
+    p, rate = 0.0, 1.0
+    for step in range(1, int(HORIZON_PERIODS * SAMPLES_PER_PERIOD) * substeps + 1):
+        b0, b1, b2, b3, b4 = x0, x1, x2, x3, x4
+        x0 = (P[0, 0] * b0 + P[0, 1] * b1) + (P[0, 2] * b2 + P[0, 3] * b3) + P[0, 4] * b4
+        x1 = (P[1, 0] * b0 + P[1, 1] * b1) + (P[1, 2] * b2 + P[1, 3] * b3) + P[1, 4] * b4
+        x2 = (P[2, 0] * b0 + P[2, 1] * b1) + (P[2, 2] * b2 + P[2, 3] * b3) + P[2, 4] * b4
+        x3 = (P[3, 0] * b0 + P[3, 1] * b1) + (P[3, 2] * b2 + P[3, 3] * b3) + P[3, 4] * b4
+        x4 = (P[4, 0] * b0 + P[4, 1] * b1) + (P[4, 2] * b2 + P[4, 3] * b3) + P[4, 4] * b4
+        p_last, rate_last = p, rate
+        p, rate = x3, x4
+        if step > 1 and p_last > p_before and p_last >= p and rate_before > 0.0 >= rate:
+            before[0], before[1], before[2], before[3], before[4] = b0, b1, b2, b3, b4
+            peak = max(peak, _refined_peak(before, h, coefficients))
+        peak = max(peak, p)
+        if p <= 0.0 and step % substeps == 0:     # opened at a sample of the reference grid
             break
-        if best > before and best >= p:            # a local maximum at the previous sample
-            curvature = before - 2.0 * best + p
-            vertex = best - 0.125 * (before - p) ** 2 / curvature if curvature < 0.0 else best
-            if vertex > peak:
-                peak = vertex
-        if p > peak:
-            peak = p
-        before, best = best, p
-    return k * peak / math.sqrt(k / inverse_mu)
+        p_before, rate_before = p_last, rate_last
+    return peak
+
+
+@jit
+def controlled_factor(J, J_c, u_c, M_inv, m_H, k, kp, kv, kn):
+    """max(1, κ) [1] at a contact point (tip Jacobian J, the point's J_c [m/rad] in one frame
+    with u_c; M⁻¹) against a body region (m_H [kg], k [N/m]) under the gains K_p [1/s²],
+    K_v, K_N [1/s]: 1 where the point cannot move along u_c (a_r + a_n ≤ 0)."""
+    a_r, a_n = channel_kernel(J, J_c, u_c, M_inv)
+    if not a_r + a_n > 0.0:
+        return 1.0
+    return max(1.0, controlled_factor_kernel(a_r, a_n, m_H, k, kp, kv, kn))
 
 
 @dataclass(frozen=True)
@@ -291,8 +378,5 @@ class ControlledPrediction:
     def factor(self, J, J_c, u_c, M_inv, region) -> float:
         """max(1, κ) [1] at a contact point (J, J_c [m/rad] in one frame with u_c; M⁻¹) against
         ``region`` (a ``body_model.BodyRegion``): conservative only."""
-        a_r, a_n = channel_kernel(J, J_c, u_c, M_inv)
-        if not a_r + a_n > 0.0:
-            return 1.0
-        return max(1.0, factor_kernel(a_r, a_n, region.mass, region.stiffness, self.kp, self.kv,
-                                      self.kn, KERNEL_STEPS_PER_PERIOD, HORIZON_PERIODS))
+        return controlled_factor(J, J_c, u_c, M_inv, region.mass, region.stiffness, self.kp,
+                                 self.kv, self.kn)

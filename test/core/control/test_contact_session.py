@@ -148,3 +148,25 @@ def test_person_offered_between_cycles_gives_the_steps_of_person_offered_in_them
         if a.contact is not None:
             assert np.array_equal(a.contact.values, b.contact.values), k
     assert a.contact is not None
+
+
+def test_runtime_gains_and_pfl_distance_reach_the_controlled_prediction(model, q0):
+    """A gain change (the node sets the controller's gains, then the config) re-prices κ at
+    once; a pfl_distance change builds a new monitor, which carries the new gains too."""
+    session = ControlSession(model, ControllerConfig.from_parameters({}))
+    zero = np.zeros(7)
+    session.step(q0, zero, 0.0, human=PERSON)
+    assert session.contact_monitor.controlled.kp == 400.0
+    stiffer = ControllerConfig.from_parameters({"kp": 900.0, "kv": 60.0})
+    session.controller.set_gains(stiffer.gains)
+    session.config = stiffer
+    monitor = session.contact_monitor
+    session.step(q0, zero, 0.001)
+    assert session.contact_monitor is monitor
+    assert (monitor.controlled.kp, monitor.controlled.kv, monitor.controlled.distance) == (900.0, 60.0, 0.3)
+    farther = ControllerConfig.from_parameters({"kp": 900.0, "kv": 60.0, "pfl_distance": 0.5})
+    session.config = farther
+    step = session.step(q0, zero, 0.002)
+    controlled = session.contact_monitor.controlled
+    assert session.contact_monitor is not monitor and step.person == PERSON_FRESH
+    assert (controlled.kp, controlled.kv, controlled.distance) == (900.0, 60.0, 0.5)

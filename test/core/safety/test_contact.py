@@ -262,10 +262,11 @@ from lwa4_posture_control.core.safety.contact import BodyPoints, ContactMonitor
 from lwa4_posture_control.core.offline.experiment import PAPER_Q0
 from lwa4_posture_control.core.robot.model import ArmModel
 model = ArmModel()
-monitor = ContactMonitor(model, load_body_model())
+from lwa4_posture_control.core.safety.controlled_contact import ControlledPrediction
+monitor = ContactMonitor(model, load_body_model(), ControlledPrediction(400.0, 40.0, 50.0, distance=5.0))
 state = model.state(np.array(PAPER_Q0) + 0.1, np.linspace(-0.4, 0.5, model.n))
 c = monitor.evaluate(state, BodyPoints([[0.0, -0.5, 0.6], [0.2, 0.3, 1.2]], [0.05, 0.1], ("face", "chest")))
-print(json.dumps({"compiled": jit.COMPILED, "numbers": c.packed.tolist()}))
+print(json.dumps({"compiled": jit.COMPILED, "numbers": c.packed.tolist() + [c.controlled_factor]}))
 """
 
 
@@ -279,3 +280,4 @@ def test_the_contact_kernel_as_plain_python_gives_the_compiled_numbers():
     assert runs[1]["compiled"] is False
     a, b = np.array(runs[0]["numbers"]), np.array(runs[1]["numbers"])
     assert a.shape == b.shape and np.all(np.isfinite(a)) and np.allclose(a, b, rtol=1e-12, atol=1e-12)
+    assert a[-1] > 1.0                       # the controller-aware κ evaluated in both

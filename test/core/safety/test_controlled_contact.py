@@ -135,7 +135,7 @@ def test_monitor_applies_the_correction_within_its_distance_only():
     assert b.speed_ratio == pytest.approx(a.speed_ratio * b.controlled_factor)
     a_r, a_n = channel_inverse_masses(state.J, b.jacobian, b.direction, state.M_inv)
     region = body_model.region("chest")
-    assert b.controlled_factor == pytest.approx(controlled_force_factor(   # the kernel's RK4
+    assert b.controlled_factor == pytest.approx(controlled_force_factor(   # the compiled kernel
         a_r, a_n, region.mass, region.stiffness, *GAINS), rel=1e-6)
     from lwa4_posture_control.interface import CONTACT_NAMES
     assert b.values[CONTACT_NAMES.index("predicted_force_controlled")] == b.predicted_force_controlled
@@ -149,13 +149,13 @@ def test_monitor_applies_the_correction_within_its_distance_only():
                                              (0.8, -0.1, "face"), (2.0, 0.0, "hands_fingers"),
                                              (1 / 30.0, 0.01, "thighs_knees")])
 def test_monitor_kernels_match_the_closed_form(a_r, a_n, region):
-    from lwa4_posture_control.core.safety.controlled_contact import (
-        KERNEL_STEPS_PER_PERIOD, channel_kernel, factor_kernel)
+    from lwa4_posture_control.core.safety.controlled_contact import channel_kernel, controlled_factor_kernel
     body = load_body_model().region(region)
-    fast = factor_kernel(a_r, a_n, body.mass, body.stiffness, *GAINS, KERNEL_STEPS_PER_PERIOD,
-                         HORIZON_PERIODS)
+    fast = controlled_factor_kernel(a_r, a_n, body.mass, body.stiffness, *GAINS)
     assert fast == pytest.approx(controlled_force_factor(a_r, a_n, body.mass, body.stiffness, *GAINS),
-                                 rel=1e-6)
+                                 rel=1e-12)
+    assert fast == pytest.approx(ode_peak(a_r, a_n, body.mass, body.stiffness, *GAINS, 1.0)
+                                 / predicted_force(body, 1.0 / (a_r + a_n), 1.0), rel=1e-6)
     arm = ArmModel()
     state = arm.state(np.deg2rad([10, -25, 5, -35, 0, -10, 0]), np.zeros(arm.n))
     J_c = state.J.copy()
@@ -163,3 +163,30 @@ def test_monitor_kernels_match_the_closed_form(a_r, a_n, region):
     u = np.array([0.6, 0.0, -0.8])
     got = channel_kernel(np.ascontiguousarray(state.J), J_c, u, np.ascontiguousarray(state.M_inv))
     assert got == pytest.approx(channel_inverse_masses(state.J, J_c, u, state.M_inv), rel=1e-9)
+
+
+#: gains of the grid: the packaged ones, soft, stiff and far beyond any use (substeps), no K_N
+GAIN_GRID = ((400.0, 40.0, 50.0), (25.0, 5.0, 5.0), (2500.0, 100.0, 200.0), (1e4, 400.0, 1e3),
+             (100.0, 20.0, 0.0))
+
+
+def test_monitor_kernel_is_the_closed_form_over_a_grid():
+    """κ of the per-cycle kernel against the closed form (eigen-decomposition) over every body
+    region, reflected masses 0.3-40 kg, task-space shares of the mobility 0-110 % (a_n < 0
+    included) and the gains above: never below it by more than rounding (κ too small would
+    be unsafe), nor above by more (it is the same number)."""
+    from lwa4_posture_control.core.safety.controlled_contact import controlled_factor_kernel
+    ratios = []
+    for body in load_body_model().regions:
+        for m_R in (0.3, 1.0, 3.0, 10.0, 40.0):
+            for share in (1.0, 0.7, 0.3, 0.0, 1.1):
+                for gains in GAIN_GRID:
+                    a_r, a_n = share / m_R, (1.0 - share) / m_R
+                    if gains[2] == 0.0 and a_n == 0.0:
+                        continue      # a defective A: the eigen-decomposition has no closed form
+                    reference = controlled_force_factor(a_r, a_n, body.mass, body.stiffness, *gains)
+                    ratios.append(controlled_factor_kernel(a_r, a_n, body.mass, body.stiffness, *gains)
+                                  / reference)
+    ratios = np.array(ratios)
+    assert len(ratios) > 1000 and np.all(np.isfinite(ratios))
+    assert ratios.min() >= 1.0 - 1e-11 and ratios.max() <= 1.0 + 1e-11
