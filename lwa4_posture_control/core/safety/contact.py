@@ -221,17 +221,18 @@ class Contact:
 
 
 @jit
-def contact_kernel(J6, J6dot, joint_placement, points, state, base, regions, region_index,
-                   link, body_index, joint_id, signed, gravity, effort, controlled, out):
+def contact_kernel(J6, J6dot, joint_placement, contact_point, body_point, centre, normal_in, state,
+                   base, regions, region_index, link, body_index, joint_id, signed, gravity, effort,
+                   controlled, out):
     """Fill ``out`` (``packed_size(n)``) at the contact point (see the module docstring);
     returns κ (``controlled_contact.controlled_factor``; 1 outside its distance).
 
     J6, J6dot: 6×n Jacobian of the link's joint and its time variation (world-aligned, at
     the joint origin); joint_placement: 4×4 homogeneous placement of the joint frame in the
-    world (rotation [:3, :3], origin [:3, 3]); points: 4×3 world points p_c, body point,
-    sphere centre c, coal's normal; state: ``ArmState.values``; base: 4×3 base frame (as
-    ``pack_state``); regions: (F_T [N], m_H [kg], k [N/m], F_s [N]) per body region, the
-    contact's row ``region_index``; link, body_index, joint_id: the pair's indices; signed:
+    world (rotation [:3, :3], origin [:3, 3]); contact_point p_c, body_point, centre (the
+    sphere's c) and normal_in (coal's): world frame [m]; state: ``ArmState.values``; base:
+    4×3 base frame (as ``pack_state``); regions: (F_T [N], m_H [kg], k [N/m], F_s [N]) per
+    body region, the contact's row ``region_index``; link, body_index, joint_id: the pair's indices; signed:
     coal's signed distance [m]; gravity: g(q) [N·m] and effort: τ_max [N·m] per joint (for
     F_clamp); controlled: (K_p [1/s²], K_v, K_N [1/s], distance [m]) of the controller-aware
     prediction, evaluated within that distance (< 0: never), v_max then divided by κ.
@@ -241,7 +242,7 @@ def contact_kernel(J6, J6dot, joint_placement, points, state, base, regions, reg
     M_inv = state[M_ROW + n:M_ROW + 2 * n]
     r = np.empty(3)
     for c in range(3):
-        r[c] = points[0, c] - joint_placement[c, 3]
+        r[c] = contact_point[c] - joint_placement[c, 3]
     omega = np.zeros(3)
     for j in range(n):
         for c in range(3):
@@ -271,10 +272,10 @@ def contact_kernel(J6, J6dot, joint_placement, points, state, base, regions, reg
     for c in range(3):
         dp, cp, bp, nm, lp = 0.0, 0.0, 0.0, 0.0, 0.0
         for a in range(3):
-            dp += base[a, c] * (points[2, a] - points[0, a])
-            cp += base[a, c] * (points[0, a] - base[3, a])
-            bp += base[a, c] * (points[1, a] - base[3, a])
-            nm += base[a, c] * points[3, a]
+            dp += base[a, c] * (centre[a] - contact_point[a])
+            cp += base[a, c] * (contact_point[a] - base[3, a])
+            bp += base[a, c] * (body_point[a] - base[3, a])
+            nm += base[a, c] * normal_in[a]
             lp += joint_placement[a, c] * r[a]
         delta[c], normal[c] = dp, nm
         out[P_CONTACT_POINT + c] = cp
@@ -282,7 +283,7 @@ def contact_kernel(J6, J6dot, joint_placement, points, state, base, regions, reg
         out[P_LOCAL_POINT + c] = lp
         cc = 0.0
         for a in range(3):
-            cc += base[a, c] * (points[2, a] - base[3, a])
+            cc += base[a, c] * (centre[a] - base[3, a])
         out[P_BODY_CENTRE + c] = cc
     gap = math.sqrt(delta[0] ** 2 + delta[1] ** 2 + delta[2] ** 2)
     if gap <= 1e-9:   # the sphere's centre on the arm's surface: coal's normal (arm → person)
@@ -373,7 +374,6 @@ class ContactMonitor:
         self._object_link = [names.index(frames[obj.parentFrame].name) for obj in self._arm_objects]
         self._object_joint = [int(obj.parentJoint) for obj in self._arm_objects]
         self._R_base, self._p_base, self._base = model._R_base, model._p_base, model._base
-        self._points_work = np.empty((4, 3))
         self._regions = np.array([(r.force_limit, r.mass, r.stiffness, r.max_force)
                                   for r in body_model.regions])
         self._effort = np.ascontiguousarray(model.limits.effort, dtype=float)
@@ -498,13 +498,8 @@ class ContactMonitor:
         signed = result.min_distance
         if signed < 0.0:
             self.penetrations += 1
-        points = self._points_work
-        points[0] = result.getNearestPoint1()      # world frame
-        points[1] = result.getNearestPoint2()
-        points[2] = self._world_centres[body_index]
-        points[3] = result.normal
         return self._pack(state, self._object_joint[arm_index], self._object_link[arm_index],
-                          body_index, signed)
+                          body_index, signed, result)
 
     def pair_contact(self, state: ArmState, link_index: int, body_index: int) -> Contact:
         """The closest pair between link ``link_index`` and body point ``body_index`` — not
@@ -517,13 +512,8 @@ class ContactMonitor:
         best_pair = pairs[0] if len(pairs) == 1 else min(pairs, key=lambda pair: results[pair].min_distance)
         result = results[best_pair]
         best = result.min_distance
-        points = self._points_work
-        points[0] = result.getNearestPoint1()
-        points[1] = result.getNearestPoint2()
-        points[2] = self._world_centres[body_index]
-        points[3] = result.normal
         arm_index = self._pairs[best_pair][0]
-        return self._pack(state, self._object_joint[arm_index], link_index, body_index, best)
+        return self._pack(state, self._object_joint[arm_index], link_index, body_index, best, result)
 
     def body_contact(self, state: ArmState, body_index: int) -> Contact:
         """The closest pair between the arm and body point ``body_index`` — the closest pair
@@ -551,24 +541,30 @@ class ContactMonitor:
         centre = self._world_centres[body_index]
         gap = float(np.linalg.norm(centre - p))
         radius = float(body_points.radii[body_index])
-        points = self._points_work
-        points[0], points[2] = p, centre
-        points[1] = centre + (p - centre) * (radius / gap) if gap > 0 else centre
-        points[3] = (centre - p) / gap if gap > 0 else (0.0, 0.0, 1.0)
-        return self._pack(state, joint_id, link_index, body_index, gap - radius)
+        surface = centre + (p - centre) * (radius / gap) if gap > 0 else centre
+        normal = (centre - p) / gap if gap > 0 else np.array([0.0, 0.0, 1.0])
+        return self._pack(state, joint_id, link_index, body_index, gap - radius, (p, surface, normal))
 
-    def _pack(self, state: ArmState, joint_id: int, link: int, body_index: int, signed: float) -> Contact:
-        """Run ``contact_kernel`` for the points in ``_points_work`` (world frame)."""
+    def _pack(self, state: ArmState, joint_id: int, link: int, body_index: int, signed: float,
+              points) -> Contact:
+        """Run ``contact_kernel`` for ``points`` (world frame): coal's DistanceResult of the
+        pair, or (contact point, body point, normal) arrays."""
         model, data = self._pin_model, self._data
         region_index = self._region_indices[body_index]
         if self._gravity_state is not state:
             self._gravity[:] = pin.computeGeneralizedGravity(model, self._gravity_data, state.q)
             self._gravity_state = state
+        if isinstance(points, tuple):
+            contact_point, body_point, normal = points
+        else:       # the pair's DistanceResult (world frame)
+            contact_point, body_point, normal = (points.getNearestPoint1(), points.getNearestPoint2(),
+                                                 points.normal)
         packed = np.empty(self._packed_size)
         factor = contact_kernel(pin.getJointJacobian(model, data, joint_id, _LWA),
                                 pin.getJointJacobianTimeVariation(model, data, joint_id, _LWA),
-                                data.oMi[joint_id].homogeneous, self._points_work, state.values,
-                                self._base, self._regions, region_index, link, body_index, joint_id,
+                                data.oMi[joint_id].homogeneous, contact_point, body_point,
+                                self._world_centres[body_index], normal, state.values, self._base,
+                                self._regions, region_index, link, body_index, joint_id,
                                 float(signed), self._gravity, self._effort, self._controlled, packed)
         region = self.body_model.regions[region_index]
         return Contact(packed, self.link_names[link], region.name, factor)
