@@ -182,6 +182,9 @@ def run_sweep(spec: SweepSpec, store: ResultStore, client: Client | None, task=s
             failed += row["status"] != "ok"
             progress.update(row["status"] != "ok")
     except KeyboardInterrupt:
+        # A result in flight for a key cancelled here makes a local scheduler log "Couldn't
+        # gather keys … forgotten" at ERROR: expected during a cancel, so not shown.
+        logging.getLogger("distributed").setLevel(logging.CRITICAL)
         client.cancel(list(futures))
         raise
     finally:
