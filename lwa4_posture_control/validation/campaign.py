@@ -3,7 +3,8 @@
 ``case_row(case)`` is a pure function of the case (a Dask task): the converged simulated peak
 (``collision.converged_peak``), MuJoCo's own m_R at the first touch and the prediction of the
 row, ``ratio`` = simulated / the prediction that applies (ISO/TS 15066 with the controller
-off, the controller-aware one with it on). A case that fails becomes a row with
+off, the controller-aware one with it on) and ``ratio_motion`` = simulated / the prediction
+with the arm's motion during the contact (``core.safety.contact_motion``). A case that fails becomes a row with
 ``status: failed`` and its error, never a crash of the campaign.
 
 ``summary_lines(rows)``: median, 95th percentile and worst ratio per group (controller,
@@ -26,7 +27,8 @@ from .mujoco_model import body_point, build_collision_model, reflected_mass
 #: results.parquet columns, in order (DESIGN.md "Interface contract" names the first ones)
 COLUMNS = ("region", "link", "oblique_deg", "controller", "approach_speed", "reflected_mass",
            "reflected_mass_mujoco", "predicted_force", "predicted_force_controlled",
-           "simulated_peak_force", "ratio", "ratio_iso", "first_peak_force", "case", "body", "physics_step",
+           "simulated_peak_force", "ratio", "ratio_iso", "predicted_force_motion", "ratio_motion",
+           "drift", "inverse_mass_rate", "first_peak_force", "case", "body", "physics_step",
            "halvings", "contact_duration", "contact_opened", "effort_ratio",
            "joint_speed_ratio", "force_limit", "source", "status", "error", "wall_s")
 
@@ -61,6 +63,8 @@ def case_row(case: Case) -> dict:
            "controller": c.controller, "approach_speed": case.approach_speed,
            "reflected_mass": case.reflected_mass, "predicted_force": case.predicted_force,
            "predicted_force_controlled": case.predicted_force_controlled, "case": case.case,
+           "predicted_force_motion": case.predicted_force_motion, "drift": case.drift,
+           "inverse_mass_rate": case.inverse_mass_rate,
            "body": c.body, "joint_speed_ratio": case.joint_speed_ratio,
            "force_limit": c.region.force_limit, "source": case.source}
     try:
@@ -71,6 +75,8 @@ def case_row(case: Case) -> dict:
         row.update(simulated_peak_force=result.peak_force,
                    ratio=result.peak_force / prediction,
                    ratio_iso=result.peak_force / case.predicted_force,
+                   ratio_motion=(result.peak_force / case.predicted_force_motion
+                                 if case.predicted_force_motion > 0.0 else math.nan),
                    first_peak_force=result.first_peak_force,
                    physics_step=result.timestep, halvings=result.halvings,
                    contact_duration=result.duration, contact_opened=result.opened,

@@ -34,6 +34,8 @@ from ..core.offline.experiment import ExperimentConfig, run_experiment, session_
 from ..core.robot.model import ArmModel
 from ..core.safety.body_model import BodyModel, reduced_mass
 from ..core.safety.contact import BodyPoints, ContactMonitor
+from ..core.safety.contact_motion import (controlled_acceleration, drift_controlled_peak_force,
+                                          drift_peak_force, free_arm_acceleration, motion_terms)
 from ..core.safety.controlled_contact import (HORIZON_PERIODS, channel_inverse_masses,
                                               controlled_peak_force)
 from ..errors import InvalidInput
@@ -126,6 +128,12 @@ class Case:
     joint_speed_ratio: float
     source: str
     case: str = "nominal"
+    #: the prediction with the motion during the contact (core/safety/contact_motion.py):
+    #: the drift b [m/s²] of the contact point and, controller off, the rate ȧ [1/(kg·s)]
+    #: of its inverse reflected mass
+    predicted_force_motion: float = math.nan
+    drift: float = math.nan
+    inverse_mass_rate: float = math.nan
 
 
 def _row_space_motion(state, contact, qd_run):
@@ -169,21 +177,48 @@ def make_case(arm: ArmModel, monitor: ContactMonitor, body_model: BodyModel, pos
                                      BodyPoints.single(centre, PREDICTION_RADIUS, region_name), 0)
     m_R, v_c = prediction.reflected_mass, prediction.approach_speed
     iso = prediction.predicted_force
-    controlled = iso
+    controlled, channels = iso, None
     if controller == "on" and v_c > 0.0:
-        a_r, a_n = channel_inverse_masses(moving.J, prediction.jacobian, normal, moving.M_inv)
+        a_r, a_n = channels = channel_inverse_masses(moving.J, prediction.jacobian, normal, moving.M_inv)
         controlled = max(iso, controlled_peak_force(a_r, a_n, region.mass, region.stiffness,
                                                     *controller_gains(parameters), v_c))
+    link_name = arm.model.names[prediction.joint_id].replace("_joint", "_link")
+    world_normal = arm._R_base @ normal
+    motion, drift, a_rate = _motion_prediction(arm, posture.q, qd, prediction, pair.local_point,
+                                               world_normal, region, m_R, v_c, controller,
+                                               parameters, channels)
     mu = reduced_mass(m_R, region.mass)
     period = 2.0 * math.pi * math.sqrt(mu / region.stiffness)
     window = 1.1 * HORIZON_PERIODS * period
-    link_name = arm.model.names[prediction.joint_id].replace("_joint", "_link")
     collision = Collision(tuple(posture.q), tuple(qd), link_name, tuple(pair.local_point),
-                          tuple(arm._R_base @ normal), region, window, period, controller,
+                          tuple(world_normal), region, window, period, controller,
                           tuple(moving.J @ qd), tuple(parameters), **stress)
     return Case(collision, region_name, monitor.link_names[link_index], float(oblique_deg), v_c,
                 m_R, iso, controlled, float(np.max(np.abs(qd) / arm.limits.velocity)),
-                f"{posture.run}@{posture.time:.3f}s")
+                f"{posture.run}@{posture.time:.3f}s", predicted_force_motion=motion, drift=drift,
+                inverse_mass_rate=a_rate)
+
+
+def _motion_prediction(arm, q, qd, prediction, local_point, world_normal, region, m_R, v_c,
+                       controller, parameters, a_r_n):
+    """(F_motion [N], b [m/s²], ȧ [1/(kg·s)]) of ``core.safety.contact_motion`` at the first
+    touch: the free arm's drift and inverse-mass rate (controller off), or the controlled
+    contact with the drift of the controller's zero-error acceleration (controller on)."""
+    model, data = arm.model, arm.model.createData()
+    q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
+    if controller == "on":
+        kp, kv, kn = controller_gains(parameters)
+        qdd = controlled_acceleration(model, data, q, qd, arm.tip_frame_id, kn)
+    else:
+        qdd = free_arm_acceleration(model, data, q, qd)
+    _, b, _, a_rate = motion_terms(model, data, q, qd, qdd, prediction.joint_id, local_point,
+                                   world_normal)
+    if not v_c > 0.0:
+        return 0.0, b, a_rate
+    if controller == "on":
+        return drift_controlled_peak_force(*a_r_n, region.mass, region.stiffness, kp, kv, kn,
+                                           v_c, b), b, a_rate
+    return drift_peak_force(m_R, region.mass, region.stiffness, v_c, b, a_rate), b, a_rate
 
 
 def sample_cases(arm: ArmModel, body_model: BodyModel, postures, count: int, controller: str,

@@ -59,6 +59,7 @@ def targets_table(rows, cross_check: dict, wall_s: float, samples: int) -> str:
         lines.append("| controller on, corrected, the first (transient) peak | (the same) | "
                      f"{100 * np.percentile(np.abs(first - 1), 95):.2f} %, lowest {first.min():.4f}, "
                      f"highest {first.max():.4f} ({pushed} collision(s) pushed on to a later, higher peak) |")
+    lines += _motion_lines(rows)
     governed = [r for r in rows if r["case"] == "governed" and r["status"] == "ok"]
     iso_only = [r for r in rows if r["case"] == "governed_iso_only" and r["status"] == "ok"]
     lines.append("| at the governor's v_max | simulated peak ≤ 1.02·F_T | " +
@@ -69,6 +70,35 @@ def targets_table(rows, cross_check: dict, wall_s: float, samples: int) -> str:
     lines.append(f"| `lwa4 validate-contact --samples {samples}` | ≤ 5 min wall | {wall_s:.0f} s "
                  "(on a shared, loaded machine) |")
     return "\n".join(lines)
+
+
+def _motion_lines(rows) -> list[str]:
+    """The same targets against the prediction with the arm's motion during the contact
+    (``ratio_motion``, core/safety/contact_motion.py); nothing for rows without it."""
+    def ratios(selected, key="ratio_motion"):
+        values = np.array([r.get(key, np.nan) for r in selected], dtype=float)
+        return values[np.isfinite(values)]
+
+    lines = []
+    head_on, oblique = ratios(_nominal(rows, "off", False)), ratios(_nominal(rows, "off", True))
+    if head_on.size:
+        lines.append("| free arm, head-on, with the motion during the contact | \\|F_sim/F_pred − 1\\| ≤ 1 % "
+                     f"(worst) | worst {100 * np.max(np.abs(head_on - 1)):.2f} % ({head_on.size} collisions; "
+                     f"{100 * np.mean(np.abs(head_on - 1) <= 0.01):.0f} % within 1 %) |")
+    if oblique.size:
+        lines.append("| free arm, oblique 30°, with the motion | ≤ 2 % at the 95th percentile | "
+                     f"{100 * np.percentile(np.abs(oblique - 1), 95):.2f} % ({oblique.size} collisions) |")
+    nominal_on = _nominal(rows, "on")
+    controlled = ratios(nominal_on)
+    if controlled.size:
+        first = np.array([r["first_peak_force"] / r["predicted_force_motion"] for r in nominal_on
+                          if r.get("predicted_force_motion", 0.0) > 0.0
+                          and np.isfinite(r.get("first_peak_force", np.nan))])
+        lines.append("| controller on, corrected, with the drift during the contact | \\|F_sim/F_pred,ctl − 1\\| ≤ 2 % "
+                     f"(95th percentile), never below 0.98 | {100 * np.percentile(np.abs(controlled - 1), 95):.2f} %, "
+                     f"lowest {controlled.min():.4f}, highest {controlled.max():.4f}; the first (transient) peak: "
+                     f"{100 * np.percentile(np.abs(first - 1), 95):.2f} %, {first.min():.4f}–{first.max():.4f} |")
+    return lines
 
 
 def duration_table(rows) -> str:

@@ -1,0 +1,191 @@
+"""The arm's motion during a contact: two terms the frozen-posture predictions leave out
+(beyond ISO/TS 15066; docs/contact-validation.md "Motion during the contact").
+
+Both ``body_model.predicted_force`` (F = v_c√(μk)) and ``controlled_contact`` freeze the
+posture at the first touch: the contact point moves on at v_c along u_c and its inverse
+reflected mass a = wᵀM⁻¹w = 1/m_R (w = J_cᵀu_c) stays. Over a long contact (70–280 ms on
+the links near the base, where m_R is large and v_c small while the joints run at their
+speed limits) neither holds. Along u_c, exactly (u_c fixed in the world, F ≥ 0 the force on
+the arm along −u_c, z the body part's displacement):
+
+    p̈ = b(q, q̇) − (a(q) + 1/m_H)·F,     b = u_cᵀ(J_c q̈₀ + J̇_c q̇)   [m/s²],
+
+with q̈₀ the arm's acceleration without the contact: the free arm's −M⁻¹Cq̇ (zero torque,
+gravity off) or, under the posture controller at zero tracking error, J⁺(ẍ_d − J̇q̇) − K_N N q̇
+(eq. (2)–(4), objective ``none``). b is the drift of the contact point along u_c (centripetal
+and Coriolis terms, the path's curvature as seen from a point off the tip); it is known at
+prediction time from (q, q̇, q̈₀). The rate ȧ = 2ẇᵀM⁻¹w − (M⁻¹w)ᵀṀ(M⁻¹w) (ẇ = J̇_cᵀu_c,
+Ṁ = C + Cᵀ) is the first-order change of the inverse reflected mass along the motion.
+
+Free arm (1-D, b constant, a(t) = a + ȧt): with ω = √(k/μ), F_ISO = v_c√(μk),
+β = b/(ω v_c) and γ = ȧμ/ω,
+
+    F = F_ISO·(β + √(1 + β²) − γ(β I₁(θ*) + I₂(θ*))),   θ* = atan2(1, −β),
+    I₁(θ) = θ − ¾ sin θ − ¼θ² sin θ − ¼θ cos θ,   I₂(θ) = ¼θ(sin θ − θ cos θ):
+
+exact in β (p₀ = (b/ω²)(1 − cos ωt) + (v_c/ω) sin ωt peaks at ωt* = θ*), first order in γ
+(δp̈ + ω²δp = −ȧkt·p₀ solved by variation of constants, taken at t*: the envelope theorem;
+β = 0 gives F_ISO(1 − πγ/8)).
+Controlled: the 6-state system of ``controlled_contact`` with b added to p̈ (Ẋ = AX + b e₆),
+in closed form through the eigen-decomposition of A (``drift_controlled_peak_force``).
+
+Not a certified safety function: an estimate in simulation.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from ...errors import InvalidInput
+from .controlled_contact import HORIZON_PERIODS, SAMPLES_PER_PERIOD, contact_system
+
+#: bisection steps on ṗ = 0 that refine the bracketed peak of the forced closed form
+BISECTION_STEPS = 40
+
+
+def point_jacobian_and_rate(model, data, joint_id: int, local_point) -> tuple:
+    """(p [m], J_c [m/rad], J̇_c [m/(rad·s)]) of the point ``local_point`` [m] fixed in joint
+    ``joint_id``'s frame, in the world frame, after ``computeJointJacobiansTimeVariation``."""
+    placement = data.oMi[joint_id]
+    point = placement.act(np.asarray(local_point, dtype=float))
+    J6 = pin.getJointJacobian(model, data, joint_id, pin.LOCAL_WORLD_ALIGNED)
+    J6dot = pin.getJointJacobianTimeVariation(model, data, joint_id, pin.LOCAL_WORLD_ALIGNED)
+    r = point - placement.translation
+    Jw, Jwdot = J6[3:], J6dot[3:]
+    r_rate = np.cross(placement.rotation @ data.v[joint_id].angular, r)     # ṙ = ω × r
+    J = J6[:3] - _cross_matrix(r) @ Jw
+    Jdot = J6dot[:3] - _cross_matrix(r_rate) @ Jw - _cross_matrix(r) @ Jwdot
+    return point, J, Jdot
+
+
+def _cross_matrix(r) -> np.ndarray:
+    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+
+
+def free_arm_acceleration(model, data, q, qd) -> np.ndarray:
+    """q̈₀ = −M⁻¹C(q, q̇)q̇ [rad/s²]: the free arm (zero torque) without gravity."""
+    zero = np.zeros(model.nv)
+    return pin.aba(model, data, q, qd, zero) - pin.aba(model, data, q, zero, zero)
+
+
+def controlled_acceleration(model, data, q, qd, tip_frame_id: int, kn: float,
+                            tip_acceleration=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """q̈₀ = J⁺(ẍ_d − J̇q̇) − K_N N q̇ [rad/s²]: the posture controller's acceleration at zero
+    tracking error (eq. (2)–(4), objective ``none``, J⁺ undamped), J the tip's 3×n Jacobian."""
+    pin.computeJointJacobiansTimeVariation(model, data, q, qd)
+    pin.updateFramePlacements(model, data)
+    J = pin.getFrameJacobian(model, data, tip_frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
+    Jdot = pin.getFrameJacobianTimeVariation(model, data, tip_frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
+    J_pinv = np.linalg.pinv(J)
+    null = np.eye(model.nv) - J_pinv @ J
+    return J_pinv @ (np.asarray(tip_acceleration, dtype=float) - Jdot @ qd) - float(kn) * null @ qd
+
+
+def motion_terms(model, data, q, qd, qdd, joint_id: int, local_point, normal) -> tuple:
+    """(v_c [m/s], b [m/s²], a [1/kg], ȧ [1/(kg·s)]) of the module docstring for the point
+    ``local_point`` of joint ``joint_id`` moving along the world unit ``normal`` u_c, with the
+    contact-free acceleration q̈₀ = ``qdd``."""
+    q, qd, qdd = (np.asarray(v, dtype=float) for v in (q, qd, qdd))
+    u = np.asarray(normal, dtype=float)
+    u = u / np.linalg.norm(u)
+    pin.forwardKinematics(model, data, q, qd, qdd)
+    pin.computeJointJacobiansTimeVariation(model, data, q, qd)
+    _, J, Jdot = point_jacobian_and_rate(model, data, joint_id, local_point)
+    w, w_rate = J.T @ u, Jdot.T @ u
+    M = pin.crba(model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    mobility = np.linalg.solve(M, w)
+    C = pin.computeCoriolisMatrix(model, data, q, qd)
+    a = float(w @ mobility)
+    a_rate = float(2.0 * w_rate @ mobility - mobility @ (C + C.T) @ mobility)
+    b = float(u @ (J @ qdd + Jdot @ qd))
+    return float(w @ qd), b, a, a_rate
+
+
+def _positive(name, value) -> float:
+    value = float(value)
+    if not (math.isfinite(value) and value > 0.0):
+        raise InvalidInput(f"{name} must be a finite number > 0, got {value!r}")
+    return value
+
+
+def drift_peak_force(m_R: float, m_H: float, stiffness: float, approach_speed: float,
+                     drift: float, inverse_mass_rate: float = 0.0) -> float:
+    """F [N] of the free arm with the drift b [m/s²] and the rate ȧ [1/(kg·s)] of its inverse
+    reflected mass (module docstring); b = ȧ = 0 gives the ISO/TS 15066 value."""
+    m_R, m_H, k = _positive("m_R [kg]", m_R), _positive("m_H [kg]", m_H), _positive("k [N/m]", stiffness)
+    v, b, a_rate = float(approach_speed), float(drift), float(inverse_mass_rate)
+    if not all(math.isfinite(x) for x in (v, b, a_rate)):
+        raise InvalidInput(f"approach speed, drift and rate must be finite, got {v}, {b}, {a_rate}")
+    if not v > 0.0:
+        return 0.0
+    mu = 1.0 / (1.0 / m_R + 1.0 / m_H)
+    omega = math.sqrt(k / mu)
+    beta, gamma = b / (omega * v), a_rate * mu / omega
+    theta = math.atan2(1.0, -beta)             # ωt* of the drifted peak
+    sin, cos = math.sin(theta), math.cos(theta)
+    i_drift = theta - 0.75 * sin - 0.25 * theta * theta * sin - 0.25 * theta * cos
+    i_speed = 0.25 * theta * (sin - theta * cos)
+    return v * math.sqrt(mu * k) * (beta + math.sqrt(1.0 + beta * beta)
+                                    - gamma * (beta * i_drift + i_speed))
+
+
+class ForcedClosedForm:
+    """X(t) of Ẋ = AX + b e₆, X(0) = v_c e₆ (``controlled_contact.contact_system``'s A, b the
+    drift): X = V(e^{Λt}c + φ(Λ, t)d), c = V⁻¹X(0), d = V⁻¹b e₆, φ = (e^{λt} − 1)/λ (t for
+    λ = 0: the null-space channel's free position mode)."""
+
+    def __init__(self, A: np.ndarray, approach_speed: float, drift: float):
+        self.eigenvalues, vectors = np.linalg.eig(A)
+        unit = np.zeros(A.shape[0])
+        unit[-1] = 1.0
+        c = np.linalg.solve(vectors, unit * float(approach_speed))
+        d = np.linalg.solve(vectors, unit * float(drift))
+        self._zero = np.abs(self.eigenvalues) < 1e-9 * max(1.0, float(np.max(np.abs(self.eigenvalues))))
+        safe = np.where(self._zero, 1.0, self.eigenvalues)
+        self._p_c, self._p_d = vectors[-2] * c, vectors[-2] * d
+        self._safe = safe
+
+    def penetration(self, times) -> tuple[np.ndarray, np.ndarray]:
+        """(p [m], ṗ [m/s]) at ``times`` [s]."""
+        t = np.asarray(times, dtype=float)[:, None]
+        lam = self.eigenvalues[None, :]
+        modes = np.exp(t * lam)
+        phi = np.where(self._zero[None, :], t, (modes - 1.0) / self._safe[None, :])
+        p = modes @ self._p_c + phi @ self._p_d
+        rate = (modes * lam) @ self._p_c + modes @ self._p_d
+        return np.real(p), np.real(rate)
+
+
+def drift_controlled_peak_force(a_r: float, a_n: float, m_H: float, stiffness: float, kp: float,
+                                kv: float, kn: float, approach_speed: float, drift: float) -> float:
+    """F [N]: the largest k·p(t) of the controlled contact with the drift b [m/s²] (module
+    docstring) before the contact opens or within ``HORIZON_PERIODS`` contact periods;
+    b = 0 gives ``controlled_contact.controlled_peak_force``."""
+    if not approach_speed > 0.0:
+        return 0.0
+    A = contact_system(a_r, a_n, m_H, stiffness, kp, kv, kn)
+    if not math.isfinite(float(drift)):
+        raise InvalidInput(f"drift must be finite, got {drift!r}")
+    solution = ForcedClosedForm(A, approach_speed, drift)
+    k = float(stiffness)
+    period = 2.0 * math.pi / math.sqrt(k * (1.0 / m_H + max(a_r + a_n, 0.0)))
+    times = np.linspace(0.0, HORIZON_PERIODS * period, int(HORIZON_PERIODS * SAMPLES_PER_PERIOD) + 1)
+    p, rate = solution.penetration(times)
+    opened = np.flatnonzero(p[1:] <= 0.0)
+    end = opened[0] + 1 if opened.size else len(times) - 1
+    best = int(np.argmax(p[:end + 1]))
+    peak = float(p[best])
+    if 0 < best < end:
+        lo, hi = times[best - 1], times[best + 1]
+        for _ in range(BISECTION_STEPS):
+            mid = 0.5 * (lo + hi)
+            if solution.penetration([mid])[1][0] > 0.0:
+                lo = mid
+            else:
+                hi = mid
+        peak = max(peak, float(solution.penetration([0.5 * (lo + hi)])[0][0]))
+    return k * max(peak, 0.0)
