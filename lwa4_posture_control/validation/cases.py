@@ -34,8 +34,9 @@ from ..core.offline.experiment import ExperimentConfig, run_experiment, session_
 from ..core.robot.model import ArmModel
 from ..core.safety.body_model import BodyModel, reduced_mass
 from ..core.safety.contact import BodyPoints, ContactMonitor
-from ..core.safety.contact_motion import (controlled_acceleration, drift_controlled_peak_force,
-                                          drift_peak_force, free_arm_acceleration, motion_terms)
+from ..core.safety.contact_motion import (channel_terms, controlled_acceleration, drift_peak_force,
+                                          free_arm_acceleration, motion_terms,
+                                          moving_controlled_peak_force)
 from ..core.safety.controlled_contact import (HORIZON_PERIODS, channel_inverse_masses,
                                               controlled_peak_force)
 from ..errors import InvalidInput
@@ -177,16 +178,16 @@ def make_case(arm: ArmModel, monitor: ContactMonitor, body_model: BodyModel, pos
                                      BodyPoints.single(centre, PREDICTION_RADIUS, region_name), 0)
     m_R, v_c = prediction.reflected_mass, prediction.approach_speed
     iso = prediction.predicted_force
-    controlled, channels = iso, None
+    controlled = iso
     if controller == "on" and v_c > 0.0:
-        a_r, a_n = channels = channel_inverse_masses(moving.J, prediction.jacobian, normal, moving.M_inv)
+        a_r, a_n = channel_inverse_masses(moving.J, prediction.jacobian, normal, moving.M_inv)
         controlled = max(iso, controlled_peak_force(a_r, a_n, region.mass, region.stiffness,
                                                     *controller_gains(parameters), v_c))
     link_name = arm.model.names[prediction.joint_id].replace("_joint", "_link")
     world_normal = arm._R_base @ normal
     motion, drift, a_rate = _motion_prediction(arm, posture.q, qd, prediction, pair.local_point,
                                                world_normal, region, m_R, v_c, controller,
-                                               parameters, channels)
+                                               parameters)
     mu = reduced_mass(m_R, region.mass)
     period = 2.0 * math.pi * math.sqrt(mu / region.stiffness)
     window = 1.1 * HORIZON_PERIODS * period
@@ -200,10 +201,11 @@ def make_case(arm: ArmModel, monitor: ContactMonitor, body_model: BodyModel, pos
 
 
 def _motion_prediction(arm, q, qd, prediction, local_point, world_normal, region, m_R, v_c,
-                       controller, parameters, a_r_n):
+                       controller, parameters):
     """(F_motion [N], b [m/s²], ȧ [1/(kg·s)]) of ``core.safety.contact_motion`` at the first
-    touch: the free arm's drift and inverse-mass rate (controller off), or the controlled
-    contact with the drift of the controller's zero-error acceleration (controller on)."""
+    touch: the free arm with its drift and inverse-mass rate (controller off), or the
+    controlled contact with the drift of the controller's zero-error acceleration and the
+    channel inverse masses' rates (controller on)."""
     model, data = arm.model, arm.model.createData()
     q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
     if controller == "on":
@@ -216,8 +218,10 @@ def _motion_prediction(arm, q, qd, prediction, local_point, world_normal, region
     if not v_c > 0.0:
         return 0.0, b, a_rate
     if controller == "on":
-        return drift_controlled_peak_force(*a_r_n, region.mass, region.stiffness, kp, kv, kn,
-                                           v_c, b), b, a_rate
+        channels = channel_terms(model, data, q, qd, arm.tip_frame_id, prediction.joint_id,
+                                 local_point, world_normal)
+        return moving_controlled_peak_force(*channels, region.mass, region.stiffness, kp, kv, kn,
+                                            v_c, b), b, a_rate
     return drift_peak_force(m_R, region.mass, region.stiffness, v_c, b, a_rate), b, a_rate
 
 

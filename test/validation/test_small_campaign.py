@@ -42,6 +42,7 @@ def test_free_arm_head_on_peak_is_the_iso_prediction(setting, link, region):
     assert row["reflected_mass_mujoco"] == pytest.approx(row["reflected_mass"], rel=1e-9)
     assert row["predicted_force_controlled"] == row["predicted_force"]
     assert abs(row["ratio"] - 1.0) <= 0.01, row
+    assert abs(row["ratio_motion"] - 1.0) <= 0.01, row       # with the motion during the contact
     assert row["first_peak_force"] == pytest.approx(row["simulated_peak_force"], rel=1e-9)  # one peak
     assert row["halvings"] <= 3 and row["physics_step"] <= 1e-4   # converged to 0.1 %
 
@@ -53,6 +54,7 @@ def test_controller_pushes_on_and_the_correction_follows(setting):
     assert row["ratio_iso"] > 1.03, row
     assert row["predicted_force_controlled"] > row["predicted_force"]
     assert abs(row["ratio"] - 1.0) <= 0.02, row
+    assert abs(row["ratio_motion"] - 1.0) <= 0.02, row
     hand = _row(setting, "arm_7_link", "hands_fingers", "on")   # short contact: little effect
     assert abs(hand["ratio"] - 1.0) <= 0.02 and hand["ratio_iso"] < 1.02, hand
     lines = summary_lines([row, hand])

@@ -189,3 +189,88 @@ def drift_controlled_peak_force(a_r: float, a_n: float, m_H: float, stiffness: f
                 hi = mid
         peak = max(peak, float(solution.penetration([0.5 * (lo + hi)])[0][0]))
     return k * max(peak, 0.0)
+
+
+def channel_terms(model, data, q, qd, tip_frame_id: int, joint_id: int, local_point,
+                  normal) -> tuple:
+    """(a_r, a_n, ȧ_r, ȧ_n) [1/kg, 1/(kg·s)]: ``controlled_contact``'s channel inverse masses
+    a_r = (Jw)ᵀG⁻¹(JM⁻¹w), G = JJᵀ (J⁺ undamped), a_n = wᵀM⁻¹w − a_r, and their rates along
+    the motion q̇ (the product rule on J, J_c, M with J̇, J̇_c, Ṁ = C + Cᵀ), the tip's J and
+    the contact point's J_c in the world frame with the world unit ``normal``."""
+    q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
+    u = np.asarray(normal, dtype=float)
+    u = u / np.linalg.norm(u)
+    pin.computeJointJacobiansTimeVariation(model, data, q, qd)
+    pin.updateFramePlacements(model, data)
+    J = pin.getFrameJacobian(model, data, tip_frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
+    Jdot = pin.getFrameJacobianTimeVariation(model, data, tip_frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
+    _, Jc, Jc_dot = point_jacobian_and_rate(model, data, joint_id, local_point)
+    w, w_rate = Jc.T @ u, Jc_dot.T @ u
+    M = pin.crba(model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    C = pin.computeCoriolisMatrix(model, data, q, qd)
+    m = np.linalg.solve(M, w)
+    m_rate = np.linalg.solve(M, w_rate - (C + C.T) @ m)
+    G_inv = np.linalg.inv(J @ J.T)
+    G_rate = Jdot @ J.T + J @ Jdot.T
+    s, r = J @ w, J @ m
+    s_rate, r_rate = Jdot @ w + J @ w_rate, Jdot @ m + J @ m_rate
+    a_r = float(s @ G_inv @ r)
+    a_total = float(w @ m)
+    a_r_rate = float(s_rate @ G_inv @ r + s @ G_inv @ r_rate - s @ G_inv @ G_rate @ G_inv @ r)
+    a_total_rate = float(w_rate @ m + w @ m_rate)
+    return a_r, a_total - a_r, a_r_rate, a_total_rate - a_r_rate
+
+
+#: RK4 steps per undamped contact period of ``moving_controlled_peak_force``
+RK4_STEPS_PER_PERIOD = 512
+
+
+def moving_controlled_peak_force(a_r: float, a_n: float, a_r_rate: float, a_n_rate: float,
+                                 m_H: float, stiffness: float, kp: float, kv: float, kn: float,
+                                 approach_speed: float, drift: float) -> float:
+    """F [N]: the controlled contact with the drift b [m/s²] and the channel inverse masses
+    varying along the motion, a_r + ȧ_r t and a_n + ȧ_n t (the closed loop linearised about
+    the undisturbed motion, its coefficients to first order in t): Ẋ = A(t)X + b e₆ by RK4
+    (``RK4_STEPS_PER_PERIOD`` per contact period), the largest k·p before the contact opens
+    or within ``HORIZON_PERIODS`` periods, the peak between samples from the parabola
+    through the largest sample and its neighbours. With ȧ_r = ȧ_n = 0 it is
+    ``drift_controlled_peak_force``'s system."""
+    if not approach_speed > 0.0:
+        return 0.0
+    contact_system(a_r, a_n, m_H, stiffness, kp, kv, kn)          # validates the arguments
+    values = (a_r_rate, a_n_rate, drift)
+    if not all(math.isfinite(float(x)) for x in values):
+        raise InvalidInput(f"rates and drift must be finite, got {values}")
+    k, m_H = float(stiffness), float(m_H)
+    period = 2.0 * math.pi / math.sqrt(k * (1.0 / m_H + max(a_r + a_n, 0.0)))
+    h = period / RK4_STEPS_PER_PERIOD
+
+    def derivative(t, x):
+        force = k * x[4]
+        r = -kp * x[0] - kv * x[1] - (a_r + a_r_rate * t) * force
+        n = -kn * x[3] - (a_n + a_n_rate * t) * force
+        return np.array((x[1], r, x[3], n, x[5], r + n - force / m_H + drift))
+
+    x = np.zeros(6)
+    x[5] = float(approach_speed)
+    p = [0.0]
+    for i in range(int(HORIZON_PERIODS * RK4_STEPS_PER_PERIOD)):
+        t = i * h
+        k1 = derivative(t, x)
+        k2 = derivative(t + 0.5 * h, x + 0.5 * h * k1)
+        k3 = derivative(t + 0.5 * h, x + 0.5 * h * k2)
+        k4 = derivative(t + h, x + h * k3)
+        x = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        if x[4] <= 0.0:
+            break
+        p.append(float(x[4]))
+    p = np.asarray(p)
+    best = int(np.argmax(p))
+    peak = float(p[best])
+    if 0 < best < len(p) - 1:
+        a, c = p[best - 1], p[best + 1]
+        curvature = a - 2.0 * peak + c
+        if curvature < 0.0:
+            peak -= 0.125 * (a - c) ** 2 / curvature
+    return k * max(peak, 0.0)

@@ -13,8 +13,8 @@ from scipy.integrate import solve_ivp
 from lwa4_posture_control.core.robot.model import ArmModel
 from lwa4_posture_control.core.safety.body_model import load_body_model, predicted_force
 from lwa4_posture_control.core.safety.contact_motion import (
-    controlled_acceleration, drift_controlled_peak_force, drift_peak_force, free_arm_acceleration,
-    motion_terms, point_jacobian_and_rate)
+    channel_terms, controlled_acceleration, drift_controlled_peak_force, drift_peak_force,
+    free_arm_acceleration, motion_terms, moving_controlled_peak_force, point_jacobian_and_rate)
 from lwa4_posture_control.core.safety.controlled_contact import (HORIZON_PERIODS,
                                                                  controlled_peak_force)
 from lwa4_posture_control.errors import InvalidInput
@@ -205,3 +205,60 @@ def test_bad_input_is_one_clear_error():
     with pytest.raises(InvalidInput, match="drift"):
         drift_controlled_peak_force(0.1, 0.0, 1.0, 1e4, *GAINS, 0.1, math.inf)
     assert drift_peak_force(1.0, 1.0, 1e4, 0.0, 0.3) == 0.0
+
+
+def test_channel_terms_match_the_channels_and_their_finite_differences(arm):
+    from lwa4_posture_control.core.safety.controlled_contact import channel_inverse_masses
+    model, data = arm.model, arm.model.createData()
+    joint, u = 4, np.array([0.6, 0.0, -0.8])
+    qdd = controlled_acceleration(model, data, Q, QD, arm.tip_frame_id, 50.0)
+    a_r, a_n, a_r_rate, a_n_rate = channel_terms(model, data, Q, QD, arm.tip_frame_id, joint,
+                                                 LOCAL, u)
+
+    def channels(q):
+        d = model.createData()
+        pin.computeJointJacobians(model, d, q)
+        pin.computeJointJacobiansTimeVariation(model, d, q, np.zeros(arm.n))
+        pin.updateFramePlacements(model, d)
+        J = pin.getFrameJacobian(model, d, arm.tip_frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
+        _, Jc, _ = point_jacobian_and_rate(model, d, joint, LOCAL)
+        M = pin.crba(model, d, q)
+        M_inv = np.linalg.inv(np.triu(M) + np.triu(M, 1).T)
+        return np.array(channel_inverse_masses(J, Jc, u, M_inv))
+
+    np.testing.assert_allclose((a_r, a_n), channels(Q), rtol=1e-9)
+    h = 1e-5
+    path = lambda t: Q + QD * t + 0.5 * qdd * t * t
+    np.testing.assert_allclose((a_r_rate, a_n_rate), (channels(path(h)) - channels(path(-h))) / (2 * h),
+                               rtol=1e-5, atol=1e-8)
+
+
+def _moving_ode(a_r, a_n, a_r_rate, a_n_rate, m_H, k, kp, kv, kn, v, b):
+    def rhs(t, x):
+        y_r, yd_r, y_n, yd_n, z, zd = x
+        force = k * (v * t + 0.5 * b * t * t + y_r + y_n - z)
+        return [yd_r, -kp * y_r - kv * yd_r - (a_r + a_r_rate * t) * force, yd_n,
+                -kn * yd_n - (a_n + a_n_rate * t) * force, zd, force / m_H]
+    horizon = HORIZON_PERIODS * 2 * math.pi / math.sqrt(k * (1.0 / m_H + a_r + a_n))
+    t = np.linspace(0.0, horizon, 30001)
+    sol = solve_ivp(rhs, (0.0, horizon), np.zeros(6), t_eval=t, rtol=1e-11, atol=1e-14,
+                    method="DOP853")
+    y_r, _, y_n, _, z, _ = sol.y
+    p = v * t + 0.5 * b * t * t + y_r + y_n - z
+    opened = np.flatnonzero(p[1:] <= 0.0)
+    end = opened[0] + 1 if opened.size else len(t)
+    return k * p[:end].max()
+
+
+@pytest.mark.parametrize("a_r, a_n, rates, region, v, b", [
+    (0.05, 0.02, (0.03, 0.005), "abdomen", 0.06, 0.01),
+    (0.009, 0.065, (-0.001, 0.09), "abdomen", 0.044, -0.005),
+    (0.4, 0.2, (-0.2, 0.1), "chest", 0.2, 0.05), (0.6, 0.0, (0.0, 0.0), "face", 0.3, 0.2)])
+def test_moving_controlled_contact_matches_an_ode(a_r, a_n, rates, region, v, b):
+    body = load_body_model().region(region)
+    expected = _moving_ode(a_r, a_n, *rates, body.mass, body.stiffness, *GAINS, v, b)
+    got = moving_controlled_peak_force(a_r, a_n, *rates, body.mass, body.stiffness, *GAINS, v, b)
+    assert got == pytest.approx(expected, rel=1e-6)
+    if rates == (0.0, 0.0):
+        assert got == pytest.approx(drift_controlled_peak_force(a_r, a_n, body.mass, body.stiffness,
+                                                                *GAINS, v, b), rel=1e-6)
