@@ -160,6 +160,12 @@ class ForcedClosedForm:
         return np.real(p), np.real(rate)
 
 
+def _until_open(p: np.ndarray) -> np.ndarray:
+    """The samples of p [m] up to and including its first return to ≤ 0 after t = 0."""
+    closed = p[1:] > 0.0
+    return p if closed.all() else p[:int(np.argmin(closed)) + 2]
+
+
 def drift_controlled_peak_force(a_r: float, a_n: float, m_H: float, stiffness: float, kp: float,
                                 kv: float, kn: float, approach_speed: float, drift: float) -> float:
     """F [N]: the largest k·p(t) of the controlled contact with the drift b [m/s²] (module
@@ -174,12 +180,10 @@ def drift_controlled_peak_force(a_r: float, a_n: float, m_H: float, stiffness: f
     k = float(stiffness)
     period = 2.0 * math.pi / math.sqrt(k * (1.0 / m_H + max(a_r + a_n, 0.0)))
     times = np.linspace(0.0, HORIZON_PERIODS * period, int(HORIZON_PERIODS * SAMPLES_PER_PERIOD) + 1)
-    p, rate = solution.penetration(times)
-    opened = np.flatnonzero(p[1:] <= 0.0)
-    end = opened[0] + 1 if opened.size else len(times) - 1
-    best = int(np.argmax(p[:end + 1]))
+    p = _until_open(solution.penetration(times)[0])
+    best = int(np.argmax(p))
     peak = float(p[best])
-    if 0 < best < end:
+    if 0 < best < len(p) - 1:         # a maximum inside the contact: refine on ṗ = 0
         lo, hi = times[best - 1], times[best + 1]
         for _ in range(BISECTION_STEPS):
             mid = 0.5 * (lo + hi)

@@ -115,21 +115,8 @@ def test_one_dimensional_drift_matches_an_ode(region, m_R, v, beta, gamma):
 
 
 def _controlled_ode(a_r, a_n, m_H, k, kp, kv, kn, v, b):
-    """The controlled contact with the drift written out directly (not through A)."""
-    def rhs(t, x):
-        y_r, yd_r, y_n, yd_n, z, zd = x
-        force = k * (v * t + 0.5 * b * t * t + y_r + y_n - z)
-        return [yd_r, -kp * y_r - kv * yd_r - a_r * force, yd_n, -kn * yd_n - a_n * force,
-                zd, force / m_H]
-    horizon = HORIZON_PERIODS * 2 * math.pi / math.sqrt(k * (1.0 / m_H + a_r + a_n))
-    t = np.linspace(0.0, horizon, 30001)
-    sol = solve_ivp(rhs, (0.0, horizon), np.zeros(6), t_eval=t, rtol=1e-11, atol=1e-14,
-                    method="DOP853")
-    y_r, _, y_n, _, z, _ = sol.y
-    p = v * t + 0.5 * b * t * t + y_r + y_n - z
-    opened = np.flatnonzero(p[1:] <= 0.0)
-    end = opened[0] + 1 if opened.size else len(t)
-    return k * p[:end].max()
+    """The controlled contact with the drift (``_moving_ode`` with constant masses)."""
+    return _moving_ode(a_r, a_n, 0.0, 0.0, m_H, k, kp, kv, kn, v, b)
 
 
 @pytest.mark.parametrize("a_r, a_n, region, v, b", [
