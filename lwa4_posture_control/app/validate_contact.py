@@ -106,7 +106,8 @@ def run(args) -> int:
     steps = sorted({row["physics_step"] for row in rows if row["status"] == "ok"})
     summary = {"controller": args.controller, "samples": args.samples, "rows": len(rows),
                "seed": args.seed, "stress_per_case": args.stress,
-               "cross_check": check, "groups": grouped(rows), "wall_s": wall,
+               "cross_check": check, "groups": grouped(rows),
+               "groups_motion": grouped(rows, "ratio_motion"), "wall_s": wall,
                "physics_steps_s": steps}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     title = (f"lwa4 validate-contact --samples {args.samples} --controller {args.controller} "

@@ -102,21 +102,30 @@ def ratio_statistics(ratios) -> dict:
             "worst": worst, "p95_abs_error": float(np.percentile(np.abs(r - 1.0), 95))}
 
 
-def grouped(rows) -> dict:
+def grouped(rows, key: str = "ratio") -> dict:
+    """``ratio_statistics`` of column ``key`` per group (rows where it is finite)."""
     groups = {}
     for row in rows:
-        if row["status"] == "ok":
-            groups.setdefault(group_name(row), []).append(row["ratio"])
+        if row["status"] == "ok" and math.isfinite(row.get(key, math.nan)):
+            groups.setdefault(group_name(row), []).append(row[key])
     return {name: ratio_statistics(values) for name, values in groups.items()}
 
 
 def summary_lines(rows) -> list[str]:
-    """``<group>: n, median, p95, worst ratio`` lines (ratio = simulated / prediction)."""
+    """``<group>: n, median, p95, worst ratio`` lines (ratio = simulated / prediction), with
+    the nominal groups' figures against the prediction with the motion during the contact."""
     lines = []
+    motion = grouped(rows, "ratio_motion")
     for name, s in grouped(rows).items():
-        lines.append(f"{name}: {s['count']} collisions, F_sim/F_pred median {s['median']:.4f}, "
-                     f"95th percentile {s['p95']:.4f}, worst {s['worst']:.4f} "
-                     f"(range {s['min']:.4f}–{s['max']:.4f})")
+        line = (f"{name}: {s['count']} collisions, F_sim/F_pred median {s['median']:.4f}, "
+                f"95th percentile {s['p95']:.4f}, worst {s['worst']:.4f} "
+                f"(range {s['min']:.4f}–{s['max']:.4f})")
+        m = motion.get(name)
+        if m is not None and name.startswith("controller"):
+            line += (f"; with the motion during the contact: median {m['median']:.4f}, "
+                     f"|F_sim/F_pred − 1| 95th percentile {m['p95_abs_error']:.4f}, worst {m['worst']:.4f} "
+                     f"(range {m['min']:.4f}–{m['max']:.4f})")
+        lines.append(line)
     failed = sum(row["status"] != "ok" for row in rows)
     if failed:
         lines.append(f"{failed} collision(s) failed (see the error column)")
