@@ -94,7 +94,7 @@ def _motion_lines(rows) -> list[str]:
         first = np.array([r["first_peak_force"] / r["predicted_force_motion"] for r in nominal_on
                           if r.get("predicted_force_motion", 0.0) > 0.0
                           and np.isfinite(r.get("first_peak_force", np.nan))])
-        lines.append("| controller on, corrected, with the drift during the contact | \\|F_sim/F_pred,ctl − 1\\| ≤ 2 % "
+        lines.append("| controller on, corrected, with the motion during the contact | \\|F_sim/F_pred,ctl − 1\\| ≤ 2 % "
                      f"(95th percentile), never below 0.98 | {100 * np.percentile(np.abs(controlled - 1), 95):.2f} %, "
                      f"lowest {controlled.min():.4f}, highest {controlled.max():.4f}; the first (transient) peak: "
                      f"{100 * np.percentile(np.abs(first - 1), 95):.2f} %, {first.min():.4f}–{first.max():.4f} |")
@@ -102,20 +102,25 @@ def _motion_lines(rows) -> list[str]:
 
 
 def duration_table(rows) -> str:
-    """F_sim / F_ISO under the controller (nominal rows) by contact duration."""
+    """F_sim / F_ISO, / F_ctl and / F_motion (with the motion during the contact) under the
+    controller (nominal rows) by contact duration."""
     selected = _nominal(rows, "on")
-    lines = ["| contact duration | collisions | F_sim/F_ISO median | max | F_sim/F_ctl median | min |",
-             "|---|---|---|---|---|---|"]
+    lines = ["| contact duration | collisions | F_sim/F_ISO median | max | F_sim/F_ctl median | min "
+             "| F_sim/F_motion median | min | max |", "|---|---|---|---|---|---|---|---|---|"]
     for lo, hi in zip(DURATION_BINS_S[:-1], DURATION_BINS_S[1:]):
         bin_rows = [r for r in selected if lo <= r["contact_duration"] < hi]
         label = f"{1e3 * lo:.0f}–{1e3 * hi:.0f} ms" if np.isfinite(hi) else f"≥ {1e3 * lo:.0f} ms"
         if not bin_rows:
-            lines.append(f"| {label} | 0 | – | – | – | – |")
+            lines.append(f"| {label} | 0 | – | – | – | – | – | – | – |")
             continue
         iso = np.array([r["ratio_iso"] for r in bin_rows])
         ctl = np.array([r["ratio"] for r in bin_rows])
+        motion = np.array([r.get("ratio_motion", np.nan) for r in bin_rows], dtype=float)
+        motion = motion[np.isfinite(motion)]
+        moved = (f"{np.median(motion):.4f} | {motion.min():.4f} | {motion.max():.4f}" if motion.size
+                 else "– | – | –")
         lines.append(f"| {label} | {len(bin_rows)} | {np.median(iso):.4f} | {iso.max():.4f} | "
-                     f"{np.median(ctl):.4f} | {ctl.min():.4f} |")
+                     f"{np.median(ctl):.4f} | {ctl.min():.4f} | {moved} |")
     return "\n".join(lines)
 
 
