@@ -1,5 +1,5 @@
-"""``lwa4 pfl-bench --out DIR [--workers N] [--scheduler ADDRESS]``: the power-and-force-
-limiting benchmark suite (config/pfl_bench/) on Dask, its table printed and written to
+"""``lwa4 pfl-bench --out DIR [--robot NAME|FILE] [--workers N] [--scheduler ADDRESS]``: the
+power-and-force-limiting benchmark suite of an arm (config/pfl_bench/[<robot>/]) on Dask, its table printed and written to
 ``DIR/results.md`` and ``DIR/results.json`` (docs/posture-suite.md). Not a certified safety
 function: estimates in simulation."""
 
@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 from ..core.control.objectives import OBJECTIVES
+from ..core.robot.description import add_robot_argument
 from ..core.offline.warmup import warm_up_if_needed
 from ..errors import InvalidInput, SweepError
 from ..output_paths import prepare_output_dir
@@ -23,7 +24,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, required=True,
                         help="output directory (results.md, results.json)")
     parser.add_argument("--scenarios", type=Path, nargs="+",
-                        help="scenario files or directories (default: the package's config/pfl_bench/)")
+                        help="scenario files or directories (default: the robot's packaged suite, "
+                             "config/pfl_bench/ for lwa4d, config/pfl_bench/<robot>/ for the others)")
+    add_robot_argument(parser, default=None,
+                       help_tail="; every scenario must be placed for it (its robot key)")
     parser.add_argument("--objectives", nargs="+", default=list(SUITE_OBJECTIVES),
                         help=f"objectives to run, none first (default: {' '.join(SUITE_OBJECTIVES)})")
     parser.add_argument("--path-samples", type=int, default=PATH_SAMPLES,
@@ -46,7 +50,7 @@ def run(args) -> int:
             raise InvalidInput(f"--out {args.out}: no {RESULTS_JSON} to render (run the suite first)")
         print(rerender(args.out), end="")
         return 0
-    scenarios = load_suite(args.scenarios)
+    scenarios = load_suite(args.scenarios, args.robot)
     unknown = [o for o in args.objectives if o not in OBJECTIVES]
     if unknown:
         raise InvalidInput(f"--objectives: unknown objective {unknown[0]!r}; accepted: {', '.join(OBJECTIVES)}")
@@ -64,7 +68,8 @@ def run(args) -> int:
     if args.scheduler is None:
         warm_up_if_needed(lambda notice: print(f"lwa4 pfl-bench: {notice}", flush=True))
     where = args.scheduler or "a local cluster on 127.0.0.1"
-    print(f"lwa4 pfl-bench: {len(scenarios)} scenarios, {len(tasks)} tasks on {where}", flush=True)
+    print(f"lwa4 pfl-bench: robot {scenarios[0].robot}, {len(scenarios)} scenarios, {len(tasks)} tasks "
+          f"on {where}", flush=True)
     started = time.perf_counter()
 
     def progress(done, total):
@@ -72,6 +77,7 @@ def run(args) -> int:
               file=sys.stderr, flush=True)
 
     meta = provenance()                  # the commit whose code runs, taken before it runs
+    meta["robot"] = scenarios[0].robot
     with dask_client(args.scheduler, args.workers, dashboard=False) as client:
         meta["workers"] = args.scheduler or str(len(client.scheduler_info().get("workers", {})))
         results = execute(tasks, client, progress)

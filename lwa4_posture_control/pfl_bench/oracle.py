@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.offline.experiment import PAPER_Q0
 from ..core.robot.inverse_kinematics import TipInverseKinematics
 from ..core.robot.model import ArmModel
 from ..core.safety.body_model import load_body_model
@@ -45,9 +44,10 @@ class Oracle:
 
     def __init__(self, scenario: BenchScenario, model: ArmModel | None = None):
         self.scenario = scenario
-        self.model = model or ArmModel()
+        self.model = model or scenario.model()
+        self.q0 = scenario.q0            # the robot's rest posture: where every run starts
         self.config = scenario.controller_config("none")
-        self.trajectory = self.config.make_trajectory(self.model.tip_position(np.array(PAPER_Q0)))
+        self.trajectory = self.config.make_trajectory(self.model.tip_position(self.q0))
         self.lap = float(self.trajectory.duration)
         self.ik = TipInverseKinematics(self.model)
         self.monitor = ContactMonitor(self.model, load_body_model(self.config.body_model_file))
@@ -65,7 +65,7 @@ class Oracle:
 
     def reference_postures(self, taus) -> list[np.ndarray]:
         """q_ref(τ) at each of ``taus`` (increasing): IK continued from q0 along the path."""
-        q = np.array(PAPER_Q0)
+        q = self.q0.copy()
         postures, tau = [], 0.0
         for target in taus:
             while tau < target:

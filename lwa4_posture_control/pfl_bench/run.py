@@ -16,18 +16,18 @@ the cycle before (``scenario.py``). Not a certified safety function.
   (``path_scaling.permissible_scaling``: what the governor would have to do), the lap time
   ∫dτ/σ* that follows (``static_lap_time_s``, the oracle's convention applied to this run's
   postures) and ``task_over_speed_limit_samples`` (cycles whose path alone needs more than
-  speed_limit_fraction of a joint's speed limit).
+  speed_limit_fraction of a joint's speed limit), and ``binding_share_by_region`` (the same
+  share split by the region of the pair that limits σ*: which body regions make ISO bind).
 """
 
 from __future__ import annotations
 
-import functools
 import math
 import time
 
 import numpy as np
 
-from ..core.offline.experiment import PAPER_Q0, governor_metrics
+from ..core.offline.experiment import governor_metrics
 from ..core.robot.model import ArmModel
 from ..core.robot.simulator import ArmSimulator
 from ..core.control.session import ControlSession
@@ -39,25 +39,21 @@ SCALING_EVERY = 10     # cycles between σ* evaluations of the ungoverned refere
 AFTER = 2.0            # s: tracking figures after the start transient
 
 
-@functools.lru_cache(maxsize=1)
-def _model() -> ArmModel:
-    return ArmModel()
-
-
 def run_scenario(scenario: BenchScenario, objective: str, governed: bool = True,
                  model: ArmModel | None = None) -> dict:
-    """The figures of one run (module docstring)."""
+    """The figures of one run (module docstring), on the scenario's robot from its rest
+    posture q0 (``model``: that robot's ``ArmModel``, default built once per process)."""
     started = time.perf_counter()
-    model = model or _model()
+    model = model or scenario.model()
     config = scenario.controller_config(objective, governed)
     session = ControlSession(model, config)
-    sim = ArmSimulator(model, np.array(PAPER_Q0), dt=1.0 / RATE)
+    sim = ArmSimulator(model, scenario.q0, dt=1.0 / RATE)
     steps = int(round(scenario.duration * RATE))
     names = ("path_time", "speed_scaling", "tip_error", "e_N", "speed_fraction", "approach_speed",
              "permissible_speed", "contact_distance", "speed_budget", "task_too_fast")
     log = {name: np.full(steps, np.nan) for name in names}
     velocity_limit = model.limits.velocity
-    scaling, tau, lap = [], 0.0, None
+    scaling, limiting, tau, lap = [], [], 0.0, None
     for k in range(steps):
         t = k / RATE
         step = session.step(sim.q, sim.qd, t, body_points=scenario.person_at(tau))
@@ -79,13 +75,29 @@ def run_scenario(scenario: BenchScenario, objective: str, governed: bool = True,
             _, x_prime, _ = session.trajectory.sample(tau)
             if np.any(x_prime):
                 qd_path = path_joint_velocity(step.state.J, x_prime)
-                scaling.append(permissible_scaling(
+                permitted = permissible_scaling(
                     session.contact_monitor, step.state, scenario.person_at(tau), qd_path,
-                    config.safety_factor, config.pfl_distance).sigma)
+                    config.safety_factor, config.pfl_distance)
+                scaling.append(permitted.sigma)
+                limiting.append(None if permitted.binding is None or permitted.sigma >= 1.0
+                                else permitted.binding.region)
             else:
                 scaling.append(1.0)
+                limiting.append(None)
         sim.step(out.tau, 1.0 / RATE)
-    return _figures(log, lap, governed, np.array(scaling), config, time.perf_counter() - started)
+    result = _figures(log, lap, governed, np.array(scaling), config, time.perf_counter() - started)
+    if not governed:
+        result["binding_share_by_region"] = binding_by_region(limiting)
+    return result
+
+
+def binding_by_region(limiting) -> dict:
+    """{region: share of the σ* samples where ISO binds (σ* < 1) with the limiting pair on a
+    body point of that region}; the shares add up to ``binding_share``."""
+    if not limiting:
+        return {}
+    regions = sorted({r for r in limiting if r is not None})
+    return {r: sum(1 for x in limiting if x == r) / len(limiting) for r in regions}
 
 
 def _figures(log: dict, lap: float, governed: bool, scaling: np.ndarray, config, wall: float) -> dict:

@@ -7,7 +7,8 @@ one governed run per objective, and the oracle in chunks of path times. The tabl
 scenario: the share of the ungoverned lap where ISO binds (σ* < 1), T_none, T per objective,
 T_best (the oracle), each objective's change against none and its captured share of the
 oracle's gain (T_none − T_obj)/(T_none − T_best), the largest governed tip error after 2 s and
-whether the bound held in every governed run (``run.py``).
+whether the bound held in every governed run (``run.py``); below it, per scenario, the body
+regions whose pairs limit σ* in the ungoverned lap.
 """
 
 from __future__ import annotations
@@ -101,6 +102,8 @@ def summarise(scenarios, results: dict, objectives=OBJECTIVES) -> dict:
                "criterion_met": bool(reference["binding_share"] >= CRITERION
                                      and reference["task_over_speed_limit_samples"] == 0),
                "ungoverned_max_speed_fraction": reference["max_speed_fraction"],
+               "binding_share_by_region": reference.get("binding_share_by_region", {}),
+               "robot": scenario.robot,
                "static_lap_time_none_s": reference["static_lap_time_s"],
                "T_none_s": t_none, "T_best_s": t_best,
                "oracle_gain_percent": 100.0 * (t_none - t_best) / t_none,
@@ -173,10 +176,25 @@ def table(report: dict, objectives=OBJECTIVES) -> str:
                              f"{100 * s[o]['median_captured_share']:.0f} %)" for o in others) + ".")
     if any(s[o]["bounded"] for o in others):
         lines.append("> T: the lap was not completed within the run; the figures beside it are bounds.")
+    lines.extend(_region_lines(report["rows"]))
     lines.append(f"ISO binds for >= 30 % of the ungoverned lap within the joint speed limits in "
                  f"{s['criterion_met']} of {s['scenarios']} scenarios.")
     lines.append("Estimates in simulation; not a certified safety function.")
     return "\n".join(lines) + "\n"
+
+
+def _region_lines(rows) -> list[str]:
+    """Which body regions make ISO bind (the limiting pair's region, share of the ungoverned
+    lap of none), one line per scenario, after the robot the suite ran on."""
+    robots = sorted({r.get("robot", "lwa4d") for r in rows})
+    lines = [f"Robot: {', '.join(robots)}. ISO binds by region (the limiting pair's, share of the "
+             "ungoverned lap of none):"]
+    for r in rows:
+        shares = r.get("binding_share_by_region") or {}
+        text = ", ".join(f"{region} {100 * share:.0f} %" for region, share in
+                         sorted(shares.items(), key=lambda item: -item[1])) or "none recorded"
+        lines.append(f"- {r['scenario']}: {text}")
+    return lines
 
 
 def provenance(workers: str = "") -> dict:

@@ -4,16 +4,18 @@ the self-motion manifold within the joint limits; σ*(q) against an independent 
 velocity numpy.linalg.pinv(J)x′, v_max from the body model); σ_best as the maximum over the
 postures; T_best as the sum over the path times."""
 
+import sys
+from pathlib import Path
+
 import numpy as np
-import pinocchio as pin
 import pytest
 
-from lwa4_posture_control.core.safety.body_model import load_body_model, permissible_speed
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from pfl_brute_force import brute_scaling  # noqa: E402
 from lwa4_posture_control.pfl_bench.oracle import Oracle, lap_time, path_times
 from lwa4_posture_control.pfl_bench.scenario import load_suite
 
 TAUS = (0.75, 2.6)       # s: the swing approaches the first face, then the second
-H = 1e-6
 
 
 @pytest.fixture(scope="module")
@@ -23,32 +25,7 @@ def oracle(model):
 
 
 def _brute_sigma(oracle, q, tau):
-    """min(1, min_i 0.8·v_max,i/a_i) over pairs within pfl_distance, a_i = −ḋ_i along J⁺x′."""
-    model, monitor, config = oracle.model, oracle.monitor, oracle.config
-    person = oracle.scenario.person_at(tau)
-    body_model = load_body_model()
-    _, x_prime, _ = oracle.trajectory.sample(tau)
-    state = model.state(q, np.zeros(model.n))
-    qd = np.linalg.pinv(state.J) @ x_prime
-
-    def distances(q_eval):
-        s = model.state(q_eval, np.zeros(model.n))
-        monitor.evaluate(s, person)
-        return {(link, body): monitor.pair_contact(s, link, body).distance
-                for link in range(len(monitor.link_names)) for body in range(len(person))}
-
-    plus, minus = distances(q + H * qd), distances(q - H * qd)
-    monitor.evaluate(state, person)
-    sigma = 1.0
-    for (link, body), d_plus in plus.items():
-        contact = monitor.pair_contact(state, link, body)
-        if contact.distance > config.pfl_distance:
-            continue
-        a = -(d_plus - minus[(link, body)]) / (2 * H)
-        if a > 1e-9:
-            v_max = permissible_speed(body_model.region(contact.region), contact.reflected_mass)
-            sigma = min(sigma, config.safety_factor * v_max / a)
-    return sigma
+    return brute_scaling(oracle, q, tau)[0]
 
 
 def test_samples_on_the_self_motion_manifold(oracle):

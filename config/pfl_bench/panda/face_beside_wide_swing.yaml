@@ -1,0 +1,17 @@
+# The Franka Emika Panda's version of config/pfl_bench/face_beside_wide_swing.yaml: positions in its base frame,
+# placed around its rest tip. Format: lwa4_posture_control/pfl_bench/scenario.py
+# (docs/posture-suite.md); run by `lwa4 pfl-bench --robot panda`.
+robot: panda
+description: a coworker's face beside each end of a wide swing
+duration: 6.0             # s simulated per run (longer than the governed lap, 3.9-5.0 s)
+params:
+  trajectory:
+    type: waypoints
+    # rest tip of q0 -> one end -> the other end -> back to the rest tip (rest to rest,
+    # minimum-jerk segments), in front of the arm (+x), the tip at the height of its rest posture
+    waypoints: [0.45, -0.25, 0.45,  0.45, 0.25, 0.45,  0.3069, 0.0, 0.4869]  # m
+    waypoint_times: [0.8, 1.8, 2.6]                                        # s
+person:
+  points:
+    - {name: left_face, region: face, radius: 0.08, position: [0.45, -0.45, 0.45]}
+    - {name: right_face, region: face, radius: 0.08, position: [0.45, 0.45, 0.45]}
