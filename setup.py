@@ -29,6 +29,9 @@ setup(
         (os.path.join(SHARE, 'urdf'), _files_in('urdf')),
         (os.path.join(SHARE, 'config'), _files_in('config')),
         (os.path.join(SHARE, 'config', 'pfl_bench'), _files_in(os.path.join('config', 'pfl_bench'))),
+        # the other arms' suites, config/pfl_bench/<robot>/ (lwa4 pfl-bench --robot NAME)
+        *[(os.path.join(SHARE, folder), _files_in(folder))
+          for folder in sorted(os.path.normpath(d) for d in glob(os.path.join('config', 'pfl_bench', '*', '')))],
         (os.path.join(SHARE, 'config', 'robots'), _files_in(os.path.join('config', 'robots'))),
         (os.path.join(SHARE, 'launch'), _files_in('launch')),
     ],

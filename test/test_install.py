@@ -79,6 +79,7 @@ def test_pip_install_into_a_fresh_venv(tmp_path):
         share / 'urdf' / 'lwa4d.urdf',
         share / 'package.xml',
         share / 'config' / 'robots' / 'lwa4d.yaml',
+        share / 'config' / 'pfl_bench' / 'panda' / 'handover_head_nearby.yaml',   # the other arms' suites
         venv / 'share' / 'ament_index' / 'resource_index' / 'packages' / PACKAGE,
     ]
     assert not _missing(expected), f'missing after pip install: {_missing(expected)}'
