@@ -198,7 +198,9 @@ TABLES = {
 }
 
 #: table name -> (benchmark, rows (key prefix, label), columns (key suffix, header)): one
-#: figure per cell, ``<prefix>.<suffix>``
+#: figure per cell, ``<prefix>.<suffix>``. A column (suffix, header, other) takes the figure
+#: ``<suffix>`` of the benchmark ``other`` instead, and a row (prefix, label, {other: file})
+#: names the file that row reads for ``other`` (e.g. each arm's bench_core file).
 MATRICES = {
     "paper": ("paper_experiment",
               [(f"{preset}.{objective}", f"{objective}, {name}")
@@ -219,6 +221,21 @@ MATRICES = {
                   ("min_speed_scaling", "min σ"), ("max_speed_ratio", "max v_c/v_max"),
                   ("max_predicted_force_N", "max F [N] (F_T 65)"),
                   ("bound_max_ratio_settled", "max v_c/(0.8·v_max), settled")]),
+    # one row per arm; the cycle-time columns come from each arm's bench_core file (the row's
+    # third element names it in place of the column's benchmark)
+    "robots": ("robots",
+               [("lwa4d", "lwa4d", {"bench_core": "bench_core"}),
+                ("panda", "panda", {"bench_core": "bench_core_panda"}),
+                ("ur5", "ur5", {"bench_core": "bench_core_ur5"})],
+               [("minimize_force.max_tip_error_after_2s_mm", "max tip error after 2 s, min F [mm]"),
+                ("maximize_force.max_tip_error_after_2s_mm", "max F [mm]"),
+                ("min_ratio_after_5s", "uᵀJJᵀu min/max after 5 s, smallest"), ("end_ratio", "at the end"),
+                ("face", "face at [m]"),
+                ("none.lap_time_s", "governed lap, none [s]"), ("minimize_force.lap_time_s", "min F [s]"),
+                ("none.max_speed_ratio_near", "max v_c/v_max near, none"),
+                ("minimize_force.max_speed_ratio_near", "min F"),
+                ("cycle_median_us", "cycle, median [µs]", "bench_core"),
+                ("cycle_floor_ratio", "cycle / Pinocchio floor", "bench_core")]),
     "contact_q0": ("contact_q0",
                    [("beyond_tip", "0.3 m beyond the tip along +x"), ("above_tip", "0.3 m above the tip"),
                     ("beside_elbow", "0.3 m beside the elbow (+y)"), ("beside_wrist", "0.3 m beside the wrist (+y)"),
@@ -256,24 +273,33 @@ def _row(label: str, doc: dict | None, key: str, benchmark: str) -> str:
 
 
 def matrix(name: str, directory: Path = RESULTS_DIR) -> str:
-    """The matrix table ``name`` of ``MATRICES`` and a line saying where it comes from."""
+    """The matrix table ``name`` of ``MATRICES`` and a line per results file saying where it
+    comes from."""
     benchmark, rows, columns = MATRICES[name]
-    doc = load(benchmark, directory)
-    lines = ["| | " + " | ".join(header for _, header in columns) + " |",
+    docs = {benchmark: load(benchmark, directory)}
+    lines = ["| | " + " | ".join(column[1] for column in columns) + " |",
              "|---|" + "---|" * len(columns)]
-    shown = []
-    for prefix, label in rows:
+    shown = {benchmark: []}
+    for prefix, label, *files in rows:
         cells = []
-        for suffix, _ in columns:
-            fig = None if doc is None else doc["figures"].get(f"{prefix}.{suffix}")
+        for suffix, _, *other in columns:
+            source = (files[0] if files else {}).get(other[0], other[0]) if other else benchmark
+            if source not in docs:
+                docs[source], shown[source] = load(source, directory), []
+            doc = docs[source]
+            key = suffix if other else f"{prefix}.{suffix}"
+            fig = None if doc is None else doc["figures"].get(key)
             cells.append("–" if fig is None else fig["text"])
-            shown += [] if fig is None else [fig]
+            shown[source] += [] if fig is None else [fig]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
-    if doc is None:
-        lines.append(f"\nNot measured yet: `python benchmarks/{benchmark}.py`.")
-    else:
-        lines.append(f"\nFrom [{benchmark}.json](benchmarks/results/{benchmark}.json) "
-                     f"({conditions(doc, shown)}, commit {doc['commit']}): `{doc['command']}`.")
+    lines.append("")
+    for source, doc in docs.items():
+        if doc is None:
+            lines.append(f"Not measured yet: `python benchmarks/{source}.py`." if source == benchmark
+                         else f"Not measured yet: benchmarks/results/{source}.json.")
+        else:
+            lines.append(f"From [{source}.json](benchmarks/results/{source}.json) "
+                         f"({conditions(doc, shown[source])}, commit {doc['commit']}): `{doc['command']}`.")
     return "\n".join(lines)
 
 

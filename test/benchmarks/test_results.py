@@ -153,3 +153,26 @@ def test_every_benchmark_script_writes_its_results(script):
         pytest.skip("the writer itself")
     source = script.read_text()
     assert "Results(" in source and ".write(" in source, f"{script.name} does not write a results file"
+
+
+def test_a_matrix_takes_a_columns_figures_from_each_rows_own_file(tmp_path, monkeypatch):
+    monkeypatch.setitem(results.MATRICES, "unit_arms", (
+        "unit_arms", [("a", "arm a", {"unit_core": "unit_core"}), ("b", "arm b", {"unit_core": "unit_core_b"})],
+        [("lap_s", "lap [s]"), ("cycle_us", "cycle [µs]", "unit_core")]))
+    arms = results.Results("unit_arms", argv=["benchmarks/unit_arms.py"], deterministic=True)
+    arms.add("a.lap_s", 10.24, "s")
+    arms.add("b.lap_s", 10.41, "s")
+    arms.write(tmp_path)
+    for name, cycle in (("unit_core", 40.0), ("unit_core_b", 36.8)):
+        core = results.Results(name, argv=["benchmarks/unit_core.py"])
+        core.add("cycle_us", cycle, "µs")
+        core.write(tmp_path)
+    lines = results.table("unit_arms", tmp_path).splitlines()
+    assert lines[2] == "| arm a | 10.2 | 40 |" and lines[3] == "| arm b | 10.4 | 36.8 |"
+    sources = [line for line in lines if line.startswith("From [")]
+    assert [s.split("]")[0] for s in sources] == ["From [unit_arms.json", "From [unit_core.json",
+                                                   "From [unit_core_b.json"]
+    assert "(deterministic," in sources[0]
+    (tmp_path / "unit_core_b.json").unlink()
+    text = results.table("unit_arms", tmp_path)
+    assert "| arm b | 10.4 | – |" in text and "Not measured yet: benchmarks/results/unit_core_b.json." in text
