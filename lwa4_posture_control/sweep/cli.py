@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 from ..core.offline.warmup import warm_up_if_needed
-from ..core.robot.description import add_robot_argument
+from ..core.robot.description import DEFAULT_ROBOT, add_robot_argument, load_robot
 from ..errors import InvalidInput, SweepError
 from .scenario import experiment_config
 from .spec import load_spec, scenario_id
@@ -77,7 +77,8 @@ def run(args) -> int:
 
         from . import figures
         table = pq.read_table(store.results_path)
-        paths = figures.make_figures(table, spec.objectives, store.root / FIGURE_DIR)
+        base_frame = load_robot(spec.shared.get("robot", DEFAULT_ROBOT), check=False).base_frame
+        paths = figures.make_figures(table, spec.objectives, store.root / FIGURE_DIR, base_frame)
         print(f"lwa4 sweep: figures in {store.root / FIGURE_DIR}: "
               f"{', '.join(p.name for p in paths)}")
         for objective in spec.objectives[1:]:

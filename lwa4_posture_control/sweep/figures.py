@@ -31,6 +31,7 @@ MAPPED = (("min_permissible_speed", "min permissible speed v_max [m/s]", "viridi
           ("max_speed_ratio", "max speed ratio v_c / v_max, all samples", "magma"),
           ("completion_time_s", "lap time [s]", "cividis"))
 DIFFERENCE_COLUMN = "min_permissible_speed"
+DEFAULT_BASE_FRAME = "arm_base_link"      # the default robot's (lwa4d); make_figures takes the robot's
 
 
 def _columns(table) -> dict:
@@ -115,8 +116,10 @@ def lap_time_line(table, reference: str, objective: str) -> str:
             f"change {result['median_gain']:+.3f} s ({100 * result['median_relative_gain']:+.1f} %)")
 
 
-def _heat_maps(rows, xs, ys, zs, title: str, cmap: str, path: Path, symmetric: bool = False):
-    """``rows``: [(row label, [values at each z])]; one subplot per (row, z)."""
+def _heat_maps(rows, xs, ys, zs, title: str, cmap: str, path: Path, symmetric: bool = False,
+               base_frame: str = DEFAULT_BASE_FRAME):
+    """``rows``: [(row label, [values at each z])]; one subplot per (row, z); the axes are in
+    the robot's ``base_frame``."""
     figure, axes = plt.subplots(len(rows), len(zs), squeeze=False, layout="constrained",
                                 figsize=(3.6 * len(zs) + 1.2, 3.0 * len(rows) + 0.6))
     finite = np.concatenate([v[np.isfinite(v)] for _, maps in rows for v in maps] or [np.array([])])
@@ -137,8 +140,8 @@ def _heat_maps(rows, xs, ys, zs, title: str, cmap: str, path: Path, symmetric: b
                                  cmap=cmap, vmin=vmin, vmax=vmax)
             ax.set_aspect("equal")
             ax.set_title(f"{label}\nz = {z:g} m", fontsize=8)
-            ax.set_xlabel("person x [m] (arm_base_link)", fontsize=8)
-            ax.set_ylabel("person y [m]", fontsize=8)
+            ax.set_xlabel(f"person x [m] ({base_frame})", fontsize=8)
+            ax.set_ylabel(f"person y [m] ({base_frame})", fontsize=8)
             if not np.isfinite(values).any():
                 ax.text(0.5, 0.5, "no data", transform=ax.transAxes, ha="center", va="center")
     figure.colorbar(mesh, ax=axes, shrink=0.85, label=title)
@@ -148,8 +151,10 @@ def _heat_maps(rows, xs, ys, zs, title: str, cmap: str, path: Path, symmetric: b
     return path
 
 
-def make_figures(table, objectives, out_dir: str | Path) -> list[Path]:
-    """Write the maps and the difference map under ``out_dir``; returns their paths."""
+def make_figures(table, objectives, out_dir: str | Path,
+                 base_frame: str = DEFAULT_BASE_FRAME) -> list[Path]:
+    """Write the maps and the difference map under ``out_dir``, their axes labelled with the
+    robot's ``base_frame`` (the frame of the person's positions); returns their paths."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     columns = _columns(table)
@@ -158,7 +163,8 @@ def make_figures(table, objectives, out_dir: str | Path) -> list[Path]:
     for column, title, cmap in MAPPED:
         rows = [(name, [grid_values(columns, name, column, xs, ys, z) for z in zs])
                 for name in objectives]
-        paths.append(_heat_maps(rows, xs, ys, zs, title, cmap, out / f"map_{column}.png"))
+        paths.append(_heat_maps(rows, xs, ys, zs, title, cmap, out / f"map_{column}.png",
+                                base_frame=base_frame))
     reference = objectives[0]
     if len(objectives) > 1:
         base = [grid_values(columns, reference, DIFFERENCE_COLUMN, xs, ys, z) for z in zs]
@@ -166,5 +172,6 @@ def make_figures(table, objectives, out_dir: str | Path) -> list[Path]:
                  [grid_values(columns, name, DIFFERENCE_COLUMN, xs, ys, z) - b
                   for z, b in zip(zs, base)]) for name in objectives[1:]]
         paths.append(_heat_maps(rows, xs, ys, zs, "Δ min v_max [m/s] (> 0: the objective helps)",
-                                "RdBu", out / f"difference_{DIFFERENCE_COLUMN}.png", symmetric=True))
+                                "RdBu", out / f"difference_{DIFFERENCE_COLUMN}.png", symmetric=True,
+                                base_frame=base_frame))
     return paths

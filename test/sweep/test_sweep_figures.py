@@ -89,3 +89,19 @@ def test_the_maps_are_written(tmp_path):
         ["map_min_permissible_speed.png", "map_max_speed_ratio_near.png", "map_max_speed_ratio.png",
          "map_completion_time_s.png",
          "difference_min_permissible_speed.png"])
+
+
+def test_the_axes_name_the_robots_base_frame(tmp_path, monkeypatch):
+    labels = []
+    close = figures.plt.close
+
+    def keep_labels(figure):
+        labels.extend((ax.get_xlabel(), ax.get_ylabel()) for ax in figure.axes if ax.get_xlabel())
+        close(figure)
+
+    monkeypatch.setattr(figures.plt, "close", keep_labels)
+    figures.make_figures(_table(), DOC["objectives"], tmp_path, base_frame="panda_link0")
+    assert labels and set(labels) == {("person x [m] (panda_link0)", "person y [m] (panda_link0)")}
+    labels.clear()
+    figures.make_figures(_table(), DOC["objectives"], tmp_path)          # the default robot's
+    assert set(labels) == {("person x [m] (arm_base_link)", "person y [m] (arm_base_link)")}
