@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 
+from lwa4_posture_control.core.robot.description import DEFAULT_ROBOT, load_robot
 from lwa4_posture_control.sweep import figures
 from lwa4_posture_control.sweep.scenario import failed_row
 from lwa4_posture_control.sweep.spec import parse_spec
@@ -102,6 +103,5 @@ def test_the_axes_name_the_robots_base_frame(tmp_path, monkeypatch):
     monkeypatch.setattr(figures.plt, "close", keep_labels)
     figures.make_figures(_table(), DOC["objectives"], tmp_path, base_frame="panda_link0")
     assert labels and set(labels) == {("person x [m] (panda_link0)", "person y [m] (panda_link0)")}
-    labels.clear()
-    figures.make_figures(_table(), DOC["objectives"], tmp_path)          # the default robot's
-    assert set(labels) == {("person x [m] (arm_base_link)", "person y [m] (arm_base_link)")}
+    # without a frame: the default robot's
+    assert figures.DEFAULT_BASE_FRAME == load_robot(DEFAULT_ROBOT, check=False).base_frame
