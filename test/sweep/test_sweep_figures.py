@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 
+from lwa4_posture_control.core.robot.description import DEFAULT_ROBOT, load_robot
 from lwa4_posture_control.sweep import figures
 from lwa4_posture_control.sweep.scenario import failed_row
 from lwa4_posture_control.sweep.spec import parse_spec
@@ -89,3 +90,18 @@ def test_the_maps_are_written(tmp_path):
         ["map_min_permissible_speed.png", "map_max_speed_ratio_near.png", "map_max_speed_ratio.png",
          "map_completion_time_s.png",
          "difference_min_permissible_speed.png"])
+
+
+def test_the_axes_name_the_robots_base_frame(tmp_path, monkeypatch):
+    labels = []
+    close = figures.plt.close
+
+    def keep_labels(figure):
+        labels.extend((ax.get_xlabel(), ax.get_ylabel()) for ax in figure.axes if ax.get_xlabel())
+        close(figure)
+
+    monkeypatch.setattr(figures.plt, "close", keep_labels)
+    figures.make_figures(_table(), DOC["objectives"], tmp_path, base_frame="panda_link0")
+    assert labels and set(labels) == {("person x [m] (panda_link0)", "person y [m] (panda_link0)")}
+    # without a frame: the default robot's
+    assert figures.DEFAULT_BASE_FRAME == load_robot(DEFAULT_ROBOT, check=False).base_frame
