@@ -22,22 +22,28 @@ Gradient (exact, for p_i fixed in its link and the person at rest; ρ_i = ‖c_i
 
     ∂w/∂q = G = S_p − J_iᵀ(I − u_iu_iᵀ)J_i/ρ_i        S_p = u_iᵀH_i (position Hessian of p_i)
     ∇a = G v − S_α v + S_y N w,   v = J⁺x′, y = (JJᵀ)⁻¹x′, α = J⁺ᵀw, S_x = xᵀH (tip)
-    ∇h = 2Gλ + wᵀ ∂(M⁻¹w)/∂q,   λ = M⁻¹w   (Pinocchio's computeABADerivatives at q̇ = 0,
-                                             gravity off, τ = w: DESIGN.md)
+    ∇h = 2Gλ + wᵀ ∂(M⁻¹w)/∂q = 2Gλ − λᵀ ∂(Mλ)/∂q,   λ = M⁻¹w held  (∂M⁻¹ = −M⁻¹ ∂M M⁻¹)
     ∇r = K(√μ ∇a − ½ a μ^{3/2} ∇h),   K = √k/(safety_factor·F_T);   ∇d = −w
     ∇ρ = c ∇r + r c′(d) ∇d,   ∇f = Σ π_i ∇ρ_i,  π_i = e^{βρ_i}/(e^β + Σ_j e^{βρ_j})
 
 (∂J⁺/∂q_l = −J⁺H_lJ⁺ + N H_lᵀ(JJᵀ)⁻¹ for full row rank; undamped, as away from singularities
 the controller's J⁺ is.) test/core/control/test_pfl_speed.py checks ∇f against central finite
-differences. Pairs with π_i below ``WEIGHT_CUTOFF`` are left out of ∇f (their share of it is
+differences, and the kernels against a plain numpy composition of these formulas. Pairs with π_i below ``WEIGHT_CUTOFF`` are left out of ∇f (their share of it is
 below that fraction of their own gradient).
+
+Computation (compiled: jit.py). ``pair_points_into`` turns the contact monitor's closest
+points of the cycle (``ContactMonitor.near_points``: no second geometry query) into p_i and
+J_i = J_v + J_ω × p_i over the link's joints, from one ``computeJointJacobians``;
+``pfl_speed_terms`` gives ρ_i, π_i, f, V_i and ∇f but for its inertia part, which is
+Σ_i κ_i λ_iᵀ(∂M/∂q)λ_i, κ_i = ½π_i c_i K_i a_i μ_i^{3/2}: Pinocchio's RNEA derivatives at
+q̇ = 0, q̈ = λ_i, gravity off (∂(Mq̈)/∂q) once per weighted pair, or, with more of them than
+joints, once per column of Λ = Σ_i κ_i λ_iλ_iᵀ with q̈ = e_j (``inertia_term``): at most n calls.
 
 The sub-task (``PflSpeedSubtask``). g* = −k·``GAIN_SCALE``·∇f, then scaled so that the
 self-motion's own approach b_i = w_iᵀN g of every pair within D stays within
 ``BUDGET_SHARE``·V_i (the governor charges b against the same budget, governor.py). g* is
-evaluated every ``UPDATE_PERIOD`` [s] (a cycle with the person near costs one ABA derivative
-per weighted pair) and the applied g ramps linearly from its value to the new g* over the next
-period, with ġ the ramp's slope: g is continuous and eq. (4) is consistent with the g applied.
+evaluated every ``UPDATE_PERIOD`` [s] and the applied g ramps linearly from its value to the
+new g* over the next period, with ġ the ramp's slope: g is continuous and eq. (4) is consistent with the g applied.
 Without a fresh person (none, stale) g* = 0: the ramp takes the self-motion to rest.
 """
 
@@ -49,9 +55,11 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..robot.model import ArmState, hessian_contraction_into
+from ..numerics.jit import jit
+from ..numerics.pseudo_inverse import pseudo_inverse_into
+from ..numerics.small_linalg import dot, mat_t_vec, mat_vec
+from ..robot.model import AXES_ROWS, J_ROWS, M_ROW, ArmState, hessian_contraction_into
 from ..safety.contact import BodyPoints, Contact, ContactMonitor
-from ..safety.path_scaling import near_pairs
 
 SMOOTHNESS = 4.0           # β of the smooth maximum [1]
 CLEARANCE_BAND = 0.05      # δ [m]: c(d) rises from 0 at D to 1 at D − δ
@@ -59,8 +67,14 @@ WEIGHT_CUTOFF = 1e-4       # π_i below which a pair is left out of ∇f
 GAIN_SCALE = 1.0           # rad/s per unit of ∇f (times the objective gain k)
 BUDGET_SHARE = 0.5         # b_i ≤ this share of V_i
 UPDATE_PERIOD = 0.01       # s between evaluations of g*
-_ZERO3 = np.zeros(3)
 _TIME_EPSILON = 1e-9   # s: cycle times k/rate land on the period up to rounding
+
+# columns of ``NearPairs.params``: the sphere's radius [m], the region's F_T [N], m_H [kg], k [N/m]
+R_RADIUS, R_FORCE_LIMIT, R_MASS, R_STIFFNESS = range(4)
+# columns of ``pfl_speed_terms``' per-pair output: ρ_i, π_i, V_i [m/s], κ_i, then w_i and λ_i (n each)
+T_RATIO, T_WEIGHT, T_BUDGET, T_INERTIA, T_W = range(5)
+# ``settings`` of ``pfl_speed_terms``
+S_SAFETY_FACTOR, S_PFL_DISTANCE, S_BAND, S_SMOOTHNESS, S_CUTOFF = range(5)
 
 
 @dataclass(frozen=True)
@@ -86,21 +100,183 @@ def near_pair(contact: Contact, body_points: BodyPoints, monitor: ContactMonitor
                     region.stiffness)
 
 
-def hessian_contraction(J: np.ndarray, axes: np.ndarray, u) -> np.ndarray:
-    """S = uᵀH (n×n) of the point whose Jacobian is J (columns after its link zero) [m/rad²·|u|]."""
-    n = J.shape[1]
-    S, S_rate, zero = np.empty((n, n)), np.empty((n, n)), np.zeros_like(J)
-    hessian_contraction_into(J, zero, axes, zero, np.array(u, dtype=float), _ZERO3, S, S_rate)
-    return S
+@dataclass(frozen=True)
+class NearPairs:
+    """k pairs as the kernel reads them (base frame): points (k×3) [m], jacobians (k×3×n)
+    [m/rad], centres (k×3) [m], params (k×4: the R_* columns)."""
+
+    points: np.ndarray
+    jacobians: np.ndarray
+    centres: np.ndarray
+    params: np.ndarray
+
+    @classmethod
+    def of(cls, pairs) -> "NearPairs":
+        """From ``NearPair``s."""
+        return cls(np.array([p.point for p in pairs], dtype=float).reshape(-1, 3),
+                   np.array([p.jacobian for p in pairs], dtype=float),
+                   np.array([p.centre for p in pairs], dtype=float).reshape(-1, 3),
+                   np.array([(p.radius, p.force_limit, p.human_mass, p.stiffness) for p in pairs],
+                            dtype=float).reshape(-1, 4))
+
+    def __len__(self) -> int:
+        return self.points.shape[0]
 
 
-def smoothstep(s: float):
+@jit
+def pair_points_into(J_world, support, base, joint_ids, world_points, points, jacobians):
+    """p_i [m] and J_i (3×n) [m/rad] in the base frame of the world points ``world_points``
+    (k×3) held in the links of Pinocchio joints ``joint_ids``: J_i[:, j] = v_j + ω_j × p_i for
+    the joints j that move the link (``support``: njoints×n, 1 or 0), from the world-frame joint
+    Jacobian ``J_world`` (6×n, Pinocchio's ``data.J``); ``base``: R (rows 0–2) and origin (row 3)
+    of the base frame in the world (as ``pack_state``)."""
+    n = J_world.shape[1]
+    column = np.empty(3)
+    for i in range(world_points.shape[0]):
+        p = world_points[i]
+        joint = joint_ids[i]
+        for c in range(3):
+            total = 0.0
+            for a in range(3):
+                total += base[a, c] * (p[a] - base[3, a])
+            points[i, c] = total
+        for j in range(n):
+            if support[joint, j] == 0.0:
+                for c in range(3):
+                    jacobians[i, c, j] = 0.0
+                continue
+            for c in range(3):
+                c1, c2 = (c + 1) % 3, (c + 2) % 3
+                column[c] = J_world[c, j] + J_world[3 + c1, j] * p[c2] - J_world[3 + c2, j] * p[c1]
+            for c in range(3):
+                total = 0.0
+                for a in range(3):
+                    total += base[a, c] * column[a]
+                jacobians[i, c, j] = total
+
+
+@jit
+def smoothstep(s):
     """(w, dw/ds) of w = 3s² − 2s³ clipped to [0, 1]."""
     if s <= 0.0:
         return 0.0, 0.0
     if s >= 1.0:
         return 1.0, 0.0
     return s * s * (3.0 - 2.0 * s), 6.0 * s * (1.0 - s)
+
+
+@jit
+def tip_terms_into(J, x_prime, J_pinv, A_inv, N, y, v):
+    """J⁺ = Jᵀ(JJᵀ)⁻¹ (n×3, undamped), A⁻¹ = (JJᵀ)⁻¹, N = I − J⁺J, y = A⁻¹x′ and v = J⁺x′ of the
+    tip Jacobian J (3×n) [m/rad] for the path's x′ [m/s]."""
+    pseudo_inverse_into(J, 0.0, 0.0, J_pinv, A_inv, N)
+    mat_vec(A_inv, x_prime, y)
+    mat_t_vec(J, y, v)
+
+
+@jit
+def _curvature_times(S, J_p, u, gap, x, moved, out):
+    """out = G x, G = S_p − J_pᵀ(I − uuᵀ)J_p/‖c − p‖ (∂w/∂q, module docstring), S = S_p;
+    ``moved``: 3 floats of work space."""
+    n = x.shape[0]
+    mat_vec(J_p, x, moved)                    # (I − uuᵀ) J_p x / ‖c − p‖
+    along = dot(u, moved)
+    for c in range(3):
+        moved[c] = (moved[c] - along * u[c]) / gap
+    mat_vec(S, x, out)
+    for j in range(n):
+        total = 0.0
+        for c in range(3):
+            total += J_p[c, j] * moved[c]
+        out[j] -= total
+
+
+@jit
+def pfl_speed_terms(state, J_pinv, N, y, v, points, jacobians, centres, params, settings, gradient,
+                    terms, grad):
+    """f of the module docstring (returned) for k pairs (``NearPairs`` arrays), and per pair in
+    ``terms`` (k × (T_W + 2n)) ρ_i, π_i, V_i [m/s], κ_i (the weight of λ_iᵀ(∂M/∂q)λ_i in ∇f,
+    0 for a pair left out), w_i [m/rad] and λ_i = M⁻¹w_i; with ``gradient``, ∇f in ``grad``
+    but for the inertia part Σ κ_i λ_iᵀ(∂M/∂q)λ_i (``inertia_term``).
+
+    state: ``ArmState.values``; J⁺, N, y, v: ``tip_terms_into``'s for the path's x′; settings: S_*.
+    """
+    n = state.shape[1]
+    J, axes = state[J_ROWS:J_ROWS + 3], state[AXES_ROWS:AXES_ROWS + 3]
+    M_inv = state[M_ROW + n:M_ROW + 2 * n]
+    safety_factor, horizon, band = settings[S_SAFETY_FACTOR], settings[S_PFL_DISTANCE], settings[S_BAND]
+    beta, cutoff = settings[S_SMOOTHNESS], settings[S_CUTOFF]
+    k = points.shape[0]
+    units = np.empty((k, 3))
+    scalars = np.empty((k, 7))               # ‖c − p‖, μ, K, a, r, c(d), dc/ds
+    top = 1.0
+    for i in range(k):
+        w, lam = terms[i, T_W:T_W + n], terms[i, T_W + n:T_W + 2 * n]
+        gap = 0.0
+        for c in range(3):
+            units[i, c] = centres[i, c] - points[i, c]
+            gap += units[i, c] * units[i, c]
+        gap = math.sqrt(gap)
+        for c in range(3):
+            units[i, c] /= gap
+        mat_t_vec(jacobians[i], units[i], w)
+        mat_vec(M_inv, w, lam)
+        mu = 1.0 / (1.0 / params[i, R_MASS] + dot(w, lam))
+        K = math.sqrt(params[i, R_STIFFNESS]) / (safety_factor * params[i, R_FORCE_LIMIT])
+        a = dot(w, v)
+        ratio = K * math.sqrt(mu) * a
+        clear, clear_slope = smoothstep((horizon - (gap - params[i, R_RADIUS])) / band)
+        scalars[i, 0], scalars[i, 1], scalars[i, 2], scalars[i, 3] = gap, mu, K, a
+        scalars[i, 4], scalars[i, 5], scalars[i, 6] = ratio, clear, clear_slope
+        terms[i, T_RATIO] = clear * ratio
+        terms[i, T_BUDGET] = 1.0 / (K * math.sqrt(mu))
+        top = max(top, clear * ratio)
+    total = math.exp(beta * (1.0 - top))
+    for i in range(k):
+        terms[i, T_WEIGHT] = math.exp(beta * (terms[i, T_RATIO] - top))
+        total += terms[i, T_WEIGHT]
+    for i in range(k):
+        terms[i, T_WEIGHT] /= total
+        terms[i, T_INERTIA] = 0.0
+    for j in range(n):
+        grad[j] = 0.0
+    if not gradient:
+        return top + math.log(total) / beta
+    zero3, zero_n = np.zeros(3), np.zeros((3, n))
+    S, S_rate = np.empty((n, n)), np.empty((n, n))
+    tip_curvature = np.empty((3, n))          # S_{e_c} v: S_α v = Σ_c α_c S_{e_c} v
+    unit = np.zeros(3)
+    for c in range(3):
+        unit[:] = 0.0
+        unit[c] = 1.0
+        hessian_contraction_into(J, zero_n, axes, zero_n, unit, zero3, S, S_rate)
+        mat_vec(S, v, tip_curvature[c])
+    S_y = np.empty((n, n))
+    hessian_contraction_into(J, zero_n, axes, zero_n, y, zero3, S_y, S_rate)
+    alpha, moved = np.empty(3), np.empty(3)
+    Nw, grad_a, G_lam, term = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    for i in range(k):
+        weight = terms[i, T_WEIGHT]
+        if not weight > cutoff:
+            continue
+        gap, mu, K, a = scalars[i, 0], scalars[i, 1], scalars[i, 2], scalars[i, 3]
+        ratio, clear, clear_slope = scalars[i, 4], scalars[i, 5], scalars[i, 6]
+        w, lam, J_p = terms[i, T_W:T_W + n], terms[i, T_W + n:T_W + 2 * n], jacobians[i]
+        hessian_contraction_into(J_p, zero_n, axes, zero_n, units[i], zero3, S, S_rate)
+        _curvature_times(S, J_p, units[i], gap, v, moved, grad_a)       # G v
+        _curvature_times(S, J_p, units[i], gap, lam, moved, G_lam)      # G λ
+        mat_t_vec(J_pinv, w, alpha)
+        mat_vec(N, w, Nw)
+        mat_vec(S_y, Nw, term)
+        for j in range(n):                   # ∇a = G v − S_α v + S_y N w
+            grad_a[j] += term[j] - (alpha[0] * tip_curvature[0, j] + alpha[1] * tip_curvature[1, j]
+                                    + alpha[2] * tip_curvature[2, j])
+        root_mu = math.sqrt(mu)
+        for j in range(n):                   # π(c ∇r + r c′ ∇d) but for the inertia part
+            grad[j] += weight * (clear * K * (root_mu * grad_a[j] - a * mu * root_mu * G_lam[j])
+                                 + ratio * (clear_slope / band) * w[j])
+        terms[i, T_INERTIA] = 0.5 * weight * clear * K * a * mu * root_mu
+    return top + math.log(total) / beta
 
 
 @dataclass
@@ -114,21 +290,22 @@ class TipTerms:
 
     @classmethod
     def of(cls, J: np.ndarray, x_prime) -> "TipTerms":
-        A = J @ J.T
-        y = np.linalg.solve(A, np.asarray(x_prime, dtype=float))
-        J_pinv = np.linalg.solve(A, J).T
-        return cls(J_pinv, np.eye(J.shape[1]) - J_pinv @ J, y, J.T @ y)
+        n = J.shape[1]
+        tip = cls(np.empty((n, 3)), np.empty((n, n)), np.empty(3), np.empty(n))
+        tip_terms_into(np.ascontiguousarray(J, dtype=float), np.array(x_prime, dtype=float).reshape(3),
+                       tip.J_pinv, np.empty((3, 3)), tip.N, tip.y, tip.v)
+        return tip
 
 
 @dataclass
 class Evaluation:
-    """f, ∇f [1/rad], per pair ρ_i, π_i, w_i and V_i [m/s], and the tip terms."""
+    """f, ∇f [1/rad], per pair ρ_i, π_i, w_i (k×n) and V_i [m/s], and the tip terms."""
 
     value: float
     gradient: np.ndarray
     ratios: np.ndarray
     weights: np.ndarray
-    directions: list
+    directions: np.ndarray
     budgets: np.ndarray
     tip: TipTerms
 
@@ -139,70 +316,74 @@ class PflSpeedMeasure:
     def __init__(self, pin_model: pin.Model, safety_factor: float, pfl_distance: float,
                  band: float = CLEARANCE_BAND, smoothness: float = SMOOTHNESS):
         self._model = pin.Model(pin_model)
-        self._model.gravity.linear[:] = 0.0        # ∂(M⁻¹τ)/∂q alone
+        self._model.gravity.linear[:] = 0.0        # ∂(M q̈)/∂q alone
         self._data = self._model.createData()
         self.safety_factor, self.pfl_distance = float(safety_factor), float(pfl_distance)
         self.band, self.smoothness = float(band), float(smoothness)
+        n = self._model.nv
+        self._zero, self._unit = np.zeros(n), np.eye(n)
+        # support[joint id, j]: joint j moves the link of that joint (pair_points_into)
+        self.support = np.zeros((self._model.njoints, n))
+        for joint in range(1, self._model.njoints):
+            for ancestor in self._model.supports[joint]:
+                if ancestor > 0:
+                    self.support[joint, self._model.idx_vs[ancestor]] = 1.0
 
-    def _pair(self, state: ArmState, pair: NearPair, v: np.ndarray):
-        delta = pair.centre - pair.point
-        gap = math.sqrt(float(delta @ delta))
-        u = delta / gap
-        w = pair.jacobian.T @ u
-        lam = state.M_inv @ w
-        mu = 1.0 / (1.0 / pair.human_mass + float(w @ lam))
-        K = math.sqrt(pair.stiffness) / (self.safety_factor * pair.force_limit)
-        a = float(w @ v)
-        ratio = K * math.sqrt(mu) * a
-        c, dc = smoothstep((self.pfl_distance - (gap - pair.radius)) / self.band)
-        return c * ratio, (gap, u, w, lam, mu, K, a, ratio, c, dc)
+    def pairs_at(self, q, joint_ids, world_points, base, centres, params) -> NearPairs:
+        """``NearPairs`` of world points (k×3) [m] held in the links of Pinocchio joints
+        ``joint_ids`` at joint positions q [rad] (base: the 4×3 base frame, as ``pack_state``)."""
+        pin.computeJointJacobians(self._model, self._data, q)
+        k, n = world_points.shape[0], self._model.nv
+        points, jacobians = np.empty((k, 3)), np.empty((k, 3, n))
+        pair_points_into(self._data.J, self.support, base, joint_ids, world_points, points, jacobians)
+        return NearPairs(points, jacobians, centres, params)
 
-    def _pair_gradient(self, state: ArmState, pair: NearPair, tip: TipTerms, parts) -> np.ndarray:
-        gap, u, w, lam, mu, K, a, ratio, c, dc_ds = parts
-        J_p = pair.jacobian
-        G = hessian_contraction(J_p, state.axes, u) - J_p.T @ (J_p - np.outer(u, u @ J_p)) / gap
-        alpha = tip.J_pinv.T @ w
-        grad_a = (G @ tip.v - hessian_contraction(state.J, state.axes, alpha) @ tip.v
-                  + hessian_contraction(state.J, state.axes, tip.y) @ (tip.N @ w))
-        ddq_dq = pin.computeABADerivatives(self._model, self._data, state.q, np.zeros(state.q.size), w)[0]
-        grad_h = 2.0 * (G @ lam) + w @ ddq_dq
-        grad_ratio = K * (math.sqrt(mu) * grad_a - 0.5 * a * mu ** 1.5 * grad_h)
-        # ∇c = c′(d)∇d with c′(d) = −(dc/ds)/δ and ∇d = −w
-        return c * grad_ratio + ratio * (dc_ds / self.band) * w
+    def inertia_term(self, q, terms) -> np.ndarray:
+        """Σ_i κ_i λ_iᵀ(∂M/∂q)λ_i [1/rad] for ``pfl_speed_terms``' per-pair ``terms`` (module
+        docstring): RNEA derivatives per weighted pair, or per column of Λ when there are
+        more pairs than joints."""
+        n = q.size
+        weighted = np.flatnonzero(terms[:, T_INERTIA])
+        total = np.zeros(n)
+        model, data, zero = self._model, self._data, self._zero
+        if weighted.size <= n:
+            for i in weighted:
+                lam = terms[i, T_W + n:T_W + 2 * n]
+                total += terms[i, T_INERTIA] * (lam @ pin.computeRNEADerivatives(model, data, q, zero, lam)[0])
+            return total
+        lams = terms[weighted, T_W + n:T_W + 2 * n]
+        inertia = (lams.T * terms[weighted, T_INERTIA]) @ lams        # Λ, symmetric
+        for j in range(n):                   # Σ_l Λ[l, j] ∂M[l, j]/∂q: ∂(M e_j)/∂q
+            total += inertia[:, j] @ pin.computeRNEADerivatives(model, data, q, zero, self._unit[j])[0]
+        return total
 
     def evaluate(self, state: ArmState, pairs, x_prime, gradient: bool = True,
                  cutoff: float = WEIGHT_CUTOFF) -> Evaluation:
-        """f, ∇f (if ``gradient``) at ``state`` (with dynamics) for ``pairs`` (``NearPair``s)
-        and the path's x′ [m/s]; pairs with π_i ≤ ``cutoff`` are left out of ∇f."""
+        """f, ∇f (if ``gradient``) at ``state`` (with dynamics) for ``pairs`` (``NearPairs``, or
+        ``NearPair``s) and the path's x′ [m/s]; pairs with π_i ≤ ``cutoff`` are left out of ∇f."""
+        if not isinstance(pairs, NearPairs):
+            pairs = NearPairs.of(pairs)
+        n = state.q.size
         tip = TipTerms.of(state.J, x_prime)
-        ratios, parts = np.empty(len(pairs)), []
-        for i, pair in enumerate(pairs):
-            ratios[i], part = self._pair(state, pair, tip.v)
-            parts.append(part)
-        beta = self.smoothness
-        top = max(1.0, float(ratios.max())) if len(pairs) else 1.0
-        exponentials = np.exp(beta * (ratios - top))
-        total = math.exp(beta * (1.0 - top)) + float(exponentials.sum())
-        weights = exponentials / total
-        grad = np.zeros(state.q.size)
+        terms, grad = np.empty((len(pairs), T_W + 2 * n)), np.empty(n)
+        settings = np.array((self.safety_factor, self.pfl_distance, self.band, self.smoothness,
+                             cutoff))
+        value = pfl_speed_terms(state.values, tip.J_pinv, tip.N, tip.y, tip.v, pairs.points,
+                                pairs.jacobians, pairs.centres, pairs.params, settings, gradient,
+                                terms, grad)
         if gradient:
-            for weight, pair, part in zip(weights, pairs, parts):
-                if weight > cutoff:
-                    grad += weight * self._pair_gradient(state, pair, tip, part)
-        budgets = np.array([1.0 / (part[5] * math.sqrt(part[4])) for part in parts])   # V_i
-        return Evaluation(top + math.log(total) / beta, grad, ratios, weights,
-                          [part[2] for part in parts], budgets, tip)
+            grad += self.inertia_term(state.q, terms)
+        return Evaluation(value, grad, terms[:, T_RATIO].copy(), terms[:, T_WEIGHT].copy(),
+                          terms[:, T_W:T_W + n], terms[:, T_BUDGET].copy(), tip)
 
 
 def budget_scale(evaluation: Evaluation, g: np.ndarray, share: float = BUDGET_SHARE) -> float:
     """The largest s ∈ [0, 1] with s·b_i ≤ share·V_i for every pair, b_i = w_iᵀN g [m/s]."""
-    scale = 1.0
-    Ng = evaluation.tip.N @ g
-    for w, budget in zip(evaluation.directions, evaluation.budgets):
-        b = float(w @ Ng)
-        if b > 0.0:
-            scale = min(scale, share * budget / b)
-    return scale
+    b = evaluation.directions @ (evaluation.tip.N @ g)
+    approaching = b > 0.0
+    if not approaching.any():
+        return 1.0
+    return min(1.0, float(np.min(share * evaluation.budgets[approaching] / b[approaching])))
 
 
 class PflSpeedSubtask:
@@ -212,6 +393,7 @@ class PflSpeedSubtask:
     def __init__(self, monitor: ContactMonitor, safety_factor: float, pfl_distance: float):
         self.monitor = monitor
         self.measure = PflSpeedMeasure(monitor.model.model, safety_factor, pfl_distance)
+        self._params_key = self._params = None    # the person's R_* columns, per body point
         self.reset()
 
     def reset(self) -> None:
@@ -226,15 +408,31 @@ class PflSpeedSubtask:
     def _target(self, state: ArmState, body_points: BodyPoints | None, x_prime, gain: float):
         """(f, g*) [1, rad/s] for the path's x′ [m/s] (``subtask``)."""
         n = state.q.size
-        if body_points is None:
+        if body_points is None or not np.any(x_prime):
             return 1.0, np.zeros(n)
-        contacts = near_pairs(self.monitor, state, body_points, self.measure.pfl_distance)
-        if not contacts or not np.any(x_prime):
+        monitor = self.monitor
+        near = monitor.near_points(state, body_points, self.measure.pfl_distance)
+        if not near:
             return 1.0, np.zeros(n)
-        pairs = [near_pair(c, body_points, self.monitor) for c in contacts]
+        _, bodies, joints, _, world_points = zip(*near)
+        bodies = np.array(bodies)
+        pairs = self.measure.pairs_at(state.q, np.array(joints), np.array(world_points),
+                                      monitor.model._base, body_points.points[bodies],
+                                      self._body_params(body_points)[bodies])
         evaluation = self.measure.evaluate(state, pairs, x_prime)
         g = -gain * GAIN_SCALE * evaluation.gradient
         return evaluation.value, budget_scale(evaluation, g) * g
+
+    def _body_params(self, body_points: BodyPoints) -> np.ndarray:
+        """The ``NearPairs.params`` row of each body point (radius, its region's F_T, m_H, k)."""
+        body_model = self.monitor.body_model
+        key = self._params_key              # the objects themselves (an id could be reused)
+        if key is None or key[0] is not body_points or key[1] is not body_model:
+            regions = [body_model.region(name) for name in body_points.regions]
+            self._params = np.array([(radius, r.force_limit, r.mass, r.stiffness)
+                                     for radius, r in zip(body_points.radii.tolist(), regions)])
+            self._params_key = (body_points, body_model)
+        return self._params
 
     def subtask(self, state: ArmState, body_points: BodyPoints | None, time: float, x_prime,
                 gain: float):

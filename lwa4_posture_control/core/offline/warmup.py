@@ -8,7 +8,8 @@ compile is announced (``COMPILE_NOTICE``, through the caller's ``announce``); a 
 is silent. "Cached" is a marker written next to numba's cache after a complete warm-up, per
 Python and numba version (the cache directory itself is keyed on the core sources). Exercises each path a run can take: both
 compensations, a compiled and a numpy objective, speed scaling and joint-limit avoidance,
-the simulator, the direction filter and the Python wrappers of the kernels.
+the simulator, the direction filter, ``maximize_pfl_speed``'s measure and the Python wrappers
+of the kernels.
 """
 
 from __future__ import annotations
@@ -110,6 +111,9 @@ def _run_each_kernel() -> None:
     from ..robot.limits import LimitSettings, joint_limit_avoidance, null_space_speed_scale
     from ..robot.model import ArmModel
     from ..numerics.pseudo_inverse import DampingSettings, damped_pseudo_inverse
+    from ..control.pfl_speed import PflSpeedSubtask
+    from ..safety.body_model import load_body_model
+    from ..safety.contact import BodyPoints, ContactMonitor
 
     model = ArmModel()
     run_experiment(preset("default", duration=0.003), model)     # session, trajectory, simulator
@@ -135,6 +139,10 @@ def _run_each_kernel() -> None:
     state.hessian_contraction_with_rate(np.array([1.0, 0.0, 0.0]), zero)
     joint_limit_avoidance(q, state.qd, model.limits.lower, model.limits.upper, LimitSettings())
     null_space_speed_scale(np.ones(model.n), np.ones(model.n), model.limits.velocity, 0.9)
+    # maximize_pfl_speed's kernels (pfl_speed.py): a face beside the tip, the path moving
+    monitor = ContactMonitor(model, load_body_model())
+    face = BodyPoints([state.x + np.array([0.0, 0.2, 0.0])], [0.08], ("face",))
+    PflSpeedSubtask(monitor, 0.8, 2.0).subtask(state, face, 0.0, np.array([0.0, 0.2, 0.0]), 1.0)
 
 
 def main() -> None:

@@ -12,6 +12,7 @@ Public API:
     controller-aware prediction within its distance and divides v_max by κ where κ > 1;
     ``link_names`` (tuple: ``Contact.link_index`` → link name), ``penetrations`` (count);
     ``pair_contact(state, link_index, body_index)`` (a given pair, after ``evaluate``),
+    ``near_points(state, body_points, horizon)`` (every pair's closest point within a horizon),
     ``evaluate_at(state, link_index, local_point, body_points, body_index)`` (a given point),
     ``point_jacobian(q, joint_id, local_point)`` and ``pair_point_jacobian(q, link_index,
     body_index)`` (a point held in its link, and a pair's closest point, at another posture q).
@@ -375,7 +376,7 @@ class ContactMonitor:
         self._gravity_state = None
         self._packed_size = packed_size(model.n)
         self.penetrations = 0
-        self._points = None
+        self._points = self._evaluated = None   # the person; the state of the last ``evaluate``
         self._pairs_of = {}
         self._radii_key = None
         self._geometry = None
@@ -415,6 +416,7 @@ class ContactMonitor:
     def _set_person(self, body_points: BodyPoints) -> None:
         if body_points.same_as(self._points):
             return
+        self._evaluated = None                      # the distances are the old spheres'
         unknown = [r for r in body_points.regions if r not in self.body_model.names]
         if unknown:
             raise InvalidInput(f"unknown body region {unknown[0]!r}; accepted: "
@@ -473,6 +475,7 @@ class ContactMonitor:
         pin.computeJointJacobiansTimeVariation(model, data, state.q, state.qd)
         pin.updateGeometryPlacements(model, data, self._geometry, self._geometry_data)
         pair = pin.computeDistances(self._geometry, self._geometry_data)
+        self._evaluated = state
         result = self._geometry_data.distanceResults[pair]
         arm_index, body_index = self._pairs[pair]
         signed = result.min_distance
@@ -504,6 +507,23 @@ class ContactMonitor:
         points[3] = result.normal
         arm_index = self._pairs[best_pair][0]
         return self._pack(state, self._object_joint[arm_index], link_index, body_index, best)
+
+    def near_points(self, state: ArmState, body_points: BodyPoints, horizon: float) -> list:
+        """The closest point of every pair link × body point within ``horizon`` [m], as
+        ``pair_contact`` finds it but without its figures: (link index, body index, Pinocchio
+        joint id, distance [m], p_c in the world frame [m]) each. From the distances of the last
+        ``evaluate`` if it was for this ``state`` and these ``body_points``, else evaluated now."""
+        if self._evaluated is not state or not body_points.same_as(self._points):
+            self.evaluate(state, body_points)
+        # iterating over the results costs a third of indexing them (Boost.Python)
+        results, near = [(r.min_distance, r) for r in self._geometry_data.distanceResults], []
+        for (link, body), pairs in self._pairs_of.items():
+            best = pairs[0] if len(pairs) == 1 else min(pairs, key=lambda p: results[p][0])
+            signed, result = results[best]
+            if max(signed, 0.0) <= horizon:
+                near.append((link, body, self._object_joint[self._pairs[best][0]], max(signed, 0.0),
+                             result.getNearestPoint1()))
+        return near
 
     def body_contact(self, state: ArmState, body_index: int) -> Contact:
         """The closest pair between the arm and body point ``body_index`` — the closest pair

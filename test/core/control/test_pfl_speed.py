@@ -2,7 +2,9 @@
 independent computation of a_i/V_i (numpy's pinv, M from Pinocchio's CRBA, the body model's
 v_max), its gradient against central finite differences with the points held in their links,
 the self-motion's approach within its budget, and the ramp's ġ against the rate of the g it
-applies."""
+applies. The compiled measure (and the subtask's own gathering of the pairs) against a plain
+numpy composition of the formulas with Pinocchio's ABA derivatives (``_reference``: the
+objective as it was before it was compiled)."""
 
 import math
 
@@ -11,9 +13,10 @@ import pinocchio as pin
 import pytest
 
 from lwa4_posture_control.core.control.objectives import make_objective
-from lwa4_posture_control.core.control.pfl_speed import (BUDGET_SHARE, CLEARANCE_BAND, UPDATE_PERIOD,
-                                                         NearPair, PflSpeedMeasure, PflSpeedSubtask,
-                                                         budget_scale, near_pair)
+from lwa4_posture_control.core.control.pfl_speed import (BUDGET_SHARE, CLEARANCE_BAND, SMOOTHNESS,
+                                                         UPDATE_PERIOD, WEIGHT_CUTOFF, NearPair,
+                                                         NearPairs, PflSpeedMeasure, PflSpeedSubtask,
+                                                         T_INERTIA, T_W, budget_scale, near_pair)
 from lwa4_posture_control.core.safety.body_model import load_body_model, permissible_speed
 from lwa4_posture_control.core.safety.contact import BodyPoints, ContactMonitor
 from lwa4_posture_control.core.safety.path_scaling import near_pairs
@@ -63,6 +66,148 @@ def _moved_pairs(monitor, contacts, person, q):
         pairs.append(NearPair(p, J_p, c.body_centre.copy(), float(person.radii[c.body_index]),
                               region.force_limit, region.mass, region.stiffness))
     return pairs
+
+
+def _contraction(J, axes, u):
+    """uᵀH (n×n) of the point whose Jacobian is J: [i, k] = (u × z_i)·J[:, k] for i ≤ k, symmetric."""
+    S = np.cross(u, axes.T) @ J
+    return np.triu(S) + np.triu(S, 1).T
+
+
+def _smoothstep(s):
+    return (0.0, 0.0) if s <= 0 else (1.0, 0.0) if s >= 1 else (s * s * (3 - 2 * s), 6 * s * (1 - s))
+
+
+def _reference(model, state, pairs, x_prime, pfl_distance, smoothness=SMOOTHNESS, cutoff=WEIGHT_CUTOFF):
+    """(f, ∇f, ρ, π, V, w) of pfl_speed's docstring in numpy, the inertia term from Pinocchio's
+    ABA derivatives (∂(M⁻¹w)/∂q at q̇ = 0, gravity off), pair by pair."""
+    derivative_model = pin.Model(model.model)
+    derivative_model.gravity.linear[:] = 0.0
+    data = derivative_model.createData()
+    J, axes, n = state.J, state.axes, model.n
+    A = J @ J.T
+    y = np.linalg.solve(A, x_prime)
+    J_pinv = np.linalg.solve(A, J).T
+    N, v = np.eye(n) - J_pinv @ J, J.T @ y
+    rows = []
+    for p in pairs:
+        gap = np.linalg.norm(p.centre - p.point)
+        u = (p.centre - p.point) / gap
+        w = p.jacobian.T @ u
+        lam = state.M_inv @ w
+        mu = 1.0 / (1.0 / p.human_mass + w @ lam)
+        K = math.sqrt(p.stiffness) / (SAFETY_FACTOR * p.force_limit)
+        a = w @ v
+        c, dc = _smoothstep((pfl_distance - (gap - p.radius)) / CLEARANCE_BAND)
+        rows.append((p, gap, u, w, lam, mu, K, a, K * math.sqrt(mu) * a, c, dc))
+    ratios = np.array([row[9] * row[8] for row in rows])
+    top = max(1.0, ratios.max())
+    exponentials = np.exp(smoothness * (ratios - top))
+    total = math.exp(smoothness * (1.0 - top)) + exponentials.sum()
+    weights = exponentials / total
+    grad = np.zeros(n)
+    for weight, (p, gap, u, w, lam, mu, K, a, ratio, c, dc) in zip(weights, rows):
+        if weight <= cutoff:
+            continue
+        J_p = p.jacobian
+        G = _contraction(J_p, axes, u) - J_p.T @ (J_p - np.outer(u, u @ J_p)) / gap
+        grad_a = (G @ v - _contraction(J, axes, J_pinv.T @ w) @ v + _contraction(J, axes, y) @ (N @ w))
+        ddq_dq = pin.computeABADerivatives(derivative_model, data, state.q, np.zeros(n), w)[0]
+        grad_h = 2.0 * (G @ lam) + w @ ddq_dq
+        grad_ratio = K * (math.sqrt(mu) * grad_a - 0.5 * a * mu ** 1.5 * grad_h)
+        grad += weight * (c * grad_ratio + ratio * (dc / CLEARANCE_BAND) * w)
+    budgets = np.array([1.0 / (row[6] * math.sqrt(row[5])) for row in rows])
+    return (top + math.log(total) / smoothness, grad, ratios, weights, budgets,
+            np.array([row[3] for row in rows]))
+
+
+@pytest.mark.parametrize("count", [3, None])   # fewer pairs than joints, and more (Λ's columns)
+def test_compiled_measure_equals_the_numpy_reference(model, monitor, count):
+    cut = {SMOOTHNESS: 0, 40.0: 0}      # pairs left out of ∇f
+    for q, person, x_prime, contacts in _scenes(model, monitor, seed=7):
+        contacts = sorted(contacts, key=lambda c: c.distance)[:count]
+        if count is None:
+            assert len(contacts) > model.n, "the scene must take the per-column path"
+        distances = sorted(c.distance for c in contacts)
+        pfl_distance = distances[1] + 0.5 * CLEARANCE_BAND      # c(d) and c′(d) both act
+        state = model.state(q, np.zeros(model.n))
+        pairs = [near_pair(c, person, monitor) for c in contacts]
+        # x′ scaled (ρ is linear in it) so that the largest ρ is 1.5: the pairs bind, and
+        # with β = 40 the weights of all but the top pairs fall below the cutoff
+        ratios = PflSpeedMeasure(model.model, SAFETY_FACTOR, pfl_distance).evaluate(
+            state, pairs, x_prime, gradient=False).ratios
+        top = ratios.max() if ratios.max() > -ratios.min() else ratios.min()
+        x_prime = x_prime * (1.5 / top)
+        for smoothness in (SMOOTHNESS, 40.0):
+            measure = PflSpeedMeasure(model.model, SAFETY_FACTOR, pfl_distance, smoothness=smoothness)
+            evaluation = measure.evaluate(state, pairs, x_prime)
+            cut[smoothness] += int(np.sum(evaluation.weights <= WEIGHT_CUTOFF))
+            value, grad, ratios, weights, budgets, directions = _reference(
+                model, state, pairs, x_prime, pfl_distance, smoothness)
+            assert evaluation.value == pytest.approx(value, rel=1e-12)
+            np.testing.assert_allclose(evaluation.ratios, ratios, rtol=1e-10, atol=1e-14)
+            np.testing.assert_allclose(evaluation.weights, weights, rtol=1e-10, atol=1e-14)
+            np.testing.assert_allclose(evaluation.budgets, budgets, rtol=1e-12)
+            np.testing.assert_allclose(evaluation.directions, directions, rtol=1e-12, atol=1e-15)
+            assert np.linalg.norm(grad) > 1e-3, "the scene must have a gradient to compare"
+            np.testing.assert_allclose(evaluation.gradient, grad, rtol=1e-8,
+                                       atol=1e-10 * np.linalg.norm(grad))
+    assert cut[40.0] > 0, "the cutoff must act in some scene"
+
+
+@pytest.mark.parametrize("count", [3, 12])   # per pair, and per column of Λ (more pairs than joints)
+def test_inertia_term_against_differences_of_the_mass_matrix(model, count):
+    """Σ_i κ_i λ_iᵀ(∂M/∂q)λ_i against central differences of λᵀM(q)λ (CRBA)."""
+    rng = np.random.default_rng(count)
+    n = model.n
+    measure = PflSpeedMeasure(model.model, SAFETY_FACTOR, 0.3)
+    q = rng.uniform(0.5 * model.limits.lower, 0.5 * model.limits.upper)
+    terms = np.zeros((count, T_W + 2 * n))
+    terms[:, T_INERTIA] = rng.normal(size=count)
+    terms[0, T_INERTIA] = 0.0                   # a pair left out
+    terms[:, T_W + n:] = rng.normal(size=(count, n))
+    data = model.model.createData()
+
+    def quadratic(q_eval):
+        M = pin.crba(model.model, data, q_eval)
+        M = np.triu(M) + np.triu(M, 1).T
+        return sum(row[T_INERTIA] * row[T_W + n:] @ M @ row[T_W + n:] for row in terms)
+
+    numeric = np.array([(quadratic(q + H * e) - quadratic(q - H * e)) / (2 * H) for e in np.eye(n)])
+    np.testing.assert_allclose(measure.inertia_term(q, terms), numeric, rtol=1e-6,
+                               atol=1e-7 * np.linalg.norm(numeric))
+
+
+def test_subtask_gathers_the_monitors_pairs(model, monitor):
+    """The sub-task's pairs (the monitor's distances of the cycle, one Jacobian pass) are the
+    ``near_pair``s of ``near_pairs``' contacts; a state the monitor did not evaluate last is
+    evaluated anew."""
+    subtask = PflSpeedSubtask(monitor, SAFETY_FACTOR, 1.0)
+    for q, person, x_prime, _ in _scenes(model, monitor, count=2, seed=3):
+        state = model.state(q, np.zeros(model.n))
+        other = model.state(q + 0.05, np.zeros(model.n))
+        monitor.evaluate(other, person)                 # the monitor's last state is another
+        near = monitor.near_points(state, person, 1.0)
+        contacts = near_pairs(monitor, state, person, 1.0)
+        assert [(link, body) for link, body, *_ in near] == [(c.link_index, c.body_index) for c in contacts]
+        np.testing.assert_allclose([d for *_, d, _ in near], [c.distance for c in contacts], atol=1e-15)
+        _, bodies, joints, _, world = zip(*near)
+        bodies = np.array(bodies)
+        pairs = subtask.measure.pairs_at(state.q, np.array(joints), np.array(world), model._base,
+                                         person.points[bodies], subtask._body_params(person)[bodies])
+        expected = NearPairs.of([near_pair(c, person, monitor) for c in contacts])
+        for name in ("points", "jacobians", "centres", "params"):
+            np.testing.assert_allclose(getattr(pairs, name), getattr(expected, name), rtol=1e-12,
+                                       atol=1e-14, err_msg=name)
+        # the sub-task's g* is the reference's for these pairs, budget-scaled
+        value, target = subtask._target(state, person, x_prime, 2.0)
+        f, grad, *_ = _reference(model, state, list(map(lambda c: near_pair(c, person, monitor), contacts)),
+                                 x_prime, 1.0)
+        assert value == pytest.approx(f, rel=1e-12)
+        g = -2.0 * grad
+        evaluation = subtask.measure.evaluate(state, pairs, x_prime)
+        np.testing.assert_allclose(target, budget_scale(evaluation, g) * g, rtol=1e-8,
+                                   atol=1e-10 * np.linalg.norm(g))
 
 
 def test_measure_against_an_independent_computation(model, monitor):
