@@ -35,9 +35,11 @@ Computation (compiled: jit.py). ``pair_points_into`` turns the contact monitor's
 points of the cycle (``ContactMonitor.near_points``: no second geometry query) into p_i and
 J_i = J_v + J_ω × p_i over the link's joints, from one ``computeJointJacobians``;
 ``pfl_speed_terms`` gives ρ_i, π_i, f, V_i and ∇f but for its inertia part, which is
-Σ_i κ_i λ_iᵀ(∂M/∂q)λ_i, κ_i = ½π_i c_i K_i a_i μ_i^{3/2}: Pinocchio's RNEA derivatives at
-q̇ = 0, q̈ = λ_i, gravity off (∂(Mq̈)/∂q) once per weighted pair, or, with more of them than
-joints, once per column of Λ = Σ_i κ_i λ_iλ_iᵀ with q̈ = e_j (``inertia_term``): at most n calls.
+Σ_i κ_i λ_iᵀ(∂M/∂q)λ_i, κ_i = ½π_i c_i K_i a_i μ_i^{3/2}. With Pinocchio's Coriolis matrix
+(Ṁ = C + Cᵀ and C(q, v)v = Ṁv − ½∇_q(vᵀMv) give ∇_q(vᵀMv) = 2C(q, v)ᵀv) that is
+2Σ_i κ_i C(q, λ_i)ᵀλ_i, one ``computeCoriolisMatrix`` per weighted pair, or, with more of them
+than joints, 2Σ_j C(q, e_j)ᵀΛ[:, j], Λ = Σ_i κ_i λ_iλ_iᵀ (C is linear in q̇): at most n calls
+(``inertia_term``).
 
 The sub-task (``PflSpeedSubtask``). g* = −k·``GAIN_SCALE``·∇f, then scaled so that the
 self-motion's own approach b_i = w_iᵀN g of every pair within D stays within
@@ -58,7 +60,7 @@ import pinocchio as pin
 from ..numerics.jit import jit
 from ..numerics.pseudo_inverse import pseudo_inverse_into
 from ..numerics.small_linalg import dot, mat_t_vec, mat_vec
-from ..robot.model import AXES_ROWS, J_ROWS, M_ROW, ArmState, hessian_contraction_into
+from ..robot.model import AXES_ROWS, J_ROWS, M_ROW, ArmState
 from ..safety.contact import BodyPoints, Contact, ContactMonitor
 
 SMOOTHNESS = 4.0           # β of the smooth maximum [1]
@@ -175,6 +177,19 @@ def tip_terms_into(J, x_prime, J_pinv, A_inv, N, y, v):
 
 
 @jit
+def _contraction_into(J, axes, u, S):
+    """S = uᵀH (n×n) of the point whose Jacobian is J [m/rad]: (u × z_i)·J[:, k] for i ≤ k,
+    mirrored (``model.hessian_contraction_into`` without the rate)."""
+    n = J.shape[1]
+    for i in range(n):
+        cross0 = u[1] * axes[2, i] - u[2] * axes[1, i]
+        cross1 = u[2] * axes[0, i] - u[0] * axes[2, i]
+        cross2 = u[0] * axes[1, i] - u[1] * axes[0, i]
+        for k in range(i, n):
+            S[i, k] = S[k, i] = cross0 * J[0, k] + cross1 * J[1, k] + cross2 * J[2, k]
+
+
+@jit
 def _curvature_times(S, J_p, u, gap, x, moved, out):
     """out = G x, G = S_p − J_pᵀ(I − uuᵀ)J_p/‖c − p‖ (∂w/∂q, module docstring), S = S_p;
     ``moved``: 3 floats of work space."""
@@ -242,17 +257,16 @@ def pfl_speed_terms(state, J_pinv, N, y, v, points, jacobians, centres, params, 
         grad[j] = 0.0
     if not gradient:
         return top + math.log(total) / beta
-    zero3, zero_n = np.zeros(3), np.zeros((3, n))
-    S, S_rate = np.empty((n, n)), np.empty((n, n))
+    S = np.empty((n, n))
     tip_curvature = np.empty((3, n))          # S_{e_c} v: S_α v = Σ_c α_c S_{e_c} v
     unit = np.zeros(3)
     for c in range(3):
         unit[:] = 0.0
         unit[c] = 1.0
-        hessian_contraction_into(J, zero_n, axes, zero_n, unit, zero3, S, S_rate)
+        _contraction_into(J, axes, unit, S)
         mat_vec(S, v, tip_curvature[c])
     S_y = np.empty((n, n))
-    hessian_contraction_into(J, zero_n, axes, zero_n, y, zero3, S_y, S_rate)
+    _contraction_into(J, axes, y, S_y)
     alpha, moved = np.empty(3), np.empty(3)
     Nw, grad_a, G_lam, term = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     for i in range(k):
@@ -262,7 +276,7 @@ def pfl_speed_terms(state, J_pinv, N, y, v, points, jacobians, centres, params, 
         gap, mu, K, a = scalars[i, 0], scalars[i, 1], scalars[i, 2], scalars[i, 3]
         ratio, clear, clear_slope = scalars[i, 4], scalars[i, 5], scalars[i, 6]
         w, lam, J_p = terms[i, T_W:T_W + n], terms[i, T_W + n:T_W + 2 * n], jacobians[i]
-        hessian_contraction_into(J_p, zero_n, axes, zero_n, units[i], zero3, S, S_rate)
+        _contraction_into(J_p, axes, units[i], S)
         _curvature_times(S, J_p, units[i], gap, v, moved, grad_a)       # G v
         _curvature_times(S, J_p, units[i], gap, lam, moved, G_lam)      # G λ
         mat_t_vec(J_pinv, w, alpha)
@@ -316,12 +330,11 @@ class PflSpeedMeasure:
     def __init__(self, pin_model: pin.Model, safety_factor: float, pfl_distance: float,
                  band: float = CLEARANCE_BAND, smoothness: float = SMOOTHNESS):
         self._model = pin.Model(pin_model)
-        self._model.gravity.linear[:] = 0.0        # ∂(M q̈)/∂q alone
         self._data = self._model.createData()
         self.safety_factor, self.pfl_distance = float(safety_factor), float(pfl_distance)
         self.band, self.smoothness = float(band), float(smoothness)
         n = self._model.nv
-        self._zero, self._unit = np.zeros(n), np.eye(n)
+        self._unit = np.eye(n)
         # support[joint id, j]: joint j moves the link of that joint (pair_points_into)
         self.support = np.zeros((self._model.njoints, n))
         for joint in range(1, self._model.njoints):
@@ -340,21 +353,21 @@ class PflSpeedMeasure:
 
     def inertia_term(self, q, terms) -> np.ndarray:
         """Σ_i κ_i λ_iᵀ(∂M/∂q)λ_i [1/rad] for ``pfl_speed_terms``' per-pair ``terms`` (module
-        docstring): RNEA derivatives per weighted pair, or per column of Λ when there are
-        more pairs than joints."""
+        docstring): 2Σ_i κ_i C(q, λ_i)ᵀλ_i, or 2Σ_j C(q, e_j)ᵀΛ[:, j] when there are more
+        weighted pairs than joints."""
         n = q.size
         weighted = np.flatnonzero(terms[:, T_INERTIA])
         total = np.zeros(n)
-        model, data, zero = self._model, self._data, self._zero
+        model, data = self._model, self._data
         if weighted.size <= n:
             for i in weighted:
                 lam = terms[i, T_W + n:T_W + 2 * n]
-                total += terms[i, T_INERTIA] * (lam @ pin.computeRNEADerivatives(model, data, q, zero, lam)[0])
+                total += (2.0 * terms[i, T_INERTIA]) * (lam @ pin.computeCoriolisMatrix(model, data, q, lam))
             return total
         lams = terms[weighted, T_W + n:T_W + 2 * n]
-        inertia = (lams.T * terms[weighted, T_INERTIA]) @ lams        # Λ, symmetric
-        for j in range(n):                   # Σ_l Λ[l, j] ∂M[l, j]/∂q: ∂(M e_j)/∂q
-            total += inertia[:, j] @ pin.computeRNEADerivatives(model, data, q, zero, self._unit[j])[0]
+        inertia = (lams.T * terms[weighted, T_INERTIA]) @ lams        # Λ
+        for j in range(n):                   # C is linear in q̇: C(q, λ) = Σ_j λ_j C(q, e_j)
+            total += 2.0 * (inertia[:, j] @ pin.computeCoriolisMatrix(model, data, q, self._unit[j]))
         return total
 
     def evaluate(self, state: ArmState, pairs, x_prime, gradient: bool = True,
