@@ -115,8 +115,9 @@ class NearPairs:
     @classmethod
     def of(cls, pairs) -> "NearPairs":
         """From ``NearPair``s."""
+        jacobians = np.array([p.jacobian for p in pairs], dtype=float)
         return cls(np.array([p.point for p in pairs], dtype=float).reshape(-1, 3),
-                   np.array([p.jacobian for p in pairs], dtype=float),
+                   jacobians if jacobians.ndim == 3 else np.zeros((0, 3, 0)),
                    np.array([p.centre for p in pairs], dtype=float).reshape(-1, 3),
                    np.array([(p.radius, p.force_limit, p.human_mass, p.stiffness) for p in pairs],
                             dtype=float).reshape(-1, 4))
@@ -387,16 +388,26 @@ class PflSpeedMeasure:
         if gradient:
             grad += self.inertia_term(state.q, terms)
         return Evaluation(value, grad, terms[:, T_RATIO].copy(), terms[:, T_WEIGHT].copy(),
-                          terms[:, T_W:T_W + n], terms[:, T_BUDGET].copy(), tip)
+                          np.ascontiguousarray(terms[:, T_W:T_W + n]), terms[:, T_BUDGET].copy(), tip)
+
+
+@jit
+def _budget_scale(directions, budgets, N, g, share):
+    """``budget_scale`` for w_i (rows of ``directions``), V_i, N and g."""
+    Ng = np.empty(g.shape[0])
+    mat_vec(N, g, Ng)
+    scale = 1.0
+    for i in range(directions.shape[0]):
+        b = dot(directions[i], Ng)
+        if b > 0.0:
+            scale = min(scale, share * budgets[i] / b)
+    return scale
 
 
 def budget_scale(evaluation: Evaluation, g: np.ndarray, share: float = BUDGET_SHARE) -> float:
     """The largest s ∈ [0, 1] with s·b_i ≤ share·V_i for every pair, b_i = w_iᵀN g [m/s]."""
-    b = evaluation.directions @ (evaluation.tip.N @ g)
-    approaching = b > 0.0
-    if not approaching.any():
-        return 1.0
-    return min(1.0, float(np.min(share * evaluation.budgets[approaching] / b[approaching])))
+    return _budget_scale(evaluation.directions, evaluation.budgets, evaluation.tip.N,
+                         np.ascontiguousarray(g, dtype=float), float(share))
 
 
 class PflSpeedSubtask:

@@ -298,3 +298,11 @@ def test_registered_and_quiet_at_the_tip(model, q0):
     state = model.state(q0, np.zeros(model.n))
     assert objective.value(state, np.array([1.0, 0, 0])) == 1.0
     np.testing.assert_array_equal(objective.gradient(state, np.array([1.0, 0, 0])), 0.0)
+
+
+def test_no_pairs_is_full_speed_and_no_gradient(model, q0):
+    state = model.state(q0, np.zeros(model.n))
+    evaluation = PflSpeedMeasure(model.model, SAFETY_FACTOR, 0.3).evaluate(state, [], np.array([0.0, 0.2, 0.0]))
+    assert evaluation.value == 1.0 and evaluation.ratios.size == 0
+    np.testing.assert_array_equal(evaluation.gradient, 0.0)
+    assert budget_scale(evaluation, np.ones(model.n)) == 1.0
