@@ -28,8 +28,9 @@ Gradient (exact, for p_i fixed in its link and the person at rest; ρ_i = ‖c_i
 
 (∂J⁺/∂q_l = −J⁺H_lJ⁺ + N H_lᵀ(JJᵀ)⁻¹ for full row rank; undamped, as away from singularities
 the controller's J⁺ is.) test/core/control/test_pfl_speed.py checks ∇f against central finite
-differences, and the kernels against a plain numpy composition of these formulas. Pairs with π_i below ``WEIGHT_CUTOFF`` are left out of ∇f (their share of it is
-below that fraction of their own gradient).
+differences, and the kernels against a plain numpy composition of these formulas. Pairs with
+π_i below ``WEIGHT_CUTOFF`` are left out of ∇f (their share of it is below that fraction of
+their own gradient).
 
 Computation (compiled: jit.py). ``pair_points_into`` turns the contact monitor's closest
 points of the cycle (``ContactMonitor.near_points``: no second geometry query) into p_i and
@@ -45,7 +46,8 @@ The sub-task (``PflSpeedSubtask``). g* = −k·``GAIN_SCALE``·∇f, then scaled
 self-motion's own approach b_i = w_iᵀN g of every pair within D stays within
 ``BUDGET_SHARE``·V_i (the governor charges b against the same budget, governor.py). g* is
 evaluated every ``UPDATE_PERIOD`` [s] and the applied g ramps linearly from its value to the
-new g* over the next period, with ġ the ramp's slope: g is continuous and eq. (4) is consistent with the g applied.
+new g* over the next period, with ġ the ramp's slope: g is continuous and eq. (4) is
+consistent with the g applied.
 Without a fresh person (none, stale) g* = 0: the ramp takes the self-motion to rest.
 """
 
