@@ -41,6 +41,7 @@ from ..numerics.jit import jit
 from ..robot.model import (AXES_RATE_ROWS, AXES_ROWS, J_ROWS, JDOT_ROWS, M_ROW, ArmModel,
                            ArmState, as_vector, kernel_vector)
 from ..robot.limits import LimitSettings, add_joint_limit_avoidance, speed_scale, speed_scale_rate
+from .self_motion_limit import drive_scale, torque_drive_scale
 from .objectives import EXTERNAL, FORCE_MEASURE, Objective, force_measure_terms, make_objective
 from ..numerics.pseudo_inverse import (DampingSettings, pseudo_inverse_into,
                                        pseudo_inverse_rate_times)
@@ -184,6 +185,23 @@ def control_kernel(state, x_d, xd_d, xdd_d, u_in, u_rate, external, params, comp
         task_acc[c] = (xdd_d[c] + params[_P_KV + c] * (xd_d[c] - tmp_m[c]) + params[_P_KP + c] * e[c]
                        - task_acc[c])
     mat_vec(J_pinv, task_acc, tmp_n)
+    # speed limits at the acceleration level (self_motion_limit.py): θ̈_N = B + s_a D
+    brake, drive = np.empty(n), np.empty(n)
+    mat_vec(N, qd, brake)
+    for i in range(n):
+        brake[i] *= -kn[i]
+        drive[i] = theta_ddot_N[i] - brake[i]
+    drive_s = drive_scale(qd, tmp_n, brake, drive, kn, vectors[_P_VELOCITY], params[_P_SPEED_FRACTION])
+    if params[_P_SATURATE] != 0.0:   # the effort rows: τ₀ = M(a + B) + N_c, τ_D = M D
+        tau_0, tau_drive = np.empty(n), np.empty(n)
+        mat_vec(M, tmp_n + brake, tau_0)
+        tau_0 += compensation
+        mat_vec(M, drive, tau_drive)
+        drive_s = torque_drive_scale(drive_s, tau_0, tau_drive, vectors[_P_EFFORT])
+    if drive_s < 1.0:
+        for i in range(n):
+            theta_ddot_N[i] = brake[i] + drive_s * drive[i]
+        scale *= drive_s
     tmp_n += theta_ddot_N
     tau_raw = out[V_TAU_RAW * n:(V_TAU_RAW + 1) * n]
     mat_vec(M, tmp_n, tau_raw)
