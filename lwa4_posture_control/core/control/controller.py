@@ -198,9 +198,11 @@ def control_kernel(state, x_d, xd_d, xdd_d, u_in, u_rate, external, params, comp
         tau_0 += compensation
         mat_vec(M, drive, tau_drive)
         drive_s = torque_drive_scale(drive_s, tau_0, tau_drive, vectors[_P_EFFORT])
-    if drive_s < 1.0:
+    if drive_s < 1.0:   # = eq. (3)–(4) with g ← s_a g, ġ ← s_a ġ: report ė_N and g of that
         for i in range(n):
             theta_ddot_N[i] = brake[i] + drive_s * drive[i]
+            g[i] *= drive_s
+        mat_vec(N, g - qd, e_N)
         scale *= drive_s
     tmp_n += theta_ddot_N
     tau_raw = out[V_TAU_RAW * n:(V_TAU_RAW + 1) * n]

@@ -70,9 +70,11 @@ def test_the_arm_stays_within_its_joint_speed_limits(run):
 
 def test_the_self_motion_follows_its_command(run):
     """‖ė_N‖ after the first 0.5 s (g starts from the rest posture) stays small (before: 1.7
-    rad/s at 2.87 s; the tip objectives' runs stay below 0.015)."""
+    rad/s at 2.87 s; the tip objectives' runs stay below 0.015). Up to 0.07 rad/s where the
+    self-motion's drive is saturated for the joint speed limits (self_motion_limit.py): ė_N
+    is then N(s g − q̇) and s changes from cycle to cycle."""
     print("max ‖ė_N‖ after 0.5 s", run["e_N"][500:].max())
-    assert run["e_N"][500:].max() <= 0.05
+    assert run["e_N"][500:].max() <= 0.1
 
 
 def test_g_rate_is_the_rate_of_the_applied_g_along_the_trajectory(run):
