@@ -33,7 +33,11 @@ demo: venv
 experiment: venv
 	$(BIN)/lwa4 experiment --out out/experiment
 
-TEST_SUITE := $(BIN)/python -m pytest -q test
+# Two pytest-xdist workers (the machine's two cores): the suite's tests wait on processes and
+# DDS much of the time. test/conftest.py keeps a file's tests, and the folders whose session
+# fixtures are costly, in one worker. TEST_WORKERS=0 runs it in one process.
+TEST_WORKERS ?= 2
+TEST_SUITE := $(BIN)/python -m pytest -q test $(if $(filter 0,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadgroup)
 
 test: venv
 	$(TEST_SUITE)

@@ -56,7 +56,7 @@ setup(
     ],
     extras_require={
         # scipy: the independent LP (linprog) that F_clamp is tested against
-        'test': ['pytest', 'hypothesis', 'colcon-common-extensions', 'websockets', 'protobuf', 'scipy'],
+        'test': ['pytest', 'pytest-xdist', 'hypothesis', 'colcon-common-extensions', 'websockets', 'protobuf', 'scipy'],
         # lwa4 validate-contact: simulated collisions (MuJoCo's API changes between releases)
         'validation': ['mujoco==4.2.0'],
         # --robot panda | ur5: the models of Pinocchio's robot set (config/robots/*.yaml)

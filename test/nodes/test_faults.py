@@ -33,7 +33,7 @@ from lwa4_posture_control.nodes.stamps import label_command, stamp_to_nanosecond
 from lwa4_posture_control.nodes import scheduling  # noqa: E402
 
 JOINTS = [f"arm_{i}_joint" for i in range(1, 8)]
-WAIT = 30.0                 # s: bound of every wait for a process to come up / react
+WAIT = 90.0                 # s: bound of every wait for a process to come up / react (a start under load takes tens of s)
 COMMAND_TIMEOUT = 0.1       # s (simulated, realtime): sim_arm's default
 RATE = 1000.0               # Hz: sim_arm's default state rate
 MIN_BURST_STEPS = 200       # lockstep steps the malformed-command run covers at least
