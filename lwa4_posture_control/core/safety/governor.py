@@ -30,10 +30,24 @@ Bounded σ̇ and σ̈ (no torque jumps). σ and s follow their targets as a seco
 with |σ̇| ≤ A = ``RATE_LIMIT`` [1/s] and |σ̈| ≤ J = ``ACCELERATION_LIMIT`` [1/s²]
 (``ScaleFollower``): the commanded rate is sign(e)·min(A, √(2J|e|), |e|/dt), e = σ* − σ, the
 largest rate from which σ can still stop at σ* with σ̈ = ∓J; σ̇ moves toward it by at most
-J·dt per cycle, except on the cycle that lands on σ* (or on 1 or 0 after a target jump
-too late to brake for), where σ̇ drops to 0 from at most 2J·dt. So ẍ_d = σ²x″ + σ̇x′ is
-continuous up to that and changes per cycle by at most
-J·dt·|x′| plus the path's own terms: the torque of eq. (2) has no steps from the governor.
+J·dt per cycle, except on the cycle that lands on σ* (at the rate that ends the cycle there,
+at most 2J·dt from the last) and the one after it (or on 1 or 0 after a target jump too late
+to brake for). σ̇ is always the true rate: σ moves by σ̇·dt per cycle, landings included, so a
+target that moves slowly is followed at its own rate, not in steps at a reported σ̇ = 0.
+
+One curve. At cycle k the governor commands the σ_k planned at cycle k − 1 and the rate σ̇_k
+it chooses now for the cycle ahead: σ(t) = σ_k + σ̇_k (t − t_k) until t_{k+1}, and
+τ_{k+1} = τ_k + (σ_k + σ_{k+1}) dt/2 (``advance``: ∫σ dt, exact for σ linear over the cycle).
+Then x_d = x(τ_k), ẋ_d = σ_k x′ and ẍ_d = σ_k² x″ + σ̇_k x′ are the value and the (right)
+derivatives of the one curve x(τ(t)), and the reference's acceleration within a cycle changes
+only by the path's own terms: eq. (2)'s feed-forward is exact whatever σ does, and the tip
+error is that of the ungoverned path (test/core/safety/test_governor_closed_loop.py). A σ̇
+applied one cycle late, or reported as 0 while σ moves, leaves up to J·dt·|x′| (or σ̇·|x′|)
+out of ẍ_d, which a K_p of 400/s² turns into tip errors of 0.03–0.09 mm. ẍ_d changes per
+cycle by at most 2J·dt·|x′| plus the path's own terms: the torque of eq. (2) has no steps
+from the governor. (With a period that differs from the last, σ reaches the planned σ_{k+1}
+all the same, never beyond it.) A target that falls at a rate r is followed r²/(2J) behind
+at most (0.0003 at r = 0.4/s), within ``BOUND_TOLERANCE``.
 
 Stopping distance (why A and J, and what ``pfl_distance`` must cover). From rest at σ = 1 the
 fastest stop with these bounds is: σ̈ = −J for A/J, σ̇ = −A, then σ̈ = +J for A/J, taking
@@ -164,9 +178,10 @@ def _larger(a, b):
 
 @jit
 def follow(value, rate, target, dt, rate_limit, acceleration_limit):
-    """(value, rate [1/s]) of a scale in [0, 1] after dt [s] toward ``target`` (clipped to
-    [0, 1]) with |rate| ≤ A = ``rate_limit`` and |acceleration| ≤ J = ``acceleration_limit``
-    (module docstring; ``ScaleFollower`` keeps the state)."""
+    """(value after dt [s], the rate [1/s] over those dt: value + rate·dt) of a scale in [0, 1]
+    toward ``target`` (clipped to [0, 1]) with |rate| ≤ A = ``rate_limit`` and |acceleration|
+    ≤ J = ``acceleration_limit`` (2J on landing; module docstring; ``ScaleFollower`` keeps the
+    state)."""
     target = _smaller(_larger(target, 0.0), 1.0)
     error = target - value
     if dt <= 0.0 or (error == 0.0 and rate == 0.0):
@@ -177,16 +192,25 @@ def follow(value, rate, target, dt, rate_limit, acceleration_limit):
     braking = step * (math.sqrt(0.25 + 2.0 * abs(error) / (step * dt)) - 0.5)
     wanted = math.copysign(_smaller(_smaller(rate_limit, braking), abs(error) / dt), error)
     new_rate = rate + _smaller(_larger(wanted - rate, -step), step)
-    if abs(new_rate) * dt >= abs(error) and new_rate * error > 0.0 and abs(new_rate) <= 2.0 * step:
-        return target, 0.0                 # lands on the target this cycle and rests there
+    landing = error / dt                   # the rate that ends this cycle on the target
+    if error > 0.0:                        # would this cycle's rate carry it past the target?
+        passes = new_rate > landing
+    elif error < 0.0:
+        passes = new_rate < landing
+    else:
+        passes = new_rate != 0.0
+    if passes and abs(landing - rate) <= 2.0 * step:
+        return target, landing             # lands on the target, at the rate that gets it there
     new_value = value + new_rate * dt      # semi-implicit Euler, as ``braking`` assumes
     if not 0.0 < new_value < 1.0:          # only after a target jump too close to brake for
-        return _smaller(_larger(new_value, 0.0), 1.0), 0.0
+        new_value = _smaller(_larger(new_value, 0.0), 1.0)
+        return new_value, (new_value - value) / dt
     return new_value, new_rate
 
 
 class ScaleFollower:
-    """A scale in [0, 1] following its target with |rate| ≤ A and |acceleration| ≤ J."""
+    """A scale in [0, 1] following its target with |rate| ≤ A and |acceleration| ≤ J. After
+    ``step``: ``value`` is the one planned for the next cycle, ``rate`` the rate to it."""
 
     __slots__ = ("value", "rate", "rate_limit", "acceleration_limit")
 
@@ -307,9 +331,11 @@ def governed_cycle(state, u_in, u_rate, settings, subtask, contacts, rows, const
     compiled force objective; settings: the K_* values; subtask: SUBTASK_*; contacts, rows: a
     ``ConstraintTable`` (its fresh rows get d, v_max, a, b here); constrained: the targets are
     the table's, else ``cycle[V_PATH_TARGET]``, ``cycle[V_SELF_TARGET]`` as given; x′ [m/s],
-    x″ [m/s²] of the trajectory at τ. ``cycle`` in: σ, σ̇, s, ṡ, dt [s] (and the given targets,
-    g, ġ); out: σ, σ̇, s, ṡ, σ*, s*, the prediction σa + s·b and V of row 0 (NaN unless
-    constrained), f, ẋ_d = σx′, ẍ_d = σ²x″ + σ̇x′, and g ← s g, ġ ← s ġ + ṡ g when scaled.
+    x″ [m/s²] of the trajectory at τ. ``cycle`` in: this cycle's σ and s, the rates of the
+    last cycle σ̇, ṡ, dt [s] (and the given targets, g, ġ); out: the next cycle's σ and s with
+    the rates σ̇, ṡ to them, σ*, s*, the prediction σa + s·b and V of row 0 (NaN unless
+    constrained), f, ẋ_d = σx′, ẍ_d = σ²x″ + σ̇x′, and g ← s g, ġ ← s ġ + ṡ g when scaled,
+    with this cycle's σ, s and the new rates (module docstring, "One curve").
     """
     n = state.shape[1]
     g, g_rate = cycle[V_G:V_G + n], cycle[V_G + n:V_G + 2 * n]
@@ -348,11 +374,13 @@ def governed_cycle(state, u_in, u_rate, settings, subtask, contacts, rows, const
             rows, settings[K_SAFETY_FACTOR], settings[K_PFL_DISTANCE], cycle[V_SCALE])
         cycle[V_BUDGET] = settings[K_SAFETY_FACTOR] * rows[0, C_PERMISSIBLE_SPEED]
     dt, rate_limit, acceleration_limit = cycle[V_DT], settings[K_RATE_LIMIT], settings[K_ACCELERATION_LIMIT]
-    s, s_rate = follow(cycle[V_SCALE], cycle[V_SCALE_RATE], cycle[V_SELF_TARGET], dt, rate_limit,
-                       acceleration_limit)
-    sigma, sigma_rate = follow(cycle[V_SIGMA], cycle[V_SIGMA_RATE], cycle[V_PATH_TARGET], dt,
-                               rate_limit, acceleration_limit)
-    cycle[V_SIGMA], cycle[V_SIGMA_RATE], cycle[V_SCALE], cycle[V_SCALE_RATE] = sigma, sigma_rate, s, s_rate
+    sigma, s = cycle[V_SIGMA], cycle[V_SCALE]          # the values of this cycle (planned before)
+    s_next, s_rate = follow(s, cycle[V_SCALE_RATE], cycle[V_SELF_TARGET], dt, rate_limit,
+                            acceleration_limit)
+    sigma_next, sigma_rate = follow(sigma, cycle[V_SIGMA_RATE], cycle[V_PATH_TARGET], dt,
+                                    rate_limit, acceleration_limit)
+    cycle[V_SIGMA], cycle[V_SIGMA_RATE] = sigma_next, sigma_rate
+    cycle[V_SCALE], cycle[V_SCALE_RATE] = s_next, s_rate
     if constrained:
         cycle[V_PREDICTED] = sigma * rows[0, C_PATH_SPEED] + s * rows[0, C_SELF_MOTION_SPEED]
     for c in range(3):
@@ -392,6 +420,7 @@ class SpeedGovernor:
         self.path = ScaleFollower()
         self.self_motion = ScaleFollower()
         self.lag = 0.0              # ∫(1 − σ) dt [s]: τ = elapsed time − lag
+        self._sigma_before = 1.0    # σ of the last cycle (``advance``'s trapezoid)
         self._ceiling = None        # σ and s held when the person went stale
         self._last_time = None
         self._cycle = self._idle_table = None            # ``govern``'s work arrays
@@ -404,12 +433,14 @@ class SpeedGovernor:
         self._last_time = None
 
     def advance(self, time: float, moving: bool = True) -> float:
-        """Integrate τ̇ = σ up to ``time`` [s] with the σ of the last cycle; returns dt [s].
-        ``moving`` False: the trajectory is held (its time accounted for elsewhere)."""
+        """Integrate τ̇ = σ up to ``time`` [s]: σ ran linearly from the last cycle's value to this
+        cycle's (planned then, ``path.value``), so ∫σ dt is the trapezoid, exactly; returns dt
+        [s]. ``moving`` False: the trajectory is held (its time accounted for elsewhere)."""
         dt = 0.0 if self._last_time is None else max(time - self._last_time, 0.0)
         self._last_time = time
         if moving:
-            self.lag += (1.0 - self.path.value) * dt
+            self.lag += (1.0 - 0.5 * (self._sigma_before + self.path.value)) * dt
+        self._sigma_before = self.path.value
         return dt
 
     def _status_targets(self, status: str):
@@ -448,13 +479,15 @@ class SpeedGovernor:
         return path_target, self_target, LIMITED, settings.safety_factor * first.permissible_speed
 
     def update(self, dt: float, path_time: float, status: str, constraints=()) -> GovernorState:
-        """One cycle in Python, from ``targets``: σ and s advanced by dt [s]; ``path_time`` τ [s]
-        is reported; the prediction σa + s·b is that of the first (closest) constraint.
+        """One cycle in Python, from ``targets``: the σ and s of this cycle (planned the cycle
+        before) with the rates chosen now for the next dt [s] (module docstring, "One curve");
+        ``path_time`` τ [s] is reported; the prediction σa + s·b is that of the first (closest)
+        constraint.
         ``govern`` is the same cycle compiled, as the session runs it."""
         path_target, self_target, reason, budget = self.targets(status, constraints)
+        sigma, s = self.path.value, self.self_motion.value     # this cycle's, planned before
         self.self_motion.step(self_target, dt)
-        sigma = self.path.step(path_target, dt)
-        s = self.self_motion.value
+        self.path.step(path_target, dt)
         predicted = math.nan
         if reason == LIMITED:
             _, a, b = constraints[0]
@@ -518,10 +551,11 @@ class SpeedGovernor:
         scaled = governed_cycle(state.values, u, u_rate, self._settings_values, kind, rows.contacts,
                                 rows.rows, table is not None, kernel_vector(x_prime, 3, "x_prime"),
                                 kernel_vector(x_second, 3, "x_second"), cycle)
-        (sigma, sigma_rate, s, s_rate, _, path_target, _, predicted, budget,
+        sigma, s = path.value, self_motion.value         # this cycle's (the kernel's input)
+        (sigma_next, sigma_rate, s_next, s_rate, _, path_target, _, predicted, budget,
          value) = cycle[:V_XD].tolist()
-        path.value, path.rate = sigma, sigma_rate
-        self_motion.value, self_motion.rate = s, s_rate
+        path.value, path.rate = sigma_next, sigma_rate
+        self_motion.value, self_motion.rate = s_next, s_rate
         if scaled:
             subtask = (value, cycle[V_G:V_G + n], cycle[V_G + n:])
         return (GovernorState(sigma, sigma_rate, path_time, s, s_rate, path_target, reason,

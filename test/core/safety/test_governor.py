@@ -37,13 +37,18 @@ def test_follower_keeps_its_rate_and_acceleration_bounds_and_reaches_the_target(
     values, rates = _follow(ScaleFollower(), targets)
     assert values.min() >= 0.0 and values.max() <= 1.0
     assert np.abs(rates).max() <= RATE_LIMIT + 1e-12
+    # the rate is the true one: σ moves by σ̇·dt each cycle, landings included (a rate of 0
+    # while σ moves would drop σ̇x′ from the reference's acceleration)
+    assert np.allclose(np.diff(np.concatenate(([1.0], values))), rates * DT, rtol=0, atol=1e-15)
     accelerations = np.diff(np.concatenate(([0.0], rates))) / DT
-    # |σ̈| ≤ J, except on the cycle that lands on the target or on a bound 0/1 after a target
-    # jump too late to brake for (≤ 2J there, module docstring)
+    # |σ̈| ≤ J, except on the two cycles of a landing on the target, or on a bound 0/1 after a
+    # target jump too late to brake for (module docstring)
     over = np.abs(accelerations) > ACCELERATION_LIMIT * (1 + 1e-9)
-    assert np.abs(accelerations).max() <= 2 * ACCELERATION_LIMIT
-    landed = (values == np.clip(targets, 0, 1)) | (values == 0.0) | (values == 1.0)
-    assert np.all(landed[over]) and np.all(rates[over] == 0.0) and over.mean() < 0.01
+    assert np.abs(accelerations).max() <= 2 * ACCELERATION_LIMIT * (1 + 1e-9)
+    clipped = np.clip(targets, 0, 1)
+    landed = (values == clipped) | (values == 0.0) | (values == 1.0)
+    just_landed = landed | np.concatenate(([False], landed[:-1]))
+    assert np.all(just_landed[over]) and over.mean() < 0.01
     ends = np.flatnonzero(np.diff(targets) != 0)              # the sample before each jump
     settled = np.abs(values[ends] - np.clip(targets[ends], 0, 1))
     assert settled.max() < 1e-9                               # 0.5 s > stop_time(1) = 0.35 s
@@ -94,6 +99,60 @@ def test_scaled_reference_is_the_time_derivative_of_the_path_sampled_at_tau():
         plus, minus = curve.sample(tau(t + h))[0], curve.sample(tau(t - h))[0]
         assert np.allclose(xd, (plus - minus) / (2 * h), atol=1e-8)
         assert np.allclose(xdd, (plus - 2 * x + minus) / h ** 2, atol=1e-4)
+
+
+def test_a_followed_target_moving_slowly_is_followed_at_its_own_rate():
+    """A target that moves less than J·dt² per cycle: σ follows it with σ̇ equal to its rate
+    (the follower must not land on it with σ̇ = 0 every cycle, σ moving all the same)."""
+    t = np.arange(4000) * DT
+    targets = 0.7 + 0.02 * t                                   # 0.02 /s
+    values, rates = _follow(ScaleFollower(0.7), targets)
+    assert np.allclose(rates[100:], 0.02, rtol=1e-9)
+    assert np.all(values[100:] <= targets[100:] + 1e-15)
+
+
+def _governed_reference(curve, targets, start):
+    """Per cycle of ``SpeedGovernor.update`` following ``targets``, τ = ``start`` [s] + the
+    governed path time from ``advance`` as the session takes it: τ, x_d, ẋ_d, ẍ_d, σ, σ̇, and the reference's jerk bound in the cycle,
+    d³x_d/dt³ = σ³x‴ + 3σσ̇x″ (σ̈ = 0 within a cycle), with x‴ by central differences of x″."""
+    governor = SpeedGovernor(GovernorSettings("iso_ts_15066"))
+    contact, h = _Contact(0.1, 1.0), 1e-5
+    rows = []
+    for k, target in enumerate(targets):
+        governor.advance(k * DT)
+        tau = start + k * DT - governor.lag
+        x, x1, x2 = curve.sample(tau)
+        x3 = (curve.sample(tau + h)[2] - curve.sample(tau - h)[2]) / (2 * h)
+        a = 0.8 * contact.permissible_speed / target if target < 1.0 else 0.0   # σ* = target
+        cycle = governor.update(DT, tau, PERSON_FRESH, [(contact, a, 0.0)])
+        sigma, sigma_rate = cycle.speed_scaling, cycle.speed_scaling_rate
+        _, xd, xdd = scaled_reference(sigma, sigma_rate, x, x1, x2)
+        jerk = sigma ** 3 * np.abs(x3).max() + 3 * sigma * abs(sigma_rate) * np.abs(x2).max()
+        rows.append((tau, x, xd, xdd, sigma, sigma_rate, jerk))
+    return [np.array(column) for column in zip(*rows)]
+
+
+def test_the_governed_reference_is_one_curve_with_the_derivatives_it_commands():
+    """Braking hard (σ* 1 → 0.3), then a slowly rising target: x_d, ẋ_d, ẍ_d of every cycle
+    are the value and derivatives of one curve x(τ(t)), σ linear in t within each cycle at the
+    commanded σ̇, τ = ∫σ dt. Checked by finite differences over each cycle as a 1 kHz loop
+    applies them (ẍ_d held over the cycle): what is left is the curve's own jerk term, ≤ jerk
+    ·dt²/2 in ẋ_d and jerk·dt³/6 in x_d — not the up to J·dt²·|x′| (≈ 6e-5 m/s here) that a
+    σ̇ lagging by one cycle, or reported as 0 while σ moves, leaves in ẋ_d per cycle."""
+    curve = ClosedCurve(np.zeros(3), (0.04, 0.2, -0.02), 10.0)   # the wide lap, from mid-lap
+    t = np.arange(3000) * DT
+    targets = np.where(t < 0.8, 1.0, np.where(t < 1.6, 0.3, 0.3 + 0.05 * (t - 1.6)))
+    tau, x, xd, xdd, sigma, sigma_rate, jerk = _governed_reference(curve, targets, 3.0)
+    assert sigma.min() < 0.31 and np.abs(sigma_rate).max() == pytest.approx(RATE_LIMIT)
+    assert np.all(sigma_rate[t > 1.8] > 0.0)                 # following the rising target
+    assert np.allclose(np.diff(tau), 0.5 * (sigma[:-1] + sigma[1:]) * DT, rtol=0, atol=1e-12)
+    assert np.allclose(np.diff(sigma), sigma_rate[:-1] * DT, rtol=0, atol=1e-15)
+    position = np.abs(x[1:] - x[:-1] - xd[:-1] * DT - 0.5 * xdd[:-1] * DT ** 2).max(axis=1)
+    velocity = np.abs(xd[1:] - xd[:-1] - xdd[:-1] * DT).max(axis=1)
+    bound = 1.05 * np.maximum(jerk[:-1], jerk[1:])           # the jerk over the cycle
+    assert np.all(position <= bound * DT ** 3 / 6 + 1e-15)
+    assert np.all(velocity <= bound * DT ** 2 / 2 + 1e-15)
+    assert np.abs(xd).max() * ACCELERATION_LIMIT * DT ** 2 > 5 * velocity.max()
 
 
 class _Contact:

@@ -18,7 +18,7 @@ from lwa4_posture_control.core.control.config import (CONTROLLER_NODE, Controlle
                                                       load_ros_parameters)
 from lwa4_posture_control.core.offline.experiment import (ExperimentConfig, governor_metrics,
                                                           run_experiment)
-from lwa4_posture_control.core.safety.governor import BOUND_TOLERANCE, stop_time
+from lwa4_posture_control.core.safety.governor import BOUND_TOLERANCE, RATE_LIMIT, stop_time
 from lwa4_posture_control.core.control.session import ControlSession
 from lwa4_posture_control.core.robot.simulator import ArmSimulator
 
@@ -36,7 +36,8 @@ def _scenario(governor="iso_ts_15066", **changes) -> ControllerConfig:
 
 
 def _run(config, duration, human_at):
-    """1 kHz loop; ``human_at(t)`` gives the person's position or None (not offered)."""
+    """1 kHz loop; ``human_at(t)`` gives the person's position or None (not offered). Returns
+    t, σ, τ, the person status and the tip error ‖x_d − x‖ [m] per cycle."""
     from lwa4_posture_control.core.offline.experiment import PAPER_Q0
     from lwa4_posture_control.core.robot.model import ArmModel
     model = _run.model = getattr(_run, "model", None) or ArmModel()
@@ -46,10 +47,23 @@ def _run(config, duration, human_at):
         t = k / 1000.0
         human = human_at(t)
         step = session.step(sim.q, sim.qd, t, human=None if human is None else np.array(human))
-        rows.append((t, step.speed_scaling, step.path_time, step.person))
-        sim.step(step.output.tau, 1e-3)
-    t, sigma, tau, person = zip(*rows)
-    return np.array(t), np.array(sigma), np.array(tau), person
+        out = step.output
+        rows.append((t, step.speed_scaling, step.path_time, step.person,
+                     float(np.linalg.norm(out.x_desired - out.x))))
+        sim.step(out.tau, 1e-3)
+    t, sigma, tau, person, error = zip(*rows)
+    return np.array(t), np.array(sigma), np.array(tau), person, np.array(error)
+
+
+def _assert_tracks_while_sigma_changes(t, sigma, error, max_rate):
+    """The issue's target, tip error ≤ 0.01 mm after 2 s, in a run where σ changes at up to
+    ``max_rate`` [1/s]: x_d, ẋ_d, ẍ_d are one curve (test_governor.py), so eq. (2)'s
+    feed-forward holds whatever σ does."""
+    rate = np.abs(np.diff(sigma)) / np.diff(t)
+    after = t >= 2.0
+    print(f"max |σ̇| {rate.max():.2f} /s, max tip error after 2 s {1e3 * error[after].max():.4f} mm")
+    assert rate.max() == pytest.approx(max_rate, rel=0.01)
+    assert error[after].max() <= 1e-5
 
 
 @pytest.fixture(scope="module")
@@ -88,25 +102,27 @@ def test_torque_increments_stay_bounded(runs_on_the_path):
 
 def test_the_lap_completes_after_the_person_leaves_and_sigma_returns_to_one():
     leaves = 6.0                                            # after the closest pass (~4.6 s)
-    t, sigma, tau, _ = _run(_scenario(), 14.0, lambda t: FACE_ON_PATH if t < leaves else FAR_AWAY)
+    t, sigma, tau, _, error = _run(_scenario(), 14.0, lambda t: FACE_ON_PATH if t < leaves else FAR_AWAY)
     assert sigma[t < leaves].min() < 0.9                    # it did slow down for the person
     back = t >= leaves + stop_time(1.0) + 0.05
     assert np.all(sigma[back] == 1.0)
     lap = t[np.argmax(tau >= LAP)]
     assert tau[-1] >= LAP and LAP < lap < t[-1]            # completed, later than unhindered
     assert np.all(np.diff(tau) >= 0.0)
+    _assert_tracks_while_sigma_changes(t, sigma, error, 2.0)   # slowing, then back to 1
 
 
 def test_a_stale_person_makes_sigma_fall_to_stale_scaling():
     config = _scenario()
     gone = 2.0
-    t, sigma, _, person = _run(config, 3.5, lambda t: FAR_AWAY if t < gone else None)
+    t, sigma, _, person, error = _run(config, 3.5, lambda t: FAR_AWAY if t < gone else None)
     assert np.all(sigma[t < gone] == 1.0)                  # far: full speed
     stale_from = gone + config.human_timeout
     assert person[int(stale_from * 1000) + 5] == "stale"
     deadline = stale_from + stop_time(1.0 - config.stale_scaling) + 0.002
     assert np.all(sigma[t >= deadline] <= config.stale_scaling + 1e-12)
     assert np.all(np.diff(sigma[t >= gone]) <= 1e-15)     # missing data never makes it faster
+    _assert_tracks_while_sigma_changes(t, sigma, error, RATE_LIMIT)   # 1 → 0.25 at A
 
 
 def test_without_a_person_the_governed_run_equals_the_ungoverned_one_bit_for_bit(model):
