@@ -53,7 +53,8 @@ from .contact_objective import ContactSubtask
 from .pfl_speed import PflSpeedSubtask
 from .controller import ControlOutput, PostureController, unit_direction
 from .force_direction import ForceDirection, PersonCheck
-from ..safety.governor import ConstraintTable, GovernorState, SpeedGovernor
+from ..safety.governor import (ConstraintTable, GovernorState, SpeedGovernor, acting_distance,
+                               entry_time)
 from ..robot.model import ArmModel, ArmState
 from .objectives import FORCE_MEASURE
 from ..safety.person import NO_PERSON, PersonInput
@@ -117,7 +118,8 @@ class ControlSession:
         self._governor_cycle = 0           # governed cycles with a near person (neighbour turns)
         self._neighbour_constraints = {}   # side (0: link − 1, 1: link + 1) -> (key, cycle, within)
         self._constraint_table = None      # the governor's rows (``_governor_constraints``)
-        self._body_constraints = {}        # body index -> (cycle refreshed, within pfl_distance)
+        self._body_constraints = {}        # body index -> (cycle refreshed, may bind)
+        self._margin_time = 0.0            # governor's entry_time + dt of this cycle [s]
 
     def _new_contact_monitor(self) -> ContactMonitor:
         """The monitor with the controller-aware prediction of this controller's gains within
@@ -286,9 +288,19 @@ class ControlSession:
                 table.keep(row, cached[2])
         return table
 
+    def _may_bind(self, contact) -> bool:
+        """Whether ``contact`` is within the distance from which it may bind: its
+        ``acting_distance`` for the fastest approach its point can have within the joint speed
+        limits, Σ_i |(J_cᵀu_c)_i|·q̇_max,i (the kernel then takes the commanded a and b)."""
+        pfl_distance = self.governor.settings.pfl_distance
+        if contact.distance <= pfl_distance:
+            return True
+        fastest = float(np.abs(contact.direction @ contact.jacobian) @ self.model.limits.velocity)
+        return contact.distance <= acting_distance(pfl_distance, fastest, 0.0, self._margin_time)
+
     def _refresh_within(self, table: ConstraintTable, row: int, contact) -> bool:
-        """Row ``row`` is ``contact`` if it is within pfl_distance (returned), else inactive."""
-        within = contact.distance <= self.governor.settings.pfl_distance
+        """Row ``row`` is ``contact`` if it may bind (``_may_bind``, returned), else inactive."""
+        within = self._may_bind(contact)
         if within:
             table.refresh(row, contact)
         else:
@@ -318,13 +330,14 @@ class ControlSession:
         if self._governor_config is not self.config:    # runtime parameters changed
             governor.settings, self._governor_config = self.config.governor, self.config
         dt = governor.advance(t, moving=not self.holding)
+        self._margin_time = entry_time(governor.path.rate_limit, governor.path.acceleration_limit) + dt
         path_time = t - self.t_start - self.held_time - governor.lag
         x_d, x_prime, x_second = self.trajectory.sample(path_time)
         if self._update_hold(x_d, state):
             x_prime, x_second = _ZERO3, _ZERO3
         controller = self.controller
         subtask = self._contact_point_subtask(state, contact, t, x_prime)
-        near = contact is not None and contact.distance <= governor.settings.pfl_distance
+        near = contact is not None and self._may_bind(contact)
         scaling = governor.self_motion
         force_objective = None
         if subtask is None and (near or scaling.value != 1.0 or scaling.rate != 0.0):

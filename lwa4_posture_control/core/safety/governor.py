@@ -20,54 +20,28 @@ with V = safety_factor · v_max the budget [m/s] and s ∈ [0, 1] the self-motio
 
 A receding self-motion (b < 0) is not credited to the path: it may turn at any moment. The
 self-motion is scaled as limits.py scales it for the joint speeds, so that eq. (4) stays
-consistent with the g applied: g ← s g, ġ ← s ġ + ṡ g. Both targets hold while the nearest
-person point is within ``pfl_distance`` [m] of the arm's collision geometry; farther, or
-while no person was ever seen, σ* = s* = 1. If the person input goes stale after one was
+consistent with the g applied: g ← s g, ġ ← s ġ + ṡ g. A pair binds from its acting distance
+on (below); farther, or while no person was ever seen, σ* = s* = 1. If the person input goes stale after one was
 seen, σ* = s* = min(``stale_scaling``, the value held when it went stale): missing data
 never makes the arm faster.
 
-Bounded σ̇ and σ̈ (no torque jumps). σ and s follow their targets as a second-order system
-with |σ̇| ≤ A = ``RATE_LIMIT`` [1/s] and |σ̈| ≤ J = ``ACCELERATION_LIMIT`` [1/s²]
-(``ScaleFollower``): the commanded rate is sign(e)·min(A, √(2J|e|), |e|/dt), e = σ* − σ, the
-largest rate from which σ can still stop at σ* with σ̈ = ∓J; σ̇ moves toward it by at most
-J·dt per cycle, except on the cycle that lands on σ* (at the rate that ends the cycle there,
-at most 2J·dt from the last) and the one after it (or on 1 or 0 after a target jump too late
-to brake for). σ̇ is always the true rate: σ moves by σ̇·dt per cycle, landings included, so a
-target that moves slowly is followed at its own rate, not in steps at a reported σ̇ = 0.
+σ and s follow their targets with bounded rates and accelerations (``follower.py``: the
+stopping time and distance, and why x_d, ẋ_d = σx′, ẍ_d = σ²x″ + σ̇x′ are one curve).
 
-One curve. At cycle k the governor commands the σ_k planned at cycle k − 1 and the rate σ̇_k
-it chooses now for the cycle ahead: σ(t) = σ_k + σ̇_k (t − t_k) until t_{k+1}, and
-τ_{k+1} = τ_k + (σ_k + σ_{k+1}) dt/2 (``advance``: ∫σ dt, exact for σ linear over the cycle).
-Then x_d = x(τ_k), ẋ_d = σ_k x′ and ẍ_d = σ_k² x″ + σ̇_k x′ are the value and the (right)
-derivatives of the one curve x(τ(t)), and the reference's acceleration within a cycle changes
-only by the path's own terms: eq. (2)'s feed-forward is exact whatever σ does, and the tip
-error is that of the ungoverned path (test/core/safety/test_governor_closed_loop.py). A σ̇
-applied one cycle late, or reported as 0 while σ moves, leaves up to J·dt·|x′| (or σ̇·|x′|)
-out of ẍ_d, which a K_p of 400/s² turns into tip errors of 0.03–0.09 mm. ẍ_d changes per
-cycle by at most 2J·dt·|x′| plus the path's own terms: the torque of eq. (2) has no steps
-from the governor. (With a period that differs from the last, σ reaches the planned σ_{k+1}
-all the same, never beyond it.) A target that falls at a rate r is followed r²/(2J) behind
-at most (0.0003 at r = 0.4/s), within ``BOUND_TOLERANCE``.
+Acting before the zone. σ needs up to ``entry_time`` (0.072 s) to fall from 1 to a σ*, and
+meanwhile a pair approaching at v₁ = max(a, 0) + max(b, 0) (full path and self-motion speed)
+closes v₁·(entry_time + dt). So a pair binds from
 
-Stopping distance (why A and J, and what ``pfl_distance`` must cover). From rest at σ = 1 the
-fastest stop with these bounds is: σ̈ = −J for A/J, σ̇ = −A, then σ̈ = +J for A/J, taking
+    d ≤ pfl_distance + v₁ · (entry_time + dt)                       (``acting_distance``)
 
-    T_stop(Δσ) = Δσ/A + A/J   (Δσ ≥ A²/J; else 2√(Δσ/J)),   T_stop(1) = 0.14 s here.
-
-The profile is point-symmetric, so ∫σ dt over the stop is T_stop/2: a contact point that
-approaches the person at v₁ [m/s] at full path speed closes at most
-
-    d_stop = v₁ · (T_stop(1)/2 + dt)        (``stopping_distance``; dt: one control cycle)
-
-before σ reaches 0 — and less before it reaches σ* > 0. The arm can slow in time before the
-person is reached if pfl_distance ≥ d_stop: the default 0.3 m covers v₁ ≤ 4 m/s, far more
-than this arm's links reach within their joint speed limits (the tip ~0.1–0.45 m/s,
-docs/speed-governor.md). Inside the zone the bound v_pred ≤ V holds from T_stop after the person came
-within pfl_distance (or first appeared there) on, up to the controller's tracking of the
-commanded velocity. A and J: A = 10/s lets a scaling change of 0.25 settle in 0.065 s;
-J = 250/s² keeps the change of σ̇x′ per 1 ms cycle at 0.25·|x′| (0.06 m/s² at this arm's
-tip speeds; measured in the closed loop: ≤ 0.075 N·m of torque change per cycle, against
-0.006 N·m without the governor, test/core/safety/test_governor_closed_loop.py).
+on, and σ is at its σ* when the pair reaches ``pfl_distance``: v_c ≤ V holds at every sample
+within pfl_distance, entries included (not only from T_stop after each entry), up to the
+controller's tracking. The session evaluates the constraints of every pair within that
+distance for the fastest approach the pair's point can have within the joint speed limits
+(``ControlSession._may_bind``), a superset; the kernel applies each with its own a and b.
+Within pfl_distance the monitor's v_max is the controller-aware one (v_max/κ, κ ≥ 1), beyond
+it the ISO one v_max,ISO = κ·v_max, so V falls by κ at the boundary: σ* falls with it, and
+meanwhile v_c ≤ safety_factor·v_max,ISO = safety_factor·κ·v_max < v_max for κ < 1/safety_factor.
 
 Switches of the closest pair. The closest pair often jumps between neighbouring links (the
 forearm and the wrist pass the person side by side), and with it a and v_max: a target taken
@@ -102,33 +76,17 @@ from ..control.objectives import force_measure_terms
 from .person import PERSON_FRESH, PERSON_STALE
 from ..numerics.pseudo_inverse import pseudo_inverse_into
 from ..numerics.small_linalg import dot, mat_t_vec, mat_vec
+from .follower import (ACCELERATION_LIMIT, RATE_LIMIT, ScaleFollower, _larger, _smaller,  # noqa: F401
+                       entry_time, follow, stop_time, stopping_distance)
 
 GOVERNORS = ("off", "iso_ts_15066")
 #: relative tolerance of the bound v_c ≤ safety_factor·v_max on the SIMULATED approach speed:
 #: the controller tracks the commanded velocity σJ⁺x′ + sNg up to its feedback terms (µm tip
 #: errors, the self-motion's ė_N); measured ≤ 0.5 % in the tests' runs and docs/speed-governor.md's scenario
 BOUND_TOLERANCE = 0.01
-RATE_LIMIT = 10.0            # A: |σ̇|, |ṡ| ≤ A [1/s]
-ACCELERATION_LIMIT = 250.0   # J: |σ̈|, |s̈| ≤ J [1/s²]
 
 # reasons of the target (``GovernorState.reason``)
 NO_PERSON, FAR, LIMITED, STALE = "no_person", "far", "iso_ts_15066", "stale"
-
-
-def stop_time(change: float = 1.0, rate_limit: float = RATE_LIMIT,
-              acceleration_limit: float = ACCELERATION_LIMIT) -> float:
-    """T_stop [s]: the fastest change of σ by ``change`` from rest to rest with |σ̇| ≤ A,
-    |σ̈| ≤ J (module docstring)."""
-    change = abs(float(change))
-    if change >= rate_limit ** 2 / acceleration_limit:
-        return change / rate_limit + rate_limit / acceleration_limit
-    return 2.0 * math.sqrt(change / acceleration_limit)
-
-
-def stopping_distance(approach_speed: float, period: float = 1e-3) -> float:
-    """d_stop [m] closed by a contact point approaching at ``approach_speed`` [m/s] at full
-    path speed while σ falls from 1 to 0, plus one control ``period`` [s] of reaction."""
-    return float(approach_speed) * (0.5 * stop_time(1.0) + period)
 
 
 @dataclass(frozen=True)
@@ -162,68 +120,6 @@ class GovernorSettings:
     @property
     def active(self) -> bool:
         return self.mode != "off"
-
-
-# Python's min(a, b) and max(a, b) (the first argument unless the second is strictly smaller /
-# larger), so that the kernels below give the plain-Python results bit for bit
-@jit
-def _smaller(a, b):
-    return b if b < a else a
-
-
-@jit
-def _larger(a, b):
-    return b if b > a else a
-
-
-@jit
-def follow(value, rate, target, dt, rate_limit, acceleration_limit):
-    """(value after dt [s], the rate [1/s] over those dt: value + rate·dt) of a scale in [0, 1]
-    toward ``target`` (clipped to [0, 1]) with |rate| ≤ A = ``rate_limit`` and |acceleration|
-    ≤ J = ``acceleration_limit`` (2J on landing; module docstring; ``ScaleFollower`` keeps the
-    state)."""
-    target = _smaller(_larger(target, 0.0), 1.0)
-    error = target - value
-    if dt <= 0.0 or (error == 0.0 and rate == 0.0):
-        return value, rate
-    step = acceleration_limit * dt
-    # the discrete form of √(2J|e|): the largest rate that still stops at the target when it
-    # falls by J·dt per cycle
-    braking = step * (math.sqrt(0.25 + 2.0 * abs(error) / (step * dt)) - 0.5)
-    wanted = math.copysign(_smaller(_smaller(rate_limit, braking), abs(error) / dt), error)
-    new_rate = rate + _smaller(_larger(wanted - rate, -step), step)
-    landing = error / dt                   # the rate that ends this cycle on the target
-    if error > 0.0:                        # would this cycle's rate carry it past the target?
-        passes = new_rate > landing
-    elif error < 0.0:
-        passes = new_rate < landing
-    else:
-        passes = new_rate != 0.0
-    if passes and abs(landing - rate) <= 2.0 * step:
-        return target, landing             # lands on the target, at the rate that gets it there
-    new_value = value + new_rate * dt      # semi-implicit Euler, as ``braking`` assumes
-    if not 0.0 < new_value < 1.0:          # only after a target jump too close to brake for
-        new_value = _smaller(_larger(new_value, 0.0), 1.0)
-        return new_value, (new_value - value) / dt
-    return new_value, new_rate
-
-
-class ScaleFollower:
-    """A scale in [0, 1] following its target with |rate| ≤ A and |acceleration| ≤ J. After
-    ``step``: ``value`` is the one planned for the next cycle, ``rate`` the rate to it."""
-
-    __slots__ = ("value", "rate", "rate_limit", "acceleration_limit")
-
-    def __init__(self, value: float = 1.0, rate_limit: float = RATE_LIMIT,
-                 acceleration_limit: float = ACCELERATION_LIMIT):
-        self.value, self.rate = float(value), 0.0
-        self.rate_limit, self.acceleration_limit = float(rate_limit), float(acceleration_limit)
-
-    def step(self, target: float, dt: float) -> float:
-        """Advance by dt [s] toward ``target`` (clipped to [0, 1]); returns the new value."""
-        self.value, self.rate = follow(float(self.value), float(self.rate), float(target),
-                                       float(dt), self.rate_limit, self.acceleration_limit)
-        return self.value
 
 
 @jit
@@ -265,16 +161,26 @@ CONSTRAINT_ROWS = 3
 
 
 @jit
-def constraint_targets(rows, safety_factor, pfl_distance, self_motion_scale):
+def acting_distance(pfl_distance, path_speed, self_motion_speed, margin_time):
+    """pfl_distance + v₁·margin_time [m], v₁ = max(a, 0) + max(b, 0) [m/s] the pair's approach
+    speed at full path and self-motion speed, margin_time = ``entry_time`` + dt [s]: the
+    distance from which the pair binds (module docstring, "Acting before the zone")."""
+    return pfl_distance + (_larger(path_speed, 0.0) + _larger(self_motion_speed, 0.0)) * margin_time
+
+
+@jit
+def constraint_targets(rows, safety_factor, pfl_distance, self_motion_scale, margin_time):
     """(σ*, s*): the smallest targets over the active ``rows`` (``ConstraintTable`` columns)
-    within ``pfl_distance`` [m], with V = safety_factor·v_max and the self-motion scale s of the
-    last cycle (module docstring: s* = min(1, V/b), σ* = clamp((V − s·max(b, 0))/a, 0, 1))."""
+    within their ``acting_distance`` (``pfl_distance`` [m] plus ``margin_time`` [s] of their
+    approach), with V = safety_factor·v_max and the self-motion scale s of the last cycle
+    (module docstring: s* = min(1, V/b), σ* = clamp((V − s·max(b, 0))/a, 0, 1))."""
     path_target = self_target = 1.0
     for i in range(rows.shape[0]):
-        if rows[i, C_ACTIVE] == 0.0 or rows[i, C_DISTANCE] > pfl_distance:
+        a, b = rows[i, C_PATH_SPEED], rows[i, C_SELF_MOTION_SPEED]
+        if (rows[i, C_ACTIVE] == 0.0
+                or rows[i, C_DISTANCE] > acting_distance(pfl_distance, a, b, margin_time)):
             continue
         budget = safety_factor * rows[i, C_PERMISSIBLE_SPEED]
-        a, b = rows[i, C_PATH_SPEED], rows[i, C_SELF_MOTION_SPEED]
         if b > budget:
             self_target = _smaller(self_target, budget / b)
         remaining = budget - self_motion_scale * _larger(b, 0.0)
@@ -311,7 +217,7 @@ class ConstraintTable:
 SUBTASK_NONE, SUBTASK_GIVEN, SUBTASK_FORCE_MEASURE = 0, 1, 2
 # ``settings`` of ``governed_cycle``
 (K_SIGNED_GAIN, K_SIGMA_THRESHOLD, K_LAMBDA_MAX, K_SAFETY_FACTOR, K_PFL_DISTANCE, K_RATE_LIMIT,
- K_ACCELERATION_LIMIT) = range(7)
+ K_ACCELERATION_LIMIT, K_ENTRY_TIME) = range(8)
 # the ``cycle`` array of ``governed_cycle`` (in and out): scalars, then ẋ_d, ẍ_d, g, ġ
 (V_SIGMA, V_SIGMA_RATE, V_SCALE, V_SCALE_RATE, V_DT, V_PATH_TARGET, V_SELF_TARGET, V_PREDICTED,
  V_BUDGET, V_VALUE) = range(10)
@@ -371,7 +277,8 @@ def governed_cycle(state, u_in, u_rate, settings, subtask, contacts, rows, const
             rows[i, C_PERMISSIBLE_SPEED] = packed[P_PERMISSIBLE_SPEED]
             rows[i, C_PATH_SPEED], rows[i, C_SELF_MOTION_SPEED] = a, b
         cycle[V_PATH_TARGET], cycle[V_SELF_TARGET] = constraint_targets(
-            rows, settings[K_SAFETY_FACTOR], settings[K_PFL_DISTANCE], cycle[V_SCALE])
+            rows, settings[K_SAFETY_FACTOR], settings[K_PFL_DISTANCE], cycle[V_SCALE],
+            settings[K_ENTRY_TIME] + cycle[V_DT])
         cycle[V_BUDGET] = settings[K_SAFETY_FACTOR] * rows[0, C_PERMISSIBLE_SPEED]
     dt, rate_limit, acceleration_limit = cycle[V_DT], settings[K_RATE_LIMIT], settings[K_ACCELERATION_LIMIT]
     sigma, s = cycle[V_SIGMA], cycle[V_SCALE]          # the values of this cycle (planned before)
@@ -457,12 +364,13 @@ class SpeedGovernor:
             return 1.0, 1.0, NO_PERSON
         return None
 
-    def targets(self, status: str, constraints):
+    def targets(self, status: str, constraints, period: float = 1e-3):
         """(σ*, s*, reason, V of the first constraint) for the person ``status`` (``person.py``)
         and ``constraints``: (contact, a, b) per arm point near the person — the closest pair
         first, then e.g. its neighbours on the adjacent links — with the approach speeds a, b
-        [m/s] of ``approach_speeds``. The targets are the smallest over the constraints, so
-        a switch of the closest pair between them is no jump of σ*."""
+        [m/s] of ``approach_speeds``, each binding within its ``acting_distance`` (one control
+        ``period`` [s] included). The targets are the smallest over the constraints, so a
+        switch of the closest pair between them is no jump of σ*."""
         decided = self._status_targets(status)
         if decided is not None:
             return (*decided, math.nan)
@@ -471,10 +379,12 @@ class SpeedGovernor:
         settings = self.settings
         rows = np.array([(1.0, 0.0, contact.distance, contact.permissible_speed, a, b)
                          for contact, a, b in constraints], dtype=float)
+        margin_time = entry_time(self.path.rate_limit, self.path.acceleration_limit) + period
         path_target, self_target = constraint_targets(rows, settings.safety_factor,
-                                                      settings.pfl_distance, self.self_motion.value)
-        first = constraints[0][0]
-        if first.distance > settings.pfl_distance:
+                                                      settings.pfl_distance, self.self_motion.value,
+                                                      margin_time)
+        first, a, b = constraints[0]
+        if first.distance > acting_distance(settings.pfl_distance, a, b, margin_time):
             return path_target, self_target, FAR, math.nan
         return path_target, self_target, LIMITED, settings.safety_factor * first.permissible_speed
 
@@ -484,7 +394,7 @@ class SpeedGovernor:
         ``path_time`` τ [s] is reported; the prediction σa + s·b is that of the first (closest)
         constraint.
         ``govern`` is the same cycle compiled, as the session runs it."""
-        path_target, self_target, reason, budget = self.targets(status, constraints)
+        path_target, self_target, reason, budget = self.targets(status, constraints, dt)
         sigma, s = self.path.value, self.self_motion.value     # this cycle's, planned before
         self.self_motion.step(self_target, dt)
         self.path.step(path_target, dt)
@@ -558,19 +468,26 @@ class SpeedGovernor:
         self_motion.value, self_motion.rate = s_next, s_rate
         if scaled:
             subtask = (value, cycle[V_G:V_G + n], cycle[V_G + n:])
+        if table is not None:        # the closest pair not yet within its acting distance
+            first = table.rows[0]
+            if first[C_DISTANCE] > acting_distance(
+                    self.settings.pfl_distance, first[C_PATH_SPEED], first[C_SELF_MOTION_SPEED],
+                    self._settings_values[K_ENTRY_TIME] + dt):
+                reason, predicted, budget = FAR, math.nan, math.nan
         return (GovernorState(sigma, sigma_rate, path_time, s, s_rate, path_target, reason,
                               predicted, budget),
                 cycle[V_XD:V_XD + 3], cycle[V_XDD:V_XDD + 3], subtask)
 
     def _pack_settings(self, damping, gain: float) -> np.ndarray:
         """``governed_cycle``'s settings (K_*) from the governor's, the damping and ±k."""
-        values = np.empty(K_ACCELERATION_LIMIT + 1)
+        values = np.empty(K_ENTRY_TIME + 1)
         values[K_SIGNED_GAIN] = gain
         values[K_SIGMA_THRESHOLD], values[K_LAMBDA_MAX] = damping.sigma_threshold, damping.lambda_max
         values[K_SAFETY_FACTOR] = self.settings.safety_factor
         values[K_PFL_DISTANCE] = self.settings.pfl_distance
         values[K_RATE_LIMIT], values[K_ACCELERATION_LIMIT] = (self.path.rate_limit,
                                                               self.path.acceleration_limit)
+        values[K_ENTRY_TIME] = entry_time(self.path.rate_limit, self.path.acceleration_limit)
         return values
 
 

@@ -12,7 +12,7 @@ from lwa4_posture_control.core.safety.governor import (ACCELERATION_LIMIT, FAR, 
                                                        NO_PERSON, RATE_LIMIT, STALE,
                                                        GovernorSettings, ScaleFollower,
                                                        SpeedGovernor, approach_speeds,
-                                                       scaled_reference, stop_time,
+                                                       entry_time, scaled_reference, stop_time,
                                                        stopping_distance)
 from lwa4_posture_control.core.safety.person import (NO_PERSON as PERSON_NONE, PERSON_FRESH,
                                                      PERSON_STALE)
@@ -66,6 +66,18 @@ def test_stop_time_and_stopping_distance_match_a_simulated_stop():
         values, _ = _follow(ScaleFollower(1.0), np.full(2000, 1.0 - change))
         reached = int(np.argmax(values <= 1.0 - change + 1e-6)) + 1
         assert reached * DT == pytest.approx(stop_time(change), abs=3 * DT)
+
+
+def test_entry_time_is_the_longest_fall_to_a_target_by_simulation():
+    """entry_time: the most ∫σ dt that σ takes to fall from 1 to any σ* (``acting_distance``'s
+    margin), against the follower simulated for falls to 200 targets."""
+    longest = 0.0
+    for target in np.linspace(0.0, 0.995, 200):
+        values, _ = _follow(ScaleFollower(1.0), np.full(400, target))
+        reached = int(np.argmax(values <= target + 1e-12)) + 1
+        longest = max(longest, DT * (1.0 + values[:reached - 1].sum()))   # σ = 1 the first cycle
+    assert entry_time() == pytest.approx(longest, abs=2 * DT)
+    assert entry_time() >= longest - DT and entry_time() > 0.5 * stop_time(1.0)
 
 
 def test_approach_speeds_agree_with_numpys_pseudo_inverse(model, q0):
@@ -168,7 +180,12 @@ def test_targets_follow_the_rules_of_the_module_docstring():
         return governor.targets(status, [] if contact is None else [(contact, a, b)])
 
     assert targets(PERSON_NONE, contact=None)[:3] == (1.0, 1.0, NO_PERSON)
-    assert targets(PERSON_FRESH, 1.0, 1.0, _Contact(0.31, 0.2))[:3] == (1.0, 1.0, FAR)
+    # beyond pfl_distance a pair binds within its acting distance, 0.3 m + v₁·(entry_time + dt)
+    margin_time = entry_time() + 1e-3
+    assert margin_time == pytest.approx(0.073)
+    assert targets(PERSON_FRESH, 0.1, 0.0, _Contact(0.3 + 0.1 * margin_time + 1e-6, 0.2))[:3] == (1.0, 1.0, FAR)
+    sigma, s, reason, _ = targets(PERSON_FRESH, 0.32, 0.0, _Contact(0.3 + 0.32 * margin_time - 1e-6, 0.2))
+    assert (sigma, s, reason) == (pytest.approx(0.5), 1.0, LIMITED)
     assert targets(PERSON_FRESH, contact=None)[:3] == (1.0, 1.0, FAR)
     sigma, s, reason, budget = targets(PERSON_FRESH, 0.32)
     assert (sigma, s, reason) == (pytest.approx(0.5), 1.0, LIMITED) and budget == pytest.approx(0.16)
@@ -191,7 +208,7 @@ def test_targets_are_the_smallest_over_the_constraints_near_the_person():
     closest, neighbour, far = _Contact(0.10, 0.2), _Contact(0.12, 0.1), _Contact(0.5, 0.01)
     sigma, _, reason, budget = governor.targets(PERSON_FRESH, [(closest, 0.32, 0.0),
                                                                (neighbour, 0.32, 0.0),
-                                                               (far, 10.0, 0.0)])
+                                                               (far, 2.0, 0.0)])
     # the neighbour binds (0.08/0.32); the far pair is ignored; V reported is the closest pair's
     assert sigma == pytest.approx(0.25) and reason == LIMITED and budget == pytest.approx(0.16)
 

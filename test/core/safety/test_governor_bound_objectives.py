@@ -4,10 +4,10 @@
 - v_c ≤ safety_factor·v_max at every settled sample (from ``stop_time()`` after each entry
   into pfl_distance on) within ``governor.BOUND_TOLERANCE`` (1 %, the controller's tracking of
   the commanded velocity);
-- v_c ≤ v_max within pfl_distance: at EVERY sample, entries included, at the faces of
-  ``STRICT_AT_ENTRY``; at one position of config/sweep_example.yaml the arm enters the zone
-  above v_max, so there the test states what does hold: such samples lie in the first T_stop
-  after the entry and farther from the person than the arm closes while stopping.
+- v_c ≤ v_max at EVERY sample within pfl_distance, entries included: the governor acts from
+  each pair's acting distance on (governor.py, "Acting before the zone"), so σ is at its
+  target when the pair enters the zone. At config/sweep_example.yaml's worst position the arm
+  entered the zone at up to 1.10·v_max when the governor acted only within pfl_distance.
 
 v_c is the simulated approach speed u_cᵀJ_cq̇ that the contact monitor logs, not the governor's
 own prediction. The test iterates over ``objectives.OBJECTIVES``, so an objective added there is
@@ -22,19 +22,14 @@ from lwa4_posture_control.core.control.config import (CONTROLLER_NODE, Controlle
                                                       load_ros_parameters)
 from lwa4_posture_control.core.control.objectives import OBJECTIVES
 from lwa4_posture_control.core.offline.experiment import ExperimentConfig, governor_metrics, run_experiment
-from lwa4_posture_control.core.safety.governor import BOUND_TOLERANCE, stop_time, stopping_distance
+from lwa4_posture_control.core.safety.governor import BOUND_TOLERANCE, stop_time
 
 LAP = 10.0
 FACES = {"on_path": ((-0.46, -0.22, 0.73), 6.0),       # the tip passes it at ~4.6 s
          "beside_path": ((-0.45, -0.35, 0.73), 6.0),   # the README's headline scenario
          # config/sweep_example.yaml's position with the largest v_c/v_max within pfl_distance:
-         # the arm re-enters pfl_distance at ~4.97 s faster than v_max (up to 1.076·v_max for
-         # minimize_force, for ≤ 25 ms, ≥ 0.295 m from the face)
+         # the arm re-enters pfl_distance at ~4.97 s, there at v_c ≈ v_max
          "sweep_worst": ((-0.45, -0.40, 0.65), 6.0)}
-#: where v_c ≤ v_max holds at EVERY sample within pfl_distance, entries included; elsewhere it
-#: holds from the governor's first T_stop after an entry on and wherever the clearance is
-#: within the stopping distance of the boundary's far side (see the test)
-STRICT_AT_ENTRY = {"on_path", "beside_path"}
 
 
 def _config(objective: str) -> ControllerConfig:
@@ -62,22 +57,10 @@ def test_the_bound_holds_for_every_objective(model, objective, face):
     assert near.sum() * dt > 1.0, f"{objective}: the face was within pfl_distance for too short"
     assert log["speed_scaling"].min() < 1.0, f"{objective}: the governor never acted"
 
-    # v_c ≤ v_max within pfl_distance: every exceedance lies in the first T_stop after an entry
-    # (before the governor can have acted) and farther from the person than the arm closes
-    # while stopping (stopping_distance), so no contact happens above v_max; at the
-    # STRICT_AT_ENTRY faces there is none at all
-    entries = np.flatnonzero(near & ~np.concatenate(([False], near[:-1])))
-    over = np.flatnonzero(near & (ratio > 1.0))
-    d_stop = stopping_distance(float(np.nanmax(v_c)), dt)
-    for k in over:
-        since = (k - entries[entries <= k].max()) * dt
-        assert since <= stop_time() and distance[k] >= pfl_distance - d_stop, (
-            f"{objective}, face {face}: v_c/v_max {ratio[k]:.4f} at t={log['t'][k]:.3f} s, "
-            f"{since:.3f} s after entering pfl_distance, {distance[k]:.3f} m from the face")
-    if face in STRICT_AT_ENTRY:
-        worst = int(np.flatnonzero(near)[np.argmax(ratio[near])])
-        assert ratio[worst] <= 1.0, (f"{objective}, face {face}: v_c/v_max {ratio[worst]:.4f} at "
-                                     f"t={log['t'][worst]:.3f} s, {distance[worst]:.3f} m")
+    # v_c ≤ v_max at every sample within pfl_distance, the first after each entry included
+    worst = int(np.flatnonzero(near)[np.argmax(ratio[near])])
+    assert ratio[worst] <= 1.0, (f"{objective}, face {face}: v_c/v_max {ratio[worst]:.4f} at "
+                                 f"t={log['t'][worst]:.3f} s, {distance[worst]:.3f} m")
 
     # v_c ≤ safety_factor·v_max, settled: from stop_time() after each entry into
     # pfl_distance on (the governor acts there: its budget is logged at every such sample)
@@ -92,4 +75,4 @@ def test_the_bound_holds_for_every_objective(model, objective, face):
     # the metrics the summaries print say the same (bound_held is the strict claim)
     metrics = governor_metrics(log, LAP)
     assert metrics["bound_max_ratio_settled"] <= 1.0 + BOUND_TOLERANCE
-    assert metrics["bound_held"] is (not over.size)
+    assert metrics["bound_held"] is True
