@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+from .core.safety.clamping import UNBOUNDED_FACTOR
+
 #: (label, metrics key, scale for display, format)
 ROWS = (
     ("samples", "samples", 1, "{:d}"),
@@ -52,24 +54,33 @@ def format_table(metrics: dict, names) -> str:
     return "\n".join(lines)
 
 
-def _figure(m: dict, key: str, fmt: str, unit: str, clearance_key: str) -> str | None:
+def _figure(m: dict, key: str, fmt: str, unit: str, clearance_key: str,
+            unbounded_above: float = math.inf) -> str | None:
+    """``value unit at clearance``; None without a value; ``unbounded (> bound unit)`` above
+    ``unbounded_above``."""
     value, clearance = m.get(key), m.get(clearance_key)
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return None
     at = "" if clearance is None or clearance != clearance else f" at {clearance:.3f} m"
+    if value > unbounded_above:
+        return f"unbounded (> {fmt.format(unbounded_above)}{unit}){at}"
     return f"{fmt.format(value)}{unit}{at}"
 
 
 def format_contact_maxima(m: dict) -> str:
     """The ISO maxima of one run (``core.offline.metrics.contact_maxima`` keys): within
-    pfl_distance first, each at its clearance, then the all-samples ones (secondary)."""
+    pfl_distance first, each at its clearance, then the all-samples ones (secondary). An
+    F_clamp above ``clamping.UNBOUNDED_FACTOR``·F_s prints as unbounded (> that force)."""
     parts = {}
+    limit = m.get("clamping_force_limit_N")
+    # F_clamp beyond UNBOUNDED_FACTOR·F_s: the lever nearly vanishes (clamping.py)
+    unbounded = UNBOUNDED_FACTOR * limit if limit is not None and limit == limit else math.inf
     for suffix in ("_near", ""):
         figures = [_figure(m, f"max_speed_ratio{suffix}", "{:.3f}", "", f"clearance_at_max_speed_ratio{suffix}_m"),
                    _figure(m, f"max_predicted_force{suffix}_N", "{:.1f}", " N",
                            f"clearance_at_max_predicted_force{suffix}_m"),
                    _figure(m, f"max_clamping_force{suffix}_N", "{:.0f}", " N",
-                           f"clearance_at_max_clamping_force{suffix}_m")]
+                           f"clearance_at_max_clamping_force{suffix}_m", unbounded)]
         labels = ("max v_c/v_max", "max F", "max F_clamp")
         parts[suffix] = ", ".join(f"{label} {text}" for label, text in zip(labels, figures) if text)
     limits = []

@@ -51,6 +51,11 @@ from ..robot.model import as_vector
 
 #: |w_i| [m] at or below which joint i does not carry a force along u_c
 MIN_LEVER = 1e-9
+#: summaries print an F_clamp above this many times the region's F_s as "unbounded": where the
+#: lever w = J_cᵀu_c nearly vanishes (far from the person, u_c along the structure) the effort
+#: limits bound the figure only at 10³–10⁶ N, which says no more than "the drives do not limit
+#: it" and would only make the column unreadable; the value stays in the logs and metrics
+UNBOUNDED_FACTOR = 10.0
 
 
 @jit

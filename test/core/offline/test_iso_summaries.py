@@ -130,3 +130,22 @@ def test_metrics_json_compares_minimize_force_with_none_and_maximize_force(three
         assert c["median_change_N"] == pytest.approx(np.median(a - b))
     lines = describe_clamping_comparison(comparison)
     assert len(lines) == 2 and all("% of the time, median change" in line for line in lines)
+
+
+def test_a_clamping_force_the_drives_do_not_bound_prints_as_unbounded():
+    """Far from the person the lever J_cᵀu_c nearly vanishes and F_clamp reaches 10⁶ N: the
+    summary says unbounded above clamping.UNBOUNDED_FACTOR·F_s and keeps the figure within
+    pfl_distance as it is; F_clamp = ∞ (no joint carries the force) is unbounded too."""
+    from lwa4_posture_control.core.safety.clamping import UNBOUNDED_FACTOR
+    m = {"pfl_distance_m": 0.3, "clamping_force_limit_N": 65.0, "force_limit_N": 65.0,
+         "max_clamping_force_near_N": 515.0, "clearance_at_max_clamping_force_near_m": 0.25,
+         "max_clamping_force_N": 1.9e6, "clearance_at_max_clamping_force_m": 0.9}
+    near, everything = format_contact_maxima(m).split("; all samples: ")
+    assert "max F_clamp 515 N at 0.250 m" in near and "F_s 65 N" in near
+    assert everything == f"max F_clamp unbounded (> {UNBOUNDED_FACTOR * 65:.0f} N) at 0.900 m"
+    at_bound = format_contact_maxima({**m, "max_clamping_force_N": UNBOUNDED_FACTOR * 65.0})
+    assert at_bound.endswith("max F_clamp 650 N at 0.900 m")
+    infinite = format_contact_maxima({**m, "max_clamping_force_N": math.inf})
+    assert "unbounded (> 650 N)" in infinite
+    no_limit = format_contact_maxima({k: v for k, v in m.items() if k != "clamping_force_limit_N"})
+    assert "1900000 N" in no_limit          # without F_s there is no bound to state
