@@ -279,8 +279,8 @@ posture_controller:
     default_value: 0.3
     read_only: false
     description: >-
-      The governor acts while the nearest person point is this close to the arm [m] (at least
-      the stopping distance).
+      Zone around the person [m] within which v_c <= v_max holds; the governor acts from a
+      stopping margin (0.073 s of each pair's approach speed) before it.
     validation:
       gt_eq<>: [0.0]
   stale_scaling:

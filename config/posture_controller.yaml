@@ -103,8 +103,8 @@ posture_controller:
     speed_governor: 'off'
     # Fraction of the ISO/TS 15066 permissible speed v_max the governor allows. (double, runtime)
     safety_factor: 0.8
-    # The governor acts while the nearest person point is this close to the arm [m] (at least the
-    # stopping distance). (double, runtime)
+    # Zone around the person [m] within which v_c <= v_max holds; the governor acts from a stopping
+    # margin (0.073 s of each pair's approach speed) before it. (double, runtime)
     pfl_distance: 0.3
     # Speed scaling σ (at most) while the person input is stale after one was seen. (double,
     # runtime)
