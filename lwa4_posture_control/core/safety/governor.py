@@ -39,6 +39,8 @@ within pfl_distance, entries included (not only from T_stop after each entry), u
 controller's tracking. The session evaluates the constraints of every pair within that
 distance for the fastest approach the pair's point can have within the joint speed limits
 (``ControlSession._may_bind``), a superset; the kernel applies each with its own a and b.
+Until the closest pair is within pfl_distance the reason stays ``FAR`` and no V or prediction
+is reported (σ* may already be below 1): the reported zone is pfl_distance, as before.
 Within pfl_distance the monitor's v_max is the controller-aware one (v_max/κ, κ ≥ 1), beyond
 it the ISO one v_max,ISO = κ·v_max, so V falls by κ at the boundary: σ* falls with it, and
 meanwhile v_c ≤ safety_factor·v_max,ISO = safety_factor·κ·v_max < v_max for κ < 1/safety_factor.
@@ -383,8 +385,8 @@ class SpeedGovernor:
         path_target, self_target = constraint_targets(rows, settings.safety_factor,
                                                       settings.pfl_distance, self.self_motion.value,
                                                       margin_time)
-        first, a, b = constraints[0]
-        if first.distance > acting_distance(settings.pfl_distance, a, b, margin_time):
+        first = constraints[0][0]
+        if first.distance > settings.pfl_distance:    # acting before the zone: no V reported
             return path_target, self_target, FAR, math.nan
         return path_target, self_target, LIMITED, settings.safety_factor * first.permissible_speed
 
@@ -468,12 +470,8 @@ class SpeedGovernor:
         self_motion.value, self_motion.rate = s_next, s_rate
         if scaled:
             subtask = (value, cycle[V_G:V_G + n], cycle[V_G + n:])
-        if table is not None:        # the closest pair not yet within its acting distance
-            first = table.rows[0]
-            if first[C_DISTANCE] > acting_distance(
-                    self.settings.pfl_distance, first[C_PATH_SPEED], first[C_SELF_MOTION_SPEED],
-                    self._settings_values[K_ENTRY_TIME] + dt):
-                reason, predicted, budget = FAR, math.nan, math.nan
+        if table is not None and table.rows[0, C_DISTANCE] > self.settings.pfl_distance:
+            reason, predicted, budget = FAR, math.nan, math.nan   # acting before the zone
         return (GovernorState(sigma, sigma_rate, path_time, s, s_rate, path_target, reason,
                               predicted, budget),
                 cycle[V_XD:V_XD + 3], cycle[V_XDD:V_XDD + 3], subtask)

@@ -184,8 +184,9 @@ def test_targets_follow_the_rules_of_the_module_docstring():
     margin_time = entry_time() + 1e-3
     assert margin_time == pytest.approx(0.073)
     assert targets(PERSON_FRESH, 0.1, 0.0, _Contact(0.3 + 0.1 * margin_time + 1e-6, 0.2))[:3] == (1.0, 1.0, FAR)
-    sigma, s, reason, _ = targets(PERSON_FRESH, 0.32, 0.0, _Contact(0.3 + 0.32 * margin_time - 1e-6, 0.2))
-    assert (sigma, s, reason) == (pytest.approx(0.5), 1.0, LIMITED)
+    # it binds before the zone; the reason (and V) say where it is: beyond pfl_distance
+    sigma, s, reason, budget = targets(PERSON_FRESH, 0.32, 0.0, _Contact(0.3 + 0.32 * margin_time - 1e-6, 0.2))
+    assert (sigma, s, reason) == (pytest.approx(0.5), 1.0, FAR) and math.isnan(budget)
     assert targets(PERSON_FRESH, contact=None)[:3] == (1.0, 1.0, FAR)
     sigma, s, reason, budget = targets(PERSON_FRESH, 0.32)
     assert (sigma, s, reason) == (pytest.approx(0.5), 1.0, LIMITED) and budget == pytest.approx(0.16)
