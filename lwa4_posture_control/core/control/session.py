@@ -283,24 +283,27 @@ class ControlSession:
                     cache[side] = (key, self._governor_cycle, False)
                     table.keep(row, False)
                     continue
-                cache[side] = (key, self._governor_cycle, self._refresh_within(table, row, other))
+                cache[side] = (key, self._governor_cycle, self._refresh_within(table, row, other, state))
             else:
                 table.keep(row, cached[2])
         return table
 
-    def _may_bind(self, contact) -> bool:
+    def _may_bind(self, contact, state) -> bool:
         """Whether ``contact`` is within the distance from which it may bind: its
         ``acting_distance`` for the fastest approach its point can have within the joint speed
-        limits, Σ_i |(J_cᵀu_c)_i|·q̇_max,i (the kernel then takes the commanded a and b)."""
+        limits, or at the joint speeds of ``state`` where they are higher (an objective that
+        exceeds the limits), Σ_i |(J_cᵀu_c)_i|·max(q̇_max,i, |q̇_i|); the kernel then takes the
+        commanded a and b."""
         pfl_distance = self.governor.settings.pfl_distance
         if contact.distance <= pfl_distance:
             return True
-        fastest = float(np.abs(contact.direction @ contact.jacobian) @ self.model.limits.velocity)
+        speeds = np.maximum(self.model.limits.velocity, np.abs(state.qd))
+        fastest = float(np.abs(contact.direction @ contact.jacobian) @ speeds)
         return contact.distance <= acting_distance(pfl_distance, fastest, 0.0, self._margin_time)
 
-    def _refresh_within(self, table: ConstraintTable, row: int, contact) -> bool:
+    def _refresh_within(self, table: ConstraintTable, row: int, contact, state) -> bool:
         """Row ``row`` is ``contact`` if it may bind (``_may_bind``, returned), else inactive."""
-        within = self._may_bind(contact)
+        within = self._may_bind(contact, state)
         if within:
             table.refresh(row, contact)
         else:
@@ -320,7 +323,7 @@ class ControlSession:
                 continue
             cached = cache.get(body)
             if cached is None or cached[0] <= cycle - stride or (cycle + body) % stride == 0:
-                cache[body] = (cycle, self._refresh_within(table, row, monitor.body_contact(state, body)))
+                cache[body] = (cycle, self._refresh_within(table, row, monitor.body_contact(state, body), state))
             else:
                 table.keep(row, cached[1])
 
@@ -337,7 +340,7 @@ class ControlSession:
             x_prime, x_second = _ZERO3, _ZERO3
         controller = self.controller
         subtask = self._contact_point_subtask(state, contact, t, x_prime)
-        near = contact is not None and self._may_bind(contact)
+        near = contact is not None and self._may_bind(contact, state)
         scaling = governor.self_motion
         force_objective = None
         if subtask is None and (near or scaling.value != 1.0 or scaling.rate != 0.0):

@@ -38,7 +38,8 @@ on, and σ is at its σ* when the pair reaches ``pfl_distance``: v_c ≤ V holds
 within pfl_distance, entries included (not only from T_stop after each entry), up to the
 controller's tracking. The session evaluates the constraints of every pair within that
 distance for the fastest approach the pair's point can have within the joint speed limits
-(``ControlSession._may_bind``), a superset; the kernel applies each with its own a and b.
+or at the current joint speeds where higher (``ControlSession._may_bind``), a superset; the
+kernel applies each with its own a and b.
 Until the closest pair is within pfl_distance the reason stays ``FAR`` and no V or prediction
 is reported (σ* may already be below 1): the reported zone is pfl_distance, as before.
 Within pfl_distance the monitor's v_max is the controller-aware one (v_max/κ, κ ≥ 1), beyond
