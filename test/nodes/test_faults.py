@@ -172,11 +172,16 @@ def test_controller_killed_arm_brakes_within_timeout_then_new_controller_resumes
     received_ns, after, braked = wait_until(states_after_the_last_command, 10, "braked states "
                                             f"at the probe (never braked?)\n{sim.output()}")
     # held while command_timeout has not passed since the receipt; the brakes engage in the
-    # first cycle beyond it (+1 period) and show in the state published after it (+1 period)
-    held_for = (_ns(braked[0]) - received_ns) / 1e9
-    assert COMMAND_TIMEOUT < held_for <= COMMAND_TIMEOUT + 2 / RATE + 1e-9, \
-        (held_for, [_ns(m) for m in after[:5]])
+    # first cycle beyond it (+1 period) and show in the state published after it (+1 period).
+    # Checked on every state the probe got, not on the first braked one it got: a loaded probe
+    # may miss single states of the stream.
+    timeout_ns = received_ns + round(COMMAND_TIMEOUT * 1e9)
+    brake_by_ns = timeout_ns + round(2e9 / RATE)
+    assert _ns(braked[0]) > timeout_ns, ("braked before the timeout", _ns(braked[0]) - received_ns)
     assert all(any(m.effort) for m in after if _ns(m) < _ns(braked[0])), "braked before the timeout"
+    late = [m for m in after if _ns(m) > brake_by_ns]
+    assert late and all(not any(m.velocity) and not any(m.effort) for m in late), \
+        ("not braked within command_timeout + 2 periods", [_ns(m) for m in after[:5]])
     held = [m for m in after if _ns(m) >= _ns(braked[0])]
     assert all(not any(m.velocity) and not any(m.effort) for m in held)
     np.testing.assert_array_equal(np.array([m.position for m in held]),
