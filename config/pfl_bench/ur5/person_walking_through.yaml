@@ -3,7 +3,7 @@
 # (docs/posture-suite.md); run by `lwa4 pfl-bench --robot ur5`.
 robot: ur5
 description: a person (skeleton) walking across behind the swing and back
-duration: 6.0             # s simulated per run (longer than the governed lap, 3.9-5.0 s)
+duration: 10.0            # s simulated per run (longer than the governed lap of every objective that completes one)
 params:
   trajectory:
     type: waypoints
