@@ -49,6 +49,7 @@ tip speeds; measured in the closed loop: ≤ 0.075 N·m of torque change per cyc
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 from ..numerics.jit import jit
 
@@ -72,6 +73,7 @@ def stopping_distance(approach_speed: float, period: float = 1e-3) -> float:
     return float(approach_speed) * (0.5 * stop_time(1.0) + period)
 
 
+@lru_cache(maxsize=16)   # a constant of the governor's settings, asked for every governed cycle
 def entry_time(rate_limit: float = RATE_LIMIT, acceleration_limit: float = ACCELERATION_LIMIT) -> float:
     """The longest path time ∫σ dt [s] that σ takes to fall from 1 to any σ* = 1 − Δ with the
     follower's bounds: max over Δ ∈ [0, 1] of T_stop(Δ)·(1 − Δ/2) (the fall is point
