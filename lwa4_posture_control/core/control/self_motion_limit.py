@@ -38,6 +38,7 @@ import numpy as np
 
 from ...errors import InvalidInput
 from ..numerics.jit import jit
+from ..robot.limits import same_shape_vectors
 
 
 @jit
@@ -75,10 +76,7 @@ def torque_drive_scale(s, torque_without_drive, torque_of_drive, effort_limit):
 def self_motion_drive_scale(qd, task_acceleration, brake, drive, kn, velocity_limit,
                             fraction: float) -> float:
     """s of the velocity rows, module docstring (checks shapes; the kernel does not)."""
-    arrays = [np.array(v, dtype=float).reshape(-1)
-              for v in (qd, task_acceleration, brake, drive, kn, velocity_limit)]
-    if len({a.shape for a in arrays}) != 1:
-        raise InvalidInput(f"vectors of one length needed, got {[a.size for a in arrays]}")
+    arrays = same_shape_vectors(qd, task_acceleration, brake, drive, kn, velocity_limit)
     if not all(np.all(np.isfinite(a)) for a in arrays) or not math.isfinite(fraction):
         raise InvalidInput("self-motion drive scale: non-finite input")
     return float(drive_scale(*arrays, float(fraction)))
@@ -86,8 +84,7 @@ def self_motion_drive_scale(qd, task_acceleration, brake, drive, kn, velocity_li
 
 def self_motion_torque_scale(torque_without_drive, torque_of_drive, effort_limit) -> float:
     """s of the effort rows, module docstring, from s = 1 (checks shapes and values)."""
-    arrays = [np.array(v, dtype=float).reshape(-1)
-              for v in (torque_without_drive, torque_of_drive, effort_limit)]
-    if len({a.shape for a in arrays}) != 1 or not all(np.all(np.isfinite(a)) for a in arrays):
-        raise InvalidInput("self-motion torque scale: vectors of one length, finite, needed")
+    arrays = same_shape_vectors(torque_without_drive, torque_of_drive, effort_limit)
+    if not all(np.all(np.isfinite(a)) for a in arrays):
+        raise InvalidInput("self-motion torque scale: non-finite input")
     return float(torque_drive_scale(1.0, *arrays))

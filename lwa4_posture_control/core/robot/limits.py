@@ -85,15 +85,16 @@ def add_joint_limit_avoidance(q, qd, lower, upper, margin, gain, g, g_rate):
 
 def joint_limit_avoidance(q, qd, lower, upper, settings: LimitSettings):
     """(g_lim [rad/s], ġ_lim [rad/s²]) of the position-limit avoidance term."""
-    q, qd, lower, upper = _same_shape_vectors(q, qd, lower, upper)
+    q, qd, lower, upper = same_shape_vectors(q, qd, lower, upper)
     g, g_rate = np.zeros_like(q), np.zeros_like(q)
     add_joint_limit_avoidance(q, qd, lower, upper, float(settings.joint_limit_margin),
                               float(settings.joint_limit_gain), g, g_rate)
     return g, g_rate
 
 
-def _same_shape_vectors(*values):
-    """Float64 copies of equally long vectors (the kernels index them without bound checks)."""
+def same_shape_vectors(*values):
+    """Float64 copies of equally long vectors (the kernels index them without bound checks;
+    InvalidInput otherwise)."""
     arrays = [np.array(v, dtype=float).reshape(-1) for v in values]
     if len({a.shape for a in arrays}) != 1:
         raise InvalidInput(f"vectors of one length needed, got {[a.size for a in arrays]}")
@@ -137,7 +138,7 @@ def null_space_speed_scale(task_velocity, null_velocity, velocity_limit, fractio
     Returns (s, active joint index or -1 when s is not set by a joint's bound,
     task_exceeds_limit). With ``fraction`` 0 scaling is off (1.0, -1, False).
     """
-    s, j, exceeds = speed_scale(*_same_shape_vectors(task_velocity, null_velocity, velocity_limit),
+    s, j, exceeds = speed_scale(*same_shape_vectors(task_velocity, null_velocity, velocity_limit),
                                 float(fraction))
     return float(s), int(j), bool(exceeds)
 
