@@ -17,9 +17,13 @@ posture_controller's default ``body_point_regions``/``body_point_radii`` match t
 
 Time: the node's clock. With ``use_sim_time:=true`` the path time is the /clock time itself
 (the walk is reproducible in lockstep runs); otherwise it is the time since the node started.
-header.stamp is the node clock's time. On simulated time the newest /clock is read every
-``CLOCK_POLL_PERIOD`` (5 ms wall, at most half a publish period) rather than on each of
-sim_arm's 1 kHz messages (nodes/spin.py).
+header.stamp is the node clock's time. On simulated time the newest /clock is read when the
+next publish is due rather than on each of sim_arm's 1 kHz messages (nodes/spin.py): the spin
+loop waits ``clock_poll_timeout()``, the simulated time until the publish timer is due (at
+most half a publish period) at the pace the simulated time advanced between the last two
+reads, at least ``MIN_CLOCK_POLL_S``; ``CLOCK_POLL_PERIOD`` (5 ms wall, at most half a publish
+period) while that pace is unknown (no /clock yet, or the simulation holds). Each read is a
+wake-up, a take and the time update: at a fixed 5 ms they cost more than the publishing.
 
 The start sample (``wait_for_subscribers`` > 0, simulated time only): before /clock nothing is
 timed, so the node holds the path's t = 0 sample (stamp 0) until each of its topics has
@@ -60,7 +64,9 @@ from .spin import run_node
 
 NODE_NAME = "human_publisher"
 MODES = ("fixed", "walk")
-CLOCK_POLL_PERIOD = 0.005   # s (wall) at most between two reads of /clock on use_sim_time
+CLOCK_POLL_PERIOD = 0.005   # s (wall) between reads of /clock while its pace is unknown
+MIN_CLOCK_POLL_S = 0.0005   # s (wall): the shortest wait for the publish timer to be due
+PACE_HOLD_S = 0.1           # s (wall) without a new /clock after which its pace is unknown
 START_POLL_PERIOD = 0.01    # s (wall) between checks of the start sample's subscriber counts
 
 
@@ -104,6 +110,9 @@ class HumanPublisherNode(Node):
         # /clock comes at the simulator's rate (1 kHz); the timer needs it at ``rate``: the
         # spin loop polls the newest one instead of waking for each (nodes/spin.py _spin)
         self.clock_poll_period = min(CLOCK_POLL_PERIOD, 0.5 / rate)
+        self._half_period_ns = int(0.5e9 / rate)
+        self._last_read = None          # (time.monotonic(), clock ns) when it last changed
+        self._pace = 0.0                # simulated s per wall s between the last two polls
         self._start_ns = None
         self._hold_period = 1.0 / rate
         self._next_hold = None          # time.monotonic() of the next repeated start sample
@@ -117,13 +126,35 @@ class HumanPublisherNode(Node):
             self._body_msg.header.frame_id = self.frame_id
             self._body_msg.poses = [Pose() for _ in range(len(self.person.at(0.0)))]
             self._body_publisher = self.create_publisher(PoseArray, HUMAN_BODY_POINTS_TOPIC, 10)
-        self.create_timer(1.0 / rate, self._tick)
+        self._timer = self.create_timer(1.0 / rate, self._tick)
         self._start_timer = None
         if self.use_sim_time and self.start_subscribers > 0:
             self._start_timer = self.create_timer(START_POLL_PERIOD, self._start_sample,
                                                   clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"mode {params['mode']} at {rate:g} Hz in frame {self.frame_id!r}"
                                + (" (path time = /clock)" if self.use_sim_time else ""))
+
+    def clock_poll_timeout(self) -> float:
+        """Wall seconds the spin loop may wait before it reads /clock again (module docstring):
+        the simulated time until the publish timer is due, at most half a publish period, at
+        the pace measured between the last two reads; ``clock_poll_period`` while the pace is
+        unknown."""
+        wall, now_ns = time.monotonic(), self.get_clock().now().nanoseconds
+        if now_ns == 0:                  # no /clock yet
+            return self.clock_poll_period
+        last = self._last_read           # the last read at which the time had changed
+        if last is None or now_ns < last[1]:
+            self._last_read, self._pace = (wall, now_ns), 0.0
+        elif now_ns > last[1]:
+            self._last_read = (wall, now_ns)
+            self._pace = (now_ns - last[1]) / 1e9 / max(wall - last[0], 1e-6)
+        elif wall - last[0] > PACE_HOLD_S:
+            self._pace = 0.0             # the simulation holds: pace unknown
+        until_ns = self._timer.time_until_next_call()
+        if self._pace <= 0.0 or until_ns is None:
+            return self.clock_poll_period
+        wait_ns = min(max(until_ns, 0), self._half_period_ns)
+        return max(wait_ns / 1e9 / self._pace, MIN_CLOCK_POLL_S)
 
     def path_time(self, now_ns: int) -> float:
         """Seconds into the path for clock time ``now_ns``."""

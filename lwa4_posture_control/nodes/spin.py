@@ -125,13 +125,25 @@ def freeze_startup_objects() -> int:
     return gc.get_freeze_count()
 
 
+def _entity_lists(node) -> tuple:
+    """The node's subscriptions, timers and services as the lists rclpy keeps them (compared
+    by identity each iteration: no copies), or copies where a future rclpy hides them."""
+    try:
+        return node._subscriptions, node._timers, node._services
+    except AttributeError:
+        return list(node.subscriptions), list(node.timers), list(node.services)
+
+
 def _spin(node, stop: threading.Event) -> int:
     """Spin ``node`` until ``stop`` or ``node.exit_code``.
 
     Subscriptions, timers and services (the parameter services: ``ros2 param set``) go through
     one reusable wait set with direct takes (rclpy's executor rebuilds its wait set and a task
     per message: a large part of a 1 kHz period, and a call that overlaps a state delays its
-    answer). Everything else (guard conditions, QoS events,
+    answer). Only the subscriptions the wait set reports ready are taken (an empty take is a
+    call through rcl and the middleware: at 1 kHz the controller's person topics cost two
+    per cycle). The entity lists are compared with the node's own lists, not copied, each
+    wake-up. Everything else (guard conditions, QoS events,
     other waitables) is served by a SingleThreadedExecutor every ``SLOW_PATH_PERIOD_S``, right
     after a subscription callback when one comes (the gap before the next message). Callbacks
     run in this thread, one at a time, as with the executor. Coroutine callbacks are not
@@ -139,42 +151,51 @@ def _spin(node, stop: threading.Event) -> int:
 
     A node with ``spin_first_topics`` (topic names) has those subscriptions taken first after
     each wake-up: the controller's state is answered before the person's topics are even
-    looked at (each empty take is time on the path from state to command).
+    looked at.
 
     A node with ``clock_poll_period`` (s, wall) set reads its /clock subscription (rclpy's
     TimeSource on ``use_sim_time``) by polling instead of waking on every message: at most
-    every ``clock_poll_period`` the newest /clock is taken (older ones are dropped, the
-    subscription is keep-last 1 anyway) before the timers are checked. sim_arm publishes
-    /clock at 1 kHz; a node that only needs the time for a 30 Hz timer would pay a wake-up and
-    a Python callback per message.
+    every ``clock_poll_period`` (or ``node.clock_poll_timeout()`` s, when the node has that
+    method: e.g. until its next timer is due) the newest /clock is taken before the timers are
+    checked. The polled takes are serialized and only the newest is deserialized and handed to
+    the callback (the subscription is keep-last 1 anyway). sim_arm publishes /clock at 1 kHz;
+    a node that only needs the time for a 30 Hz timer would pay a wake-up and a Python
+    callback per message.
     """
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+    from rclpy.serialization import deserialize_message
     from rclpy.subscription import Subscription
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
     perf = time.perf_counter
-    entities = None
+    seen = None             # copies of the entity lists the wait set was built for
     next_slow = 0.0
     worked = False          # a subscription callback ran in the last iteration
     clock_poll = getattr(node, "clock_poll_period", None)
+    poll_timeout = getattr(node, "clock_poll_timeout", None) if clock_poll else None
     try:
         while not stop.is_set() and rclpy.ok(context=node.context) \
                 and getattr(node, "exit_code", None) is None:
-            subs, timers, services = list(node.subscriptions), list(node.timers), list(node.services)
-            if entities != (subs, timers, services):
-                entities = (subs, timers, services)
+            current = _entity_lists(node)
+            if seen is None or any(a != b for a, b in zip(current, seen)):
+                seen = tuple(list(entities) for entities in current)
+                subs, timers, services = seen
                 wait_set = _rclpy.WaitSet(len(subs), 0, len(timers), 0, len(services), 0,
                                           node.context.handle)
                 first = getattr(node, "spin_first_topics", ())
-                subs = sorted(subs, key=lambda sub: sub.topic_name not in first)   # stable
-                takes = [(sub.handle, sub.msg_type, sub.raw, sub.callback,
-                          sub._callback_type is Subscription.CallbackType.MessageOnly)
-                         for sub in subs]
-                polled = [t for t, sub in zip(takes, subs)
+                ordered = sorted(subs, key=lambda sub: sub.topic_name not in first)   # stable
+                polled = [(sub.handle, sub.msg_type, sub.callback) for sub in ordered
                           if clock_poll and sub.topic_name == CLOCK_TOPIC]
-                takes = [t for t in takes if t not in polled]
+                takes = [(sub.handle, sub.handle.pointer, sub.msg_type, sub.raw, sub.callback,
+                          sub._callback_type is Subscription.CallbackType.MessageOnly)
+                         for sub in ordered
+                         if not (clock_poll and sub.topic_name == CLOCK_TOPIC)]
+                timer_handles = [(timer.handle, timer.callback) for timer in timers]
+                service_pointers = [(service, service.handle.pointer) for service in services]
+                handles = ([t[0] for t in takes], [t[0] for t in timer_handles],
+                           [service.handle for service in services])
             now = perf()
             # The slow path (the executor's) runs right after a callback when it is due, so it
             # fills the gap before the next 1 kHz message instead of delaying one; without
@@ -185,36 +206,43 @@ def _spin(node, stop: threading.Event) -> int:
                 worked = False
                 continue
             wait_set.clear_entities()
-            for handle, *_ in takes:
+            for handle in handles[0]:
                 wait_set.add_subscription(handle)
-            for timer in timers:
-                wait_set.add_timer(timer.handle)
-            for service in services:
-                wait_set.add_service(service.handle)
+            for handle in handles[1]:
+                wait_set.add_timer(handle)
+            for handle in handles[2]:
+                wait_set.add_service(handle)
             wake = next_slow if now < next_slow else next_slow + SLOW_PATH_PERIOD_S
-            wait_set.wait(int(max(0.0, min(wake - now, clock_poll if polled else 0.1)) * 1e9))
+            timeout = 0.1
+            if polled:
+                timeout = clock_poll if poll_timeout is None else poll_timeout()
+            wait_set.wait(int(max(0.0, min(wake - now, timeout)) * 1e9))
             worked = False
-            for handle, msg_type, raw, callback, _ in polled:   # the newest /clock only
+            for handle, msg_type, callback in polled:   # the newest /clock only
                 newest = None
-                while (taken := handle.take_message(msg_type, raw)) is not None:
-                    newest = taken
+                while (taken := handle.take_message(msg_type, True)) is not None:
+                    newest = taken[0]
                 if newest is not None:
-                    callback(newest[0])
-            for handle, msg_type, raw, callback, message_only in takes:
-                while (taken := handle.take_message(msg_type, raw)) is not None:
-                    worked = True
-                    if message_only:
-                        callback(taken[0])
-                    else:
-                        callback(*taken)
-            for timer in timers:
-                if timer.handle.is_timer_ready():
-                    timer.handle.call_timer()
-                    timer.callback()
-            if services:
+                    callback(deserialize_message(newest, msg_type))
+            if takes:
+                ready = wait_set.get_ready_entities("subscription")
+                for handle, pointer, msg_type, raw, callback, message_only in takes:
+                    if pointer not in ready:
+                        continue
+                    while (taken := handle.take_message(msg_type, raw)) is not None:
+                        worked = True
+                        if message_only:
+                            callback(taken[0])
+                        else:
+                            callback(*taken)
+            for handle, callback in timer_handles:
+                if handle.is_timer_ready():
+                    handle.call_timer()
+                    callback()
+            if service_pointers:
                 ready = wait_set.get_ready_entities("service")
-                for service in services:
-                    if service.handle.pointer in ready:
+                for service, pointer in service_pointers:
+                    if pointer in ready:
                         _serve(service)
     except ExternalShutdownException:
         pass

@@ -210,3 +210,53 @@ def test_bad_parameters_exit_2_with_one_line(tmp_path):
     finally:
         for proc in procs:
             stop_process(proc)
+
+
+class _PollClock:
+    """What ``clock_poll_timeout`` reads: the node clock's time, the publish timer's remaining
+    simulated time (the timer is due at ``due_ns``), and the wall clock."""
+
+    def __init__(self, due_ns):
+        self.sim_ns, self.wall, self.due_ns = 0, 100.0, due_ns
+
+    def now(self):
+        return type("Now", (), {"nanoseconds": self.sim_ns})()
+
+    def time_until_next_call(self):
+        return self.due_ns - self.sim_ns
+
+
+def _poller(monkeypatch, rate=30.0, due_ns=0):
+    from types import SimpleNamespace
+
+    from lwa4_posture_control.nodes import human_publisher as hp
+    clock = _PollClock(due_ns)
+    monkeypatch.setattr(hp.time, "monotonic", lambda: clock.wall)
+    node = SimpleNamespace(get_clock=lambda: clock, _timer=clock, _last_read=None, _pace=0.0,
+                           clock_poll_period=min(hp.CLOCK_POLL_PERIOD, 0.5 / rate),
+                           _half_period_ns=int(0.5e9 / rate))
+    return (lambda: hp.HumanPublisherNode.clock_poll_timeout(node)), clock, hp
+
+
+def test_clock_poll_waits_until_the_publish_is_due_at_the_simulated_pace(monkeypatch):
+    """The spin loop's wait between /clock reads: the publish timer's remaining simulated time
+    over the pace measured between two reads (capped at half a period of simulated time),
+    the fixed 5 ms while no /clock came or the simulation holds."""
+    timeout, clock, hp = _poller(monkeypatch, due_ns=40_000_000)
+    assert timeout() == hp.CLOCK_POLL_PERIOD            # no /clock yet
+    clock.sim_ns = 10_000_000
+    assert timeout() == hp.CLOCK_POLL_PERIOD            # first reading: pace unknown
+    clock.sim_ns, clock.wall = 20_000_000, clock.wall + 0.005    # 10 ms in 5 ms: pace 2
+    # 20 ms until due, capped at half the 1/30 s period (16.67 ms), at pace 2
+    assert timeout() == pytest.approx(int(0.5e9 / 30) / 1e9 / 2.0, rel=1e-9)
+    clock.sim_ns, clock.wall = 35_000_000, clock.wall + 0.015    # pace 1, 5 ms until due
+    assert timeout() == pytest.approx(0.005, rel=1e-6)
+    clock.sim_ns, clock.wall = 40_000_000, clock.wall + 0.005    # due now: the shortest wait
+    assert timeout() == hp.MIN_CLOCK_POLL_S
+    clock.due_ns = 73_000_000
+    clock.wall += 0.05                                   # the time holds: pace kept for a while
+    assert timeout() == pytest.approx(int(0.5e9 / 30) / 1e9, rel=1e-6)
+    clock.wall += hp.PACE_HOLD_S                          # then unknown: the fixed period
+    assert timeout() == hp.CLOCK_POLL_PERIOD
+    clock.sim_ns, clock.wall = 10_000_000, clock.wall + 0.01    # time went back: unknown
+    assert timeout() == hp.CLOCK_POLL_PERIOD
