@@ -124,6 +124,28 @@ def cpu_seconds(pid: int) -> float | None:
     return (int(fields[11]) + int(fields[12])) / TICKS
 
 
+def thread_cpu_seconds(pid: int) -> dict[str, float]:
+    """utime + stime [s] of each thread of ``pid`` grouped by thread name (digits dropped:
+    the middleware names its threads after ports and ids, e.g. ``dds.rx.7411``); {} if gone.
+    A thread that ended before the second sample is missing from it (its share shows only
+    in the process total)."""
+    import re
+    found: dict[str, float] = {}
+    try:
+        tasks = list(Path(f"/proc/{pid}/task").iterdir())
+    except OSError:
+        return found
+    for task in tasks:
+        try:
+            head, tail = (task / "stat").read_text().rsplit(")", 1)
+        except OSError:
+            continue
+        name = re.sub(r"[0-9]+", "#", head.split("(", 1)[1])
+        fields = tail.split()
+        found[name] = found.get(name, 0.0) + (int(fields[11]) + int(fields[12])) / TICKS
+    return found
+
+
 def received_total(bag: Path) -> int | None:
     """Messages the recorder received so far (its live ``recorder_counts.json``); None before
     it wrote one."""
@@ -242,16 +264,25 @@ def run_once(args, out: Path) -> dict:
             pids["foxglove_server"] = system.viewer.server.popen.pid
         t0, cpu0, rec0 = time.monotonic(), {n: cpu_seconds(p) for n, p in pids.items()}, \
             received_total(system.bag)
+        threads0 = {n: thread_cpu_seconds(p) for n, p in pids.items()}
         end = t0 + args.seconds - args.warmup - 2.0
         while time.monotonic() < end and sim.poll() is None:
             time.sleep(0.2)
         t1, cpu1, rec1 = time.monotonic(), {n: cpu_seconds(p) for n, p in pids.items()}, \
             received_total(system.bag)
+        threads1 = {n: thread_cpu_seconds(p) for n, p in pids.items()}
         sim.wait(3 * args.seconds + 60.0)   # simulated time lags wall time under overruns
         viewer_messages = system.viewer.messages if system.viewer is not None else None
     finally:
         codes = system.stop()
-    return figures(system, (t0, t1), cpu0, cpu1, (rec0, rec1), codes, viewer_messages)
+    result = figures(system, (t0, t1), cpu0, cpu1, (rec0, rec1), codes, viewer_messages)
+    cycles = max(result["cycles_in_window"], 1)
+    result["threads_us"] = {
+        n: {t: 1e6 * (s - threads0[n].get(t, 0.0)) / cycles
+            for t, s in sorted(threads1[n].items(), key=lambda item: -item[1])
+            if s - threads0[n].get(t, 0.0) > 0}
+        for n in threads1 if threads0.get(n)}
+    return result
 
 
 def controller_timing(text: str) -> dict:
@@ -346,6 +377,9 @@ def report(result: dict, live_view: bool) -> None:
                 print(f"    {'callback (thread CPU, median)':<48} {callback:>10}")
             print(f"    {'executor, DDS threads, rest (mean - median cb)':<48} "
                   f"{us - callback:>10.1f}")
+        threads = f.get("threads_us", {}).get(name, {})
+        if threads:
+            print("      threads: " + ", ".join(f"{t} {v:.0f}" for t, v in threads.items()))
     if f["recorder_us_per_message"] is not None:
         print(f"  {'recorder per message received':<50} {f['recorder_us_per_message']:>10.1f}"
               f"   ({f['recorder_messages']} messages)")
