@@ -80,6 +80,9 @@ class BagWriter:
             raise BagError(f"cannot create bag {self.path}: {exc}") from None
         self.counts: dict[str, int] = {}
         self._closed = False
+        # the messages appended in one struct pack where the storage allows (mcap_append)
+        from .mcap_append import McapAppender
+        self._appender = McapAppender.attach(self._writer)
 
     def add_topic(self, topic: str, msgtype: str, offered_qos_profiles=()):
         """Register ``topic`` of ``msgtype`` (e.g. ``sensor_msgs/msg/JointState``); returns the
@@ -92,7 +95,10 @@ class BagWriter:
 
     def write(self, connection, timestamp_ns: int, data: bytes) -> None:
         """Append one serialized message with bag time ``timestamp_ns``."""
-        self._writer.write(connection, int(timestamp_ns), data)
+        if self._appender is not None:
+            self._appender.write(connection, int(timestamp_ns), data)
+        else:
+            self._writer.write(connection, int(timestamp_ns), data)
         self.counts[connection.topic] += 1
 
     def write_message(self, connection, timestamp_ns: int, message) -> None:

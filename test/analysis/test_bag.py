@@ -114,3 +114,37 @@ def test_trailing_bytes_after_the_last_field_are_tolerated(tmp_path):
     [decoded] = contents.messages("/posture_controller/diagnostics")
     assert list(decoded.name) == ["objective", "null_space_scale"]
     assert decoded.position.tolist() == [0.5, 1.0] and decoded.header.stamp.nanosec == 2
+
+
+def test_appended_messages_are_the_bytes_rosbags_writes(tmp_path):
+    """``mcap_append`` (one struct pack per message) against rosbags' own ``Writer.write``:
+    the same messages on three topics, bag times out of order, past rosbags' 1 MiB chunk
+    limit and across flushes, give byte-identical .mcap files and the same metadata."""
+    from lwa4_posture_control.analysis.bag import BagWriter
+    rng = np.random.default_rng(3)
+    sizes = rng.integers(8, 3000, 1500)
+    times = 10_000 + np.cumsum(rng.integers(-5, 1000, sizes.size))   # some go back
+    topics = (("/a", "std_msgs/msg/String"), ("/b", "sensor_msgs/msg/JointState"),
+              ("/c", "std_msgs/msg/Float64"))
+    files = []
+    for way in ("appended", "rosbags"):
+        bag = tmp_path / way / "bag"
+        bag.parent.mkdir()
+        with BagWriter(bag) as writer:
+            if way == "rosbags":
+                writer._appender = None
+            else:
+                assert writer._appender is not None   # the fast path is taken here
+            connections = [writer.add_topic(t, m) for t, m in topics]
+            for k, (size, t) in enumerate(zip(sizes, times)):
+                writer.write(connections[k % 3], int(t), rng.bytes(int(size)))
+                if k % 400 == 399:
+                    writer.flush()
+            assert writer.counts == {"/a": 500, "/b": 500, "/c": 500}
+        files.append(((bag / "bag.mcap").read_bytes(), (bag / "metadata.yaml").read_text()))
+        rng = np.random.default_rng(3)
+        sizes = rng.integers(8, 3000, 1500)
+        times = 10_000 + np.cumsum(rng.integers(-5, 1000, sizes.size))
+    assert len(files[0][0]) > 2 * 2 ** 20    # several chunks
+    assert files[0][0] == files[1][0]
+    assert files[0][1] == files[1][1]
