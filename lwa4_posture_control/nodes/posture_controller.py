@@ -55,7 +55,8 @@ from .posture_controller_markers import FRAME, ControllerMarkers  # noqa: F401 (
 from .posture_controller_parameters import NODE_NAME, on_set_parameters, read_startup
 from .qos import stream_qos
 from .serialized import (SerializedMessage, fill_data, fill_point, fill_position, fill_vector,
-                         parse_joint_state, parse_point_stamped, parse_pose_array, set_label)
+                         parse_joint_state, parse_point_stamped, parse_pose_array, publish_call,
+                         set_label)
 from .spin import run_node, warm_up_kernels
 
 DIAGNOSTIC_NAMES = list(_DIAGNOSTIC_NAMES)
@@ -221,6 +222,15 @@ class PostureControllerNode(Node):
         self._diagnostics_to, self._diagnostics_from = diagnostics_gather(n)
         self._contact_msg = SerializedMessage(contact, fill_position, len(CONTACT_NAMES))
         self._speed_scaling_msg = SerializedMessage(Float64(), _fill_float64, 1, stamp_of=None)
+        # the publish calls of the per-cycle messages (serialized.publish_call)
+        self._send_command = publish_call(self._command_pub, self._command_message(
+            f"{STATE_STAMP_PREFIX}0.{0:09d}".encode()))   # the label of state 0 (any would do)
+        self._send_diagnostics = publish_call(self._diagnostics_pub, self._diagnostics)
+        self._send_contact = publish_call(self._contact_pub, self._contact_msg)
+        self._auxiliary = [(message, publish_call(publisher, message)) for message, publisher in (
+            (self._tip_msg, self._tip_pub), (self._desired_msg, self._desired_pub),
+            (self._direction_msg, self._direction_pub))]
+        self._send_speed_scaling = publish_call(self._speed_scaling_pub, self._speed_scaling_msg)
 
     def _command_message(self, label: bytes) -> SerializedMessage:
         command = self._commands.get(len(label))
@@ -435,7 +445,7 @@ class PostureControllerNode(Node):
         sec, nanosec = divmod(stamp_ns, 1_000_000_000)
         command = self._command_message(f"{STATE_STAMP_PREFIX}{sec}.{nanosec:09d}".encode())
         command.values[:] = out.tau if self._identity_order else out.tau[self._model_to_command]
-        self._command_pub.publish(command.payload())
+        self._send_command(command.payload())
 
         diagnostics = self._diagnostics
         values = diagnostics.values
@@ -443,12 +453,12 @@ class PostureControllerNode(Node):
         values[_FROM_PERSON] = 1.0 if self.session.direction.source == HUMAN else 0.0
         values[_SIGMA], values[_SIGMA + 1] = self._governor     # σ, path_time τ [s]
         diagnostics.set_stamp(sec, nanosec)
-        self._diagnostics_pub.publish(diagnostics.payload())
+        self._send_diagnostics(diagnostics.payload())
         if self._contact is not None:
             contact = self._contact_msg
             contact.values[:] = self._contact.values
             contact.set_stamp(sec, nanosec)
-            self._contact_pub.publish(contact.payload())
+            self._send_contact(contact.payload())
         slot = auxiliary_slot(stamp_ns, self._auxiliary_period_ns)
         if slot != self._auxiliary_slot:    # the first answered state of its slot
             self._auxiliary_slot = slot
@@ -457,14 +467,12 @@ class PostureControllerNode(Node):
 
     def _publish_auxiliary(self, out, sec: int, nanosec: int) -> None:
         """tip, desired tip, u and σ, thinned to ``auxiliary_rate`` (interface.AUXILIARY_TOPICS)."""
-        for message, publisher, value in ((self._tip_msg, self._tip_pub, out.x),
-                                          (self._desired_msg, self._desired_pub, out.x_desired),
-                                          (self._direction_msg, self._direction_pub, out.u)):
+        for (message, send), value in zip(self._auxiliary, (out.x, out.x_desired, out.u)):
             message.set_stamp(sec, nanosec)
             message.values[:] = value
-            publisher.publish(message.payload())
+            send(message.payload())
         self._speed_scaling_msg.values[0] = self._governor[0]
-        self._speed_scaling_pub.publish(self._speed_scaling_msg.payload())
+        self._send_speed_scaling(self._speed_scaling_msg.payload())
 
     def _warn_conditions(self, out) -> None:
         """Rate-limited warnings of the limit conditions. Gated here on a monotonic clock

@@ -175,6 +175,7 @@ class Recorder:
         self.unsupported: dict[str, str] = {}   # topic -> why it is not recorded
         self.received = {t: 0 for t in self.topics}
         self.seen = set()                       # topics that had a publisher at some check
+        self._poll = None                       # (subscriptions, wait set) of take_all
         self.wall_start_ns = time.time_ns()
         self.cpu_start = self._cpu()
         self.closed = False
@@ -337,8 +338,32 @@ class Recorder:
 
         Messages are taken directly from the subscriptions (``handle.take_message``, what
         rclpy's executors call) in batches: an executor would wake, rebuild its wait set and
-        dispatch a Python callback for every message, several times the cost at 1 kHz."""
-        return sum(self._take_from(rec, rec.sub) for rec in self.recordings.values())
+        dispatch a Python callback for every message, several times the cost at 1 kHz. A
+        reusable wait set, polled without waiting, says which subscriptions hold messages:
+        only those are taken (an empty take per topic and batch cost more than the poll)."""
+        ready = self._ready()
+        return sum(self._take_from(rec, rec.sub) for rec in self.recordings.values()
+                   if ready is None or rec.sub.handle.pointer in ready)
+
+    def _ready(self):
+        """Pointers of the subscriptions holding messages now (a wait set polled with a zero
+        timeout, rebuilt when a subscription was added or re-created), None if the poll fails
+        (then every subscription is taken)."""
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+        subs = [rec.sub for rec in self.recordings.values()]
+        try:
+            if self._poll is None or self._poll[0] != subs:
+                self._poll = (subs, _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0,
+                                                  self.data_node.context.handle))
+            wait_set = self._poll[1]
+            wait_set.clear_entities()
+            for sub in subs:
+                wait_set.add_subscription(sub.handle)
+            wait_set.wait(0)
+            return set(wait_set.get_ready_entities("subscription"))
+        except Exception:   # e.g. the context shutting down: take every one, as before
+            self._poll = None
+            return None
 
     def run(self, stop) -> int:
         import rclpy

@@ -187,6 +187,15 @@ class SerializedMessage:
         return msg
 
 
+def publish_call(publisher, message: SerializedMessage):
+    """The call that publishes ``message.payload()`` on ``publisher``: the rmw's serialized
+    publish itself (``handle.publish_raw``) when the template is serialized (rclpy's
+    ``Publisher.publish`` adds a handle guard and two type checks per call: at 1 kHz they
+    add up), else ``Publisher.publish`` (the fallback path: a message object)."""
+    raw = getattr(publisher.handle, "publish_raw", None) if message.raw else None
+    return raw if raw is not None else publisher.publish
+
+
 # --- fill functions of the templates (the fallback path and the offset search) -------------
 
 def fill_point(msg, v) -> None:

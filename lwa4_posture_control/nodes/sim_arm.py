@@ -62,7 +62,7 @@ from ..progress import PROGRESS_PREFIX
 from . import cpu_latency, robot_parameter, scheduling, timer_slack
 from .parameters import StartupError, declare
 from .qos import latched_qos, stream_qos
-from .serialized import SerializedMessage, fill_joint_state, parse_command
+from .serialized import SerializedMessage, fill_joint_state, parse_command, publish_call
 from .spin import run_node, warm_up_kernels
 
 NODE_NAME = "sim_arm"
@@ -245,6 +245,8 @@ class SimArm(Node):
         self._state_msg = SerializedMessage(state, fill_joint_state, (self.n,) * 3)
         self._clock_msg = SerializedMessage(Clock(), lambda msg, runs: None, (),
                                             stamp_of=lambda msg: msg.clock)
+        self._send_state = publish_call(self.state_pub, self._state_msg)
+        self._send_clock = publish_call(self.clock_pub, self._clock_msg)
         self.cpu_latency = cpu_latency.hold(self, s.cpu_dma_latency)   # last: nothing half-starts
         # after every DDS entity (and its threads) exists, so all of them get the priority
         self.priority = scheduling.hold(self, s.realtime_priority, why_off=(
@@ -270,9 +272,9 @@ class SimArm(Node):
         np.take(self.sim.qd, order, out=velocity)
         np.take(self._zeros if self.sim.braked else self.sim.tau_applied, order, out=effort)
         state.set_stamp(sec, nanosec)
-        self.state_pub.publish(state.payload())
+        self._send_state(state.payload())
         clock.set_stamp(sec, nanosec)
-        self.clock_pub.publish(clock.payload())
+        self._send_clock(clock.payload())
 
     def validate(self, command):
         """Model-order torques of a valid command (``CommandInbox.take``), else None

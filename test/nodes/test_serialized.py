@@ -215,3 +215,32 @@ def test_person_readers_equal_rclpy_deserialization():
     assert serialized.parse_pose_array(serialize_message(point)) is None   # too short for its count
     assert serialized.parse_point_stamped(b"\x01\x00\x00\x00" + bytes(40)) is None  # big endian
     assert serialized.parse_point_stamped(serialize_message(point)[:30]) is None    # truncated
+
+
+def test_publish_call_is_the_serialized_publish_only_for_a_serialized_template():
+    """``publish_call``: the handle's ``publish_raw`` for a patched template (it gets the
+    template's bytes unchanged), ``Publisher.publish`` for a fallback one (a message object)."""
+    from std_msgs.msg import Float64
+
+    sent = []
+
+    class Handle:
+        def publish_raw(self, data):
+            sent.append(("raw", data))
+
+    class Publisher:
+        handle = Handle()
+
+        def publish(self, msg):
+            sent.append(("publish", msg))
+
+    template = serialized.SerializedMessage(Float64(), lambda m, v: setattr(m, "data", v[0]), 1,
+                                            stamp_of=None)
+    assert template.raw
+    template.values[0] = 2.5
+    serialized.publish_call(Publisher(), template)(template.payload())
+    assert sent[-1][0] == "raw"
+    assert deserialize_message(sent[-1][1], Float64).data == 2.5
+    template.raw = False       # as after a failed layout check: the message object path
+    serialized.publish_call(Publisher(), template)(template.payload())
+    assert sent[-1][0] == "publish" and isinstance(sent[-1][1], Float64)
