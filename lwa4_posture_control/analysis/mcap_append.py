@@ -54,16 +54,11 @@ class McapAppender:
     def write(self, connection, timestamp: int, data: bytes) -> None:
         """Append ``data`` (serialized) on ``connection`` with log and publish time ``timestamp``."""
         storage, cid = self._storage, connection.id
-        if timestamp < storage.message_start_time:
-            storage.message_start_time = timestamp
-        if timestamp > storage.message_end_time:
-            storage.message_end_time = timestamp
-        storage.channel_stats[cid] += 1
         chunk = storage.chunk
-        if timestamp < chunk.message_start_time:
-            chunk.message_start_time = timestamp
-        if timestamp > chunk.message_end_time:
-            chunk.message_end_time = timestamp
+        _widen(storage, "message_start_time", "message_end_time", timestamp)
+        _widen(chunk, "message_start_time", "message_end_time", timestamp)
+        _widen(self._writer, "min_timestamp", "max_timestamp", timestamp)
+        storage.channel_stats[cid] += 1
         bio = chunk.bio
         chunk.msgs[cid].append((timestamp, bio.tell()))
         bio.write(MESSAGE_RECORD.pack(MESSAGE_OPCODE, MESSAGE_FIELDS_SIZE + len(data), cid, 0,
@@ -72,8 +67,11 @@ class McapAppender:
         if bio.tell() > CHUNK_LIMIT:
             storage.close_chunk()
         self._counts[cid] += 1
-        writer = self._writer
-        if timestamp < writer.min_timestamp:
-            writer.min_timestamp = timestamp
-        if timestamp > writer.max_timestamp:
-            writer.max_timestamp = timestamp
+
+
+def _widen(holder, first: str, last: str, timestamp: int) -> None:
+    """Widen ``holder``'s time range (attributes ``first``, ``last`` [ns]) to ``timestamp``."""
+    if timestamp < getattr(holder, first):
+        setattr(holder, first, timestamp)
+    if timestamp > getattr(holder, last):
+        setattr(holder, last, timestamp)
