@@ -53,8 +53,8 @@ from .contact_objective import ContactSubtask
 from .pfl_speed import PflSpeedSubtask
 from .controller import ControlOutput, PostureController, unit_direction
 from .force_direction import ForceDirection, PersonCheck
-from ..safety.governor import (ConstraintTable, GovernorState, SpeedGovernor, acting_distance,
-                               entry_time)
+from ..safety.constraint_rows import ConstraintRows, may_bind
+from ..safety.governor import ConstraintTable, GovernorState, SpeedGovernor, entry_time
 from ..robot.model import ArmModel, ArmState
 from .objectives import FORCE_MEASURE
 from ..safety.person import NO_PERSON, PersonInput
@@ -118,6 +118,7 @@ class ControlSession:
         self._governor_cycle = 0           # governed cycles with a near person (neighbour turns)
         self._neighbour_constraints = {}   # side (0: link − 1, 1: link + 1) -> (key, cycle, within)
         self._constraint_table = None      # the governor's rows (``_governor_constraints``)
+        self._constraint_rows = None       # their packing (constraint_rows.py)
         self._body_constraints = {}        # body index -> (cycle refreshed, may bind)
         self._margin_time = 0.0            # governor's entry_time + dt of this cycle [s]
 
@@ -259,74 +260,71 @@ class ControlSession:
         at 1 kHz. Rows 3 + b: the closest pair of every other body point b within
         pfl_distance (a second face approached while the first is closer must bind before it
         becomes the closest), refreshed in turn, ``OTHER_BODIES_PER_CYCLE`` a cycle: a row is
-        at most ⌈(N − 1)/2⌉ cycles old for N body points."""
+        at most ⌈(N − 1)/2⌉ cycles old for N body points. Every refreshed row is packed, and
+        its ``_may_bind`` decided, in one compiled call (constraint_rows.py)."""
         bodies = len(self._cycle_points) if self._cycle_points is not None else 1
-        table = self._constraint_table
+        table, rows = self._constraint_table, self._constraint_rows
         if table is None or table.rows.shape[0] != 3 + bodies:
             table = self._constraint_table = ConstraintTable(self.model.n, 3 + bodies)
             self._body_constraints = {}
-        table.refresh(0, contact)
-        self._other_body_constraints(state, contact, table, bodies)
-        monitor, cache = self.contact_monitor, self._neighbour_constraints
+        if rows is None or rows.size != 3 + bodies or rows.monitor is not self.contact_monitor:
+            rows = self._constraint_rows = ConstraintRows(self.contact_monitor, 3 + bodies)
+        rows.begin()
+        pending = []                       # (cache, its key, entry before ``within``, request)
+        self._other_body_constraints(state, contact, rows, bodies, pending)
+        monitor, cache, kept = self.contact_monitor, self._neighbour_constraints, rows.kept
         self._governor_cycle += 1
         for side, link in enumerate((contact.link_index - 1, contact.link_index + 1)):
             row = 1 + side
             if not 0 <= link < len(monitor.link_names):
-                table.keep(row, False)
+                kept[row] = 0.0
                 continue
             key = (link, contact.body_index)
             cached = cache.get(side)
             if (cached is None or cached[0] != key or cached[1] < self._governor_cycle - 1
                     or (self._governor_cycle + side) % 2 == 0):
-                try:
-                    other = monitor.pair_contact(state, link, contact.body_index)
-                except InvalidInput:     # a link without collision pairs
+                pair = rows.link_pair(link, contact.body_index)
+                if pair < 0:                # a link without collision pairs
                     cache[side] = (key, self._governor_cycle, False)
-                    table.keep(row, False)
+                    kept[row] = 0.0
                     continue
-                cache[side] = (key, self._governor_cycle, self._refresh_within(table, row, other, state))
+                pending.append((cache, side, (key, self._governor_cycle), rows.request(state, row, pair)))
             else:
-                table.keep(row, cached[2])
+                kept[row] = 1.0 if cached[2] else 0.0
+        within = rows.pack(state, contact, table, self.governor.settings.pfl_distance,
+                           self._margin_time)
+        for entries, key, entry, request in pending:
+            entries[key] = (*entry, bool(within[request]))
         return table
 
     def _may_bind(self, contact, state) -> bool:
         """Whether ``contact`` is within the distance from which it may bind: its
         ``acting_distance`` for the fastest approach its point can have within the joint speed
         limits, or at the joint speeds of ``state`` where they are higher (an objective that
-        exceeds the limits), Σ_i |(J_cᵀu_c)_i|·max(q̇_max,i, |q̇_i|); the kernel then takes the
+        exceeds the limits), Σ_i |(J_cᵀu_c)_i|·max(q̇_max,i, |q̇_i|) (constraint_rows.may_bind,
+        which ``_governor_constraints`` applies to every other row); the kernel then takes the
         commanded a and b."""
-        pfl_distance = self.governor.settings.pfl_distance
-        if contact.distance <= pfl_distance:
-            return True
-        speeds = np.maximum(self.model.limits.velocity, np.abs(state.qd))
-        fastest = float(np.abs(contact.direction @ contact.jacobian) @ speeds)
-        return contact.distance <= acting_distance(pfl_distance, fastest, 0.0, self._margin_time)
+        return bool(may_bind(contact.packed, self.model.limits.velocity, state.qd,
+                             self.governor.settings.pfl_distance, self._margin_time))
 
-    def _refresh_within(self, table: ConstraintTable, row: int, contact, state) -> bool:
-        """Row ``row`` is ``contact`` if it may bind (``_may_bind``, returned), else inactive."""
-        within = self._may_bind(contact, state)
-        if within:
-            table.refresh(row, contact)
-        else:
-            table.keep(row, False)
-        return within
-
-    def _other_body_constraints(self, state, contact, table: ConstraintTable, bodies: int) -> None:
-        """Rows 3 + b of ``_governor_constraints``: body point b's closest pair, refreshed on
+    def _other_body_constraints(self, state, contact, rows: ConstraintRows, bodies: int,
+                                pending: list) -> None:
+        """Rows 3 + b of ``_governor_constraints``: body point b's closest pair, requested on
         its turn (or when its row is older than a round), kept (a, b, v_max included) between."""
-        monitor, cache, cycle = self.contact_monitor, self._body_constraints, self._governor_cycle
+        cache, cycle, kept = self._body_constraints, self._governor_cycle, rows.kept
         stride = max(1, -(-(bodies - 1) // OTHER_BODIES_PER_CYCLE))
+        closest = contact.body_index
         for body in range(bodies):
             row = 3 + body
-            if body == contact.body_index:
-                table.keep(row, False)             # row 0 holds it
+            if body == closest:
+                kept[row] = 0.0                    # row 0 holds it
                 cache.pop(body, None)
                 continue
             cached = cache.get(body)
             if cached is None or cached[0] <= cycle - stride or (cycle + body) % stride == 0:
-                cache[body] = (cycle, self._refresh_within(table, row, monitor.body_contact(state, body), state))
+                pending.append((cache, body, (cycle,), rows.request(state, row, rows.body_pair(body))))
             else:
-                table.keep(row, cached[1])
+                kept[row] = 1.0 if cached[1] else 0.0
 
     def _governed_step(self, state, t, u, u_rate, restarted, check, contact, person, points_check):
         """``step`` with the speed governor (module docstring; governor.py)."""
