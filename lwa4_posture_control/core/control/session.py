@@ -44,7 +44,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...errors import InvalidInput
 from ..safety.body_model import load_body_model
 from .config import ControllerConfig
 from ..safety.contact import Contact, ContactMonitor

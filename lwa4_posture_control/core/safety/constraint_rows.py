@@ -33,6 +33,7 @@ import pinocchio as pin
 from .contact import P_DIRECTION, P_DISTANCE, P_JACOBIAN, contact_kernel
 from .governor import C_ACTIVE, C_FRESH, acting_distance
 from ..numerics.jit import jit
+from ..robot.joint_jacobians import joint_jacobians_into
 from ..robot.model import M_ROW
 
 # columns of ``ConstraintRows.requests``: table row, link index, body index, Pinocchio joint, region
@@ -43,41 +44,6 @@ G_CONTACT_POINT, G_BODY_POINT, G_NORMAL, G_SIGNED = range(4)
 # rows of ``ConstraintRows.joints[joint]``: the joint's origin p [m], rotation R (3 rows) and
 # spatial velocity (v [m/s], ω [rad/s]) in the world frame, Pinocchio's ``oMi`` and ``ov``
 J_TRANSLATION, J_ROTATION, J_LINEAR, J_ANGULAR = 0, 1, 4, 5
-
-
-@jit
-def joint_jacobians_into(J, dJ, support, translation, rotation, velocity_linear, velocity_angular,
-                         J6, J6dot, placement):
-    """Pinocchio's ``getJointJacobian`` and ``getJointJacobianTimeVariation`` (6×n,
-    LOCAL_WORLD_ALIGNED at the joint's origin p) and its placement (4×4) from the world-frame
-    J and J̇ of ``computeJointJacobiansTimeVariation`` (``data.J``, ``data.dJ``), p, R and the
-    joint's spatial velocity ``data.ov`` (v, ω), with Pinocchio's own operations in its order
-    (jacobian.hxx): J_v ← J_v − p × J_ω; J̇_v ← (J̇_v − p × J̇_ω) − (v + ω × p) × J_ω; the
-    columns outside the joint's ``support`` row are zero."""
-    n = J.shape[1]
-    moving = np.empty(3)                     # v + ω × p: the velocity of the joint's origin
-    for c in range(3):
-        c1, c2 = (c + 1) % 3, (c + 2) % 3
-        moving[c] = velocity_linear[c] + (velocity_angular[c1] * translation[c2]
-                                          - velocity_angular[c2] * translation[c1])
-    for j in range(n):
-        if support[j] == 0.0:
-            for c in range(6):
-                J6[c, j] = J6dot[c, j] = 0.0
-            continue
-        for c in range(3):
-            c1, c2 = (c + 1) % 3, (c + 2) % 3
-            J6[c, j] = J[c, j] - (translation[c1] * J[3 + c2, j] - translation[c2] * J[3 + c1, j])
-            J6[3 + c, j] = J[3 + c, j]
-            J6dot[c, j] = ((dJ[c, j] - (translation[c1] * dJ[3 + c2, j] - translation[c2] * dJ[3 + c1, j]))
-                           - (moving[c1] * J[3 + c2, j] - moving[c2] * J[3 + c1, j]))
-            J6dot[3 + c, j] = dJ[3 + c, j]
-    for r in range(3):
-        for c in range(3):
-            placement[r, c] = rotation[r, c]
-        placement[r, 3] = translation[r]
-        placement[3, r] = 0.0
-    placement[3, 3] = 1.0
 
 
 @jit
@@ -147,8 +113,7 @@ class ConstraintRows:
     results), taken again when the monitor rebuilds its geometry."""
 
     def __init__(self, monitor, size: int):
-        model = monitor.model
-        n, joints = model.n, model.model.njoints
+        joints = monitor.model.model.njoints
         self.monitor, self.size = monitor, size
         self.requests = np.zeros((size, R_REGION + 1), dtype=np.int64)
         self.geometry = np.zeros((size, G_SIGNED + 1, 3))
@@ -157,16 +122,9 @@ class ConstraintRows:
         self.count = 0
         self.joints = np.zeros((joints, J_ANGULAR + 1, 3))
         self._scratch = np.zeros(monitor._packed_size)
-        data = monitor._data
-        self._J, self._dJ = data.J, data.dJ          # views, filled by each ``evaluate``
-        self._frames = [(data.oMi[j].translation, data.oMi[j].rotation, data.ov[j].linear,
-                         data.ov[j].angular) for j in range(joints)]
-        self._support = np.zeros((joints, n))       # support[joint, j]: joint j moves that link
-        pin_model = model.model
-        for joint in range(1, joints):
-            for ancestor in pin_model.supports[joint]:
-                if ancestor > 0:
-                    self._support[joint, pin_model.idx_vs[ancestor]] = 1.0
+        # the monitor's views of its Pinocchio data, filled by each ``evaluate`` (joint_jacobians.py)
+        (self._J, self._dJ), self._frames = monitor._jacobians, monitor._joint_frames
+        self._support = monitor._support
         self._joints_of = None          # the state whose joint rows are filled, and which
         self._filled = [False] * joints
         self._geometry_data = self._results = None

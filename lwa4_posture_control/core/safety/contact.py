@@ -59,6 +59,7 @@ from .clamping import clamping_force
 from .controlled_contact import ControlledPrediction, controlled_factor
 from ..control.force_direction import MAX_PERSON_COORDINATE
 from ..numerics.jit import jit
+from ..robot.joint_jacobians import joint_frames, joint_jacobians_into, support_rows
 from ..robot.model import J_ROWS, M_ROW, ArmModel, ArmState
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -384,6 +385,10 @@ class ContactMonitor:
         self._gravity = np.zeros(model.n)
         self._gravity_state = None
         self._packed_size = packed_size(model.n)
+        # views into _data (joint_jacobians.py): the joint Jacobians without a Python call each
+        self._jacobians, self._joint_frames = (self._data.J, self._data.dJ), joint_frames(self._data)
+        self._support = support_rows(model.model)
+        self._joint_buffers = (np.empty((6, model.n)), np.empty((6, model.n)), np.empty((4, 4)))
         self.penetrations = 0
         self._points = self._evaluated = None   # the person; the state of the last ``evaluate``
         self._pairs_of = {}
@@ -569,7 +574,7 @@ class ContactMonitor:
               points) -> Contact:
         """Run ``contact_kernel`` for ``points`` (world frame): coal's DistanceResult of the
         pair, or (contact point, body point, normal) arrays."""
-        model, data = self._pin_model, self._data
+        model = self._pin_model
         region_index = self._region_indices[body_index]
         if self._gravity_state is not state:
             self._gravity[:] = pin.computeGeneralizedGravity(model, self._gravity_data, state.q)
@@ -579,10 +584,10 @@ class ContactMonitor:
         else:       # the pair's DistanceResult (world frame)
             contact_point, body_point, normal = (points.getNearestPoint1(), points.getNearestPoint2(),
                                                  points.normal)
-        packed = np.empty(self._packed_size)
-        factor = contact_kernel(pin.getJointJacobian(model, data, joint_id, _LWA),
-                                pin.getJointJacobianTimeVariation(model, data, joint_id, _LWA),
-                                data.oMi[joint_id].homogeneous, contact_point, body_point,
+        packed, (J6, J6dot, placement) = np.empty(self._packed_size), self._joint_buffers
+        joint_jacobians_into(*self._jacobians, self._support[joint_id], *self._joint_frames[joint_id],
+                             J6, J6dot, placement)     # Pinocchio's getJointJacobian…, bit for bit
+        factor = contact_kernel(J6, J6dot, placement, contact_point, body_point,
                                 self._world_centres[body_index], normal, state.values, self._base,
                                 self._regions, region_index, link, body_index, joint_id,
                                 float(signed), self._gravity, self._effort, self._controlled, packed)

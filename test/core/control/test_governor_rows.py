@@ -14,7 +14,7 @@ from lwa4_posture_control.core.control.config import (CONTROLLER_NODE, Controlle
                                                       load_ros_parameters)
 from lwa4_posture_control.core.offline.experiment import PAPER_Q0
 from lwa4_posture_control.core.robot.simulator import ArmSimulator
-from lwa4_posture_control.core.safety.constraint_rows import ConstraintRows, joint_jacobians_into
+from lwa4_posture_control.core.robot.joint_jacobians import joint_jacobians_into, support_rows
 from lwa4_posture_control.core.safety.contact import BodyPoints
 from lwa4_posture_control.core.safety.governor import C_ACTIVE, C_FRESH
 from lwa4_posture_control.core.control.session import ControlSession
@@ -77,22 +77,16 @@ def test_joint_jacobians_are_pinocchios_to_the_last_bit(model):
     getJointJacobianTimeVariation (LOCAL_WORLD_ALIGNED) and oMi's homogeneous matrix."""
     lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
     data, rng = model.model.createData(), np.random.default_rng(2)
-    rows = ConstraintRows(_Monitor(model, data), 3)      # for its support rows
+    support = support_rows(model.model)
     J6, J6dot, placement = np.empty((6, model.n)), np.empty((6, model.n)), np.empty((4, 4))
     for _ in range(50):
         q, qd = rng.uniform(-2.5, 2.5, model.n), rng.normal(scale=1.5, size=model.n)
         pin.computeJointJacobiansTimeVariation(model.model, data, q, qd)
         for joint in range(1, model.model.njoints):
-            joint_jacobians_into(data.J, data.dJ, rows._support[joint], data.oMi[joint].translation,
+            joint_jacobians_into(data.J, data.dJ, support[joint], data.oMi[joint].translation,
                                  data.oMi[joint].rotation, data.ov[joint].linear,
                                  data.ov[joint].angular, J6, J6dot, placement)
             assert np.array_equal(J6, pin.getJointJacobian(model.model, data, joint, lwa))
             assert np.array_equal(J6dot, pin.getJointJacobianTimeVariation(model.model, data, joint, lwa))
             assert np.array_equal(placement, data.oMi[joint].homogeneous)
 
-
-class _Monitor:
-    """What ``ConstraintRows`` reads of a monitor at construction."""
-
-    def __init__(self, model, data):
-        self.model, self._data, self._packed_size = model, data, 1
