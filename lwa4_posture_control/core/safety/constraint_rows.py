@@ -134,7 +134,7 @@ class ConstraintRows:
         self.count = 0
         geometry_data = self.monitor._geometry_data
         if geometry_data is not self._geometry_data:     # the person's geometry was rebuilt
-            self._geometry_data, self._results = geometry_data, list(geometry_data.distanceResults)
+            self._geometry_data, self._results = geometry_data, self.monitor._results
 
     def body_pair(self, body: int) -> int:
         """The pair index of body point ``body``'s closest pair (``ContactMonitor.body_contact``:

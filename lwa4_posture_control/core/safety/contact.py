@@ -422,6 +422,7 @@ class ContactMonitor:
                 geometry.addCollisionPair(pin.CollisionPair(a, n_arm + s))
                 pairs.append((a, s))
         self._geometry, self._geometry_data = geometry, pin.GeometryData(geometry)
+        self._results = list(self._geometry_data.distanceResults)   # bound to it, not copies
         # the spheres' placements, by reference into the model (it is not resized after this):
         # a person update then writes 15 translations in ~4 µs instead of ~45 µs of SE3s
         self._sphere_placements = [geometry.geometryObjects[n_arm + s].placement
@@ -501,7 +502,7 @@ class ContactMonitor:
         pin.updateGeometryPlacements(model, data, self._geometry, self._geometry_data)
         pair = pin.computeDistances(self._geometry, self._geometry_data)
         self._evaluated = state
-        result = self._geometry_data.distanceResults[pair]
+        result = self._results[pair]
         arm_index, body_index = self._pairs[pair]
         signed = result.min_distance
         if signed < 0.0:
@@ -516,7 +517,7 @@ class ContactMonitor:
         pairs = self._pairs_of.get((link_index, body_index))
         if not pairs:
             raise InvalidInput(f"no collision pair for link {link_index} and body point {body_index}")
-        results = self._geometry_data.distanceResults
+        results = self._results
         best_pair = pairs[0] if len(pairs) == 1 else min(pairs, key=lambda pair: results[pair].min_distance)
         result = results[best_pair]
         best = result.min_distance
@@ -530,8 +531,8 @@ class ContactMonitor:
         ``evaluate`` if it was for this ``state`` and these ``body_points``, else evaluated now."""
         if self._evaluated is not state or not body_points.same_as(self._points):
             self.evaluate(state, body_points)
-        # iterating over the results costs a third of indexing them (Boost.Python)
-        results, near = [(r.min_distance, r) for r in self._geometry_data.distanceResults], []
+        # the held results (``_build``): reading them costs a third of iterating the vector's
+        results, near = [(r.min_distance, r) for r in self._results], []
         for (link, body), pairs in self._pairs_of.items():
             best = pairs[0] if len(pairs) == 1 else min(pairs, key=lambda p: results[p][0])
             signed, result = results[best]
@@ -544,7 +545,7 @@ class ContactMonitor:
         """The closest pair between the arm and body point ``body_index`` — the closest pair
         of that body point, not necessarily the overall closest — from the distances of the
         last ``evaluate`` (call it first for the same ``state``; no new geometry query)."""
-        results, bodies = self._geometry_data.distanceResults, len(self._points)
+        results, bodies = self._results, len(self._points)
         if not 0 <= body_index < bodies:
             raise InvalidInput(f"no body point {body_index} (the person has {bodies})")
         arm = min(range(len(self._arm_objects)),   # pair index = arm object · bodies + body
