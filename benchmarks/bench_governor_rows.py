@@ -8,11 +8,11 @@ interleaved in blocks of 500 cycles in one process so both see the same machine;
 their ratio. The two sessions' torques are compared on every cycle (they must be equal).
 
 With ``--baseline DIR`` (a checkout of an earlier tree, e.g. ``git worktree add /tmp/base
-main``) it instead times the same cases in this tree and in DIR, in child processes that
-alternate, ``--rounds`` rounds, so both trees see the same machine moments; it prints the
-median over rounds of each tree's median and the ratio.
+main``) it instead times the same cases in this tree and in DIR: one child process per tree,
+both alive, stepping the same states in alternating blocks of 250 cycles, so both trees see
+the same machine moments; medians and their ratio.
 
-Usage: python benchmarks/bench_governor_rows.py [--cycles N] [--baseline DIR [--rounds R]]
+Usage: python benchmarks/bench_governor_rows.py [--cycles N] [--baseline DIR]
 """
 
 from __future__ import annotations
@@ -42,11 +42,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--cycles", type=int, default=5000)
     parser.add_argument("--baseline", help="another tree to compare with (see above)")
-    parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.baseline:
-        return compare_trees(Path(args.baseline).resolve(), args.cycles, args.rounds)
+        return compare_trees(Path(args.baseline).resolve(), args.cycles)
     warm_up()
     robot = load_robot(None)
     model = robot.build_model()
@@ -90,38 +89,56 @@ def main() -> None:
 
 
 def time_cases(model, states, centre, cases) -> None:
-    """The child of ``compare_trees``: this tree's ControlSession, one JSON line of medians."""
-    medians = {}
-    for name, (count, config) in cases.items():
+    """The child of ``compare_trees``: this tree's sessions; for each line ``<case index>
+    <first state> <count>`` read from stdin it steps that case through those states and
+    writes one JSON line of the cycle times [µs]."""
+    sessions = []
+    for count, config in cases.values():
         people = [person(count, np.random.default_rng(1), centre) for _ in range(8)]
         session, clock = ControlSession(model, config), [0]
 
-        def step(q, qd):
+        def step(q, qd, session=session, clock=clock, people=people):
             k = clock[0]
             clock[0] = k + 1
             session.step(q, qd, k * 1e-3, body_points=people[(k // 33) % 8] if k % 33 == 0 else None)
 
-        _timings(step, states[:200])
-        medians[name] = float(np.median(_timings(step, states)))
-    print(json.dumps(medians))
+        _timings(step, states[:200])                 # warm: geometry built, kernels loaded
+        sessions.append(step)
+    print("ready", flush=True)
+    for line in sys.stdin:
+        case, start, count = (int(x) for x in line.split())
+        print(json.dumps(_timings(sessions[case], states[start:start + count]).tolist()), flush=True)
 
 
-def compare_trees(baseline: Path, cycles: int, rounds: int) -> None:
-    """This tree against ``baseline``, alternating child processes (module docstring)."""
+def compare_trees(baseline: Path, cycles: int, block: int = 250) -> None:
+    """This tree against ``baseline``: one child process per tree, both alive, stepping the
+    same states in alternating blocks of ``block`` cycles (module docstring)."""
     trees = {"this tree": HERE.parent, "baseline": baseline}
-    results = {key: [] for key in trees}
-    for _ in range(rounds):
-        for key, tree in trees.items():
-            done = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--child",
-                                   "--cycles", str(cycles)], capture_output=True, text=True,
-                                  env={**os.environ, "PYTHONPATH": str(tree)},
-                                  cwd=str(tree), check=True, timeout=1200)
-            results[key].append(json.loads(done.stdout.splitlines()[-1]))
-    print(f"ControlSession.step medians [µs], median of {rounds} alternating rounds of {cycles} "
-          f"cycles: this tree / {baseline}")
-    for name in results["this tree"][0]:
-        new, old = (float(np.median([r[name] for r in results[key]])) for key in trees)
-        print(f"  {name:<30} {new:7.1f} / {old:7.1f}   ratio {new / old:5.2f}")
+    children = {key: subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--child",
+                                       "--cycles", str(cycles)], stdin=subprocess.PIPE,
+                                      stdout=subprocess.PIPE, text=True, cwd=str(tree),
+                                      env={**os.environ, "PYTHONPATH": str(tree)})
+                for key, tree in trees.items()}
+    try:
+        for child in children.values():
+            if child.stdout.readline().strip() != "ready":
+                raise SystemExit("a child process failed to start (its error is above)")
+        names = ["governor, 1 body point", "governor, 15 points, none", "governor, 15 points, max PFL"]
+        print(f"ControlSession.step medians [µs], {cycles} states in alternating blocks of {block}: "
+              f"this tree / {baseline}")
+        for case, name in enumerate(names):
+            times = {key: [] for key in trees}
+            for start in range(0, cycles, block):
+                for key, child in children.items():
+                    child.stdin.write(f"{case} {start} {block}\n")
+                    child.stdin.flush()
+                    times[key] += json.loads(child.stdout.readline())
+            new, old = (float(np.median(times[key])) for key in trees)
+            print(f"  {name:<30} {new:7.1f} / {old:7.1f}   ratio {new / old:5.2f}")
+    finally:
+        for child in children.values():
+            child.stdin.close()
+            child.wait(timeout=60)
 
 
 if __name__ == "__main__":
