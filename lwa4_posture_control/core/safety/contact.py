@@ -59,6 +59,7 @@ from .clamping import clamping_force
 from .controlled_contact import ControlledPrediction, controlled_factor
 from ..control.force_direction import MAX_PERSON_COORDINATE
 from ..numerics.jit import jit
+from ..robot.joint_jacobians import joint_frames, joint_jacobians_into, support_rows
 from ..robot.model import J_ROWS, M_ROW, ArmModel, ArmState
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -384,6 +385,10 @@ class ContactMonitor:
         self._gravity = np.zeros(model.n)
         self._gravity_state = None
         self._packed_size = packed_size(model.n)
+        # views into _data (joint_jacobians.py): the joint Jacobians without a Python call each
+        self._jacobians, self._joint_frames = (self._data.J, self._data.dJ), joint_frames(self._data)
+        self._support = support_rows(model.model)
+        self._joint_buffers = (np.empty((6, model.n)), np.empty((6, model.n)), np.empty((4, 4)))
         self.penetrations = 0
         self._points = self._evaluated = None   # the person; the state of the last ``evaluate``
         self._pairs_of = {}
@@ -417,6 +422,7 @@ class ContactMonitor:
                 geometry.addCollisionPair(pin.CollisionPair(a, n_arm + s))
                 pairs.append((a, s))
         self._geometry, self._geometry_data = geometry, pin.GeometryData(geometry)
+        self._results = list(self._geometry_data.distanceResults)   # bound to it, not copies
         # the spheres' placements, by reference into the model (it is not resized after this):
         # a person update then writes 15 translations in ~4 µs instead of ~45 µs of SE3s
         self._sphere_placements = [geometry.geometryObjects[n_arm + s].placement
@@ -496,7 +502,7 @@ class ContactMonitor:
         pin.updateGeometryPlacements(model, data, self._geometry, self._geometry_data)
         pair = pin.computeDistances(self._geometry, self._geometry_data)
         self._evaluated = state
-        result = self._geometry_data.distanceResults[pair]
+        result = self._results[pair]
         arm_index, body_index = self._pairs[pair]
         signed = result.min_distance
         if signed < 0.0:
@@ -511,7 +517,7 @@ class ContactMonitor:
         pairs = self._pairs_of.get((link_index, body_index))
         if not pairs:
             raise InvalidInput(f"no collision pair for link {link_index} and body point {body_index}")
-        results = self._geometry_data.distanceResults
+        results = self._results
         best_pair = pairs[0] if len(pairs) == 1 else min(pairs, key=lambda pair: results[pair].min_distance)
         result = results[best_pair]
         best = result.min_distance
@@ -525,8 +531,8 @@ class ContactMonitor:
         ``evaluate`` if it was for this ``state`` and these ``body_points``, else evaluated now."""
         if self._evaluated is not state or not body_points.same_as(self._points):
             self.evaluate(state, body_points)
-        # iterating over the results costs a third of indexing them (Boost.Python)
-        results, near = [(r.min_distance, r) for r in self._geometry_data.distanceResults], []
+        # the held results (``_build``): reading them costs a third of iterating the vector's
+        results, near = [(r.min_distance, r) for r in self._results], []
         for (link, body), pairs in self._pairs_of.items():
             best = pairs[0] if len(pairs) == 1 else min(pairs, key=lambda p: results[p][0])
             signed, result = results[best]
@@ -539,7 +545,7 @@ class ContactMonitor:
         """The closest pair between the arm and body point ``body_index`` — the closest pair
         of that body point, not necessarily the overall closest — from the distances of the
         last ``evaluate`` (call it first for the same ``state``; no new geometry query)."""
-        results, bodies = self._geometry_data.distanceResults, len(self._points)
+        results, bodies = self._results, len(self._points)
         if not 0 <= body_index < bodies:
             raise InvalidInput(f"no body point {body_index} (the person has {bodies})")
         arm = min(range(len(self._arm_objects)),   # pair index = arm object · bodies + body
@@ -569,7 +575,7 @@ class ContactMonitor:
               points) -> Contact:
         """Run ``contact_kernel`` for ``points`` (world frame): coal's DistanceResult of the
         pair, or (contact point, body point, normal) arrays."""
-        model, data = self._pin_model, self._data
+        model = self._pin_model
         region_index = self._region_indices[body_index]
         if self._gravity_state is not state:
             self._gravity[:] = pin.computeGeneralizedGravity(model, self._gravity_data, state.q)
@@ -579,10 +585,10 @@ class ContactMonitor:
         else:       # the pair's DistanceResult (world frame)
             contact_point, body_point, normal = (points.getNearestPoint1(), points.getNearestPoint2(),
                                                  points.normal)
-        packed = np.empty(self._packed_size)
-        factor = contact_kernel(pin.getJointJacobian(model, data, joint_id, _LWA),
-                                pin.getJointJacobianTimeVariation(model, data, joint_id, _LWA),
-                                data.oMi[joint_id].homogeneous, contact_point, body_point,
+        packed, (J6, J6dot, placement) = np.empty(self._packed_size), self._joint_buffers
+        joint_jacobians_into(*self._jacobians, self._support[joint_id], *self._joint_frames[joint_id],
+                             J6, J6dot, placement)     # Pinocchio's getJointJacobian…, bit for bit
+        factor = contact_kernel(J6, J6dot, placement, contact_point, body_point,
                                 self._world_centres[body_index], normal, state.values, self._base,
                                 self._regions, region_index, link, body_index, joint_id,
                                 float(signed), self._gravity, self._effort, self._controlled, packed)
