@@ -28,7 +28,8 @@ from .mujoco_model import body_point, build_collision_model, reflected_mass
 COLUMNS = ("region", "link", "oblique_deg", "controller", "approach_speed", "reflected_mass",
            "reflected_mass_mujoco", "predicted_force", "predicted_force_controlled",
            "simulated_peak_force", "ratio", "ratio_iso", "predicted_force_motion", "ratio_motion",
-           "drift", "inverse_mass_rate", "first_peak_force", "case", "body", "physics_step",
+           "drift", "inverse_mass_rate", "predicted_force_frozen", "ratio_frozen",
+           "first_peak_force", "case", "body", "physics_step",
            "halvings", "contact_duration", "contact_opened", "effort_ratio",
            "joint_speed_ratio", "force_limit", "source", "status", "error", "wall_s")
 
@@ -65,6 +66,7 @@ def case_row(case: Case) -> dict:
            "predicted_force_controlled": case.predicted_force_controlled, "case": case.case,
            "predicted_force_motion": case.predicted_force_motion, "drift": case.drift,
            "inverse_mass_rate": case.inverse_mass_rate,
+           "predicted_force_frozen": case.predicted_force_frozen,
            "body": c.body, "joint_speed_ratio": case.joint_speed_ratio,
            "force_limit": c.region.force_limit, "source": case.source}
     try:
@@ -77,6 +79,8 @@ def case_row(case: Case) -> dict:
                    ratio_iso=result.peak_force / case.predicted_force,
                    ratio_motion=(result.peak_force / case.predicted_force_motion
                                  if case.predicted_force_motion > 0.0 else math.nan),
+                   ratio_frozen=(result.peak_force / case.predicted_force_frozen
+                                 if case.predicted_force_frozen > 0.0 else math.nan),
                    first_peak_force=result.first_peak_force,
                    physics_step=result.timestep, halvings=result.halvings,
                    contact_duration=result.duration, contact_opened=result.opened,

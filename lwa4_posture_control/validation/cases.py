@@ -18,8 +18,9 @@ oblique) and target approach speed v:
       base cannot reach 0.05 m/s there: their rows say so in ``approach_speed`` and
       ``joint_speed_ratio``).
 The prediction is the package's own: ``ContactMonitor.evaluate_at`` at p_c toward a body point
-along n (m_R, v_c, the ISO/TS 15066 force), and for the controller the 1-D controlled model
-(``core.safety.controlled_contact``, the larger of the two).
+along n (m_R, v_c, the ISO/TS 15066 force), and for the controller the monitor's published
+controller-aware force (frozen κ with the motion terms, ``core.safety.contact_motion``); the
+frozen κ alone (``core.safety.controlled_contact``) is kept beside it.
 """
 
 from __future__ import annotations
@@ -37,8 +38,8 @@ from ..core.safety.contact import BodyPoints, ContactMonitor
 from ..core.safety.contact_motion import (channel_terms, controlled_acceleration, drift_peak_force,
                                           free_arm_acceleration, motion_terms,
                                           moving_controlled_peak_force)
-from ..core.safety.controlled_contact import (HORIZON_PERIODS, channel_inverse_masses,
-                                              controlled_peak_force)
+from ..core.safety.controlled_contact import (HORIZON_PERIODS, ControlledPrediction,
+                                              channel_inverse_masses, controlled_peak_force)
 from ..errors import InvalidInput
 from .. import resources
 from ..parameters import load_ros_parameters
@@ -135,6 +136,9 @@ class Case:
     predicted_force_motion: float = math.nan
     drift: float = math.nan
     inverse_mass_rate: float = math.nan
+    #: controller on: the frozen-posture κ·F_ISO (the monitor's prediction before the motion
+    #: terms); ``predicted_force_controlled`` is the monitor's published one
+    predicted_force_frozen: float = math.nan
 
 
 def _row_space_motion(state, contact, qd_run):
@@ -178,11 +182,13 @@ def make_case(arm: ArmModel, monitor: ContactMonitor, body_model: BodyModel, pos
                                      BodyPoints.single(centre, PREDICTION_RADIUS, region_name), 0)
     m_R, v_c = prediction.reflected_mass, prediction.approach_speed
     iso = prediction.predicted_force
-    controlled = iso
+    controlled = frozen = iso
     if controller == "on" and v_c > 0.0:
         a_r, a_n = channel_inverse_masses(moving.J, prediction.jacobian, normal, moving.M_inv)
-        controlled = max(iso, controlled_peak_force(a_r, a_n, region.mass, region.stiffness,
-                                                    *controller_gains(parameters), v_c))
+        frozen = max(iso, controlled_peak_force(a_r, a_n, region.mass, region.stiffness,
+                                                *controller_gains(parameters), v_c))
+        controlled = _monitor_prediction(monitor, moving, link_index, pair.local_point, centre,
+                                         region_name, parameters)
     link_name = arm.model.names[prediction.joint_id].replace("_joint", "_link")
     world_normal = arm._R_base @ normal
     motion, drift, a_rate = _motion_prediction(arm, posture.q, qd, prediction, pair.local_point,
@@ -197,7 +203,19 @@ def make_case(arm: ArmModel, monitor: ContactMonitor, body_model: BodyModel, pos
     return Case(collision, region_name, monitor.link_names[link_index], float(oblique_deg), v_c,
                 m_R, iso, controlled, float(np.max(np.abs(qd) / arm.limits.velocity)),
                 f"{posture.run}@{posture.time:.3f}s", predicted_force_motion=motion, drift=drift,
-                inverse_mass_rate=a_rate)
+                inverse_mass_rate=a_rate, predicted_force_frozen=frozen)
+
+
+def _monitor_prediction(monitor, state, link_index, local_point, centre, region_name, parameters):
+    """The contact monitor's published ``predicted_force_controlled`` [N] at the case's point
+    with the controller's gains (the motion terms included, ``contact_motion.motion_factors``)."""
+    kp, kv, kn = controller_gains(parameters)
+    monitor.controlled = ControlledPrediction(kp, kv, kn, distance=math.inf)
+    try:
+        return monitor.evaluate_at(state, link_index, local_point, BodyPoints.single(
+            centre, PREDICTION_RADIUS, region_name), 0).predicted_force_controlled
+    finally:
+        monitor.controlled = None
 
 
 def _motion_prediction(arm, q, qd, prediction, local_point, world_normal, region, m_R, v_c,

@@ -46,17 +46,24 @@ def targets_table(rows, cross_check: dict, wall_s: float, samples: int) -> str:
     lines.append("| free arm, oblique 30° | ≤ 2 % at the 95th percentile | " +
                  (f"{100 * np.percentile(np.abs(oblique - 1), 95):.2f} % ({oblique.size} collisions) |"
                   if oblique.size else none + " |"))
-    lines.append("| controller on, corrected prediction | \\|F_sim/F_pred,ctl − 1\\| ≤ 2 % (95th "
-                 "percentile), never below 0.98 | " +
-                 (f"{100 * np.percentile(np.abs(controlled - 1), 95):.2f} %, lowest {controlled.min():.4f} "
+    lines.append("| controller on, the monitor's prediction (κ with the motion terms) | \\|F_sim/F_pred,ctl − 1\\| "
+                 "≤ 2 % (95th percentile), never below 0.98 | " +
+                 (f"{100 * np.percentile(np.abs(controlled - 1), 95):.2f} %, lowest {controlled.min():.4f}, "
+                  f"highest {controlled.max():.4f} "
                   f"({controlled.size} collisions; the ISO formula alone: up to {iso_controlled.max():.3f}) |"
                   if controlled.size else none + " |"))
+    frozen = ratios(_nominal(rows, "on"), "ratio_frozen")
+    frozen = frozen[np.isfinite(frozen)]
+    if frozen.size:
+        lines.append("| controller on, the frozen-posture κ alone (the monitor before the motion terms) | "
+                     "(the same) | " f"{100 * np.percentile(np.abs(frozen - 1), 95):.2f} %, lowest "
+                     f"{frozen.min():.4f}, highest {frozen.max():.4f} |")
     nominal_on = _nominal(rows, "on")
     first = np.array([r["first_peak_force"] / r["predicted_force_controlled"] for r in nominal_on
                       if np.isfinite(r.get("first_peak_force", np.nan))])
     if first.size:
         pushed = sum(r["simulated_peak_force"] > 1.001 * r["first_peak_force"] for r in nominal_on)
-        lines.append("| controller on, corrected, the first (transient) peak | (the same) | "
+        lines.append("| controller on, the monitor's prediction, the first (transient) peak | (the same) | "
                      f"{100 * np.percentile(np.abs(first - 1), 95):.2f} %, lowest {first.min():.4f}, "
                      f"highest {first.max():.4f} ({pushed} collision(s) pushed on to a later, higher peak) |")
     lines += _motion_lines(rows)
@@ -102,25 +109,29 @@ def _motion_lines(rows) -> list[str]:
 
 
 def duration_table(rows) -> str:
-    """F_sim / F_ISO, / F_ctl and / F_motion (with the motion during the contact) under the
-    controller (nominal rows) by contact duration."""
+    """F_sim / F_ISO, / F_κ (frozen posture), / F_ctl (the monitor's, κ with the motion terms)
+    and / F_motion (the validated prediction with the motion) under the controller (nominal
+    rows) by contact duration."""
     selected = _nominal(rows, "on")
-    lines = ["| contact duration | collisions | F_sim/F_ISO median | max | F_sim/F_ctl median | min "
-             "| F_sim/F_motion median | min | max |", "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| contact duration | collisions | F_sim/F_ISO median | max | F_sim/F_κ min "
+             "| F_sim/F_ctl median | min | max | F_sim/F_motion median | min | max |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for lo, hi in zip(DURATION_BINS_S[:-1], DURATION_BINS_S[1:]):
         bin_rows = [r for r in selected if lo <= r["contact_duration"] < hi]
         label = f"{1e3 * lo:.0f}–{1e3 * hi:.0f} ms" if np.isfinite(hi) else f"≥ {1e3 * lo:.0f} ms"
         if not bin_rows:
-            lines.append(f"| {label} | 0 | – | – | – | – | – | – | – |")
+            lines.append(f"| {label} | 0 |" + " – |" * 9)
             continue
         iso = np.array([r["ratio_iso"] for r in bin_rows])
         ctl = np.array([r["ratio"] for r in bin_rows])
+        kappa = np.array([r.get("ratio_frozen", np.nan) for r in bin_rows], dtype=float)
+        kappa = f"{np.nanmin(kappa):.4f}" if np.isfinite(kappa).any() else "–"
         motion = np.array([r.get("ratio_motion", np.nan) for r in bin_rows], dtype=float)
         motion = motion[np.isfinite(motion)]
         moved = (f"{np.median(motion):.4f} | {motion.min():.4f} | {motion.max():.4f}" if motion.size
                  else "– | – | –")
-        lines.append(f"| {label} | {len(bin_rows)} | {np.median(iso):.4f} | {iso.max():.4f} | "
-                     f"{np.median(ctl):.4f} | {ctl.min():.4f} | {moved} |")
+        lines.append(f"| {label} | {len(bin_rows)} | {np.median(iso):.4f} | {iso.max():.4f} | {kappa} | "
+                     f"{np.median(ctl):.4f} | {ctl.min():.4f} | {ctl.max():.4f} | {moved} |")
     return "\n".join(lines)
 
 

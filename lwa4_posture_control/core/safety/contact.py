@@ -56,10 +56,11 @@ from ...errors import InvalidInput
 from ...interface import CONTACT_NAMES
 from .body_model import BodyModel
 from .clamping import clamping_force
-from .controlled_contact import ControlledPrediction, controlled_factor
+from .contact_motion import motion_factors
+from .controlled_contact import ControlledPrediction
 from ..control.force_direction import MAX_PERSON_COORDINATE
 from ..numerics.jit import jit
-from ..robot.model import J_ROWS, M_ROW, ArmModel, ArmState
+from ..robot.model import J_ROWS, JDOT_ROWS, M_ROW, ArmModel, ArmState
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: below this u_cᵀJ_cM⁻¹J_cᵀu_c [1/kg] the contact point cannot move along u_c: m_R = ∞
@@ -224,9 +225,9 @@ class Contact:
 @jit
 def contact_kernel(J6, J6dot, joint_placement, contact_point, body_point, centre, normal_in, state,
                    base, regions, region_index, link, body_index, joint_id, signed, gravity, effort,
-                   controlled, out):
+                   controlled, mass_rate, out):
     """Fill ``out`` (``packed_size(n)``) at the contact point (see the module docstring);
-    returns κ (``controlled_contact.controlled_factor``; 1 outside its distance).
+    returns the force factor (``contact_motion.motion_factors``; 1 outside its distance).
 
     J6, J6dot: 6×n Jacobian of the link's joint and its time variation (world-aligned, at
     the joint origin); joint_placement: 4×4 homogeneous placement of the joint frame in the
@@ -236,7 +237,8 @@ def contact_kernel(J6, J6dot, joint_placement, contact_point, body_point, centre
     body region, the contact's row ``region_index``; link, body_index, joint_id: the pair's indices; signed:
     coal's signed distance [m]; gravity: g(q) [N·m] and effort: τ_max [N·m] per joint (for
     F_clamp); controlled: (K_p [1/s²], K_v, K_N [1/s], distance [m]) of the controller-aware
-    prediction, evaluated within that distance (< 0: never), v_max then divided by κ.
+    prediction within that distance (< 0: never; v_max divided by its limit factor, the force
+    factor returned: ``contact_motion.motion_factors``); mass_rate: Ṁ = C + Cᵀ (n×n).
     """
     n = J6.shape[1]
     qd = state[M_ROW + 2 * n + 2]
@@ -326,10 +328,12 @@ def contact_kernel(J6, J6dot, joint_placement, contact_point, body_point, centre
     out[P_CLAMPING_FORCE_LIMIT] = regions[region_index, 3]
     if not out[P_DISTANCE] <= controlled[3]:
         return 1.0
-    factor = controlled_factor(state[J_ROWS:J_ROWS + 3], jac.reshape((3, n)), u, M_inv, m_H,
-                               stiffness, controlled[0], controlled[1], controlled[2])
-    out[P_PERMISSIBLE_SPEED] /= factor          # the governor reads this one
-    out[P_SPEED_RATIO] *= factor
+    factor, limit_factor = motion_factors(
+        state[J_ROWS:J_ROWS + 3], state[JDOT_ROWS:JDOT_ROWS + 3], jac.reshape((3, n)),
+        jac_rate.reshape((3, n)), u, M_inv, mass_rate, qd, m_H, stiffness, controlled[0],
+        controlled[1], controlled[2], v_c, v_max)
+    out[P_PERMISSIBLE_SPEED] /= limit_factor    # the governor reads this one
+    out[P_SPEED_RATIO] *= limit_factor
     return factor
 
 
@@ -383,6 +387,7 @@ class ContactMonitor:
         self._gravity_data = model.model.createData()
         self._gravity = np.zeros(model.n)
         self._gravity_state = None
+        self._mass_rate, self._mass_rate_state = np.zeros((model.n, model.n)), None
         self._packed_size = packed_size(model.n)
         self.penetrations = 0
         self._points = self._evaluated = None   # the person; the state of the last ``evaluate``
@@ -574,6 +579,9 @@ class ContactMonitor:
         if self._gravity_state is not state:
             self._gravity[:] = pin.computeGeneralizedGravity(model, self._gravity_data, state.q)
             self._gravity_state = state
+        if self._mass_rate_state is not state and signed <= self._controlled[3]:   # Ṁ = C + Cᵀ
+            C = pin.computeCoriolisMatrix(model, self._gravity_data, state.q, state.qd)
+            self._mass_rate, self._mass_rate_state = C + C.T, state
         if isinstance(points, tuple):
             contact_point, body_point, normal = points
         else:       # the pair's DistanceResult (world frame)
@@ -585,6 +593,7 @@ class ContactMonitor:
                                 data.oMi[joint_id].homogeneous, contact_point, body_point,
                                 self._world_centres[body_index], normal, state.values, self._base,
                                 self._regions, region_index, link, body_index, joint_id,
-                                float(signed), self._gravity, self._effort, self._controlled, packed)
+                                float(signed), self._gravity, self._effort, self._controlled,
+                                self._mass_rate, packed)
         region = self.body_model.regions[region_index]
         return Contact(packed, self.link_names[link], region.name, factor)

@@ -40,7 +40,9 @@ import numpy as np
 import pinocchio as pin
 
 from ...errors import InvalidInput
-from .controlled_contact import HORIZON_PERIODS, SAMPLES_PER_PERIOD, contact_system
+from .controlled_contact import (HORIZON_PERIODS, SAMPLES_PER_PERIOD, channel_kernel, contact_system,
+                                 eigenbasis, peak_kernel, propagated_peak_force)
+from ..numerics.jit import jit
 
 #: bisection steps on ṗ = 0 that refine the bracketed peak of the forced closed form
 BISECTION_STEPS = 40
@@ -139,7 +141,7 @@ class ForcedClosedForm:
     λ = 0: the null-space channel's free position mode)."""
 
     def __init__(self, A: np.ndarray, approach_speed: float, drift: float):
-        self.eigenvalues, vectors = np.linalg.eig(A)
+        self.eigenvalues, vectors = eigenbasis(A)
         unit = np.zeros(A.shape[0])
         unit[-1] = 1.0
         c = np.linalg.solve(vectors, unit * float(approach_speed))
@@ -176,7 +178,10 @@ def drift_controlled_peak_force(a_r: float, a_n: float, m_H: float, stiffness: f
     A = contact_system(a_r, a_n, m_H, stiffness, kp, kv, kn)
     if not math.isfinite(float(drift)):
         raise InvalidInput(f"drift must be finite, got {drift!r}")
-    solution = ForcedClosedForm(A, approach_speed, drift)
+    try:
+        solution = ForcedClosedForm(A, approach_speed, drift)
+    except np.linalg.LinAlgError:     # a defective A (K_N = 0 with a_n = 0): no eigenbasis
+        return propagated_peak_force(a_r, a_n, m_H, stiffness, kp, kv, kn, approach_speed, drift)
     k = float(stiffness)
     period = 2.0 * math.pi / math.sqrt(k * (1.0 / m_H + max(a_r + a_n, 0.0)))
     times = np.linspace(0.0, HORIZON_PERIODS * period, int(HORIZON_PERIODS * SAMPLES_PER_PERIOD) + 1)
@@ -278,3 +283,88 @@ def moving_controlled_peak_force(a_r: float, a_n: float, a_r_rate: float, a_n_ra
         if curvature < 0.0:
             peak -= 0.125 * (a - c) ** 2 / curvature
     return k * max(peak, 0.0)
+
+
+# --- the contact monitor's prediction with the motion terms (compiled, every cycle) -----------
+
+#: |β| = |b|/(ωv_c) above which the drift is not applied (v_c → 0: a contact point at rest
+#: along u_c, accelerating; F_ISO → 0 there and the factor would overflow)
+MAX_DRIFT_RATIO = 1e6
+
+
+@jit
+def _matvec(A, x, transpose):
+    """A x, or Aᵀx with ``transpose``."""
+    rows, cols = A.shape
+    out = np.zeros(cols if transpose else rows)
+    for i in range(rows):
+        for j in range(cols):
+            if transpose:
+                out[j] += A[i, j] * x[i]
+            else:
+                out[i] += A[i, j] * x[j]
+    return out
+
+
+@jit
+def motion_inputs(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, kn):
+    """(ok, ȧ_r, ȧ_n [1/(kg·s)], b [m/s²]) at a contact point, as ``channel_terms`` and
+    ``motion_terms`` with ``controlled_acceleration`` (ẍ_d = 0): the tip Jacobian J and J̇
+    (3×n), the point's J_c and J̇_c (3×n) in one frame with the unit u_c, M⁻¹ and
+    Ṁ = C + Cᵀ (n×n), q̇, K_N [1/s]. ok False (zeros) where JJᵀ is singular."""
+    w, w_rate = _matvec(J_c, u, True), _matvec(J_c_rate, u, True)
+    m = _matvec(M_inv, w, False)
+    m_rate = _matvec(M_inv, w_rate - _matvec(M_rate, m, False), False)
+    G = J @ J.T
+    if not abs(np.linalg.det(G)) > 1e-18:
+        return False, 0.0, 0.0, 0.0
+    G_inv = np.linalg.inv(G)
+    G_rate = J_rate @ J.T + J @ J_rate.T
+    s, r = J @ w, J @ m
+    s_rate, r_rate = J_rate @ w + J @ w_rate, J_rate @ m + J @ m_rate
+    a_r_rate = s_rate @ (G_inv @ r) + s @ (G_inv @ r_rate) - s @ (G_inv @ (G_rate @ (G_inv @ r)))
+    a_rate = w_rate @ m + w @ m_rate
+    pinv_T = G_inv @ J                                         # (J⁺)ᵀ = (JJᵀ)⁻¹J
+    tip_drift = _matvec(pinv_T, -(J_rate @ qd), True)          # J⁺(ẍ_d − J̇q̇), ẍ_d = 0
+    qdd = tip_drift - kn * (qd - _matvec(pinv_T, J @ qd, True))   # − K_N N q̇
+    return True, a_r_rate, a_rate - a_r_rate, w @ qdd + w_rate @ qd
+
+
+@jit
+def motion_factors(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, m_H, k, kp, kv, kn, v_c,
+                   v_max):
+    """(force factor, limit factor) [1], both ≥ max(1, κ) (``controlled_factor``): the
+    monitor's controller-aware prediction with the motion terms (docs/contact-validation.md
+    "The monitor's prediction with the motion"). The drift b enters the propagator exactly
+    (``controlled_contact.peak_kernel``); the channel masses are taken at t_e = t*/2, half
+    the frozen contact's peak time (for the free arm the first-order result F_ISO(1 − πγ/8)).
+    The force factor is F/F_ISO at v_c, the limit factor at max(v_c, v_max/κ): the
+    governor's bound v_max/factor is taken at its limit, not at the present speed.
+    v_max [m/s] is the ISO one; arguments as ``motion_inputs``."""
+    a_r, a_n = channel_kernel(J, J_c, u, M_inv)
+    if not a_r + a_n > 0.0:
+        return 1.0, 1.0
+    kappa, peak_time = peak_kernel(a_r, a_n, m_H, k, kp, kv, kn, 0.0)
+    base = max(1.0, kappa)
+    ok, a_r_rate, a_n_rate, drift = motion_inputs(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, kn)
+    if not (ok and math.isfinite(a_r_rate) and math.isfinite(a_n_rate) and math.isfinite(drift)):
+        return base, base
+    omega = math.sqrt(k * (1.0 / m_H + a_r + a_n))
+    t_e = 0.5 * peak_time / omega
+    a_r_e, a_n_e = a_r + a_r_rate * t_e, a_n + a_n_rate * t_e
+    if not a_r_e + a_n_e > 0.0:
+        a_r_e, a_n_e = a_r, a_n
+    omega_e = math.sqrt(k * (1.0 / m_H + a_r_e + a_n_e))
+    limit_speed = v_max / base
+    speeds = (max(v_c, limit_speed), v_c)
+    factors = np.empty(2)
+    for i in range(2):
+        beta = drift / (omega_e * speeds[i]) if speeds[i] > 0.0 else math.inf
+        if i == 1 and speeds[1] == speeds[0]:
+            factors[1] = factors[0]
+        elif not abs(beta) <= MAX_DRIFT_RATIO:
+            factors[i] = base
+        else:
+            peak = peak_kernel(a_r_e, a_n_e, m_H, k, kp, kv, kn, beta)[0]
+            factors[i] = max(base, peak * omega / omega_e)
+    return factors[1], factors[0]

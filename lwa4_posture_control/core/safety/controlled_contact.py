@@ -106,11 +106,24 @@ def contact_system(a_r: float, a_n: float, m_H: float, stiffness: float, kp: flo
     return A
 
 
+#: condition number of the eigenvectors above which A counts as defective (no closed form)
+MAX_EIGENVECTOR_CONDITION = 1e10
+
+
+def eigenbasis(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(Λ, V) of A; ``np.linalg.LinAlgError`` where A is defective (K_N = 0 with a_n = 0: a
+    Jordan block, V singular to rounding)."""
+    eigenvalues, vectors = np.linalg.eig(A)
+    if not np.linalg.cond(vectors) <= MAX_EIGENVECTOR_CONDITION:
+        raise np.linalg.LinAlgError("defective contact system: no eigenbasis")
+    return eigenvalues, vectors
+
+
 class ClosedForm:
     """X(t) = V e^{Λt} V⁻¹ X(0) of one contact (X(0) = (0, …, 0, v_c)); p is X[4]."""
 
     def __init__(self, A: np.ndarray, approach_speed: float):
-        self.eigenvalues, vectors = np.linalg.eig(A)
+        self.eigenvalues, vectors = eigenbasis(A)
         start = np.zeros(A.shape[0])
         start[-1] = float(approach_speed)
         coefficients = np.linalg.solve(vectors, start)
@@ -146,7 +159,10 @@ def controlled_peak_force(a_r: float, a_n: float, m_H: float, stiffness: float, 
     if not approach_speed > 0.0:
         return 0.0
     A = contact_system(a_r, a_n, m_H, stiffness, kp, kv, kn)
-    solution = ClosedForm(A, approach_speed)
+    try:
+        solution = ClosedForm(A, approach_speed)
+    except np.linalg.LinAlgError:     # a defective A (K_N = 0 with a_n = 0): no eigenbasis
+        return propagated_peak_force(a_r, a_n, m_H, stiffness, kp, kv, kn, approach_speed)
     k = float(stiffness)
     period = 2.0 * math.pi / math.sqrt(k * (1.0 / m_H + max(a_r + a_n, 0.0)))
     times = np.linspace(0.0, HORIZON_PERIODS * period, int(HORIZON_PERIODS * SAMPLES_PER_PERIOD) + 1)
@@ -158,6 +174,22 @@ def controlled_peak_force(a_r: float, a_n: float, m_H: float, stiffness: float, 
     if 0 < best < end and rate[best - 1] > 0.0 >= rate[best + 1]:
         peak = max(peak, solution.peak_between(times[best - 1], times[best + 1]))
     return k * max(peak, 0.0)
+
+
+def propagated_peak_force(a_r: float, a_n: float, m_H: float, stiffness: float, kp: float,
+                          kv: float, kn: float, approach_speed: float, drift: float = 0.0) -> float:
+    """F [N] of ``controlled_peak_force`` (with the drift b [m/s²] of ``contact_motion``) by the
+    monitor's propagator (``peak_kernel``), which needs no eigenbasis: the reference where the
+    closed form has none; arguments validated by ``contact_system`` first."""
+    contact_system(a_r, a_n, m_H, stiffness, kp, kv, kn)
+    if not (approach_speed > 0.0 and float(a_r) + float(a_n) > 0.0):
+        return 0.0 if not approach_speed > 0.0 else float(approach_speed) * math.sqrt(
+            float(m_H) * float(stiffness))           # a contact point that cannot move along u_c
+    omega = math.sqrt(float(stiffness) * (1.0 / float(m_H) + float(a_r) + float(a_n)))
+    beta = float(drift) / (omega * float(approach_speed))
+    peak = peak_kernel(float(a_r), float(a_n), float(m_H), float(stiffness), float(kp), float(kv),
+                       float(kn), beta)[0]
+    return float(stiffness) * max(peak, 0.0) * float(approach_speed) / omega
 
 
 def one_dimensional_peak_force(m_R: float, m_H: float, stiffness: float, kp: float, kv: float,
@@ -227,16 +259,21 @@ MAX_STEP_NORM = 0.5
 TAYLOR_TERMS = 16
 
 
+#: states of the monitor's kernels: (y_r, ẏ_r, ẏ_n, p, ṗ) and the drift's constant input
+STATES = 6
+
+
 @jit
 def _apply(x, coefficients, out):
-    """out = Ã x for X = (y_r, ẏ_r, ẏ_n, p, ṗ) in time ωt and lengths v_c/ω (y_n, which
-    nothing depends on, left out), with ``coefficients`` (K_p/ω², K_v/ω, K_N/ω, α_r, α_n,
-    α_H), α = (a_r, a_n, 1/m_H)·μ."""
+    """out = Ã x for X = (y_r, ẏ_r, ẏ_n, p, ṗ, s) in time ωt and lengths v_c/ω (y_n, which
+    nothing depends on, left out; s = β = b/(ωv_c) the drift on p̈, constant, ``contact_motion``),
+    with ``coefficients`` (K_p/ω², K_v/ω, K_N/ω, α_r, α_n, α_H), α = (a_r, a_n, 1/m_H)·μ."""
     out[0] = x[1]
     out[1] = -coefficients[0] * x[0] - coefficients[1] * x[1] - coefficients[3] * x[3]
     out[2] = -coefficients[2] * x[2] - coefficients[4] * x[3]
     out[3] = x[4]
-    out[4] = out[1] + out[2] - coefficients[5] * x[3]
+    out[4] = out[1] + out[2] - coefficients[5] * x[3] + x[5]
+    out[5] = 0.0
 
 
 @jit
@@ -254,12 +291,12 @@ def _refined_peak(x, h, coefficients):
     Newton steps as ``ClosedForm.peak_between``, on the Taylor series p(t_j + τ) =
     Σ τⁱ/i! (Ãⁱx)[3] (exact to rounding: ‖Ãh‖₁ ≤ MAX_STEP_NORM)."""
     series = np.empty(TAYLOR_TERMS + 3)            # (Ãⁱx)[3]/i!
-    v, w = x.copy(), np.empty(5)
+    v, w = x.copy(), np.empty(STATES)
     series[0] = v[3]
     for i in range(1, TAYLOR_TERMS + 3):
         _apply(v, coefficients, w)
         scale = 1.0 / i
-        for r in range(5):
+        for r in range(STATES):
             v[r] = w[r] * scale
         series[i] = v[3]
     p = series[:TAYLOR_TERMS + 1]
@@ -286,63 +323,78 @@ def _refined_peak(x, h, coefficients):
 @jit
 def controlled_factor_kernel(a_r, a_n, m_H, k, kp, kv, kn):
     """κ of the linearised controlled contact (``controlled_force_factor``'s number, to rounding;
-    a_r + a_n > 0), in the monitor's cycle: X advanced by the exact propagator e^{Ãh} (a
-    Taylor series, h a power-of-2 fraction of the reference grid's step 2π/SAMPLES_PER_PERIOD
-    with ‖Ãh‖₁ ≤ MAX_STEP_NORM), every local maximum of p on that grid refined by Newton
-    steps, the contact taken as open where p ≤ 0 at a reference grid sample. The closed form
-    refines only the largest sample of its grid, a subset of this one: κ is not below its
-    number but by rounding."""
+    a_r + a_n > 0), in the monitor's cycle: ``peak_kernel`` without drift."""
+    return peak_kernel(a_r, a_n, m_H, k, kp, kv, kn, 0.0)[0]
+
+
+@jit
+def peak_kernel(a_r, a_n, m_H, k, kp, kv, kn, drift):
+    """(largest p [v_c/ω], its time [1/ω]) of the linearised controlled contact with the drift
+    β = b/(ωv_c) on p̈ (``contact_motion``; 0: κ, ``controlled_force_factor``'s number to
+    rounding; a_r + a_n > 0): X advanced by the exact propagator e^{Ãh} (a Taylor series, h a
+    power-of-2 fraction of the reference grid's step 2π/SAMPLES_PER_PERIOD with ‖Ãh‖₁ ≤
+    MAX_STEP_NORM), every local maximum of p on that grid refined by Newton steps, the
+    contact taken as open where p ≤ 0 at a reference grid sample. The closed form refines
+    only the largest sample of its grid, a subset of this one: κ is not below its number but
+    by rounding. The time is that of the grid sample next to the peak."""
     inverse_mu = 1.0 / m_H + max(a_r + a_n, 0.0)
     omega = math.sqrt(k * inverse_mu)
     coefficients = np.array((kp / (omega * omega), kv / omega, kn / omega, a_r / inverse_mu,
                              a_n / inverse_mu, 1.0 / (m_H * inverse_mu)))
-    unit, column = np.zeros(5), np.empty(5)
+    unit, column = np.zeros(STATES), np.empty(STATES)
     norm = 0.0                                   # ‖Ã‖₁: the largest column sum
-    for c in range(5):
+    for c in range(STATES):
         unit[c] = 1.0
         _apply(unit, coefficients, column)
         unit[c] = 0.0
-        norm = max(norm, abs(column[0]) + abs(column[1]) + abs(column[2]) + abs(column[3])
-                   + abs(column[4]))
+        total = 0.0
+        for r in range(STATES):
+            total += abs(column[r])
+        norm = max(norm, total)
     substeps = 1
     h = 2.0 * math.pi / SAMPLES_PER_PERIOD
     while norm * h > MAX_STEP_NORM:
         substeps *= 2
         h *= 0.5
-    P = np.empty((5, 5))                       # e^{Ãh} = Σ (Ãh)ⁱ/i!, column by column
-    term = np.empty(5)
-    for c in range(5):
+    P = np.empty((STATES, STATES))             # e^{Ãh} = Σ (Ãh)ⁱ/i!, column by column
+    term = np.empty(STATES)
+    for c in range(STATES):
         unit[:] = 0.0
         unit[c] = 1.0
         P[:, c] = unit
         for i in range(1, TAYLOR_TERMS + 1):
             _apply(unit, coefficients, term)
             scale = h / i
-            for r in range(5):
+            for r in range(STATES):
                 unit[r] = term[r] * scale
                 P[r, c] += unit[r]
     x0 = x1 = x2 = x3 = 0.0
     x4 = 1.0                                    # X(0): ṗ = v_c
-    before = np.empty(5)
-    p_before = rate_before = peak = 0.0          # p, ṗ two samples back
+    x5 = drift                                  # the drift's constant input (Ã independent of it)
+    before = np.empty(STATES)
+    before[5] = drift
+    p_before = rate_before = peak = peak_time = 0.0          # p, ṗ two samples back
     p, rate = 0.0, 1.0
     for step in range(1, int(HORIZON_PERIODS * SAMPLES_PER_PERIOD) * substeps + 1):
         b0, b1, b2, b3, b4 = x0, x1, x2, x3, x4
-        x0 = (P[0, 0] * b0 + P[0, 1] * b1) + (P[0, 2] * b2 + P[0, 3] * b3) + P[0, 4] * b4
-        x1 = (P[1, 0] * b0 + P[1, 1] * b1) + (P[1, 2] * b2 + P[1, 3] * b3) + P[1, 4] * b4
-        x2 = (P[2, 0] * b0 + P[2, 1] * b1) + (P[2, 2] * b2 + P[2, 3] * b3) + P[2, 4] * b4
-        x3 = (P[3, 0] * b0 + P[3, 1] * b1) + (P[3, 2] * b2 + P[3, 3] * b3) + P[3, 4] * b4
-        x4 = (P[4, 0] * b0 + P[4, 1] * b1) + (P[4, 2] * b2 + P[4, 3] * b3) + P[4, 4] * b4
+        x0 = ((P[0, 0] * b0 + P[0, 1] * b1) + (P[0, 2] * b2 + P[0, 3] * b3) + P[0, 4] * b4) + P[0, 5] * x5
+        x1 = ((P[1, 0] * b0 + P[1, 1] * b1) + (P[1, 2] * b2 + P[1, 3] * b3) + P[1, 4] * b4) + P[1, 5] * x5
+        x2 = ((P[2, 0] * b0 + P[2, 1] * b1) + (P[2, 2] * b2 + P[2, 3] * b3) + P[2, 4] * b4) + P[2, 5] * x5
+        x3 = ((P[3, 0] * b0 + P[3, 1] * b1) + (P[3, 2] * b2 + P[3, 3] * b3) + P[3, 4] * b4) + P[3, 5] * x5
+        x4 = ((P[4, 0] * b0 + P[4, 1] * b1) + (P[4, 2] * b2 + P[4, 3] * b3) + P[4, 4] * b4) + P[4, 5] * x5
         p_last, rate_last = p, rate
         p, rate = x3, x4
         if step > 1 and p_last > p_before and p_last >= p and rate_before > 0.0 >= rate:
             before[0], before[1], before[2], before[3], before[4] = b0, b1, b2, b3, b4
-            peak = max(peak, _refined_peak(before, h, coefficients))
-        peak = max(peak, p)
+            refined = _refined_peak(before, h, coefficients)
+            if refined > peak:
+                peak, peak_time = refined, (step - 1) * h
+        if p > peak:
+            peak, peak_time = p, step * h
         if p <= 0.0 and step % substeps == 0:     # opened at a sample of the reference grid
             break
         p_before, rate_before = p_last, rate_last
-    return peak
+    return peak, peak_time
 
 
 @jit

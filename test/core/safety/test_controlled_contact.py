@@ -131,12 +131,13 @@ def test_monitor_applies_the_correction_within_its_distance_only():
     assert b.controlled_factor > 1.01                      # chest: a long, soft contact
     assert b.predicted_force == a.predicted_force          # the ISO value stays
     assert b.predicted_force_controlled == pytest.approx(b.controlled_factor * a.predicted_force)
-    assert b.permissible_speed == pytest.approx(a.permissible_speed / b.controlled_factor)
-    assert b.speed_ratio == pytest.approx(a.speed_ratio * b.controlled_factor)
     a_r, a_n = channel_inverse_masses(state.J, b.jacobian, b.direction, state.M_inv)
     region = body_model.region("chest")
-    assert b.controlled_factor == pytest.approx(controlled_force_factor(   # the compiled kernel
-        a_r, a_n, region.mass, region.stiffness, *GAINS), rel=1e-6)
+    kappa = controlled_force_factor(a_r, a_n, region.mass, region.stiffness, *GAINS)
+    # the motion terms (test_monitor_motion.py) only add: never below the frozen-posture κ
+    assert b.controlled_factor >= kappa * (1 - 1e-9)
+    assert b.permissible_speed <= a.permissible_speed / kappa * (1 + 1e-9)
+    assert b.speed_ratio == pytest.approx(b.approach_speed / b.permissible_speed, rel=1e-12)
     from lwa4_posture_control.interface import CONTACT_NAMES
     assert b.values[CONTACT_NAMES.index("predicted_force_controlled")] == b.predicted_force_controlled
     far = BodyPoints.single(state.x + np.array([-0.8, 0.0, 0.0]), 0.15, "chest")
