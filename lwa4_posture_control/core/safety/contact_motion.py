@@ -41,7 +41,7 @@ import pinocchio as pin
 
 from ...errors import InvalidInput
 from .controlled_contact import (HORIZON_PERIODS, SAMPLES_PER_PERIOD, channel_kernel, contact_system,
-                                 eigenbasis, peak_kernel, propagated_peak_force)
+                                 eigenbasis, inverse3, peak_kernel, propagated_peak_force)
 from ..numerics.jit import jit
 
 #: bisection steps on ṗ = 0 that refine the bracketed peak of the forced closed form
@@ -293,8 +293,8 @@ MAX_DRIFT_RATIO = 1e6
 
 
 @jit
-def _matvec(A, x, transpose):
-    """A x, or Aᵀx with ``transpose``."""
+def _times(A, x, transpose):
+    """A x, or Aᵀx with ``transpose`` (loops: no BLAS call for these small sizes)."""
     rows, cols = A.shape
     out = np.zeros(cols if transpose else rows)
     for i in range(rows):
@@ -307,27 +307,44 @@ def _matvec(A, x, transpose):
 
 
 @jit
+def _dot(x, y):
+    total = 0.0
+    for i in range(x.shape[0]):
+        total += x[i] * y[i]
+    return total
+
+
+@jit
 def motion_inputs(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, kn):
     """(ok, ȧ_r, ȧ_n [1/(kg·s)], b [m/s²]) at a contact point, as ``channel_terms`` and
     ``motion_terms`` with ``controlled_acceleration`` (ẍ_d = 0): the tip Jacobian J and J̇
     (3×n), the point's J_c and J̇_c (3×n) in one frame with the unit u_c, M⁻¹ and
     Ṁ = C + Cᵀ (n×n), q̇, K_N [1/s]. ok False (zeros) where JJᵀ is singular."""
-    w, w_rate = _matvec(J_c, u, True), _matvec(J_c_rate, u, True)
-    m = _matvec(M_inv, w, False)
-    m_rate = _matvec(M_inv, w_rate - _matvec(M_rate, m, False), False)
-    G = J @ J.T
-    if not abs(np.linalg.det(G)) > 1e-18:
+    n = J.shape[1]
+    G, G_rate, G_inv = np.zeros((3, 3)), np.zeros((3, 3)), np.empty((3, 3))
+    for a in range(3):
+        for c in range(3):
+            for j in range(n):
+                G[a, c] += J[a, j] * J[c, j]
+                G_rate[a, c] += J_rate[a, j] * J[c, j] + J[a, j] * J_rate[c, j]
+    if not inverse3(G, G_inv):
         return False, 0.0, 0.0, 0.0
-    G_inv = np.linalg.inv(G)
-    G_rate = J_rate @ J.T + J @ J_rate.T
-    s, r = J @ w, J @ m
-    s_rate, r_rate = J_rate @ w + J @ w_rate, J_rate @ m + J @ m_rate
-    a_r_rate = s_rate @ (G_inv @ r) + s @ (G_inv @ r_rate) - s @ (G_inv @ (G_rate @ (G_inv @ r)))
-    a_rate = w_rate @ m + w @ m_rate
-    pinv_T = G_inv @ J                                         # (J⁺)ᵀ = (JJᵀ)⁻¹J
-    tip_drift = _matvec(pinv_T, -(J_rate @ qd), True)          # J⁺(ẍ_d − J̇q̇), ẍ_d = 0
-    qdd = tip_drift - kn * (qd - _matvec(pinv_T, J @ qd, True))   # − K_N N q̇
-    return True, a_r_rate, a_rate - a_r_rate, w @ qdd + w_rate @ qd
+    w, w_rate = _times(J_c, u, True), _times(J_c_rate, u, True)
+    m = _times(M_inv, w, False)
+    m_rate = _times(M_inv, w_rate - _times(M_rate, m, False), False)
+    s, r = _times(J, w, False), _times(J, m, False)
+    s_rate = _times(J_rate, w, False) + _times(J, w_rate, False)
+    r_rate = _times(J_rate, m, False) + _times(J, m_rate, False)
+    G_inv_r = _times(G_inv, r, False)
+    G_inv_s = _times(G_inv, s, True)
+    a_r_rate = (_dot(s_rate, G_inv_r) + _dot(G_inv_s, r_rate)
+                - _dot(G_inv_s, _times(G_rate, G_inv_r, False)))
+    a_rate = _dot(w_rate, m) + _dot(w, m_rate)
+    # q̈₀ = J⁺(ẍ_d − J̇q̇) − K_N N q̇ with J⁺ = Jᵀ(JJᵀ)⁻¹, ẍ_d = 0
+    tip = _times(G_inv, _times(J_rate, qd, False), False)
+    task = _times(G_inv, _times(J, qd, False), False)
+    qdd = -_times(J, tip, True) - kn * (qd - _times(J, task, True))
+    return True, a_r_rate, a_rate - a_r_rate, _dot(w, qdd) + _dot(w_rate, qd)
 
 
 @jit

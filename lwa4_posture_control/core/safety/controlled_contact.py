@@ -210,6 +210,21 @@ def controlled_force_factor(a_r: float, a_n: float, m_H: float, stiffness: float
 
 
 @jit
+def inverse3(G, out):
+    """out = G⁻¹ (3×3, by cofactors); False (out unset) where |det G| ≤ 1e-18."""
+    det = (G[0, 0] * (G[1, 1] * G[2, 2] - G[1, 2] * G[2, 1])
+           - G[0, 1] * (G[1, 0] * G[2, 2] - G[1, 2] * G[2, 0])
+           + G[0, 2] * (G[1, 0] * G[2, 1] - G[1, 1] * G[2, 0]))
+    if not abs(det) > 1e-18:
+        return False
+    for a in range(3):
+        for b in range(3):
+            a1, a2, b1, b2 = (b + 1) % 3, (b + 2) % 3, (a + 1) % 3, (a + 2) % 3
+            out[a, b] = (G[a1, b1] * G[a2, b2] - G[a1, b2] * G[a2, b1]) / det
+    return True
+
+
+@jit
 def channel_kernel(J, J_c, u, M_inv):
     """(a_r, a_n) [1/kg] as ``channel_inverse_masses``, J⁺ = Jᵀ(JJᵀ)⁻¹ (J full row rank;
     (0, 1/m_R) when JJᵀ is singular: all of the mobility then counts as the null space's)."""
@@ -230,10 +245,8 @@ def channel_kernel(J, J_c, u, M_inv):
         for b in range(3):
             for j in range(n):
                 G[a, b] += J[a, j] * J[b, j]
-    det = (G[0, 0] * (G[1, 1] * G[2, 2] - G[1, 2] * G[2, 1])
-           - G[0, 1] * (G[1, 0] * G[2, 2] - G[1, 2] * G[2, 0])
-           + G[0, 2] * (G[1, 0] * G[2, 1] - G[1, 1] * G[2, 0]))
-    if not abs(det) > 1e-18:
+    inverse = np.empty((3, 3))
+    if not inverse3(G, inverse):
         return 0.0, total
     Jm = np.zeros(3)
     Jw = np.zeros(3)
@@ -241,11 +254,6 @@ def channel_kernel(J, J_c, u, M_inv):
         for j in range(n):
             Jm[a] += J[a, j] * mobility[j]
             Jw[a] += J[a, j] * w[j]
-    inverse = np.empty((3, 3))        # (JJᵀ)⁻¹ by cofactors
-    for a in range(3):
-        for b in range(3):
-            a1, a2, b1, b2 = (b + 1) % 3, (b + 2) % 3, (a + 1) % 3, (a + 2) % 3
-            inverse[a, b] = (G[a1, b1] * G[a2, b2] - G[a1, b2] * G[a2, b1]) / det
     a_r = 0.0                          # wᵀJᵀ(JJᵀ)⁻¹J M⁻¹w
     for a in range(3):
         for b in range(3):
