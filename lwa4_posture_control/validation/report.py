@@ -55,9 +55,13 @@ def targets_table(rows, cross_check: dict, wall_s: float, samples: int) -> str:
     frozen = ratios(_nominal(rows, "on"), "ratio_frozen")
     frozen = frozen[np.isfinite(frozen)]
     if frozen.size:
+        first_frozen = np.array([r["first_peak_force"] / r["predicted_force_frozen"] for r in _nominal(rows, "on")
+                                 if r.get("predicted_force_frozen", 0.0) > 0.0
+                                 and np.isfinite(r.get("first_peak_force", np.nan))])
         lines.append("| controller on, the frozen-posture κ alone (the monitor before the motion terms) | "
                      "(the same) | " f"{100 * np.percentile(np.abs(frozen - 1), 95):.2f} %, lowest "
-                     f"{frozen.min():.4f}, highest {frozen.max():.4f} |")
+                     f"{frozen.min():.4f}, highest {frozen.max():.4f}; the first (transient) peak: "
+                     f"{first_frozen.min():.4f}–{first_frozen.max():.4f} |")
     nominal_on = _nominal(rows, "on")
     first = np.array([r["first_peak_force"] / r["predicted_force_controlled"] for r in nominal_on
                       if np.isfinite(r.get("first_peak_force", np.nan))])

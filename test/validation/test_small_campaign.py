@@ -53,6 +53,9 @@ def test_controller_pushes_on_and_the_correction_follows(setting):
     row = _row(setting, "arm_6_link", "chest", "on")
     assert row["ratio_iso"] > 1.03, row
     assert row["predicted_force_controlled"] > row["predicted_force"]
+    # the monitor's prediction (with the motion terms) is never below the frozen-posture κ
+    assert row["predicted_force_controlled"] >= row["predicted_force_frozen"] * (1 - 1e-9)
+    assert abs(row["ratio_frozen"] - 1.0) <= 0.02, row
     assert abs(row["ratio"] - 1.0) <= 0.02, row
     assert abs(row["ratio_motion"] - 1.0) <= 0.02, row
     hand = _row(setting, "arm_7_link", "hands_fingers", "on")   # short contact: little effect

@@ -9,7 +9,7 @@ Public API:
     ``Contact.values`` is a float array in ``layout.CONTACT_NAMES`` order.
     ``ContactMonitor(model, body_model, controlled=None)``: ``evaluate(state, body_points) ->
     Contact``; ``controlled`` (a ``ControlledPrediction``: the controller's gains) adds the
-    controller-aware prediction within its distance and divides v_max by κ where κ > 1;
+    controller-aware prediction within its distance (``contact_motion.motion_factors``);
     ``link_names`` (tuple: ``Contact.link_index`` → link name), ``penetrations`` (count);
     ``pair_contact(state, link_index, body_index)`` (a given pair, after ``evaluate``),
     ``near_points(state, body_points, horizon)`` (every pair's closest point within a horizon),
@@ -167,9 +167,9 @@ class Contact:
     v_c/v_max, clamping_force F_clamp [N; 0 where no static equilibrium exists, inf if no
     joint carries a force along u_c] and clamping_force_limit F_s [N] (``clamping.py``), region
     (name) and region_index (into ``BodyModel.names``);
-    controlled_factor κ ≥ 1 and predicted_force_controlled κ·F [N] (the controller-aware
-    prediction, ``controlled_contact.py``; κ = 1 without it). With κ > 1 the monitor's
-    permissible_speed is the ISO one divided by κ (and speed_ratio multiplied by it).
+    controlled_factor ≥ max(1, κ) and predicted_force_controlled = it·F [N] (κ with the motion
+    terms, ``contact_motion.motion_factors``; 1 without it); permissible_speed is then the
+    ISO one divided by the limit factor, at max(v_c, v_max/κ) (speed_ratio multiplied by it).
     """
 
     __slots__ = ("packed", "link_name", "region", "_n", "controlled_factor")

@@ -43,6 +43,7 @@ from ...errors import InvalidInput
 from .controlled_contact import (HORIZON_PERIODS, SAMPLES_PER_PERIOD, channel_kernel, contact_system,
                                  eigenbasis, inverse3, peak_kernel, propagated_peak_force)
 from ..numerics.jit import jit
+from ..numerics.small_linalg import dot, mat_t_vec, mat_vec
 
 #: bisection steps on ṗ = 0 that refine the bracketed peak of the forced closed form
 BISECTION_STEPS = 40
@@ -294,24 +295,13 @@ MAX_DRIFT_RATIO = 1e6
 
 @jit
 def _times(A, x, transpose):
-    """A x, or Aᵀx with ``transpose`` (loops: no BLAS call for these small sizes)."""
-    rows, cols = A.shape
-    out = np.zeros(cols if transpose else rows)
-    for i in range(rows):
-        for j in range(cols):
-            if transpose:
-                out[j] += A[i, j] * x[i]
-            else:
-                out[i] += A[i, j] * x[j]
+    """A x, or Aᵀx with ``transpose``, as a new vector (``small_linalg``)."""
+    out = np.empty(A.shape[1] if transpose else A.shape[0])
+    if transpose:
+        mat_t_vec(A, x, out)
+    else:
+        mat_vec(A, x, out)
     return out
-
-
-@jit
-def _dot(x, y):
-    total = 0.0
-    for i in range(x.shape[0]):
-        total += x[i] * y[i]
-    return total
 
 
 @jit
@@ -337,14 +327,14 @@ def motion_inputs(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, kn):
     r_rate = _times(J_rate, m, False) + _times(J, m_rate, False)
     G_inv_r = _times(G_inv, r, False)
     G_inv_s = _times(G_inv, s, True)
-    a_r_rate = (_dot(s_rate, G_inv_r) + _dot(G_inv_s, r_rate)
-                - _dot(G_inv_s, _times(G_rate, G_inv_r, False)))
-    a_rate = _dot(w_rate, m) + _dot(w, m_rate)
+    a_r_rate = (dot(s_rate, G_inv_r) + dot(G_inv_s, r_rate)
+                - dot(G_inv_s, _times(G_rate, G_inv_r, False)))
+    a_rate = dot(w_rate, m) + dot(w, m_rate)
     # q̈₀ = J⁺(ẍ_d − J̇q̇) − K_N N q̇ with J⁺ = Jᵀ(JJᵀ)⁻¹, ẍ_d = 0
     tip = _times(G_inv, _times(J_rate, qd, False), False)
     task = _times(G_inv, _times(J, qd, False), False)
     qdd = -_times(J, tip, True) - kn * (qd - _times(J, task, True))
-    return True, a_r_rate, a_rate - a_r_rate, _dot(w, qdd) + _dot(w_rate, qd)
+    return True, a_r_rate, a_rate - a_r_rate, dot(w, qdd) + dot(w_rate, qd)
 
 
 @jit

@@ -40,7 +40,8 @@ The monitor evaluates it every cycle for the pairs within ``pfl_distance``
 (``controlled_factor``, inside the contact kernel; ``ControlledPrediction.factor``) with
 the compiled kernels ``channel_kernel`` and ``controlled_factor_kernel``: in time ωt and
 lengths v_c/ω the system is Ẋ = ÃX with coefficients of order 1 and κ = max p (y_n, which
-no other state depends on, left out: five states); X is
+no other state depends on, left out; a sixth, constant state carries the drift β of
+``contact_motion``, which the monitor adds with ``contact_motion.motion_factors``); X is
 advanced over the closed form's sample grid by the exact propagator e^{Ãh} (a Taylor
 series) and each local maximum refined by the closed form's Newton steps on the Taylor
 series at its sample: the closed form's number to rounding without an eigen-decomposition
