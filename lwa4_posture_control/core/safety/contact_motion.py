@@ -361,13 +361,15 @@ def motion_factors(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, m_H, k, kp, k
     a_r_e, a_n_e = a_r + a_r_rate * t_e, a_n + a_n_rate * t_e
     if not a_r_e + a_n_e > 0.0:
         a_r_e, a_n_e = a_r, a_n
+    if drift == 0.0 and a_r_e == a_r and a_n_e == a_n:          # at rest: nothing moves
+        return base, base
     omega_e = math.sqrt(k * (1.0 / m_H + a_r_e + a_n_e))
     limit_speed = v_max / base
     speeds = (max(v_c, limit_speed), v_c)
     factors = np.empty(2)
     for i in range(2):
         beta = drift / (omega_e * speeds[i]) if speeds[i] > 0.0 else math.inf
-        if i == 1 and speeds[1] == speeds[0]:
+        if i == 1 and (speeds[1] == speeds[0] or not v_c > 0.0):   # the same, or F_ISO = 0
             factors[1] = factors[0]
         elif not abs(beta) <= MAX_DRIFT_RATIO:
             factors[i] = base
