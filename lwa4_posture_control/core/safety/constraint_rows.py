@@ -28,7 +28,6 @@ Not a certified safety function: an estimate in simulation.
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 
 from .contact import P_DIRECTION, P_DISTANCE, P_JACOBIAN, contact_kernel
 from .governor import C_ACTIVE, C_FRESH, acting_distance
@@ -72,7 +71,7 @@ def may_bind(packed, velocity_limit, qd, pfl_distance, margin_time):
 
 @jit
 def pack_rows(closest, kept, requests, count, geometry, J, dJ, support, joints, centres, state,
-              base, regions, gravity, effort, controlled, velocity_limit, pfl_distance,
+              base, regions, gravity, effort, controlled, mass_rate, velocity_limit, pfl_distance,
               margin_time, scratch, contacts, rows, within):
     """The table's rows of one cycle (module docstring): row 0 ← ``closest`` (packed), rows
     not refreshed ← activity ``kept``, the first ``count`` ``requests`` packed by
@@ -94,7 +93,7 @@ def pack_rows(closest, kept, requests, count, geometry, J, dJ, support, joints, 
         contact_kernel(J6, J6dot, placement, geometry[k, G_CONTACT_POINT], geometry[k, G_BODY_POINT],
                        centres[requests[k, R_BODY]], geometry[k, G_NORMAL], state, base, regions,
                        requests[k, R_REGION], requests[k, R_LINK], requests[k, R_BODY], joint,
-                       geometry[k, G_SIGNED, 0], gravity, effort, controlled, scratch)
+                       geometry[k, G_SIGNED, 0], gravity, effort, controlled, mass_rate, scratch)
         bound = may_bind(scratch, velocity_limit, qd, pfl_distance, margin_time)
         within[k] = bound
         if bound:
@@ -187,13 +186,12 @@ class ConstraintRows:
     def pack(self, state, closest, table, pfl_distance: float, margin_time: float) -> np.ndarray:
         """Fill ``table`` (``pack_rows``); returns ``within`` (may bind, per request)."""
         monitor = self.monitor
-        if monitor._gravity_state is not state:     # g(q) for F_clamp, as ``_pack`` keeps it
-            monitor._gravity[:] = pin.computeGeneralizedGravity(monitor._pin_model,
-                                                                monitor._gravity_data, state.q)
-            monitor._gravity_state = state
+        if self.count:
+            monitor.state_terms(state, float(self.geometry[:self.count, G_SIGNED, 0].min()))
         pack_rows(closest.packed, self.kept, self.requests, self.count, self.geometry, self._J,
                   self._dJ, self._support, self.joints, monitor._world_centres, state.values,
                   monitor._base, monitor._regions, monitor._gravity, monitor._effort,
-                  monitor._controlled, monitor.model.limits.velocity, pfl_distance, margin_time,
+                  monitor._controlled, monitor._mass_rate, monitor.model.limits.velocity,
+                  pfl_distance, margin_time,
                   self._scratch, table.contacts, table.rows, self.within)
         return self.within

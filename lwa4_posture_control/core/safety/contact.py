@@ -9,7 +9,7 @@ Public API:
     ``Contact.values`` is a float array in ``layout.CONTACT_NAMES`` order.
     ``ContactMonitor(model, body_model, controlled=None)``: ``evaluate(state, body_points) ->
     Contact``; ``controlled`` (a ``ControlledPrediction``: the controller's gains) adds the
-    controller-aware prediction within its distance and divides v_max by κ where κ > 1;
+    controller-aware prediction within its distance (``contact_motion.motion_factors``);
     ``link_names`` (tuple: ``Contact.link_index`` → link name), ``penetrations`` (count);
     ``pair_contact(state, link_index, body_index)`` (a given pair, after ``evaluate``),
     ``near_points(state, body_points, horizon)`` (every pair's closest point within a horizon),
@@ -56,11 +56,12 @@ from ...errors import InvalidInput
 from ...interface import CONTACT_NAMES
 from .body_model import BodyModel
 from .clamping import clamping_force
-from .controlled_contact import ControlledPrediction, controlled_factor
+from .contact_motion import motion_factors
+from .controlled_contact import ControlledPrediction
 from ..control.force_direction import MAX_PERSON_COORDINATE
 from ..numerics.jit import jit
 from ..robot.joint_jacobians import joint_frames, joint_jacobians_into, support_rows
-from ..robot.model import J_ROWS, M_ROW, ArmModel, ArmState
+from ..robot.model import J_ROWS, JDOT_ROWS, M_ROW, ArmModel, ArmState
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: below this u_cᵀJ_cM⁻¹J_cᵀu_c [1/kg] the contact point cannot move along u_c: m_R = ∞
@@ -167,9 +168,9 @@ class Contact:
     v_c/v_max, clamping_force F_clamp [N; 0 where no static equilibrium exists, inf if no
     joint carries a force along u_c] and clamping_force_limit F_s [N] (``clamping.py``), region
     (name) and region_index (into ``BodyModel.names``);
-    controlled_factor κ ≥ 1 and predicted_force_controlled κ·F [N] (the controller-aware
-    prediction, ``controlled_contact.py``; κ = 1 without it). With κ > 1 the monitor's
-    permissible_speed is the ISO one divided by κ (and speed_ratio multiplied by it).
+    controlled_factor ≥ max(1, κ) and predicted_force_controlled = it·F [N] (κ with the motion
+    terms, ``contact_motion.motion_factors``; 1 without it); permissible_speed is then the
+    ISO one divided by the limit factor, at max(v_c, v_max/κ) (speed_ratio multiplied by it).
     """
 
     __slots__ = ("packed", "link_name", "region", "_n", "controlled_factor")
@@ -225,9 +226,9 @@ class Contact:
 @jit
 def contact_kernel(J6, J6dot, joint_placement, contact_point, body_point, centre, normal_in, state,
                    base, regions, region_index, link, body_index, joint_id, signed, gravity, effort,
-                   controlled, out):
+                   controlled, mass_rate, out):
     """Fill ``out`` (``packed_size(n)``) at the contact point (see the module docstring);
-    returns κ (``controlled_contact.controlled_factor``; 1 outside its distance).
+    returns the force factor (``contact_motion.motion_factors``; 1 outside its distance).
 
     J6, J6dot: 6×n Jacobian of the link's joint and its time variation (world-aligned, at
     the joint origin); joint_placement: 4×4 homogeneous placement of the joint frame in the
@@ -237,7 +238,8 @@ def contact_kernel(J6, J6dot, joint_placement, contact_point, body_point, centre
     body region, the contact's row ``region_index``; link, body_index, joint_id: the pair's indices; signed:
     coal's signed distance [m]; gravity: g(q) [N·m] and effort: τ_max [N·m] per joint (for
     F_clamp); controlled: (K_p [1/s²], K_v, K_N [1/s], distance [m]) of the controller-aware
-    prediction, evaluated within that distance (< 0: never), v_max then divided by κ.
+    prediction within that distance (< 0: never; v_max divided by its limit factor, the force
+    factor returned: ``contact_motion.motion_factors``); mass_rate: Ṁ = C + Cᵀ (n×n).
     """
     n = J6.shape[1]
     qd = state[M_ROW + 2 * n + 2]
@@ -327,10 +329,12 @@ def contact_kernel(J6, J6dot, joint_placement, contact_point, body_point, centre
     out[P_CLAMPING_FORCE_LIMIT] = regions[region_index, 3]
     if not out[P_DISTANCE] <= controlled[3]:
         return 1.0
-    factor = controlled_factor(state[J_ROWS:J_ROWS + 3], jac.reshape((3, n)), u, M_inv, m_H,
-                               stiffness, controlled[0], controlled[1], controlled[2])
-    out[P_PERMISSIBLE_SPEED] /= factor          # the governor reads this one
-    out[P_SPEED_RATIO] *= factor
+    factor, limit_factor = motion_factors(
+        state[J_ROWS:J_ROWS + 3], state[JDOT_ROWS:JDOT_ROWS + 3], jac.reshape((3, n)),
+        jac_rate.reshape((3, n)), u, M_inv, mass_rate, qd, m_H, stiffness, controlled[0],
+        controlled[1], controlled[2], v_c, v_max)
+    out[P_PERMISSIBLE_SPEED] /= limit_factor    # the governor reads this one
+    out[P_SPEED_RATIO] *= limit_factor
     return factor
 
 
@@ -384,6 +388,7 @@ class ContactMonitor:
         self._gravity_data = model.model.createData()
         self._gravity = np.zeros(model.n)
         self._gravity_state = None
+        self._mass_rate, self._mass_rate_state = np.zeros((model.n, model.n)), None
         self._packed_size = packed_size(model.n)
         # views into _data (joint_jacobians.py): the joint Jacobians without a Python call each
         self._jacobians, self._joint_frames = (self._data.J, self._data.dJ), joint_frames(self._data)
@@ -571,15 +576,23 @@ class ContactMonitor:
         normal = (centre - p) / gap if gap > 0 else np.array([0.0, 0.0, 1.0])
         return self._pack(state, joint_id, link_index, body_index, gap - radius, (p, surface, normal))
 
+    def state_terms(self, state: ArmState, signed: float) -> None:
+        """Once per state: g(q) (F_clamp) and, for a pair ``signed`` [m] within the controlled
+        prediction's distance, Ṁ = C + Cᵀ (κ's motion terms)."""
+        if self._gravity_state is not state:
+            self._gravity[:] = pin.computeGeneralizedGravity(self._pin_model, self._gravity_data,
+                                                             state.q)
+            self._gravity_state = state
+        if self._mass_rate_state is not state and signed <= self._controlled[3]:
+            C = pin.computeCoriolisMatrix(self._pin_model, self._gravity_data, state.q, state.qd)
+            self._mass_rate, self._mass_rate_state = C + C.T, state
+
     def _pack(self, state: ArmState, joint_id: int, link: int, body_index: int, signed: float,
               points) -> Contact:
         """Run ``contact_kernel`` for ``points`` (world frame): coal's DistanceResult of the
         pair, or (contact point, body point, normal) arrays."""
-        model = self._pin_model
         region_index = self._region_indices[body_index]
-        if self._gravity_state is not state:
-            self._gravity[:] = pin.computeGeneralizedGravity(model, self._gravity_data, state.q)
-            self._gravity_state = state
+        self.state_terms(state, signed)
         if isinstance(points, tuple):
             contact_point, body_point, normal = points
         else:       # the pair's DistanceResult (world frame)
@@ -591,6 +604,7 @@ class ContactMonitor:
         factor = contact_kernel(J6, J6dot, placement, contact_point, body_point,
                                 self._world_centres[body_index], normal, state.values, self._base,
                                 self._regions, region_index, link, body_index, joint_id,
-                                float(signed), self._gravity, self._effort, self._controlled, packed)
+                                float(signed), self._gravity, self._effort, self._controlled,
+                                self._mass_rate, packed)
         region = self.body_model.regions[region_index]
         return Contact(packed, self.link_names[link], region.name, factor)

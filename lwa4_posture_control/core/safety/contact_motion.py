@@ -40,7 +40,10 @@ import numpy as np
 import pinocchio as pin
 
 from ...errors import InvalidInput
-from .controlled_contact import HORIZON_PERIODS, SAMPLES_PER_PERIOD, contact_system
+from .controlled_contact import (HORIZON_PERIODS, SAMPLES_PER_PERIOD, channel_kernel, contact_system,
+                                 eigenbasis, inverse3, peak_kernel, propagated_peak_force)
+from ..numerics.jit import jit
+from ..numerics.small_linalg import dot, mat_t_vec, mat_vec
 
 #: bisection steps on ṗ = 0 that refine the bracketed peak of the forced closed form
 BISECTION_STEPS = 40
@@ -139,7 +142,7 @@ class ForcedClosedForm:
     λ = 0: the null-space channel's free position mode)."""
 
     def __init__(self, A: np.ndarray, approach_speed: float, drift: float):
-        self.eigenvalues, vectors = np.linalg.eig(A)
+        self.eigenvalues, vectors = eigenbasis(A)
         unit = np.zeros(A.shape[0])
         unit[-1] = 1.0
         c = np.linalg.solve(vectors, unit * float(approach_speed))
@@ -176,7 +179,10 @@ def drift_controlled_peak_force(a_r: float, a_n: float, m_H: float, stiffness: f
     A = contact_system(a_r, a_n, m_H, stiffness, kp, kv, kn)
     if not math.isfinite(float(drift)):
         raise InvalidInput(f"drift must be finite, got {drift!r}")
-    solution = ForcedClosedForm(A, approach_speed, drift)
+    try:
+        solution = ForcedClosedForm(A, approach_speed, drift)
+    except np.linalg.LinAlgError:     # a defective A (K_N = 0 with a_n = 0): no eigenbasis
+        return propagated_peak_force(a_r, a_n, m_H, stiffness, kp, kv, kn, approach_speed, drift)
     k = float(stiffness)
     period = 2.0 * math.pi / math.sqrt(k * (1.0 / m_H + max(a_r + a_n, 0.0)))
     times = np.linspace(0.0, HORIZON_PERIODS * period, int(HORIZON_PERIODS * SAMPLES_PER_PERIOD) + 1)
@@ -278,3 +284,96 @@ def moving_controlled_peak_force(a_r: float, a_n: float, a_r_rate: float, a_n_ra
         if curvature < 0.0:
             peak -= 0.125 * (a - c) ** 2 / curvature
     return k * max(peak, 0.0)
+
+
+# --- the contact monitor's prediction with the motion terms (compiled, every cycle) -----------
+
+#: |β| = |b|/(ωv_c) above which the drift is not applied (v_c → 0: a contact point at rest
+#: along u_c, accelerating; F_ISO → 0 there and the factor would overflow)
+MAX_DRIFT_RATIO = 1e6
+
+
+@jit
+def _times(A, x, transpose):
+    """A x, or Aᵀx with ``transpose``, as a new vector (``small_linalg``)."""
+    out = np.empty(A.shape[1] if transpose else A.shape[0])
+    if transpose:
+        mat_t_vec(A, x, out)
+    else:
+        mat_vec(A, x, out)
+    return out
+
+
+@jit
+def motion_inputs(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, kn):
+    """(ok, ȧ_r, ȧ_n [1/(kg·s)], b [m/s²]) at a contact point, as ``channel_terms`` and
+    ``motion_terms`` with ``controlled_acceleration`` (ẍ_d = 0): the tip Jacobian J and J̇
+    (3×n), the point's J_c and J̇_c (3×n) in one frame with the unit u_c, M⁻¹ and
+    Ṁ = C + Cᵀ (n×n), q̇, K_N [1/s]. ok False (zeros) where JJᵀ is singular."""
+    n = J.shape[1]
+    G, G_rate, G_inv = np.zeros((3, 3)), np.zeros((3, 3)), np.empty((3, 3))
+    for a in range(3):
+        for c in range(3):
+            for j in range(n):
+                G[a, c] += J[a, j] * J[c, j]
+                G_rate[a, c] += J_rate[a, j] * J[c, j] + J[a, j] * J_rate[c, j]
+    if not inverse3(G, G_inv):
+        return False, 0.0, 0.0, 0.0
+    w, w_rate = _times(J_c, u, True), _times(J_c_rate, u, True)
+    m = _times(M_inv, w, False)
+    m_rate = _times(M_inv, w_rate - _times(M_rate, m, False), False)
+    s, r = _times(J, w, False), _times(J, m, False)
+    s_rate = _times(J_rate, w, False) + _times(J, w_rate, False)
+    r_rate = _times(J_rate, m, False) + _times(J, m_rate, False)
+    G_inv_r = _times(G_inv, r, False)
+    G_inv_s = _times(G_inv, s, True)
+    a_r_rate = (dot(s_rate, G_inv_r) + dot(G_inv_s, r_rate)
+                - dot(G_inv_s, _times(G_rate, G_inv_r, False)))
+    a_rate = dot(w_rate, m) + dot(w, m_rate)
+    # q̈₀ = J⁺(ẍ_d − J̇q̇) − K_N N q̇ with J⁺ = Jᵀ(JJᵀ)⁻¹, ẍ_d = 0
+    tip = _times(G_inv, _times(J_rate, qd, False), False)
+    task = _times(G_inv, _times(J, qd, False), False)
+    qdd = -_times(J, tip, True) - kn * (qd - _times(J, task, True))
+    return True, a_r_rate, a_rate - a_r_rate, dot(w, qdd) + dot(w_rate, qd)
+
+
+@jit
+def motion_factors(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, m_H, k, kp, kv, kn, v_c,
+                   v_max):
+    """(force factor, limit factor) [1], both ≥ max(1, κ) (``controlled_factor``): the
+    monitor's controller-aware prediction with the motion terms (docs/contact-validation.md
+    "The monitor's prediction with the motion"). The drift b enters the propagator exactly
+    (``controlled_contact.peak_kernel``); the channel masses are taken at t_e = t*/2, half
+    the frozen contact's peak time (for the free arm the first-order result F_ISO(1 − πγ/8)).
+    The force factor is F/F_ISO at v_c, the limit factor at max(v_c, v_max/κ): the
+    governor's bound v_max/factor is taken at its limit, not at the present speed.
+    v_max [m/s] is the ISO one; arguments as ``motion_inputs``."""
+    a_r, a_n = channel_kernel(J, J_c, u, M_inv)
+    if not a_r + a_n > 0.0:
+        return 1.0, 1.0
+    kappa, peak_time = peak_kernel(a_r, a_n, m_H, k, kp, kv, kn, 0.0)
+    base = max(1.0, kappa)
+    ok, a_r_rate, a_n_rate, drift = motion_inputs(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, kn)
+    if not (ok and math.isfinite(a_r_rate) and math.isfinite(a_n_rate) and math.isfinite(drift)):
+        return base, base
+    omega = math.sqrt(k * (1.0 / m_H + a_r + a_n))
+    t_e = 0.5 * peak_time / omega
+    a_r_e, a_n_e = a_r + a_r_rate * t_e, a_n + a_n_rate * t_e
+    if not a_r_e + a_n_e > 0.0:
+        a_r_e, a_n_e = a_r, a_n
+    if drift == 0.0 and a_r_e == a_r and a_n_e == a_n:          # at rest: nothing moves
+        return base, base
+    omega_e = math.sqrt(k * (1.0 / m_H + a_r_e + a_n_e))
+    limit_speed = v_max / base
+    speeds = (max(v_c, limit_speed), v_c)
+    factors = np.empty(2)
+    for i in range(2):
+        beta = drift / (omega_e * speeds[i]) if speeds[i] > 0.0 else math.inf
+        if i == 1 and (speeds[1] == speeds[0] or not v_c > 0.0):   # the same, or F_ISO = 0
+            factors[1] = factors[0]
+        elif not abs(beta) <= MAX_DRIFT_RATIO:
+            factors[i] = base
+        else:
+            peak = peak_kernel(a_r_e, a_n_e, m_H, k, kp, kv, kn, beta)[0]
+            factors[i] = max(base, peak * omega / omega_e)
+    return factors[1], factors[0]
