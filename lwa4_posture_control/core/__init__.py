@@ -32,7 +32,7 @@ _PUBLIC = {
     "ForceDirection": "control.force_direction",
     "BodyModel": "safety.body_model",
     "load_body_model": "safety.body_model",
-    "BodyPoints": "safety.contact",
+    "BodyPoints": "safety.body_points",
     "ContactMonitor": "safety.contact",
     "GovernorSettings": "safety.governor",
     "SpeedGovernor": "safety.governor",
