@@ -31,7 +31,7 @@ the cycle's person and the path's x′ (ẋ_d at σ = 1).
 Speed governor (``speed_governor: iso_ts_15066``; ``governor.py``): the trajectory is sampled
 at its own time τ = t − t_start − held − ∫(1 − σ)dt, and x_d, ẋ_d = σx′, ẍ_d = σ²x″ + σ̇x′
 are commanded; the self-motion's g (the objective's, at the tip or at the contact point) is
-scaled by s with ġ ← sġ + ṡg. Its constraints are the closest pair, its neighbouring links and
+scaled by s with ġ ← sġ + ṡg. Its constraints are the closest pair, the next closest links and
 the closest pair of every other body point within pfl_distance (``_governor_constraints``).
 ``Step.governor`` reports σ, τ and the prediction. With
 ``off`` (the default) none of this runs: the torques are bit for bit those without it, and
@@ -116,7 +116,7 @@ class ControlSession:
         self.governor = SpeedGovernor(config.governor)
         self._governor_config = config
         self._governor_cycle = 0           # governed cycles with a near person (neighbour turns)
-        self._neighbour_constraints = {}   # side (0: link − 1, 1: link + 1) -> (key, cycle, within)
+        self._neighbour_constraints = {}   # side (0, 1: next closest links) -> (key, cycle, within)
         self._constraint_table = None      # the governor's rows (``_governor_constraints``)
         self._body_constraints = {}        # body index -> (cycle refreshed, may bind)
         self._margin_time = 0.0            # governor's entry_time + dt of this cycle [s]
@@ -251,8 +251,8 @@ class ControlSession:
 
     def _governor_constraints(self, state, contact) -> ConstraintTable:
         """The governor's constraints (governor.ConstraintTable): row 0 the closest pair, rows
-        1 and 2 the closest pairs of the adjacent links to the same body point within
-        pfl_distance (the closest pair often switches between neighbouring links, and the
+        1 and 2 the closest pairs of the two next closest links to the same body point
+        (``_neighbour_links``) that may bind (the closest pair often switches between them, and the
         governor's target must not jump when it does). The two neighbours are evaluated on
         alternate cycles (each costs a contact evaluation); the other's row, a and b included,
         is then one cycle old, a change of a, b and v_max far below the governor's tolerance
@@ -269,7 +269,7 @@ class ControlSession:
         self._other_body_constraints(state, contact, table, bodies)
         monitor, cache = self.contact_monitor, self._neighbour_constraints
         self._governor_cycle += 1
-        for side, link in enumerate((contact.link_index - 1, contact.link_index + 1)):
+        for side, link in enumerate(self._neighbour_links(contact)):
             row = 1 + side
             if not 0 <= link < len(monitor.link_names):
                 table.keep(row, False)
@@ -288,6 +288,14 @@ class ControlSession:
             else:
                 table.keep(row, cached[2])
         return table
+
+    def _neighbour_links(self, contact) -> tuple:
+        """Rows 1 and 2 of ``_governor_constraints``: the two links next closest to the closest
+        pair's body point (-1 where the arm has fewer), the links the closest pair switches to.
+        Not the links before and after in the monitor's order: on a branching chain (a hand
+        with two fingers) those need not be the neighbours, and the pair jumps past them."""
+        links = self.contact_monitor.next_closest_links(contact.body_index, contact.link_index, 2)
+        return tuple(links) + (-1,) * (2 - len(links))
 
     def _may_bind(self, contact, state) -> bool:
         """Whether ``contact`` is within the distance from which it may bind: its

@@ -72,7 +72,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...errors import InvalidInput
-from .contact import P_DIRECTION, P_DISTANCE, P_JACOBIAN, P_PERMISSIBLE_SPEED, packed_size
+from .contact import (P_BODY_INDEX, P_DIRECTION, P_DISTANCE, P_JACOBIAN, P_LINK,
+                      P_PERMISSIBLE_SPEED, packed_size)
 from ..numerics.jit import jit
 from ..robot.model import AXES_RATE_ROWS, AXES_ROWS, J_ROWS, JDOT_ROWS, kernel_vector
 from ..control.objectives import force_measure_terms
@@ -158,9 +159,13 @@ def scaled_reference(sigma: float, sigma_rate: float, x, x_prime, x_second):
 #: and after its link (``ControlSession``)
 CONSTRAINT_ROWS = 3
 # columns of ``ConstraintTable.rows``: in use, a and b to be computed from the packed contact
-# this cycle, then d [m], v_max, a, b [m/s]
+# this cycle, then d [m], v_max, a, b [m/s]; the pair's key (link, body point; 0: none), the age of
+# a [s] (time since it was computed) and its rate ȧ [m/s²] (``path_speed_rate``)
 (C_ACTIVE, C_FRESH, C_DISTANCE, C_PERMISSIBLE_SPEED, C_PATH_SPEED,
- C_SELF_MOTION_SPEED) = range(6)
+ C_SELF_MOTION_SPEED, C_KEY, C_AGE, C_PATH_SPEED_RATE) = range(9)
+COLUMNS = C_PATH_SPEED_RATE + 1
+#: keys of a pair in C_KEY: 1 + link · PAIR_KEY_STRIDE + body point
+PAIR_KEY_STRIDE = 1 << 16
 
 
 @jit
@@ -172,14 +177,23 @@ def acting_distance(pfl_distance, path_speed, self_motion_speed, margin_time):
 
 
 @jit
+def ahead_path_speed(path_speed, path_speed_rate, margin_time):
+    """a + margin_time·max(ȧ, 0) [m/s]: the path's approach speed a pair may reach while σ
+    falls to its target (module docstring, "Looking ahead"), ȧ [m/s²] its measured rate."""
+    return path_speed + margin_time * _larger(path_speed_rate, 0.0)
+
+
+@jit
 def constraint_targets(rows, safety_factor, pfl_distance, self_motion_scale, margin_time):
     """(σ*, s*): the smallest targets over the active ``rows`` (``ConstraintTable`` columns)
     within their ``acting_distance`` (``pfl_distance`` [m] plus ``margin_time`` [s] of their
-    approach), with V = safety_factor·v_max and the self-motion scale s of the last cycle
-    (module docstring: s* = min(1, V/b), σ* = clamp((V − s·max(b, 0))/a, 0, 1))."""
+    approach), with V = safety_factor·v_max, the self-motion scale s of the last cycle and the
+    path's approach speed looked ahead by margin_time (``ahead_path_speed``; module docstring:
+    s* = min(1, V/b), σ* = clamp((V − s·max(b, 0))/a, 0, 1))."""
     path_target = self_target = 1.0
     for i in range(rows.shape[0]):
-        a, b = rows[i, C_PATH_SPEED], rows[i, C_SELF_MOTION_SPEED]
+        a = ahead_path_speed(rows[i, C_PATH_SPEED], rows[i, C_PATH_SPEED_RATE], margin_time)
+        b = rows[i, C_SELF_MOTION_SPEED]
         if (rows[i, C_ACTIVE] == 0.0
                 or rows[i, C_DISTANCE] > acting_distance(pfl_distance, a, b, margin_time)):
             continue
@@ -192,6 +206,18 @@ def constraint_targets(rows, safety_factor, pfl_distance, self_motion_scale, mar
     return path_target, self_target
 
 
+@jit
+def path_speed_rate(key, path_speed, keys, ages, speeds):
+    """ȧ [m/s²] of the pair ``key``: (a − a_before)/age against the youngest row of the last
+    cycle's ``keys`` with the same pair (a_before in ``speeds``, computed ``ages`` [s] ago);
+    0 where none holds it (a pair new to the table: no look-ahead, as without it)."""
+    best = -1
+    for j in range(keys.shape[0]):
+        if keys[j] == key and ages[j] > 0.0 and (best < 0 or ages[j] < ages[best]):
+            best = j
+    return 0.0 if best < 0 else (path_speed - speeds[best]) / ages[best]
+
+
 class ConstraintTable:
     """The arm points the governor limits in one cycle, as ``governed_cycle`` reads them: row i
     of ``contacts`` holds a contact's packed values (contact.py's layout, for J_c, u_c, d and
@@ -202,7 +228,7 @@ class ConstraintTable:
 
     def __init__(self, n: int, rows: int = CONSTRAINT_ROWS):
         self.contacts = np.zeros((rows, packed_size(n)))
-        self.rows = np.zeros((rows, C_SELF_MOTION_SPEED + 1))
+        self.rows = np.zeros((rows, COLUMNS))
 
     def refresh(self, row: int, contact) -> None:
         """Row ``row`` is ``contact`` (a ``Contact``), its a and b computed this cycle."""
@@ -266,7 +292,10 @@ def governed_cycle(state, u_in, u_rate, settings, subtask, contacts, rows, const
         J_pinv, A_inv, N = np.empty((n, m)), np.empty((m, m)), np.empty((n, n))
         pseudo_inverse_into(J, settings[K_SIGMA_THRESHOLD], settings[K_LAMBDA_MAX], J_pinv, A_inv, N)
         w = np.empty(n)
+        dt = cycle[V_DT]
+        keys, ages, speeds = rows[:, C_KEY].copy(), rows[:, C_AGE] + dt, rows[:, C_PATH_SPEED].copy()
         for i in range(rows.shape[0]):
+            rows[i, C_AGE] += dt
             if rows[i, C_ACTIVE] == 0.0 or rows[i, C_FRESH] == 0.0:
                 continue
             packed = contacts[i]
@@ -279,6 +308,9 @@ def governed_cycle(state, u_in, u_rate, settings, subtask, contacts, rows, const
             rows[i, C_DISTANCE] = packed[P_DISTANCE]
             rows[i, C_PERMISSIBLE_SPEED] = packed[P_PERMISSIBLE_SPEED]
             rows[i, C_PATH_SPEED], rows[i, C_SELF_MOTION_SPEED] = a, b
+            key = 1.0 + packed[P_LINK] * PAIR_KEY_STRIDE + packed[P_BODY_INDEX]
+            rows[i, C_PATH_SPEED_RATE] = path_speed_rate(key, a, keys, ages, speeds)
+            rows[i, C_KEY], rows[i, C_AGE] = key, 0.0
         cycle[V_PATH_TARGET], cycle[V_SELF_TARGET] = constraint_targets(
             rows, settings[K_SAFETY_FACTOR], settings[K_PFL_DISTANCE], cycle[V_SCALE],
             settings[K_ENTRY_TIME] + cycle[V_DT])
@@ -335,12 +367,14 @@ class SpeedGovernor:
         self._last_time = None
         self._cycle = self._idle_table = None            # ``govern``'s work arrays
         self._settings_key = self._settings_values = None
+        self._constrained = False   # the last ``govern`` had a table (its rows' ages are current)
 
     def restart(self) -> None:
         """A new episode (trajectory restarted): τ from 0; σ and s keep their values, at rest."""
         self.lag = 0.0
         self.path.rate = self.self_motion.rate = 0.0
         self._last_time = None
+        self._constrained = False
 
     def advance(self, time: float, moving: bool = True) -> float:
         """Integrate τ̇ = σ up to ``time`` [s]: σ ran linearly from the last cycle's value to this
@@ -369,9 +403,10 @@ class SpeedGovernor:
 
     def targets(self, status: str, constraints, period: float = 1e-3):
         """(σ*, s*, reason, V of the first constraint) for the person ``status`` (``person.py``)
-        and ``constraints``: (contact, a, b) per arm point near the person — the closest pair
-        first, then e.g. its neighbours on the adjacent links — with the approach speeds a, b
-        [m/s] of ``approach_speeds``, each binding within its ``acting_distance`` (one control
+        and ``constraints``: (contact, a, b) or (contact, a, b, ȧ) per arm point near the person
+        — the closest pair first, then e.g. its neighbours on the adjacent links — with the
+        approach speeds a, b [m/s] of ``approach_speeds`` and a's rate ȧ [m/s²] (0 if not
+        given; ``path_speed_rate``), each binding within its ``acting_distance`` (one control
         ``period`` [s] included). The targets are the smallest over the constraints, so a
         switch of the closest pair between them is no jump of σ*."""
         decided = self._status_targets(status)
@@ -380,8 +415,10 @@ class SpeedGovernor:
         if not constraints:          # fresh, but no arm point within pfl_distance
             return 1.0, 1.0, FAR, math.nan
         settings = self.settings
-        rows = np.array([(1.0, 0.0, contact.distance, contact.permissible_speed, a, b)
-                         for contact, a, b in constraints], dtype=float)
+        rows = np.zeros((len(constraints), COLUMNS))
+        for i, (contact, a, b, *rate) in enumerate(constraints):
+            rows[i, :C_SELF_MOTION_SPEED + 1] = (1.0, 0.0, contact.distance, contact.permissible_speed, a, b)
+            rows[i, C_PATH_SPEED_RATE] = rate[0] if rate else 0.0
         margin_time = entry_time(self.path.rate_limit, self.path.acceleration_limit) + period
         path_target, self_target = constraint_targets(rows, settings.safety_factor,
                                                       settings.pfl_distance, self.self_motion.value,
@@ -403,7 +440,7 @@ class SpeedGovernor:
         self.path.step(path_target, dt)
         predicted = math.nan
         if reason == LIMITED:
-            _, a, b = constraints[0]
+            _, a, b = constraints[0][:3]
             predicted = sigma * a + s * b
         return GovernorState(sigma, self.path.rate, path_time, s, self.self_motion.rate,
                              path_target, reason, predicted, budget)
@@ -429,6 +466,7 @@ class SpeedGovernor:
         """
         path, self_motion = self.path, self.self_motion
         if table is None:
+            self._constrained = False
             path_target, self_target, reason = self._status_targets(status) or (1.0, 1.0, FAR)
             if (path_target == self_target == path.value == self_motion.value == 1.0
                     and path.rate == self_motion.rate == 0.0):   # at rest at full speed
@@ -461,6 +499,9 @@ class SpeedGovernor:
             self._settings_values = self._pack_settings(damping, gain)
             self._settings_key = (self.settings, damping, gain)
         rows = table if table is not None else self._idle_table
+        if table is not None and not self._constrained:
+            table.rows[:, C_KEY] = 0.0     # a from before a gap: no rate (``path_speed_rate``)
+        self._constrained = table is not None
         scaled = governed_cycle(state.values, u, u_rate, self._settings_values, kind, rows.contacts,
                                 rows.rows, table is not None, kernel_vector(x_prime, 3, "x_prime"),
                                 kernel_vector(x_second, 3, "x_second"), cycle)

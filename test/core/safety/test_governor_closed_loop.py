@@ -56,13 +56,13 @@ def _run(config, duration, human_at):
 
 
 def _assert_tracks_while_sigma_changes(t, sigma, error, max_rate):
-    """The issue's target, tip error ≤ 0.01 mm after 2 s, in a run where σ changes at up to
-    ``max_rate`` [1/s]: x_d, ẋ_d, ẍ_d are one curve (test_governor.py), so eq. (2)'s
-    feed-forward holds whatever σ does."""
+    """The issue's target, tip error ≤ 0.01 mm after 2 s, in a run where σ changes at least at
+    ``max_rate`` [1/s] (and within the follower's RATE_LIMIT): x_d, ẋ_d, ẍ_d are one curve
+    (test_governor.py), so eq. (2)'s feed-forward holds whatever σ does."""
     rate = np.abs(np.diff(sigma)) / np.diff(t)
     after = t >= 2.0
     print(f"max |σ̇| {rate.max():.2f} /s, max tip error after 2 s {1e3 * error[after].max():.4f} mm")
-    assert rate.max() == pytest.approx(max_rate, rel=0.01)
+    assert max_rate * (1.0 - 1e-9) <= rate.max() <= RATE_LIMIT * (1.0 + 1e-9)
     assert error[after].max() <= 1e-5
 
 
