@@ -1,0 +1,74 @@
+"""The governor's strict bound (issue 19, point 6) on a fast arm, the Franka Panda, in short
+closed loops (controller ↔ simulator) cut from the posture suite's scenarios at the samples
+where it failed (docs/speed-governor.md, "Looking ahead"):
+
+- the path starts from rest with the tip already within pfl_distance of a face: a grows with
+  the path's acceleration while σ still falls (face_beside_wide_swing, the first 0.3 s);
+- the hand slides past a face at 1.8 m/s: its approach speed along u_c turns from receding to
+  approaching at ~9 m/s², faster than σ falls from 1 within entry_time, unless the target looks
+  ahead by the measured rate ȧ (person_walking_through, objective none, up to 2.35 s);
+- the closest pair jumps from the right finger to the hand, which is not next to it in the
+  monitor's link order (person_walking_through, maximize_pfl_speed, up to 1.7 s).
+
+Checked with ``governor_metrics`` as the suite checks it, on the simulated approach speed v_c:
+v_c ≤ v_max at every sample within pfl_distance and v_c ≤ safety_factor·v_max (within
+BOUND_TOLERANCE) at every settled one. Each run also asserts that the governor limited the
+path there (σ < 1 with the pair within pfl_distance), so the check is not vacuous."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from lwa4_posture_control.core.control.session import ControlSession
+from lwa4_posture_control.core.offline.experiment import governor_metrics
+from lwa4_posture_control.core.robot.simulator import ArmSimulator
+from lwa4_posture_control.core.safety.governor import BOUND_TOLERANCE
+from lwa4_posture_control.pfl_bench.scenario import load_suite
+
+RATE = 1000.0
+CASES = {"start_within_the_zone": ("face_beside_wide_swing", "none", 0.3),
+         "hand_sliding_past_the_face": ("person_walking_through", "none", 2.35),
+         "pair_jumping_finger_to_hand": ("person_walking_through", "maximize_pfl_speed", 1.7)}
+
+
+@pytest.fixture(scope="module")
+def panda_suite():
+    suite = {scenario.name: scenario for scenario in load_suite(robot="panda")}
+    return suite, next(iter(suite.values())).model()
+
+
+def _run(scenario, objective, model):
+    config = scenario.controller_config(objective, governed=True)
+    session, sim = ControlSession(model, config), ArmSimulator(model, scenario.q0, dt=1.0 / RATE)
+    names = ("t", "path_time", "speed_scaling", "speed_budget", "approach_speed",
+             "contact_distance", "speed_ratio")
+    log = {name: np.full(int(round(scenario.duration * RATE)), np.nan) for name in names}
+    tau = 0.0
+    for k in range(log["t"].size):
+        step = session.step(sim.q, sim.qd, k / RATE, body_points=scenario.person_at(tau))
+        tau = step.path_time
+        log["t"][k], log["path_time"][k], log["speed_scaling"][k] = k / RATE, tau, step.speed_scaling
+        log["speed_budget"][k] = step.governor.speed_budget
+        if step.contact is not None:
+            c = step.contact
+            log["approach_speed"][k], log["contact_distance"][k] = c.approach_speed, c.distance
+            log["speed_ratio"][k] = c.approach_speed / c.permissible_speed
+        sim.step(step.output.tau, 1.0 / RATE)
+    return log, config
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_the_strict_bound_holds_on_the_panda(panda_suite, case):
+    name, objective, duration = CASES[case]
+    suite, model = panda_suite
+    log, config = _run(dataclasses.replace(suite[name], duration=duration), objective, model)
+    near = np.nan_to_num(log["contact_distance"], nan=np.inf) <= config.pfl_distance
+    assert np.any(near & (log["speed_scaling"] < 0.9)), "the governor did not limit the path here"
+    metrics = governor_metrics({**log, "pfl_distance": config.pfl_distance, "dt": 1.0 / RATE}, np.inf)
+    worst = float(np.max(log["speed_ratio"][near]))
+    print(f"{case}: max v_c/v_max within pfl_distance {worst:.3f}, settled v_c/V "
+          f"{metrics['bound_max_ratio_settled']:.3f}")
+    assert worst <= 1.0
+    assert metrics["bound_max_ratio_settled"] <= 1.0 + BOUND_TOLERANCE
+    assert metrics["bound_held"]
