@@ -45,9 +45,14 @@ than joints, 2Σ_j C(q, e_j)ᵀΛ[:, j], Λ = Σ_i κ_i λ_iλ_iᵀ (C is linear
 The sub-task (``PflSpeedSubtask``). g* = −k·``GAIN_SCALE``·∇f, then scaled so that the
 self-motion's own approach b_i = w_iᵀN g of every pair within D stays within
 ``BUDGET_SHARE``·V_i (the governor charges b against the same budget, governor.py). g* is
-evaluated every ``UPDATE_PERIOD`` [s] and the applied g ramps linearly from its value to the
-new g* over the next period, with ġ the ramp's slope: g is continuous and eq. (4) is
-consistent with the g applied.
+evaluated every ``UPDATE_PERIOD`` [s] and the applied g ramps linearly from its value toward
+the new g* at the slope (g* − g)/``RAMP_TIME``, with ġ the ramp's slope: g is continuous and
+eq. (4) is consistent with the g applied. RAMP_TIME is the governor's entry_time (0.072 s,
+the order of the time σ needs to follow a target, follower.py): the self-motion's own approach
+b = wᵀN g then changes slowly enough for the governor, which looks b ahead by its rate, to make
+room for it (a ramp of one UPDATE_PERIOD raised v_c past safety_factor·v_max by up to 13 % on
+the Panda: σ was still rising when b grew). Longer ramps (stop_time(1) = 0.14 s) let the
+applied g lag the budget-checked g* too far behind a pair entering pfl_distance.
 Without a fresh person (none, stale) g* = 0: the ramp takes the self-motion to rest.
 """
 
@@ -64,6 +69,7 @@ from ..numerics.pseudo_inverse import pseudo_inverse_into
 from ..numerics.small_linalg import dot, mat_t_vec, mat_vec
 from ..robot.model import AXES_ROWS, J_ROWS, M_ROW, ArmState
 from ..safety.contact import BodyPoints, Contact, ContactMonitor
+from ..safety.follower import entry_time
 
 SMOOTHNESS = 4.0           # β of the smooth maximum [1]
 CLEARANCE_BAND = 0.05      # δ [m]: c(d) rises from 0 at D to 1 at D − δ
@@ -72,6 +78,7 @@ GAIN_SCALE = 1.0           # rad/s per unit of ∇f (times the objective gain k)
 BUDGET_SHARE = 0.5         # b_i ≤ this share of V_i
 UPDATE_PERIOD = 0.01       # s between evaluations of g*
 _TIME_EPSILON = 1e-9   # s: cycle times k/rate land on the period up to rounding
+RAMP_TIME = entry_time()   # s: g's ramp from one g* to the next (module docstring)
 
 # columns of ``NearPairs.params``: the sphere's radius [m], the region's F_T [N], m_H [kg], k [N/m]
 R_RADIUS, R_FORCE_LIMIT, R_MASS, R_STIFFNESS = range(4)
@@ -475,10 +482,10 @@ class PflSpeedSubtask:
         return self.value, g, g_rate
 
     def _ramp(self, time: float):
-        """(g, ġ) of the ramp from ``_from`` to ``_to`` over UPDATE_PERIOD from ``_start``."""
+        """(g, ġ) of the ramp from ``_from`` toward ``_to`` over RAMP_TIME from ``_start``."""
         if self._start is None:
             return self._from.copy(), np.zeros_like(self._from)
-        if time - self._start >= UPDATE_PERIOD - _TIME_EPSILON:
+        if time - self._start >= RAMP_TIME - _TIME_EPSILON:
             return self._to.copy(), np.zeros_like(self._to)
-        slope = (self._to - self._from) / UPDATE_PERIOD
+        slope = (self._to - self._from) / RAMP_TIME
         return self._from + slope * (time - self._start), slope

@@ -46,13 +46,31 @@ Within pfl_distance the monitor's v_max is the controller-aware one (v_max/κ, �
 it the ISO one v_max,ISO = κ·v_max, so V falls by κ at the boundary: σ* falls with it, and
 meanwhile v_c ≤ safety_factor·v_max,ISO = safety_factor·κ·v_max < v_max for κ < 1/safety_factor.
 
+Looking ahead. σ* = V/a holds the bound at the a of this cycle, but a changes while σ falls
+to σ*: when the path accelerates from rest with the arm already within pfl_distance, and when
+a link slides past a face (its closest point moves along the link, u_c turns, and a goes from
+receding to approaching at ~9 m/s² on the Panda, 1.8 m/s past the face; the contact's own
+u̇_c, that of a point held in the link, has the opposite sign there). The self-motion's b
+changes likewise when the objective's g moves to a new g*. So each row's a and b are looked
+ahead by their measured rates over margin_time (``ahead_speed``):
+
+    a ← a + margin_time·max(ȧ, 0),   b ← b + margin_time·max(ḃ, 0)
+
+with ȧ = (a − a_before)/age from the youngest row of the last cycle that held the same pair
+(link, body point; ``previous_row``: the pair may move between rows as the closest pair
+switches); 0 for a pair new to the table, or after a cycle without a table. The self-motion
+is charged at the highest scale it may have meanwhile, s̄ = max(s, min(1, V/b)) (s moves
+toward s* ≤ min(1, V/b)): σ* = clamp((V − s̄·max(b, 0))/a, 0, 1). A falling a or b is not
+credited (receding may stop at any moment).
+
 Switches of the closest pair. The closest pair often jumps between neighbouring links (the
 forearm and the wrist pass the person side by side), and with it a and v_max: a target taken
 from the closest pair alone would jump, and σ could only follow within T_stop. So the targets
-are the smallest over the closest pair and the closest pairs of the adjacent links to the same
-body point that are within pfl_distance (``ControlSession``; ``targets``; the two
-neighbours are re-evaluated on alternate cycles): when the closest pair switches, the binding
-constraint was already active.
+are the smallest over the closest pair and the closest pairs of the two next closest links to
+the same body point that may bind (``ControlSession``; ``targets``; the two are re-evaluated on
+alternate cycles): distances change continuously, so the closest pair switches to one of them,
+and the binding constraint was already active. (Not the links before and after in the
+monitor's order: the Panda's pair jumps from a finger to the hand, two links apart.)
 
 One compiled call per cycle. While the governor acts, ``SpeedGovernor.govern`` runs the whole
 cycle above in one kernel (jit.py), ``governed_cycle``: the objective's g (or the one given),
@@ -160,10 +178,10 @@ def scaled_reference(sigma: float, sigma_rate: float, x, x_prime, x_second):
 CONSTRAINT_ROWS = 3
 # columns of ``ConstraintTable.rows``: in use, a and b to be computed from the packed contact
 # this cycle, then d [m], v_max, a, b [m/s]; the pair's key (link, body point; 0: none), the age of
-# a [s] (time since it was computed) and its rate ȧ [m/s²] (``path_speed_rate``)
+# a and b [s] (time since they were computed) and their rates ȧ, ḃ [m/s²] (``previous_row``)
 (C_ACTIVE, C_FRESH, C_DISTANCE, C_PERMISSIBLE_SPEED, C_PATH_SPEED,
- C_SELF_MOTION_SPEED, C_KEY, C_AGE, C_PATH_SPEED_RATE) = range(9)
-COLUMNS = C_PATH_SPEED_RATE + 1
+ C_SELF_MOTION_SPEED, C_KEY, C_AGE, C_PATH_SPEED_RATE, C_SELF_MOTION_SPEED_RATE) = range(10)
+COLUMNS = C_SELF_MOTION_SPEED_RATE + 1
 #: keys of a pair in C_KEY: 1 + link · PAIR_KEY_STRIDE + body point
 PAIR_KEY_STRIDE = 1 << 16
 
@@ -177,45 +195,48 @@ def acting_distance(pfl_distance, path_speed, self_motion_speed, margin_time):
 
 
 @jit
-def ahead_path_speed(path_speed, path_speed_rate, margin_time):
-    """a + margin_time·max(ȧ, 0) [m/s]: the path's approach speed a pair may reach while σ
-    falls to its target (module docstring, "Looking ahead"), ȧ [m/s²] its measured rate."""
-    return path_speed + margin_time * _larger(path_speed_rate, 0.0)
+def ahead_speed(speed, rate, margin_time):
+    """v + margin_time·max(v̇, 0) [m/s]: the approach speed (a or b) a pair may reach while σ
+    falls to its target (module docstring, "Looking ahead"), v̇ [m/s²] its measured rate."""
+    return speed + margin_time * _larger(rate, 0.0)
 
 
 @jit
 def constraint_targets(rows, safety_factor, pfl_distance, self_motion_scale, margin_time):
     """(σ*, s*): the smallest targets over the active ``rows`` (``ConstraintTable`` columns)
     within their ``acting_distance`` (``pfl_distance`` [m] plus ``margin_time`` [s] of their
-    approach), with V = safety_factor·v_max, the self-motion scale s of the last cycle and the
-    path's approach speed looked ahead by margin_time (``ahead_path_speed``; module docstring:
-    s* = min(1, V/b), σ* = clamp((V − s·max(b, 0))/a, 0, 1))."""
+    approach), with V = safety_factor·v_max, a and b looked ahead by margin_time
+    (``ahead_speed``) and the highest self-motion scale s̄ = max(s, min(1, V/b)) that s may
+    have meanwhile (it moves from s of the last cycle toward s* ≤ min(1, V/b)); module docstring:
+    s* = min(1, V/b), σ* = clamp((V − s̄·max(b, 0))/a, 0, 1)."""
     path_target = self_target = 1.0
     for i in range(rows.shape[0]):
-        a = ahead_path_speed(rows[i, C_PATH_SPEED], rows[i, C_PATH_SPEED_RATE], margin_time)
-        b = rows[i, C_SELF_MOTION_SPEED]
+        a = ahead_speed(rows[i, C_PATH_SPEED], rows[i, C_PATH_SPEED_RATE], margin_time)
+        b = ahead_speed(rows[i, C_SELF_MOTION_SPEED], rows[i, C_SELF_MOTION_SPEED_RATE], margin_time)
         if (rows[i, C_ACTIVE] == 0.0
                 or rows[i, C_DISTANCE] > acting_distance(pfl_distance, a, b, margin_time)):
             continue
         budget = safety_factor * rows[i, C_PERMISSIBLE_SPEED]
+        highest = 1.0
         if b > budget:
-            self_target = _smaller(self_target, budget / b)
-        remaining = budget - self_motion_scale * _larger(b, 0.0)
+            highest = budget / b
+            self_target = _smaller(self_target, highest)
+        remaining = budget - _larger(self_motion_scale, highest) * _larger(b, 0.0)
         if a > 0.0:
             path_target = _smaller(path_target, _smaller(_larger(remaining / a, 0.0), 1.0))
     return path_target, self_target
 
 
 @jit
-def path_speed_rate(key, path_speed, keys, ages, speeds):
-    """ȧ [m/s²] of the pair ``key``: (a − a_before)/age against the youngest row of the last
-    cycle's ``keys`` with the same pair (a_before in ``speeds``, computed ``ages`` [s] ago);
-    0 where none holds it (a pair new to the table: no look-ahead, as without it)."""
+def previous_row(key, keys, ages):
+    """The youngest row of the last cycle's ``keys`` that holds the pair ``key`` (its a and b
+    computed ``ages`` [s] ago), or -1: the rates ȧ = (a − a_before)/age, ḃ likewise, are 0 for
+    a pair new to the table (no look-ahead, as without it)."""
     best = -1
     for j in range(keys.shape[0]):
         if keys[j] == key and ages[j] > 0.0 and (best < 0 or ages[j] < ages[best]):
             best = j
-    return 0.0 if best < 0 else (path_speed - speeds[best]) / ages[best]
+    return best
 
 
 class ConstraintTable:
@@ -293,7 +314,8 @@ def governed_cycle(state, u_in, u_rate, settings, subtask, contacts, rows, const
         pseudo_inverse_into(J, settings[K_SIGMA_THRESHOLD], settings[K_LAMBDA_MAX], J_pinv, A_inv, N)
         w = np.empty(n)
         dt = cycle[V_DT]
-        keys, ages, speeds = rows[:, C_KEY].copy(), rows[:, C_AGE] + dt, rows[:, C_PATH_SPEED].copy()
+        keys, ages = rows[:, C_KEY].copy(), rows[:, C_AGE] + dt
+        path_speeds, self_speeds = rows[:, C_PATH_SPEED].copy(), rows[:, C_SELF_MOTION_SPEED].copy()
         for i in range(rows.shape[0]):
             rows[i, C_AGE] += dt
             if rows[i, C_ACTIVE] == 0.0 or rows[i, C_FRESH] == 0.0:
@@ -309,7 +331,11 @@ def governed_cycle(state, u_in, u_rate, settings, subtask, contacts, rows, const
             rows[i, C_PERMISSIBLE_SPEED] = packed[P_PERMISSIBLE_SPEED]
             rows[i, C_PATH_SPEED], rows[i, C_SELF_MOTION_SPEED] = a, b
             key = 1.0 + packed[P_LINK] * PAIR_KEY_STRIDE + packed[P_BODY_INDEX]
-            rows[i, C_PATH_SPEED_RATE] = path_speed_rate(key, a, keys, ages, speeds)
+            before = previous_row(key, keys, ages)
+            rows[i, C_PATH_SPEED_RATE] = rows[i, C_SELF_MOTION_SPEED_RATE] = 0.0
+            if before >= 0:
+                rows[i, C_PATH_SPEED_RATE] = (a - path_speeds[before]) / ages[before]
+                rows[i, C_SELF_MOTION_SPEED_RATE] = (b - self_speeds[before]) / ages[before]
             rows[i, C_KEY], rows[i, C_AGE] = key, 0.0
         cycle[V_PATH_TARGET], cycle[V_SELF_TARGET] = constraint_targets(
             rows, settings[K_SAFETY_FACTOR], settings[K_PFL_DISTANCE], cycle[V_SCALE],
@@ -403,10 +429,10 @@ class SpeedGovernor:
 
     def targets(self, status: str, constraints, period: float = 1e-3):
         """(σ*, s*, reason, V of the first constraint) for the person ``status`` (``person.py``)
-        and ``constraints``: (contact, a, b) or (contact, a, b, ȧ) per arm point near the person
-        — the closest pair first, then e.g. its neighbours on the adjacent links — with the
-        approach speeds a, b [m/s] of ``approach_speeds`` and a's rate ȧ [m/s²] (0 if not
-        given; ``path_speed_rate``), each binding within its ``acting_distance`` (one control
+        and ``constraints``: (contact, a, b) or (contact, a, b, ȧ, ḃ) per arm point near the
+        person — the closest pair first, then e.g. the next closest links — with the approach
+        speeds a, b [m/s] of ``approach_speeds`` and their rates ȧ, ḃ [m/s²] (0 if not given;
+        ``previous_row``), each binding within its ``acting_distance`` (one control
         ``period`` [s] included). The targets are the smallest over the constraints, so a
         switch of the closest pair between them is no jump of σ*."""
         decided = self._status_targets(status)
@@ -416,9 +442,10 @@ class SpeedGovernor:
             return 1.0, 1.0, FAR, math.nan
         settings = self.settings
         rows = np.zeros((len(constraints), COLUMNS))
-        for i, (contact, a, b, *rate) in enumerate(constraints):
+        for i, (contact, a, b, *rates) in enumerate(constraints):
             rows[i, :C_SELF_MOTION_SPEED + 1] = (1.0, 0.0, contact.distance, contact.permissible_speed, a, b)
-            rows[i, C_PATH_SPEED_RATE] = rate[0] if rate else 0.0
+            if rates:
+                rows[i, C_PATH_SPEED_RATE], rows[i, C_SELF_MOTION_SPEED_RATE] = rates
         margin_time = entry_time(self.path.rate_limit, self.path.acceleration_limit) + period
         path_target, self_target = constraint_targets(rows, settings.safety_factor,
                                                       settings.pfl_distance, self.self_motion.value,

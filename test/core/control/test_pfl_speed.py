@@ -14,7 +14,7 @@ import pytest
 
 from lwa4_posture_control.core.control.objectives import make_objective
 from lwa4_posture_control.core.control.pfl_speed import (BUDGET_SHARE, CLEARANCE_BAND, SMOOTHNESS,
-                                                         UPDATE_PERIOD, WEIGHT_CUTOFF, NearPair,
+                                                         RAMP_TIME, UPDATE_PERIOD, WEIGHT_CUTOFF, NearPair,
                                                          NearPairs, PflSpeedMeasure, PflSpeedSubtask,
                                                          T_INERTIA, T_W, budget_scale, near_pair)
 from lwa4_posture_control.core.safety.body_model import load_body_model, permissible_speed
@@ -289,7 +289,7 @@ def test_ramp_rate_is_the_rate_of_the_applied_g(model, monitor, q0):
     np.testing.assert_allclose(np.diff(gs, axis=0), rates[:-1] * dt, atol=1e-12)
     _, g, rate = subtask.subtask(state, None, len(times) * dt, x_prime, 2.0)   # the person is gone
     np.testing.assert_allclose(g, gs[-1] + rates[-1] * dt, atol=1e-12)        # g continuous
-    np.testing.assert_allclose(rate, -g / UPDATE_PERIOD, atol=1e-12)          # ramps to rest
+    np.testing.assert_allclose(rate, -g / RAMP_TIME, atol=1e-12)              # ramps to rest
 
 
 def test_registered_and_quiet_at_the_tip(model, q0):

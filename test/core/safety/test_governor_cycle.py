@@ -20,7 +20,8 @@ from lwa4_posture_control.core.safety.contact import Contact
 from lwa4_posture_control.core.control.controller import unit_direction
 from lwa4_posture_control.core.offline.experiment import PAPER_Q0
 from lwa4_posture_control.core.safety.governor import (C_ACTIVE, C_AGE, C_FRESH, C_KEY,
-                                                       C_PATH_SPEED, CONSTRAINT_ROWS, PAIR_KEY_STRIDE,
+                                                       C_PATH_SPEED, C_SELF_MOTION_SPEED, CONSTRAINT_ROWS,
+                                                       PAIR_KEY_STRIDE,
                                                        approach_speeds, scaled_reference)
 from lwa4_posture_control.core.control.objectives import MinimizeForce
 from lwa4_posture_control.core.safety.person import PERSON_FRESH, PERSON_STALE
@@ -63,7 +64,7 @@ class Reference:
                 a, b = approach_speeds(np.array(state.J), float(damping.sigma_threshold),
                                        float(damping.lambda_max), contact.jacobian,
                                        contact.direction, x_prime, np.array(subtask[1]))
-                self.kept[row] = (contact, a, b, _rate(before, _key(contact), a))
+                self.kept[row] = (contact, a, b, *_rates(before, _key(contact), a, b))
             constraints.append(self.kept[row])
         result = governor.update(dt, path_time, status, constraints)
         _, xd, xdd = scaled_reference(result.speed_scaling, result.speed_scaling_rate, None,
@@ -77,13 +78,13 @@ class Reference:
 
     @staticmethod
     def _rows_before(governor, table, dt):
-        """[(pair key, a, age [s])] of the table's rows as the last governed cycle left them
+        """[(pair key, a, b, age [s])] of the table's rows as the last governed cycle left them
         (the contacts are this cycle's already), aged by dt; none after a cycle without a table
         (the rows' a are then from before a gap)."""
         if table is None or not governor._constrained:
             return []
         rows = table.rows
-        return [(rows[i, C_KEY], rows[i, C_PATH_SPEED], rows[i, C_AGE] + dt)
+        return [(rows[i, C_KEY], rows[i, C_PATH_SPEED], rows[i, C_SELF_MOTION_SPEED], rows[i, C_AGE] + dt)
                 for i in range(rows.shape[0]) if rows[i, C_KEY] != 0.0]
 
 
@@ -91,13 +92,15 @@ def _key(contact):
     return 1.0 + contact.link_index * PAIR_KEY_STRIDE + contact.body_index
 
 
-def _rate(before, pair, a):
-    """ȧ [m/s²] of ``pair``: the difference to its youngest value before over that age; 0 if new."""
-    ages = [(age, a_before) for other, a_before, age in before if other == pair and age > 0.0]
+def _rates(before, pair, a, b):
+    """(ȧ, ḃ) [m/s²] of ``pair``: the differences to its youngest values before over that age;
+    0 if new."""
+    ages = [(age, a_before, b_before) for other, a_before, b_before, age in before
+            if other == pair and age > 0.0]
     if not ages:
-        return 0.0
-    age, a_before = min(ages, key=lambda item: item[0])
-    return (a - a_before) / age
+        return 0.0, 0.0
+    age, a_before, b_before = min(ages, key=lambda item: item[0])
+    return (a - a_before) / age, (b - b_before) / age
 
 
 def _assert_same(expected, got):
