@@ -43,8 +43,13 @@ than joints, 2Σ_j C(q, e_j)ᵀΛ[:, j], Λ = Σ_i κ_i λ_iλ_iᵀ (C is linear
 (``inertia_term``).
 
 The sub-task (``PflSpeedSubtask``). g* = −k·``GAIN_SCALE``·∇f, then scaled so that the
-self-motion's own approach b_i = w_iᵀN g of every pair within D stays within
-``BUDGET_SHARE``·V_i (the governor charges b against the same budget, governor.py). g* is
+self-motion's own approach b_i = w_iᵀN g stays within ``BUDGET_SHARE``·max(V_i − a_i, 0), the
+budget the path leaves at full speed (the governor charges b against the same budget first,
+σ*_i = (V_i − b_i)/a_i, governor.py: a share of V_i itself let the self-motion slow the path by
+up to half, and cost the Panda's face scenario 17 % of its lap), for every pair within D and
+every pair beyond it that the governor may bind before the next g* is applied
+(``BUDGET_HORIZON_TIME``: the self-motion drove a link onto the second face at 0.6 m/s from
+just beyond D). g* is
 evaluated every ``UPDATE_PERIOD`` [s] and the applied g ramps linearly from its value toward
 the new g* at the slope (g* − g)/``RAMP_TIME``, with ġ the ramp's slope: g is continuous and
 eq. (4) is consistent with the g applied. RAMP_TIME is the governor's entry_time (0.072 s,
@@ -58,6 +63,7 @@ Without a fresh person (none, stale) g* = 0: the ramp takes the self-motion to r
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -79,6 +85,11 @@ BUDGET_SHARE = 0.5         # b_i ≤ this share of V_i
 UPDATE_PERIOD = 0.01       # s between evaluations of g*
 _TIME_EPSILON = 1e-9   # s: cycle times k/rate land on the period up to rounding
 RAMP_TIME = entry_time()   # s: g's ramp from one g* to the next (module docstring)
+#: s: a pair beyond pfl_distance D counts in the budget while d ≤ D + v_fast·this, v_fast =
+#: Σ_j |w_j|·q̇_max,j its fastest approach within the joint speed limits: the time from one
+#: evaluation until the governor binds a pair entering (UPDATE_PERIOD + RAMP_TIME + entry_time)
+BUDGET_HORIZON_TIME = UPDATE_PERIOD + 2.0 * RAMP_TIME
+BUDGET_QUERY = 0.3         # m beyond D: the farthest pairs queried for the budget
 
 # columns of ``NearPairs.params``: the sphere's radius [m], the region's F_T [N], m_H [kg], k [N/m]
 R_RADIUS, R_FORCE_LIMIT, R_MASS, R_STIFFNESS = range(4)
@@ -413,9 +424,17 @@ def _budget_scale(directions, budgets, N, g, share):
     return scale
 
 
-def budget_scale(evaluation: Evaluation, g: np.ndarray, share: float = BUDGET_SHARE) -> float:
-    """The largest s ∈ [0, 1] with s·b_i ≤ share·V_i for every pair, b_i = w_iᵀN g [m/s]."""
-    return _budget_scale(evaluation.directions, evaluation.budgets, evaluation.tip.N,
+def budget_scale(evaluation: Evaluation, g: np.ndarray, share: float = BUDGET_SHARE,
+                 band: Evaluation | None = None) -> float:
+    """The largest s ∈ [0, 1] with s·b_i ≤ share·max(V_i − a_i, 0) for every pair, b_i = w_iᵀN g
+    and a_i = w_iᵀJ⁺x′ [m/s]: the self-motion may use only the budget the path leaves at full
+    speed (module docstring), over ``evaluation``'s pairs and those of ``band`` (pairs beyond
+    pfl_distance that the governor may already bind, same state and x′)."""
+    directions, budgets = evaluation.directions, evaluation.budgets
+    if band is not None and band.budgets.size:
+        directions, budgets = np.vstack((directions, band.directions)), np.concatenate((budgets, band.budgets))
+    slack = np.maximum(budgets - directions @ evaluation.tip.v, 0.0)
+    return _budget_scale(np.ascontiguousarray(directions), slack, evaluation.tip.N,
                          np.ascontiguousarray(g, dtype=float), float(share))
 
 
@@ -444,17 +463,33 @@ class PflSpeedSubtask:
         if body_points is None or not np.any(x_prime):
             return 1.0, np.zeros(n)
         monitor = self.monitor
-        near = monitor.near_points(state, body_points, self.measure.pfl_distance)
-        if not near:
+        distance = self.measure.pfl_distance
+        near = monitor.near_points(state, body_points, distance + BUDGET_QUERY)
+        inside = [pair for pair in near if pair[3] <= distance]
+        if not inside:
             return 1.0, np.zeros(n)
+        evaluation = self.measure.evaluate(state, self._pairs(state, body_points, inside), x_prime)
+        band = [pair for pair in near if pair[3] > distance]
+        if band:
+            band_pairs = self.measure.evaluate(state, self._pairs(state, body_points, band), x_prime,
+                                               gradient=False)
+            fastest = np.abs(band_pairs.directions) @ monitor.model.limits.velocity
+            reach = distance + fastest * BUDGET_HORIZON_TIME
+            keep = np.array([pair[3] for pair in band]) <= reach
+            band_pairs = dataclasses.replace(band_pairs, directions=band_pairs.directions[keep],
+                                             budgets=band_pairs.budgets[keep])
+        else:
+            band_pairs = None
+        g = -gain * GAIN_SCALE * evaluation.gradient
+        return evaluation.value, budget_scale(evaluation, g, band=band_pairs) * g
+
+    def _pairs(self, state: ArmState, body_points: BodyPoints, near) -> NearPairs:
+        """``NearPairs`` of ``near_points`` tuples."""
         _, bodies, joints, _, world_points = zip(*near)
         bodies = np.array(bodies)
-        pairs = self.measure.pairs_at(state.q, np.array(joints), np.array(world_points),
-                                      monitor.model._base, body_points.points[bodies],
-                                      self._body_params(body_points)[bodies])
-        evaluation = self.measure.evaluate(state, pairs, x_prime)
-        g = -gain * GAIN_SCALE * evaluation.gradient
-        return evaluation.value, budget_scale(evaluation, g) * g
+        return self.measure.pairs_at(state.q, np.array(joints), np.array(world_points),
+                                     self.monitor.model._base, body_points.points[bodies],
+                                     self._body_params(body_points)[bodies])
 
     def _body_params(self, body_points: BodyPoints) -> np.ndarray:
         """The ``NearPairs.params`` row of each body point (radius, its region's F_T, m_H, k)."""

@@ -265,7 +265,10 @@ def test_self_motion_approach_within_its_budget(model, monitor):
         assert 0.0 <= scale <= 1.0
         N = np.eye(model.n) - np.linalg.pinv(state.J) @ state.J
         b = np.array([w @ N @ (scale * g) for w in evaluation.directions])
-        assert np.all(b <= BUDGET_SHARE * evaluation.budgets * (1 + 1e-9))
+        a = evaluation.directions @ (np.linalg.pinv(state.J) @ x_prime)   # the path's, at σ = 1
+        slack = np.maximum(evaluation.budgets - a, 0.0)     # what the path leaves of V_i
+        assert np.all(b <= BUDGET_SHARE * slack + 1e-9 * evaluation.budgets)
+        assert scale < 1.0 or np.all(b <= BUDGET_SHARE * slack)
 
 
 def test_ramp_rate_is_the_rate_of_the_applied_g(model, monitor, q0):
