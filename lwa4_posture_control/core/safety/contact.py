@@ -547,18 +547,13 @@ class ContactMonitor:
         return self.pair_contact(state, self._object_link[arm], body_index)
 
     def next_closest_links(self, body_index: int, exclude: int, count: int = 2) -> list:
-        """The ``count`` links other than ``exclude`` closest to body point ``body_index``,
-        closest first, by the distances of the last ``evaluate`` (no new geometry query): the
-        links the closest pair can switch to next (distances change continuously)."""
-        results, bodies = self._geometry_data.distanceResults, len(self._points)
-        if not 0 <= body_index < bodies:
-            raise InvalidInput(f"no body point {body_index} (the person has {bodies})")
-        best = {}
+        """The ``count`` links but ``exclude`` closest to body point ``body_index`` (a valid
+        index), closest first, from the last ``evaluate``: those the closest pair switches to."""
+        results, bodies, best = self._geometry_data.distanceResults, len(self._points), {}
         for arm, link in enumerate(self._object_link):   # pair index = arm object · bodies + body
-            if link != exclude:
-                distance = results[arm * bodies + body_index].min_distance
-                if distance < best.get(link, math.inf):
-                    best[link] = distance
+            distance = results[arm * bodies + body_index].min_distance
+            if link != exclude and distance < best.get(link, math.inf):
+                best[link] = distance
         return sorted(best, key=best.__getitem__)[:count]
 
     def evaluate_at(self, state: ArmState, link_index: int, local_point, body_points: BodyPoints,

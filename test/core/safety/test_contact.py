@@ -253,6 +253,26 @@ def test_pair_contact_reads_a_given_pair_from_the_same_query(model, body, q0):
         monitor.pair_contact(state, 0, 5)
 
 
+
+def test_next_closest_links_are_the_links_ranked_by_their_pair_distances(model, body, q0):
+    """The governor's neighbour rows (session._neighbour_links): the closest pair switches to
+    the link next closest, checked against every link's own pair_contact distance."""
+    monitor = ContactMonitor(model, body)
+    for q in [np.array(q0)] + _postures(model, 4, seed=8):
+        state = model.state(q, np.zeros(7))
+        person = BodyPoints([[0.0, -0.5, 0.6], [0.3, 0.3, 1.2]], [0.05, 0.1], ("face", "chest"))
+        closest = monitor.evaluate(state, person)
+        links = monitor.next_closest_links(closest.body_index, closest.link_index, 2)
+        distances = {}
+        for link in range(len(monitor.link_names)):
+            try:
+                distances[link] = monitor.pair_contact(state, link, closest.body_index).signed_distance
+            except InvalidInput:         # a link without collision pairs
+                continue
+        ranked = sorted((d, link) for link, d in distances.items() if link != closest.link_index)
+        assert links == [link for _, link in ranked[:2]]
+        assert all(distances[link] >= closest.signed_distance for link in links)
+
 CONTACT_NUMBERS = """
 import json
 import numpy as np
