@@ -503,6 +503,16 @@ class ContactMonitor:
                   key=lambda a: results[a * bodies + body_index].min_distance)
         return self.pair_contact(state, self._object_link[arm], body_index)
 
+    def next_closest_links(self, body_index: int, exclude: int, count: int = 2) -> list:
+        """The ``count`` links but ``exclude`` closest to body point ``body_index`` (a valid
+        index), closest first, from the last ``evaluate``: those the closest pair switches to."""
+        results, bodies, best = self._geometry_data.distanceResults, len(self._points), {}
+        for arm, link in enumerate(self._object_link):   # pair index = arm object · bodies + body
+            distance = results[arm * bodies + body_index].min_distance
+            if link != exclude and distance < best.get(link, math.inf):
+                best[link] = distance
+        return sorted(best, key=best.__getitem__)[:count]
+
     def evaluate_at(self, state: ArmState, link_index: int, local_point, body_points: BodyPoints,
                     body_index: int) -> Contact:
         """The figures at a given arm point instead of the closest one: ``local_point`` [m] fixed
