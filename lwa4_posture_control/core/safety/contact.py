@@ -506,7 +506,7 @@ class ContactMonitor:
     def next_closest_links(self, body_index: int, exclude: int, count: int = 2) -> list:
         """The ``count`` links but ``exclude`` closest to body point ``body_index`` (a valid
         index), closest first, from the last ``evaluate``: those the closest pair switches to."""
-        results, bodies, best = self._geometry_data.distanceResults, len(self._points), {}
+        results, bodies, best = self._results, len(self._points), {}
         for arm, link in enumerate(self._object_link):   # pair index = arm object · bodies + body
             distance = results[arm * bodies + body_index].min_distance
             if link != exclude and distance < best.get(link, math.inf):

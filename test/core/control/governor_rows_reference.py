@@ -23,7 +23,7 @@ class PythonRowsSession(ControlSession):
         self._python_other_bodies(state, contact, table, bodies)
         monitor, cache = self.contact_monitor, self._neighbour_constraints
         self._governor_cycle += 1
-        for side, link in enumerate((contact.link_index - 1, contact.link_index + 1)):
+        for side, link in enumerate(self._neighbour_links(contact)):   # next closest links
             row = 1 + side
             if not 0 <= link < len(monitor.link_names):
                 table.keep(row, False)
