@@ -8,7 +8,10 @@ where it failed (docs/speed-governor.md, "Looking ahead"):
   approaching at ~9 m/s², faster than σ falls from 1 within entry_time, unless the target looks
   ahead by the measured rate ȧ (person_walking_through, objective none, up to 2.35 s);
 - the closest pair jumps from the right finger to the hand, which is not next to it in the
-  monitor's link order (person_walking_through, maximize_pfl_speed, up to 1.7 s).
+  monitor's link order (person_walking_through, maximize_pfl_speed, up to 1.7 s);
+- the self-motion of minimize_effective_mass takes more than the path leaves: with s* =
+  min(1, V/b) it drove the hand into the zone at 1.87·v_max at 0.28 s (s = 0.93, b = 2·V) and
+  then held σ at 0 (face_beside_wide_swing; its approach budget, self_motion_budget.py).
 
 Checked with ``governor_metrics`` as the suite checks it, on the simulated approach speed v_c:
 v_c ≤ v_max at every sample within pfl_distance and v_c ≤ safety_factor·v_max (within
@@ -29,7 +32,8 @@ from lwa4_posture_control.pfl_bench.scenario import load_suite
 RATE = 1000.0
 CASES = {"start_within_the_zone": ("face_beside_wide_swing", "none", 0.3),
          "hand_sliding_past_the_face": ("person_walking_through", "none", 2.35),
-         "pair_jumping_finger_to_hand": ("person_walking_through", "maximize_pfl_speed", 1.7)}
+         "pair_jumping_finger_to_hand": ("person_walking_through", "maximize_pfl_speed", 1.7),
+         "self_motion_within_its_budget": ("face_beside_wide_swing", "minimize_effective_mass", 0.4)}
 
 
 @pytest.fixture(scope="module")

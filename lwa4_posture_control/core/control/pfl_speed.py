@@ -43,10 +43,11 @@ than joints, 2Σ_j C(q, e_j)ᵀΛ[:, j], Λ = Σ_i κ_i λ_iλ_iᵀ (C is linear
 (``inertia_term``).
 
 The sub-task (``PflSpeedSubtask``). g* = −k·``GAIN_SCALE``·∇f, then scaled so that the
-self-motion's own approach b_i = w_iᵀN g stays within ``BUDGET_SHARE``·max(V_i − a_i, 0), the
-budget the path leaves at full speed (the governor charges b against the same budget first,
-σ*_i = (V_i − b_i)/a_i, governor.py: a share of V_i itself let the self-motion slow the path by
-up to half, and cost the Panda's face scenario 17 % of its lap), for every pair within D and
+self-motion's own approach b_i = w_iᵀN g stays within ``BUDGET_SHARE``·max(V_i − max(a_i, 0), 0),
+the budget the path leaves at full speed (``budgeted_scale`` of self_motion_budget.py, the rule
+the governor applies to every objective's self-motion; it charges b first, σ*_i = (V_i −
+b_i)/a_i: a share of V_i itself let the self-motion slow the path by up to half, and cost the
+Panda's face scenario 17 % of its lap), for every pair within D and
 every pair beyond it that the governor may bind before the next g* is applied
 (``BUDGET_HORIZON_TIME``: the self-motion drove a link onto the second face at 0.6 m/s from
 just beyond D). g* is
@@ -76,12 +77,12 @@ from ..numerics.small_linalg import dot, mat_t_vec, mat_vec
 from ..robot.model import AXES_ROWS, J_ROWS, M_ROW, ArmState
 from ..safety.contact import BodyPoints, Contact, ContactMonitor
 from ..safety.follower import entry_time
+from ..safety.self_motion_budget import BUDGET_SHARE, budgeted_scale
 
 SMOOTHNESS = 4.0           # β of the smooth maximum [1]
 CLEARANCE_BAND = 0.05      # δ [m]: c(d) rises from 0 at D to 1 at D − δ
 WEIGHT_CUTOFF = 1e-4       # π_i below which a pair is left out of ∇f
 GAIN_SCALE = 1.0           # rad/s per unit of ∇f (times the objective gain k)
-BUDGET_SHARE = 0.5         # b_i ≤ this share of V_i
 UPDATE_PERIOD = 0.01       # s between evaluations of g*
 _TIME_EPSILON = 1e-9   # s: cycle times k/rate land on the period up to rounding
 RAMP_TIME = entry_time()   # s: g's ramp from one g* to the next (module docstring)
@@ -412,30 +413,30 @@ class PflSpeedMeasure:
 
 
 @jit
-def _budget_scale(directions, budgets, N, g, share):
-    """``budget_scale`` for w_i (rows of ``directions``), V_i, N and g."""
+def _budget_scale(directions, budgets, v, N, g, share):
+    """``budget_scale`` for w_i (rows of ``directions``), V_i, v = J⁺x′, N and g."""
     Ng = np.empty(g.shape[0])
     mat_vec(N, g, Ng)
     scale = 1.0
     for i in range(directions.shape[0]):
-        b = dot(directions[i], Ng)
-        if b > 0.0:
-            scale = min(scale, share * budgets[i] / b)
+        scale = min(scale, budgeted_scale(budgets[i], dot(directions[i], v), dot(directions[i], Ng),
+                                          share))
     return scale
 
 
 def budget_scale(evaluation: Evaluation, g: np.ndarray, share: float = BUDGET_SHARE,
                  band: Evaluation | None = None) -> float:
-    """The largest s ∈ [0, 1] with s·b_i ≤ share·max(V_i − a_i, 0) for every pair, b_i = w_iᵀN g
-    and a_i = w_iᵀJ⁺x′ [m/s]: the self-motion may use only the budget the path leaves at full
-    speed (module docstring), over ``evaluation``'s pairs and those of ``band`` (pairs beyond
-    pfl_distance that the governor may already bind, same state and x′)."""
+    """The largest s ∈ [0, 1] with s·b_i ≤ share·max(V_i − max(a_i, 0), 0) for every pair,
+    b_i = w_iᵀN g and a_i = w_iᵀJ⁺x′ [m/s] (``self_motion_budget.budgeted_scale``, the rule the
+    governor applies too): the self-motion may use only the budget the path leaves at full
+    speed, over ``evaluation``'s pairs and those of ``band`` (pairs beyond pfl_distance that
+    the governor may already bind, same state and x′)."""
     directions, budgets = evaluation.directions, evaluation.budgets
     if band is not None and band.budgets.size:
         directions, budgets = np.vstack((directions, band.directions)), np.concatenate((budgets, band.budgets))
-    slack = np.maximum(budgets - directions @ evaluation.tip.v, 0.0)
-    return _budget_scale(np.ascontiguousarray(directions), slack, evaluation.tip.N,
-                         np.ascontiguousarray(g, dtype=float), float(share))
+    return _budget_scale(np.ascontiguousarray(directions), np.ascontiguousarray(budgets),
+                         evaluation.tip.v, evaluation.tip.N, np.ascontiguousarray(g, dtype=float),
+                         float(share))
 
 
 class PflSpeedSubtask:

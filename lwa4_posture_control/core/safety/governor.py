@@ -15,10 +15,15 @@ J⁺ẋ_d and the self-motion's N g (eq. (3)–(4)):
 
 with V = safety_factor · v_max the budget [m/s] and s ∈ [0, 1] the self-motion's own scale:
 
-    s* = min(1, V / b)                       (b > 0: the self-motion alone obeys the same rule)
-    σ* = clamp((V − s·max(b, 0)) / a, 0, 1)  (a > 0; a ≤ 0: the path recedes, σ* = 1)
+    s* = min(1, β·max(V − max(a, 0), 0) / b)  (b > 0; self_motion_budget.py, β = 0.5)
+    σ* = clamp((V − s·max(b, 0)) / a, 0, 1)   (a > 0; a ≤ 0: the path recedes, σ* = 1)
 
-A receding self-motion (b < 0) is not credited to the path: it may turn at any moment. The
+The self-motion, whatever the objective, takes only a share of what the path leaves at full
+speed (the path has priority: σ* = 1 where a ≤ V once s is at s*; where a > V the
+self-motion stops). With s* = min(1, V/b) a self-motion could take the whole budget: σ* fell
+to 0 and the path stopped while the self-motion drove on toward the person (the Panda's
+``minimize_effective_mass``, up to 3.3·v_max). A receding self-motion (b < 0) is not
+credited to the path, nor a receding path (a < 0) to the self-motion: either may turn. The
 self-motion is scaled as limits.py scales it for the joint speeds, so that eq. (4) stays
 consistent with the g applied: g ← s g, ġ ← s ġ + ṡ g. A pair binds from its acting distance
 on (below); farther, or while no person was ever seen, σ* = s* = 1. If the person input goes stale after one was
@@ -59,9 +64,9 @@ ahead by their measured rates over margin_time (``ahead_speed``):
 with ȧ = (a − a_before)/age from the youngest row of the last cycle that held the same pair
 (link, body point; ``previous_row``: the pair may move between rows as the closest pair
 switches); 0 for a pair new to the table, or after a cycle without a table. The self-motion
-is charged at the highest scale it may have meanwhile, s̄ = max(s, min(1, V/b)) (s moves
-toward s* ≤ min(1, V/b)): σ* = clamp((V − s̄·max(b, 0))/a, 0, 1). A falling a or b is not
-credited (receding may stop at any moment).
+is charged at the highest scale it may have meanwhile, s̄ = max(s, s*_i) (s moves toward
+s* ≤ s*_i, the row's own target): σ* = clamp((V − s̄·max(b, 0))/a, 0, 1); s*_i is taken with
+the looked-ahead a and b. A falling a or b is not credited (receding may stop at any moment).
 
 Switches of the closest pair. The closest pair often jumps between neighbouring links (the
 forearm and the wrist pass the person side by side), and with it a and v_max: a target taken
@@ -96,6 +101,7 @@ from ..numerics.jit import jit
 from ..robot.model import AXES_RATE_ROWS, AXES_ROWS, J_ROWS, JDOT_ROWS, kernel_vector
 from ..control.objectives import force_measure_terms
 from .person import PERSON_FRESH, PERSON_STALE
+from .self_motion_budget import BUDGET_SHARE, budgeted_scale
 from ..numerics.pseudo_inverse import pseudo_inverse_into
 from ..numerics.small_linalg import dot, mat_t_vec, mat_vec
 from .follower import (ACCELERATION_LIMIT, RATE_LIMIT, ScaleFollower, _larger, _smaller,  # noqa: F401
@@ -206,9 +212,10 @@ def constraint_targets(rows, safety_factor, pfl_distance, self_motion_scale, mar
     """(σ*, s*): the smallest targets over the active ``rows`` (``ConstraintTable`` columns)
     within their ``acting_distance`` (``pfl_distance`` [m] plus ``margin_time`` [s] of their
     approach), with V = safety_factor·v_max, a and b looked ahead by margin_time
-    (``ahead_speed``) and the highest self-motion scale s̄ = max(s, min(1, V/b)) that s may
-    have meanwhile (it moves from s of the last cycle toward s* ≤ min(1, V/b)); module docstring:
-    s* = min(1, V/b), σ* = clamp((V − s̄·max(b, 0))/a, 0, 1)."""
+    (``ahead_speed``) and the highest self-motion scale s̄ = max(s, s*_i) that s may have
+    meanwhile (it moves from s of the last cycle toward s* ≤ s*_i); module docstring:
+    s*_i = ``budgeted_scale`` (s*_i·b ≤ β·max(V − max(a, 0), 0), self_motion_budget.py),
+    σ* = clamp((V − s̄·max(b, 0))/a, 0, 1)."""
     path_target = self_target = 1.0
     for i in range(rows.shape[0]):
         a = ahead_speed(rows[i, C_PATH_SPEED], rows[i, C_PATH_SPEED_RATE], margin_time)
@@ -217,10 +224,8 @@ def constraint_targets(rows, safety_factor, pfl_distance, self_motion_scale, mar
                 or rows[i, C_DISTANCE] > acting_distance(pfl_distance, a, b, margin_time)):
             continue
         budget = safety_factor * rows[i, C_PERMISSIBLE_SPEED]
-        highest = 1.0
-        if b > budget:
-            highest = budget / b
-            self_target = _smaller(self_target, highest)
+        highest = budgeted_scale(budget, a, b, BUDGET_SHARE)
+        self_target = _smaller(self_target, highest)
         remaining = budget - _larger(self_motion_scale, highest) * _larger(b, 0.0)
         if a > 0.0:
             path_target = _smaller(path_target, _smaller(_larger(remaining / a, 0.0), 1.0))

@@ -266,9 +266,13 @@ def test_self_motion_approach_within_its_budget(model, monitor):
         N = np.eye(model.n) - np.linalg.pinv(state.J) @ state.J
         b = np.array([w @ N @ (scale * g) for w in evaluation.directions])
         a = evaluation.directions @ (np.linalg.pinv(state.J) @ x_prime)   # the path's, at σ = 1
-        slack = np.maximum(evaluation.budgets - a, 0.0)     # what the path leaves of V_i
+        # what the path leaves of V_i at full speed (a receding path is not credited)
+        slack = np.maximum(evaluation.budgets - np.maximum(a, 0.0), 0.0)
         assert np.all(b <= BUDGET_SHARE * slack + 1e-9 * evaluation.budgets)
-        assert scale < 1.0 or np.all(b <= BUDGET_SHARE * slack)
+        # the largest such scale: it is 1, or one pair's b is at its share
+        unscaled = np.array([w @ N @ g for w in evaluation.directions])
+        assert scale == 1.0 or np.any(np.isclose(b, BUDGET_SHARE * slack, rtol=1e-9, atol=1e-12)
+                                      & (unscaled > 0.0))
 
 
 def test_ramp_rate_is_the_rate_of_the_applied_g(model, monitor, q0):

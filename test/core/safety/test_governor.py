@@ -193,10 +193,18 @@ def test_targets_follow_the_rules_of_the_module_docstring():
     # a receding path is not limited; a receding self-motion is not credited to the path
     assert targets(PERSON_FRESH, -0.5)[0] == 1.0
     assert targets(PERSON_FRESH, 0.32, -0.1)[0] == pytest.approx(0.5)
-    # an approaching self-motion takes its share; beyond the budget it is scaled itself
+    # an approaching self-motion is charged at the scale it has (s = 1 here) ...
     assert targets(PERSON_FRESH, 0.32, 0.08)[0] == pytest.approx(0.25)
+    # ... and gets half of what the path leaves of V at full speed: none where a > V
     sigma, s, _, _ = targets(PERSON_FRESH, 0.32, 0.32)
-    assert s == pytest.approx(0.5) and sigma == 0.0
+    assert s == 0.0 and sigma == 0.0
+    sigma, s, _, _ = targets(PERSON_FRESH, 0.08, 0.32)      # 0.5·(0.16 − 0.08)/0.32
+    assert s == pytest.approx(0.125) and sigma == 0.0       # s is still 1: charged at 1
+    governor.self_motion.value = 0.125
+    assert targets(PERSON_FRESH, 0.08, 0.32)[:2] == (1.0, pytest.approx(0.125))   # the path first
+    # a receding path is not credited to the self-motion: 0.5·0.16/0.32
+    assert targets(PERSON_FRESH, -0.2, 0.32)[1] == pytest.approx(0.25)
+    governor.self_motion.value = 1.0
     # stale: stale_scaling, but never more than what was held when the input went stale
     assert targets(PERSON_STALE, contact=None)[:3] == (0.25, 0.25, STALE)
     governor.path.value = 0.1

@@ -1,0 +1,46 @@
+"""The self-motion's approach budget: the one rule by which every objective's self-motion
+shares the permissible approach speed with the path (ISO/TS 15066 power and force limiting,
+docs/speed-governor.md). Not a certified safety function.
+
+At a pair with the budget V = safety_factor·v_max [m/s], the path's approach a = u_cᵀJ_cJ⁺x′
+at full path speed and the self-motion's b = u_cᵀJ_cN g [m/s], the self-motion may use only a
+share of what the path leaves at full speed:
+
+    s·b ≤ β·max(V − max(a, 0), 0),   β = ``BUDGET_SHARE``
+
+and the largest such s ∈ [0, 1] is its scale (``budgeted_scale``; 1 for b ≤ 0: a receding
+self-motion needs no budget). The path has priority: with s at this scale the governor's
+σ* = (V − s·b)/a is 1 wherever a ≤ V, and where the path alone exceeds V (a > V) the
+self-motion stops. A receding path (a < 0) is not credited to the self-motion: σ may be low
+for another pair, and then the path recedes slower than a says.
+
+Used by the speed governor for the self-motion scale s* of every constraint row, whatever the
+objective (governor.py ``constraint_targets``), and by ``maximize_pfl_speed`` for its g*
+before the governor sees it (pfl_speed.py ``budget_scale``). Before, the governor's s* was
+min(1, V/b): the self-motion of ``minimize_effective_mass`` could take the whole budget, σ*
+fell to 0 and the path stopped while the self-motion drove the arm on toward the person.
+"""
+
+from __future__ import annotations
+
+from ..numerics.jit import jit
+
+BUDGET_SHARE = 0.5   # β: the self-motion's share of what the path leaves of V at full speed
+
+
+@jit
+def self_motion_budget(budget, path_speed, share):
+    """β·max(V − max(a, 0), 0) [m/s]: what the self-motion may use of the budget V [m/s] at a
+    pair the path approaches at a [m/s] at full speed (module docstring)."""
+    left = budget - (path_speed if path_speed > 0.0 else 0.0)
+    return share * left if left > 0.0 else 0.0
+
+
+@jit
+def budgeted_scale(budget, path_speed, self_motion_speed, share):
+    """The largest s ∈ [0, 1] with s·b ≤ ``self_motion_budget`` for the self-motion's approach
+    b [m/s] (1 for b ≤ 0)."""
+    if self_motion_speed <= 0.0:
+        return 1.0
+    allowed = self_motion_budget(budget, path_speed, share)
+    return allowed / self_motion_speed if allowed < self_motion_speed else 1.0
