@@ -30,6 +30,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent / "test" / "core" / "control"))
 from bench_core import _timings, person  # noqa: E402
+from results import Results  # noqa: E402
 from governor_rows_reference import PythonRowsSession  # noqa: E402
 
 from lwa4_posture_control.core.control.session import ControlSession  # noqa: E402
@@ -62,7 +63,9 @@ def main() -> None:
     if args.child:
         return time_cases(model, states, centre, cases)
     print(f"ControlSession.step, {args.cycles} states, medians [µs]: compiled rows / Python rows")
-    for name, (count, config) in cases.items():
+    results = Results("bench_governor_rows")
+    for key_name, (name, (count, config)) in zip(("one_point", "points_none", "points_max_pfl"),
+                                                   cases.items()):
         people = [person(count, np.random.default_rng(1), centre) for _ in range(8)]
         sessions = {"compiled": ControlSession(model, config), "python": PythonRowsSession(model, config)}
         torques = {key: [] for key in sessions}
@@ -86,6 +89,12 @@ def main() -> None:
         new, old = (np.median(np.concatenate(times[key])) for key in ("compiled", "python"))
         print(f"  {name:<30} {new:7.1f} / {old:7.1f}   ratio {new / old:5.2f}   "
               f"torques equal: {same}")
+        results.add(f"{key_name}.compiled_median_us", new, "µs", label=f"{name}, compiled rows, median")
+        results.add(f"{key_name}.python_median_us", old, "µs", label=f"{name}, Python rows, median")
+        results.add(f"{key_name}.ratio", new / old, "", label=f"{name}, compiled / Python rows (same run)")
+        results.add(f"{key_name}.torques_equal", float(same), "", label=f"{name}, torques equal (1 = yes)",
+                    deterministic=True)
+    results.write()
 
 
 def time_cases(model, states, centre, cases) -> None:
