@@ -282,7 +282,7 @@ class ControlSession:
             cached = cache.get(side)
             if (cached is None or cached[0] != key or cached[1] < self._governor_cycle - 1
                     or (self._governor_cycle + side) % 2 == 0):
-                pair = rows.link_pair(link, contact.body_index)
+                pair = monitor.link_pair(link, contact.body_index)
                 if pair < 0:                # a link without collision pairs
                     cache[side] = (key, self._governor_cycle, False)
                     kept[row] = 0.0
@@ -319,6 +319,7 @@ class ControlSession:
         """Rows 3 + b of ``_governor_constraints``: body point b's closest pair, requested on
         its turn (or when its row is older than a round), kept (a, b, v_max included) between."""
         cache, cycle, kept = self._body_constraints, self._governor_cycle, rows.kept
+        monitor = self.contact_monitor
         stride = max(1, -(-(bodies - 1) // OTHER_BODIES_PER_CYCLE))
         closest = contact.body_index
         for body in range(bodies):
@@ -329,7 +330,7 @@ class ControlSession:
                 continue
             cached = cache.get(body)
             if cached is None or cached[0] <= cycle - stride or (cycle + body) % stride == 0:
-                pending.append((cache, body, (cycle,), rows.request(state, row, rows.body_pair(body))))
+                pending.append((cache, body, (cycle,), rows.request(state, row, monitor.body_pair(body))))
             else:
                 kept[row] = 1.0 if cached[1] else 0.0
 

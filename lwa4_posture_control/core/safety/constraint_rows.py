@@ -135,29 +135,6 @@ class ConstraintRows:
         if geometry_data is not self._geometry_data:     # the person's geometry was rebuilt
             self._geometry_data, self._results = geometry_data, self.monitor._results
 
-    def body_pair(self, body: int) -> int:
-        """The pair index of body point ``body``'s closest pair (``ContactMonitor.body_contact``:
-        the arm object with the smallest distance, then its link's closest pair)."""
-        monitor, results = self.monitor, self._results
-        bodies = len(monitor._points)
-        best_arm, best = 0, results[body].min_distance
-        for arm in range(1, len(monitor._arm_objects)):
-            distance = results[arm * bodies + body].min_distance
-            if distance < best:
-                best_arm, best = arm, distance
-        return self.link_pair(monitor._object_link[best_arm], body)
-
-    def link_pair(self, link: int, body: int) -> int:
-        """The pair index of link ``link``'s closest pair to body point ``body``
-        (``ContactMonitor.pair_contact``'s choice), or -1 when the link has no collision pair."""
-        pairs = self.monitor._pairs_of.get((link, body))
-        if not pairs:
-            return -1
-        if len(pairs) == 1:
-            return pairs[0]
-        results = self._results
-        return min(pairs, key=lambda pair: results[pair].min_distance)
-
     def request(self, state, row: int, pair: int) -> int:
         """Pack ``pair`` into table row ``row`` this cycle; returns its request index."""
         monitor, k = self.monitor, self.count

@@ -461,19 +461,39 @@ class ContactMonitor:
         return self._pack(state, self._object_joint[arm_index], self._object_link[arm_index],
                           body_index, signed, result)
 
+    def link_pair(self, link_index: int, body_index: int) -> int:
+        """The index of the closest pair between link ``link_index`` and body point
+        ``body_index`` by the distances of the last ``evaluate``, or -1 when the link has no
+        collision pair (``pair_contact``'s choice; the governor's rows, constraint_rows.py)."""
+        pairs = self._pairs_of.get((link_index, body_index))
+        if not pairs:
+            return -1
+        if len(pairs) == 1:
+            return pairs[0]
+        results = self._results
+        return min(pairs, key=lambda pair: results[pair].min_distance)
+
+    def body_pair(self, body_index: int) -> int:
+        """The index of body point ``body_index``'s closest pair (a valid index): the arm
+        object with the smallest distance, then its link's closest pair (``link_pair``)."""
+        results, bodies = self._results, len(self._points)
+        best_arm, best = 0, results[body_index].min_distance  # pair index = arm object · bodies + body
+        for arm in range(1, len(self._arm_objects)):
+            distance = results[arm * bodies + body_index].min_distance
+            if distance < best:
+                best_arm, best = arm, distance
+        return self.link_pair(self._object_link[best_arm], body_index)
+
     def pair_contact(self, state: ArmState, link_index: int, body_index: int) -> Contact:
         """The closest pair between link ``link_index`` and body point ``body_index`` — not
         necessarily the overall closest — from the distances of the last ``evaluate`` (call
         it first for the same ``state``; no new geometry query)."""
-        pairs = self._pairs_of.get((link_index, body_index))
-        if not pairs:
+        pair = self.link_pair(link_index, body_index)
+        if pair < 0:
             raise InvalidInput(f"no collision pair for link {link_index} and body point {body_index}")
-        results = self._results
-        best_pair = pairs[0] if len(pairs) == 1 else min(pairs, key=lambda pair: results[pair].min_distance)
-        result = results[best_pair]
-        best = result.min_distance
-        arm_index = self._pairs[best_pair][0]
-        return self._pack(state, self._object_joint[arm_index], link_index, body_index, best, result)
+        result = self._results[pair]
+        return self._pack(state, self._object_joint[self._pairs[pair][0]], link_index, body_index,
+                          result.min_distance, result)
 
     def near_points(self, state: ArmState, body_points: BodyPoints, horizon: float) -> list:
         """The closest point of every pair link × body point within ``horizon`` [m], as
@@ -496,12 +516,14 @@ class ContactMonitor:
         """The closest pair between the arm and body point ``body_index`` — the closest pair
         of that body point, not necessarily the overall closest — from the distances of the
         last ``evaluate`` (call it first for the same ``state``; no new geometry query)."""
-        results, bodies = self._results, len(self._points)
+        bodies = len(self._points)
         if not 0 <= body_index < bodies:
             raise InvalidInput(f"no body point {body_index} (the person has {bodies})")
-        arm = min(range(len(self._arm_objects)),   # pair index = arm object · bodies + body
-                  key=lambda a: results[a * bodies + body_index].min_distance)
-        return self.pair_contact(state, self._object_link[arm], body_index)
+        pair = self.body_pair(body_index)
+        result = self._results[pair]
+        return self._pack(state, self._object_joint[self._pairs[pair][0]],
+                          self._object_link[self._pairs[pair][0]], body_index, result.min_distance,
+                          result)
 
     def next_closest_links(self, body_index: int, exclude: int, count: int = 2) -> list:
         """The ``count`` links but ``exclude`` closest to body point ``body_index`` (a valid
