@@ -143,7 +143,7 @@ def wait_for_complete_bag(bag: Path, expected: dict, timeout: float) -> None:
     """Before stopping the nodes: wait until the recorder's counts (``recorder_counts.json``,
     rewritten at each flush) reach ``expected`` {topic: messages}. On a loaded machine the
     recorder lags, and DDS delivers what it dropped on the way only by resending, which needs
-    the publisher alive (until its next heartbeat, up to ~3 s): stopping the nodes at once lost
+    the publisher alive (until its next heartbeat: 0.1 s with nodes/dds_profile.py): stopping the nodes at once lost
     the last ~0.3 s of several topics. Bounded; a shortfall is a warning."""
     from ..nodes.recorder import received_counts
     deadline = time.monotonic() + timeout

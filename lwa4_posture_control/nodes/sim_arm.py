@@ -372,8 +372,9 @@ class SimArm(Node):
     def flush_publishers(self) -> None:
         """Before exit: give reliable readers, e.g. a slower recorder, a bounded moment to
         receive the last states; destroying the writers at once drops the samples still
-        in flight. (Fast DDS acknowledges only on its next heartbeat, so all-acked is
-        rarely reached within the bound: it is a linger, not a guarantee.)"""
+        in flight or unrepaired. Readers acknowledge on the writer's heartbeat (0.1 s with
+        the package's profile, nodes/dds_profile.py; 3 s with Fast DDS's default, when the
+        bound ends it first): a linger, not a guarantee."""
         deadline = time.monotonic() + EXIT_FLUSH_TIMEOUT_S
         for pub in (self.state_pub, self.clock_pub):
             remaining = max(0.0, deadline - time.monotonic())

@@ -19,7 +19,7 @@ from typing import Any
 
 from ..errors import Lwa4Error
 from ..interface import CLOCK_TOPIC
-from . import timer_slack
+from . import dds_profile, timer_slack
 from ..parameters import ParameterError
 from ..parameters.schema import one_line
 
@@ -46,6 +46,8 @@ def run_node(node_factory: Callable[[], Any], node_name: str, args: Sequence[str
     - ``timer_slack_ns`` (the 1 kHz loops: ``timer_slack.LOOP_SLACK_NS``): the main thread's
       timer slack, set before ``rclpy.init`` so the middleware's threads inherit it, and
       logged by the node once it exists (nodes/timer_slack.py).
+    - The package's Fast DDS profile (nodes/dds_profile.py: a 0.1 s heartbeat, so a reader's
+      missed samples are resent at once), set before ``rclpy.init`` unless the user has one.
     - ``node_factory()`` builds the node; ``ParameterError`` (``StartupError``) -> its one
       line, exit 2; any other
       ``Lwa4Error`` (or a malformed ``--ros-args``) -> ``<node>: error: <message>``, exit 2.
@@ -74,6 +76,7 @@ def run_node(node_factory: Callable[[], Any], node_name: str, args: Sequence[str
     slack = None
     if timer_slack_ns is not None:
         slack = timer_slack.set_timer_slack(timer_slack_ns)
+    dds_profile.use_package_profile()
     try:
         try:
             rclpy.init(args=list(sys.argv if args is None else args),

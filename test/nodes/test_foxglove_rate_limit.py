@@ -128,7 +128,10 @@ def test_client_sees_at_most_the_rate_per_channel_and_the_recorder_everything(tm
         assert len(served) <= math.ceil(span_s * MAX_RATE) + 1, (topic, len(served), span_s)
         assert len(served) >= MIN_SERVED
         assert set(served) <= published and served == sorted(set(served)), topic
-        assert len(served) < len(published) / 10, (topic, len(served))   # thinned indeed
+        # thinned indeed: served/published is about MAX_RATE over the publishing pace (1 kHz
+        # asked; a loaded machine slowed the probe's 1 ms sleeps to ~200 Hz), so under half
+        # unless the pace fell below 2·MAX_RATE (40 Hz: 1500 messages in over 37 s)
+        assert len(served) < len(published) / 2, (topic, len(served))
     contents = read_bag(bag, decode=TOPICS)
     for topic in TOPICS:
         assert contents.topics[topic].count == LIMITED_N, topic
