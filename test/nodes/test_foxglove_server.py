@@ -29,7 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from foxglove_client import SUBPROTOCOL, Client, free_port  # noqa: E402
 from ros_helpers import (RosProbe, domain_id, executable, log_records, node_lines,  # noqa: E402
                          processes_with_env, signal_group, start_command, start_node,
-                         stop_process, wait_until)
+                         stop_process, wait_until, STARTUP_WAIT)
 
 pytest.importorskip("rclpy")
 pytest.importorskip("foxglove")
@@ -54,11 +54,11 @@ def listening_addresses(port: int) -> set[str]:
     return found
 
 
-def run(coroutine):
-    return asyncio.run(asyncio.wait_for(coroutine, 3 * TIMEOUT))
+def run(coroutine, bound: float = 3 * TIMEOUT):
+    return asyncio.run(asyncio.wait_for(coroutine, bound))
 
 
-def collect(port: int, wanted: dict[str, int]) -> Client:
+def collect(port: int, wanted: dict[str, int], timeout: float = TIMEOUT) -> Client:
     """Connect, subscribe to each topic of ``wanted`` (topic -> count), receive until each has
     its count of messages (subscription ids 1, 2, ... in ``wanted``'s order), close."""
     ids = {topic: i for i, topic in enumerate(wanted, 1)}
@@ -67,10 +67,10 @@ def collect(port: int, wanted: dict[str, int]) -> Client:
         client = await Client.connect(port)
         await client.subscribe(ids)
         await client.until(lambda: all(client.count(ids[t]) >= n for t, n in wanted.items()),
-                           ", ".join(f"{n} messages on {t}" for t, n in wanted.items()))
+                           ", ".join(f"{n} messages on {t}" for t, n in wanted.items()), timeout)
         await client.ws.close()
         return client
-    return run(scenario())
+    return run(scenario(), timeout + 2 * TIMEOUT)
 
 
 # --------------------------------------------------------------------------- the system
@@ -331,7 +331,10 @@ def test_demo_live_prints_the_address_streams_and_leaves_nothing_after_ctrl_c(tm
         assert f"open ws://127.0.0.1:{port} in the Foxglove app" in demo.stdout, demo.output()
         layout_path = re.search(r"layout: (\S+)", demo.stdout).group(1)
         assert Path(layout_path).name == "foxglove_layout.json" and Path(layout_path).is_file()
-        client = collect(port, {"/joint_states": 20, "/posture_controller/diagnostics": 20})
+        # the address is printed before the nodes behind it have started (kernels, gates):
+        # the first messages come within a node's start-up bound, not the system's TIMEOUT
+        client = collect(port, {"/joint_states": 20, "/posture_controller/diagnostics": 20},
+                         STARTUP_WAIT)
         stamps = [typestore().deserialize_cdr(d, "sensor_msgs/msg/JointState").header.stamp
                   for d in client.payloads(1)]
         assert stamps[-1].sec * 10**9 + stamps[-1].nanosec > stamps[0].sec * 10**9 + stamps[0].nanosec

@@ -26,6 +26,7 @@ from lwa4_posture_control.interface import TIP_DIAGNOSTICS  # noqa: E402
 from lwa4_posture_control.interface import (COMMANDS_TOPIC, HUMAN_POSITION_TOPIC,  # noqa: E402
                                             JOINT_STATES_TOPIC, command_state_stamp)
 from lwa4_posture_control.nodes.qos import stream_qos  # noqa: E402
+from lwa4_posture_control.nodes.posture_controller import WARNING_PERIOD  # noqa: E402
 from lwa4_posture_control.nodes.stamps import (nanoseconds_to_stamp,  # noqa: E402
                                                seconds_to_nanoseconds, stamp_to_nanoseconds,
                                                state_stamp_label)
@@ -462,8 +463,14 @@ def test_near_singular_and_too_fast_task_warn_rate_limited(tmp_path):
             fake.log_contains("the main task alone exceeds the joint speed limits")
             log = proc.stderr
             assert "damping threshold 5 m" in log
-            assert log.count("near-singular posture") <= 2, log
-            assert log.count("exceeds the joint speed limits") <= 2, log
+            # one per WARNING_PERIOD of wall time, not one per cycle: the gaps between the
+            # lines' own stamps, so a loaded machine (30 answers took 8 s) counts no extra
+            for text in ("near-singular posture", "exceeds the joint speed limits"):
+                stamps = [float(line.split("] [", 2)[1].split("]", 1)[0])
+                          for line in log.splitlines() if text in line]
+                assert 1 <= len(stamps) < 30, log
+                gaps = [b - a for a, b in zip(stamps, stamps[1:])]
+                assert all(gap >= WARNING_PERIOD - 0.05 for gap in gaps), (text, gaps)
     finally:
         assert stop_process(proc) == 0, proc.output()
 
