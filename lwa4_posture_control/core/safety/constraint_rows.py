@@ -7,7 +7,9 @@ or a body point's closest pair (``ContactMonitor.body_contact``'s). ``pack_rows`
 every such row, in one call:
 
 1. the pair's contact values, by the monitor's own ``contact_kernel`` (the numbers
-   ``pair_contact`` packs, v_max/κ within the controller-aware distance included);
+   ``pair_contact`` packs, v_max/κ within the controller-aware distance included), without
+   the force factor at v_c (``predicted_force_controlled``), which no row reads: the governor
+   reads v_max, and the limit factor is the same to the last bit;
 2. whether the pair may bind (``may_bind``): d ≤ pfl_distance, or d ≤ ``acting_distance`` for
    the fastest approach its point can have within the joint speed limits, or at the current
    joint speeds where higher: v₁ = Σ_i |(J_cᵀu_c)_i|·max(q̇_max,i, |q̇_i|) [m/s];
@@ -93,7 +95,8 @@ def pack_rows(closest, kept, requests, count, geometry, J, dJ, support, joints, 
         contact_kernel(J6, J6dot, placement, geometry[k, G_CONTACT_POINT], geometry[k, G_BODY_POINT],
                        centres[requests[k, R_BODY]], geometry[k, G_NORMAL], state, base, regions,
                        requests[k, R_REGION], requests[k, R_LINK], requests[k, R_BODY], joint,
-                       geometry[k, G_SIGNED, 0], gravity, effort, controlled, mass_rate, scratch)
+                       geometry[k, G_SIGNED, 0], gravity, effort, controlled, mass_rate, False,
+                       scratch)
         bound = may_bind(scratch, velocity_limit, qd, pfl_distance, margin_time)
         within[k] = bound
         if bound:

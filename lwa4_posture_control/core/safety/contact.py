@@ -172,9 +172,10 @@ class Contact:
 @jit
 def contact_kernel(J6, J6dot, joint_placement, contact_point, body_point, centre, normal_in, state,
                    base, regions, region_index, link, body_index, joint_id, signed, gravity, effort,
-                   controlled, mass_rate, out):
+                   controlled, mass_rate, with_force, out):
     """Fill ``out`` (``packed_size(n)``) at the contact point (see the module docstring);
-    returns the force factor (``contact_motion.motion_factors``; 1 outside its distance).
+    returns the force factor (``contact_motion.motion_factors``; 1 outside its distance; NaN
+    within it unless ``with_force``: ``out`` is the same, one propagation cheaper).
 
     J6, J6dot: 6×n Jacobian of the link's joint and its time variation (world-aligned, at
     the joint origin); joint_placement: 4×4 homogeneous placement of the joint frame in the
@@ -278,7 +279,7 @@ def contact_kernel(J6, J6dot, joint_placement, contact_point, body_point, centre
     factor, limit_factor = motion_factors(
         state[J_ROWS:J_ROWS + 3], state[JDOT_ROWS:JDOT_ROWS + 3], jac.reshape((3, n)),
         jac_rate.reshape((3, n)), u, M_inv, mass_rate, qd, m_H, stiffness, controlled[0],
-        controlled[1], controlled[2], v_c, v_max)
+        controlled[1], controlled[2], v_c, v_max, with_force)
     out[P_PERMISSIBLE_SPEED] /= limit_factor    # the governor reads this one
     out[P_SPEED_RATIO] *= limit_factor
     return factor
@@ -583,6 +584,6 @@ class ContactMonitor:
                                 self._world_centres[body_index], normal, state.values, self._base,
                                 self._regions, region_index, link, body_index, joint_id,
                                 float(signed), self._gravity, self._effort, self._controlled,
-                                self._mass_rate, packed)
+                                self._mass_rate, True, packed)
         region = self.body_model.regions[region_index]
         return Contact(packed, self.link_names[link], region.name, factor)

@@ -339,7 +339,7 @@ def motion_inputs(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, kn):
 
 @jit
 def motion_factors(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, m_H, k, kp, kv, kn, v_c,
-                   v_max):
+                   v_max, with_force):
     """(force factor, limit factor) [1], both ≥ max(1, κ) (``controlled_factor``): the
     monitor's controller-aware prediction with the motion terms (docs/contact-validation.md
     "The monitor's prediction with the motion"). The drift b enters the propagator exactly
@@ -347,27 +347,30 @@ def motion_factors(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, m_H, k, kp, k
     the frozen contact's peak time (for the free arm the first-order result F_ISO(1 − πγ/8)).
     The force factor is F/F_ISO at v_c, the limit factor at max(v_c, v_max/κ): the
     governor's bound v_max/factor is taken at its limit, not at the present speed.
-    v_max [m/s] is the ISO one; arguments as ``motion_inputs``."""
+    ``with_force`` False: the force factor is not computed (NaN; one propagation less), for a
+    caller that reads only the limit (the governor's rows, constraint_rows.py); the limit
+    factor is the same to the last bit. v_max [m/s] is the ISO one; arguments as
+    ``motion_inputs``."""
     a_r, a_n = channel_kernel(J, J_c, u, M_inv)
     if not a_r + a_n > 0.0:
-        return 1.0, 1.0
+        return (1.0 if with_force else math.nan), 1.0
     kappa, peak_time = peak_kernel(a_r, a_n, m_H, k, kp, kv, kn, 0.0)
     base = max(1.0, kappa)
     ok, a_r_rate, a_n_rate, drift = motion_inputs(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, kn)
     if not (ok and math.isfinite(a_r_rate) and math.isfinite(a_n_rate) and math.isfinite(drift)):
-        return base, base
+        return (base if with_force else math.nan), base
     omega = math.sqrt(k * (1.0 / m_H + a_r + a_n))
     t_e = 0.5 * peak_time / omega
     a_r_e, a_n_e = a_r + a_r_rate * t_e, a_n + a_n_rate * t_e
     if not a_r_e + a_n_e > 0.0:
         a_r_e, a_n_e = a_r, a_n
     if drift == 0.0 and a_r_e == a_r and a_n_e == a_n:          # at rest: nothing moves
-        return base, base
+        return (base if with_force else math.nan), base
     omega_e = math.sqrt(k * (1.0 / m_H + a_r_e + a_n_e))
     limit_speed = v_max / base
     speeds = (max(v_c, limit_speed), v_c)
     factors = np.empty(2)
-    for i in range(2):
+    for i in range(2 if with_force else 1):
         beta = drift / (omega_e * speeds[i]) if speeds[i] > 0.0 else math.inf
         if i == 1 and (speeds[1] == speeds[0] or not v_c > 0.0):   # the same, or F_ISO = 0
             factors[1] = factors[0]
@@ -376,4 +379,4 @@ def motion_factors(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, m_H, k, kp, k
         else:
             peak = peak_kernel(a_r_e, a_n_e, m_H, k, kp, kv, kn, beta)[0]
             factors[i] = max(base, peak * omega / omega_e)
-    return factors[1], factors[0]
+    return (factors[1] if with_force else math.nan), factors[0]

@@ -172,13 +172,24 @@ def test_limit_factor_is_taken_at_the_permissible_speed(arm, body):
     r = body.region("abdomen")
     args = _inputs(arm, Q, QD, 4, np.array([0.0, 0.02, 0.03]), np.array([0.0, 0.6, 0.8]))
     v_max = 0.4
-    slow_force, slow_limit = motion_factors(*args, r.mass, r.stiffness, *GAINS, 0.01, v_max)
-    fast_force, fast_limit = motion_factors(*args, r.mass, r.stiffness, *GAINS, 5.0, v_max)
+    slow_force, slow_limit = motion_factors(*args, r.mass, r.stiffness, *GAINS, 0.01, v_max, True)
+    fast_force, fast_limit = motion_factors(*args, r.mass, r.stiffness, *GAINS, 5.0, v_max, True)
     assert fast_force == fast_limit            # above the permissible speed: the same evaluation
     at_limit = motion_factors(*args, r.mass, r.stiffness, *GAINS, v_max / slow_limit * 1.000001,
-                              v_max)
+                              v_max, True)
     assert slow_limit == pytest.approx(at_limit[1], rel=1e-3)
     assert slow_force >= slow_limit >= 1.0
+
+
+def test_the_limit_alone_is_the_same_limit_to_the_last_bit(arm, body):
+    """``with_force`` False (the governor's rows): the limit factor of the full evaluation,
+    bit for bit, at speeds below, at and above the permissible one; no force factor."""
+    r = body.region("abdomen")
+    args = _inputs(arm, Q, QD, 4, np.array([0.0, 0.02, 0.03]), np.array([0.0, 0.6, 0.8]))
+    for v_c in (0.0, 0.01, 0.2, 5.0):
+        force, limit = motion_factors(*args, r.mass, r.stiffness, *GAINS, v_c, 0.4, True)
+        alone, limit_alone = motion_factors(*args, r.mass, r.stiffness, *GAINS, v_c, 0.4, False)
+        assert limit_alone == limit and math.isnan(alone) and force >= limit >= 1.0, v_c
 
 
 def test_missing_rates_never_make_the_prediction_smaller(arm, body):
@@ -186,7 +197,7 @@ def test_missing_rates_never_make_the_prediction_smaller(arm, body):
     r = body.region("chest")
     args = list(_inputs(arm, Q, QD, 5, np.array([0.0, 0.01, 0.02]), np.array([0.6, 0.0, 0.8])))
     args[6] = np.full_like(args[6], np.nan)
-    force, limit = motion_factors(*args, r.mass, r.stiffness, *GAINS, 0.1, 0.5)
+    force, limit = motion_factors(*args, r.mass, r.stiffness, *GAINS, 0.1, 0.5, True)
     from lwa4_posture_control.core.safety.controlled_contact import channel_kernel
     a_r, a_n = channel_kernel(args[0], args[2], args[4], args[5])
     kappa = max(1.0, controlled_factor_kernel(a_r, a_n, r.mass, r.stiffness, *GAINS))
