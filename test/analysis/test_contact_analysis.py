@@ -54,16 +54,21 @@ def test_recomputed_contact_equals_the_in_loop_contact_and_agrees_with_the_topic
     np.testing.assert_allclose(crec.column("reflected_mass"), log["reflected_mass"], rtol=1e-12)
     np.testing.assert_allclose(crec.column("approach_speed"), log["approach_speed"],
                                rtol=1e-9, atol=1e-15)
+    # within pfl_distance v_max holds the motion terms, with the session's ẍ_d: recomputed from
+    # the recorded x_d by second differences (analysis.contact.commanded_acceleration), to
+    # rounding inside, one sample off at the ends
+    np.testing.assert_allclose(crec.column("permissible_speed")[1:-1],
+                               log["permissible_speed"][1:-1], rtol=1e-9)
     np.testing.assert_allclose(crec.column("permissible_speed"), log["permissible_speed"],
-                               rtol=1e-12)
+                               rtol=1e-6)
     np.testing.assert_allclose(crec.column("clamping_force"), log["clamping_force"], rtol=1e-12)
     assert metrics["max_clamping_force_N"] == pytest.approx(np.nanmax(log["clamping_force"]),
                                                             rel=1e-12)
     assert metrics["samples_with_person"] == len(log["t"])
     assert metrics["min_distance_m"] == pytest.approx(np.nanmin(log["contact_distance"]), rel=1e-12)
     assert metrics["min_permissible_speed_m_s"] == pytest.approx(np.nanmin(log["permissible_speed"]),
-                                                                 rel=1e-12)
-    assert metrics["max_speed_ratio"] == pytest.approx(np.nanmax(log["speed_ratio"]), rel=1e-9)
+                                                                 rel=1e-9)
+    assert metrics["max_speed_ratio"] == pytest.approx(np.nanmax(log["speed_ratio"]), rel=1e-6)
     assert metrics["closest_region"] == str(log["body_region"])
     k = int(np.nanargmin(log["contact_distance"]))
     assert metrics["closest_link"] == str(log["contact_link_names"][log["contact_link"][k]])

@@ -24,7 +24,8 @@ person is known the contact monitor (``contact.py``) gives ``Step.contact`` (els
 (``contact_objective.py``, blended over switches of the closest pair); with ``tip`` (the
 default) the torques are bit for bit those without the monitor. The monitor carries this
 controller's gains: within ``pfl_distance`` its permissible speed is the controller-aware one
-(``controlled_contact.py``: v_max/κ, κ ≥ 1), which the governor then keeps to. ``maximize_pfl_speed``
+(``controlled_contact.py``: v_max/κ, κ ≥ 1, with the motion terms of this cycle's commanded
+ẍ_d, ``ContactMonitor.command``), which the governor then keeps to. ``maximize_pfl_speed``
 (pfl_speed.py) acts at every near pair whatever ``objective_point`` says: the session gives it
 the cycle's person and the path's x′ (ẋ_d at σ = 1).
 
@@ -53,7 +54,8 @@ from .pfl_speed import PflSpeedSubtask
 from .controller import ControlOutput, PostureController, unit_direction
 from .force_direction import ForceDirection, PersonCheck
 from ..safety.constraint_rows import ConstraintRows, may_bind
-from ..safety.governor import ConstraintTable, GovernorState, SpeedGovernor, entry_time
+from ..safety.governor import (ConstraintTable, GovernorState, SpeedGovernor, entry_time,
+                               scaled_reference)
 from ..robot.model import ArmModel, ArmState
 from .objectives import FORCE_MEASURE
 from ..safety.person import NO_PERSON, PersonInput
@@ -187,16 +189,20 @@ class ControlSession:
         self.last_time, self._last_state = t, state
         check, points_check = self._offer_inputs(human, body_points, t, state.x)
         person_points, person = self.person.current(t)
-        contact = None if person_points is None else self.contact_monitor.evaluate(state, person_points)
+        governed = self.config.speed_governor != "off"
+        path_time, x_d, xd_d, xdd_d, dt = (self._governed_reference(t, state) if governed
+                                           else self._reference(t, state))
+        contact = None
+        if person_points is not None:
+            # ẍ_d of this cycle (governed: σ²x″ + σ̇x′ with σ̇ as it stands before ``govern``)
+            self.contact_monitor.command(self._commanded_acceleration(xd_d, xdd_d) if governed
+                                         else xdd_d)
+            contact = self.contact_monitor.evaluate(state, person_points)
         self._cycle_points = person_points
         u, u_rate = self.direction.update(state.x, t)
-        if self.config.speed_governor != "off":
+        if governed:
             return self._governed_step(state, t, u, u_rate, restarted, check, contact, person,
-                                       points_check)
-        path_time = t - self.t_start - self.held_time
-        x_d, xd_d, xdd_d = self.trajectory.sample(path_time)
-        if self._update_hold(x_d, state):
-            xd_d, xdd_d = _ZERO3, _ZERO3
+                                       points_check, path_time, x_d, xd_d, xdd_d, dt)
         subtask = self._contact_point_subtask(state, contact, t, xd_d)
         out = self.controller.compute_from_state(state, x_d, xd_d, xdd_d, u, u_rate, subtask)
         return Step(state, out, restarted, check, contact, person, points_check, 1.0, path_time)
@@ -226,6 +232,35 @@ class ControlSession:
         if human is not None:
             self.person.offer_point(human, t)
         return check, points_check
+
+    def _reference(self, t: float, state):
+        """(τ [s], x_d [m], ẋ_d [m/s], ẍ_d [m/s²], dt = 0) of an ungoverned cycle at t [s]."""
+        path_time = t - self.t_start - self.held_time
+        x_d, xd_d, xdd_d = self.trajectory.sample(path_time)
+        if self._update_hold(x_d, state):
+            xd_d, xdd_d = _ZERO3, _ZERO3
+        return path_time, x_d, xd_d, xdd_d, 0.0
+
+    def _governed_reference(self, t: float, state):
+        """(τ [s], x_d [m], x′ [m/s], x″ [m/s²], dt [s]) of a governed cycle at t [s]: the
+        governor's time advanced to t (``SpeedGovernor.advance``), the path sampled at τ."""
+        governor = self.governor
+        if self._governor_config is not self.config:    # runtime parameters changed
+            governor.settings, self._governor_config = self.config.governor, self.config
+        dt = governor.advance(t, moving=not self.holding)
+        self._margin_time = entry_time(governor.path.rate_limit, governor.path.acceleration_limit) + dt
+        path_time = t - self.t_start - self.held_time - governor.lag
+        x_d, x_prime, x_second = self.trajectory.sample(path_time)
+        if self._update_hold(x_d, state):
+            x_prime, x_second = _ZERO3, _ZERO3
+        return path_time, x_d, x_prime, x_second, dt
+
+    def _commanded_acceleration(self, x_prime, x_second) -> np.ndarray:
+        """ẍ_d = σ²x″ + σ̇x′ [m/s²] with this cycle's σ and the rate σ̇ of the last cycle (this
+        cycle's is chosen by ``govern``, after the contact: it differs by at most the
+        follower's acceleration limit · dt)."""
+        path = self.governor.path
+        return scaled_reference(path.value, path.rate, x_prime, x_prime, x_second)[2]
 
     def _update_hold(self, x_d, state) -> bool:
         """Whether the trajectory waits this cycle (``trajectory_hold_error``, module doc)."""
@@ -334,17 +369,11 @@ class ControlSession:
             else:
                 kept[row] = 1.0 if cached[1] else 0.0
 
-    def _governed_step(self, state, t, u, u_rate, restarted, check, contact, person, points_check):
-        """``step`` with the speed governor (module docstring; governor.py)."""
+    def _governed_step(self, state, t, u, u_rate, restarted, check, contact, person, points_check,
+                       path_time, x_d, x_prime, x_second, dt):
+        """``step`` with the speed governor (module docstring; governor.py), the path sampled
+        by ``_governed_reference``."""
         governor = self.governor
-        if self._governor_config is not self.config:    # runtime parameters changed
-            governor.settings, self._governor_config = self.config.governor, self.config
-        dt = governor.advance(t, moving=not self.holding)
-        self._margin_time = entry_time(governor.path.rate_limit, governor.path.acceleration_limit) + dt
-        path_time = t - self.t_start - self.held_time - governor.lag
-        x_d, x_prime, x_second = self.trajectory.sample(path_time)
-        if self._update_hold(x_d, state):
-            x_prime, x_second = _ZERO3, _ZERO3
         controller = self.controller
         subtask = self._contact_point_subtask(state, contact, t, x_prime)
         near = contact is not None and self._may_bind(contact, state)

@@ -73,8 +73,8 @@ def may_bind(packed, velocity_limit, qd, pfl_distance, margin_time):
 
 @jit
 def pack_rows(closest, kept, requests, count, geometry, J, dJ, support, joints, centres, state,
-              base, regions, gravity, effort, controlled, mass_rate, velocity_limit, pfl_distance,
-              margin_time, scratch, contacts, rows, within):
+              base, regions, gravity, effort, controlled, mass_rate, tip_acceleration,
+              velocity_limit, pfl_distance, margin_time, scratch, contacts, rows, within):
     """The table's rows of one cycle (module docstring): row 0 ← ``closest`` (packed), rows
     not refreshed ← activity ``kept``, the first ``count`` ``requests`` packed by
     ``contact_kernel`` and kept where they may bind (``within[k]``). J, dJ: Pinocchio's
@@ -95,8 +95,8 @@ def pack_rows(closest, kept, requests, count, geometry, J, dJ, support, joints, 
         contact_kernel(J6, J6dot, placement, geometry[k, G_CONTACT_POINT], geometry[k, G_BODY_POINT],
                        centres[requests[k, R_BODY]], geometry[k, G_NORMAL], state, base, regions,
                        requests[k, R_REGION], requests[k, R_LINK], requests[k, R_BODY], joint,
-                       geometry[k, G_SIGNED, 0], gravity, effort, controlled, mass_rate, False,
-                       scratch)
+                       geometry[k, G_SIGNED, 0], gravity, effort, controlled, mass_rate,
+                       tip_acceleration, False, scratch)
         bound = may_bind(scratch, velocity_limit, qd, pfl_distance, margin_time)
         within[k] = bound
         if bound:
@@ -171,7 +171,8 @@ class ConstraintRows:
         pack_rows(closest.packed, self.kept, self.requests, self.count, self.geometry, self._J,
                   self._dJ, self._support, self.joints, monitor._world_centres, state.values,
                   monitor._base, monitor._regions, monitor._gravity, monitor._effort,
-                  monitor._controlled, monitor._mass_rate, monitor.model.limits.velocity,
+                  monitor._controlled, monitor._mass_rate, monitor._tip_acceleration,
+                  monitor.model.limits.velocity,
                   pfl_distance, margin_time,
                   self._scratch, table.contacts, table.rows, self.within)
         return self.within

@@ -172,7 +172,7 @@ class Contact:
 @jit
 def contact_kernel(J6, J6dot, joint_placement, contact_point, body_point, centre, normal_in, state,
                    base, regions, region_index, link, body_index, joint_id, signed, gravity, effort,
-                   controlled, mass_rate, with_force, out):
+                   controlled, mass_rate, tip_acceleration, with_force, out):
     """Fill ``out`` (``packed_size(n)``) at the contact point (see the module docstring);
     returns the force factor (``contact_motion.motion_factors``; 1 outside its distance; NaN
     within it unless ``with_force``: ``out`` is the same, one propagation cheaper).
@@ -186,7 +186,8 @@ def contact_kernel(J6, J6dot, joint_placement, contact_point, body_point, centre
     coal's signed distance [m]; gravity: g(q) [N·m] and effort: τ_max [N·m] per joint (for
     F_clamp); controlled: (K_p [1/s²], K_v, K_N [1/s], distance [m]) of the controller-aware
     prediction within that distance (< 0: never; v_max divided by its limit factor, the force
-    factor returned: ``contact_motion.motion_factors``); mass_rate: Ṁ = C + Cᵀ (n×n).
+    factor returned: ``contact_motion.motion_factors``); mass_rate: Ṁ = C + Cᵀ (n×n);
+    tip_acceleration: the commanded ẍ_d [m/s²] in the base frame (the controller's q̈₀).
     """
     n = J6.shape[1]
     qd = state[M_ROW + 2 * n + 2]
@@ -278,7 +279,8 @@ def contact_kernel(J6, J6dot, joint_placement, contact_point, body_point, centre
         return 1.0
     factor, limit_factor = motion_factors(
         state[J_ROWS:J_ROWS + 3], state[JDOT_ROWS:JDOT_ROWS + 3], jac.reshape((3, n)),
-        jac_rate.reshape((3, n)), u, M_inv, mass_rate, qd, m_H, stiffness, controlled[0],
+        jac_rate.reshape((3, n)), u, M_inv, mass_rate, qd, tip_acceleration, m_H, stiffness,
+        controlled[0],
         controlled[1], controlled[2], v_c, v_max, with_force)
     out[P_PERMISSIBLE_SPEED] /= limit_factor    # the governor reads this one
     out[P_SPEED_RATIO] *= limit_factor
@@ -336,6 +338,7 @@ class ContactMonitor:
         self._gravity = np.zeros(model.n)
         self._gravity_state = None
         self._mass_rate, self._mass_rate_state = np.zeros((model.n, model.n)), None
+        self._tip_acceleration = np.zeros(3)      # ẍ_d of the motion terms (``command``)
         self._packed_size = packed_size(model.n)
         # views into _data (joint_jacobians.py): the joint Jacobians without a Python call each
         self._jacobians, self._joint_frames = (self._data.J, self._data.dJ), joint_frames(self._data)
@@ -346,6 +349,13 @@ class ContactMonitor:
         self._pairs_of = {}
         self._radii_key = None
         self._geometry = None
+
+    def command(self, tip_acceleration) -> None:
+        """The commanded tip acceleration ẍ_d [m/s²] (base frame) of the controller's
+        q̈₀ = J⁺(ẍ_d − J̇q̇) − K_N N q̇ in the motion terms, until the next call (0 before;
+        ``ControlSession`` sets it before ``evaluate``). Non-finite: 0."""
+        values = np.asarray(tip_acceleration, dtype=float).reshape(3)
+        self._tip_acceleration[:] = values if np.isfinite(values).all() else 0.0
 
     @property
     def controlled(self) -> ControlledPrediction | None:
@@ -584,6 +594,6 @@ class ContactMonitor:
                                 self._world_centres[body_index], normal, state.values, self._base,
                                 self._regions, region_index, link, body_index, joint_id,
                                 float(signed), self._gravity, self._effort, self._controlled,
-                                self._mass_rate, True, packed)
+                                self._mass_rate, self._tip_acceleration, True, packed)
         region = self.body_model.regions[region_index]
         return Contact(packed, self.link_names[link], region.name, factor)

@@ -305,11 +305,12 @@ def _times(A, x, transpose):
 
 
 @jit
-def motion_inputs(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, kn):
+def motion_inputs(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, tip_acceleration, kn):
     """(ok, ȧ_r, ȧ_n [1/(kg·s)], b [m/s²]) at a contact point, as ``channel_terms`` and
-    ``motion_terms`` with ``controlled_acceleration`` (ẍ_d = 0): the tip Jacobian J and J̇
-    (3×n), the point's J_c and J̇_c (3×n) in one frame with the unit u_c, M⁻¹ and
-    Ṁ = C + Cᵀ (n×n), q̇, K_N [1/s]. ok False (zeros) where JJᵀ is singular."""
+    ``motion_terms`` with ``controlled_acceleration`` (ẍ_d = ``tip_acceleration`` [m/s²], the
+    commanded tip acceleration): the tip Jacobian J and J̇ (3×n), the point's J_c and J̇_c
+    (3×n) in one frame with the unit u_c and ẍ_d, M⁻¹ and Ṁ = C + Cᵀ (n×n), q̇, K_N [1/s].
+    ok False (zeros) where JJᵀ is singular."""
     n = J.shape[1]
     G, G_rate, G_inv = np.zeros((3, 3)), np.zeros((3, 3)), np.empty((3, 3))
     for a in range(3):
@@ -330,16 +331,16 @@ def motion_inputs(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, kn):
     a_r_rate = (dot(s_rate, G_inv_r) + dot(G_inv_s, r_rate)
                 - dot(G_inv_s, _times(G_rate, G_inv_r, False)))
     a_rate = dot(w_rate, m) + dot(w, m_rate)
-    # q̈₀ = J⁺(ẍ_d − J̇q̇) − K_N N q̇ with J⁺ = Jᵀ(JJᵀ)⁻¹, ẍ_d = 0
-    tip = _times(G_inv, _times(J_rate, qd, False), False)
+    # q̈₀ = J⁺(ẍ_d − J̇q̇) − K_N N q̇ with J⁺ = Jᵀ(JJᵀ)⁻¹
+    tip = _times(G_inv, _times(J_rate, qd, False) - tip_acceleration, False)
     task = _times(G_inv, _times(J, qd, False), False)
     qdd = -_times(J, tip, True) - kn * (qd - _times(J, task, True))
     return True, a_r_rate, a_rate - a_r_rate, dot(w, qdd) + dot(w_rate, qd)
 
 
 @jit
-def motion_factors(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, m_H, k, kp, kv, kn, v_c,
-                   v_max, with_force):
+def motion_factors(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, tip_acceleration, m_H, k, kp,
+                   kv, kn, v_c, v_max, with_force):
     """(force factor, limit factor) [1], both ≥ max(1, κ) (``controlled_factor``): the
     monitor's controller-aware prediction with the motion terms (docs/contact-validation.md
     "The monitor's prediction with the motion"). The drift b enters the propagator exactly
@@ -356,7 +357,8 @@ def motion_factors(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, m_H, k, kp, k
         return (1.0 if with_force else math.nan), 1.0
     kappa, peak_time = peak_kernel(a_r, a_n, m_H, k, kp, kv, kn, 0.0)
     base = max(1.0, kappa)
-    ok, a_r_rate, a_n_rate, drift = motion_inputs(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, kn)
+    ok, a_r_rate, a_n_rate, drift = motion_inputs(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd,
+                                                  tip_acceleration, kn)
     if not (ok and math.isfinite(a_r_rate) and math.isfinite(a_n_rate) and math.isfinite(drift)):
         return (base if with_force else math.nan), base
     omega = math.sqrt(k * (1.0 / m_H + a_r + a_n))

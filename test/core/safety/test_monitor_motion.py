@@ -71,8 +71,9 @@ def test_closed_form_without_null_space_damping_falls_back_to_the_propagator(bod
             assert math.isfinite(forced) and forced > got
 
 
-def _inputs(arm, q, qd, joint_id, local, u):
-    """The kernel's inputs at a point of joint ``joint_id`` (base = world here)."""
+def _inputs(arm, q, qd, joint_id, local, u, tip_acceleration=(0.0, 0.0, 0.0)):
+    """The kernel's inputs at a point of joint ``joint_id`` (base = world here), up to the
+    commanded tip acceleration ẍ_d [m/s²]."""
     model, data = arm.model, arm.model.createData()
     pin.computeJointJacobiansTimeVariation(model, data, q, qd)
     from lwa4_posture_control.core.safety.contact_motion import point_jacobian_and_rate
@@ -80,18 +81,23 @@ def _inputs(arm, q, qd, joint_id, local, u):
     state = arm.state(q, qd)
     C = pin.computeCoriolisMatrix(model, data, q, qd)
     return (np.ascontiguousarray(state.J), np.ascontiguousarray(state.Jdot), J_c, J_c_rate, u,
-            np.ascontiguousarray(state.M_inv), C + C.T, np.asarray(qd, dtype=float))
+            np.ascontiguousarray(state.M_inv), C + C.T, np.asarray(qd, dtype=float),
+            np.array(tip_acceleration, dtype=float))
 
 
-@pytest.mark.parametrize("joint", [2, 4, 6])
-def test_monitor_inputs_match_the_validated_terms(arm, joint):
+@pytest.mark.parametrize("joint, tip_acceleration", [(2, (0.0, 0.0, 0.0)), (4, (0.0, 0.0, 0.0)),
+                                                     (6, (0.0, 0.0, 0.0)), (4, (1.5, -0.8, 2.0)),
+                                                     (6, (-3.0, 0.5, 0.0))])
+def test_monitor_inputs_match_the_validated_terms(arm, joint, tip_acceleration):
+    """b with the commanded ẍ_d in q̈₀ = J⁺(ẍ_d − J̇q̇) − K_N N q̇ (numpy's pinv, Pinocchio's
+    frame Jacobians), and the channel rates, against ``contact_motion``'s validated terms."""
     u = np.array([0.3, -0.5, 0.8])
     u /= np.linalg.norm(u)
     local = np.array([0.02, -0.03, 0.05])
-    args = _inputs(arm, Q, QD, joint, local, u)
+    args = _inputs(arm, Q, QD, joint, local, u, tip_acceleration)
     ok, a_r_rate, a_n_rate, b = motion_inputs(*args, GAINS[2])
     model, data = arm.model, arm.model.createData()
-    qdd = controlled_acceleration(model, data, Q, QD, arm.tip_frame_id, GAINS[2])
+    qdd = controlled_acceleration(model, data, Q, QD, arm.tip_frame_id, GAINS[2], tip_acceleration)
     _, b_ref, _, _ = motion_terms(model, data, Q, QD, qdd, joint, local, u)
     _, _, r_ref, n_ref = channel_terms(model, data, Q, QD, arm.tip_frame_id, joint, local, u)
     assert ok
