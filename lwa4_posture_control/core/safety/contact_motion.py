@@ -41,7 +41,8 @@ import pinocchio as pin
 
 from ...errors import InvalidInput
 from .controlled_contact import (HORIZON_PERIODS, SAMPLES_PER_PERIOD, channel_kernel, contact_system,
-                                 eigenbasis, inverse3, peak_kernel, propagated_peak_force)
+                                 eigenbasis, inverse3, peak_kernel, propagated_peak,
+                                 propagated_peak_force, propagator)
 from ..numerics.jit import jit
 from ..numerics.small_linalg import dot, mat_t_vec, mat_vec
 
@@ -346,8 +347,12 @@ def motion_factors(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, tip_accelerat
     "The monitor's prediction with the motion"). The drift b enters the propagator exactly
     (``controlled_contact.peak_kernel``); the channel masses are taken at t_e = t*/2, half
     the frozen contact's peak time (for the free arm the first-order result F_ISO(1 − πγ/8)).
-    The force factor is F/F_ISO at v_c, the limit factor at max(v_c, v_max/κ): the
-    governor's bound v_max/factor is taken at its limit, not at the present speed.
+    The force factor is F/F_ISO at v_c. The limit factor is the governor's: v_max/factor is
+    the speed v* where F reaches F_T (v*·f(v*) = v_max, f the force factor at v*), by two
+    fixed-point steps v₁ = v_max/f(max(v_c, v_max/κ)), v₂ = v_max/f(max(v_c, v₁)), taken at
+    its limit, not at the present speed; the factor is max(f at both): a step that
+    overshoots (f rising with v where b < 0 and the mass grows) never lowers it below one
+    step's. The drift's speeds share one propagator.
     ``with_force`` False: the force factor is not computed (NaN; one propagation less), for a
     caller that reads only the limit (the governor's rows, constraint_rows.py); the limit
     factor is the same to the last bit. v_max [m/s] is the ISO one; arguments as
@@ -369,16 +374,31 @@ def motion_factors(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, tip_accelerat
     if drift == 0.0 and a_r_e == a_r and a_n_e == a_n:          # at rest: nothing moves
         return (base if with_force else math.nan), base
     omega_e = math.sqrt(k * (1.0 / m_H + a_r_e + a_n_e))
-    limit_speed = v_max / base
-    speeds = (max(v_c, limit_speed), v_c)
-    factors = np.empty(2)
-    for i in range(2 if with_force else 1):
-        beta = drift / (omega_e * speeds[i]) if speeds[i] > 0.0 else math.inf
-        if i == 1 and (speeds[1] == speeds[0] or not v_c > 0.0):   # the same, or F_ISO = 0
-            factors[1] = factors[0]
-        elif not abs(beta) <= MAX_DRIFT_RATIO:
-            factors[i] = base
-        else:
-            peak = peak_kernel(a_r_e, a_n_e, m_H, k, kp, kv, kn, beta)[0]
-            factors[i] = max(base, peak * omega / omega_e)
-    return (factors[1] if with_force else math.nan), factors[0]
+    system = propagator(a_r_e, a_n_e, m_H, k, kp, kv, kn)     # one for every speed below
+    first = max(v_c, v_max / base)
+    limit = _speed_factor(system, drift, first, base, omega, omega_e)
+    second = max(v_c, v_max / limit)          # the second fixed-point step toward v*
+    at_second = limit if second == first else _speed_factor(system, drift, second, base, omega,
+                                                              omega_e)
+    if not with_force:
+        return math.nan, max(limit, at_second)
+    if v_c == second:                         # the same speed
+        force = at_second
+    elif v_c == first or not v_c > 0.0:       # the same, or F_ISO = 0
+        force = limit
+    else:
+        force = _speed_factor(system, drift, v_c, base, omega, omega_e)
+    return force, max(limit, at_second)
+
+
+@jit
+def _speed_factor(system, drift, speed, base, omega, omega_e):
+    """max(base, F/F_ISO) [1] at the approach speed ``speed`` [m/s]: β = b/(ω_e v) through the
+    masses' ``propagator`` ``system`` (``motion_factors``); ``base`` where |β| is beyond
+    MAX_DRIFT_RATIO or v ≤ 0."""
+    beta = drift / (omega_e * speed) if speed > 0.0 else math.inf
+    if not abs(beta) <= MAX_DRIFT_RATIO:
+        return base
+    coefficients, P, h, substeps = system
+    peak = propagated_peak(coefficients, P, h, substeps, beta)[0]
+    return max(base, peak * omega / omega_e)

@@ -346,6 +346,15 @@ def peak_kernel(a_r, a_n, m_H, k, kp, kv, kn, drift):
     contact taken as open where p ≤ 0 at a reference grid sample. The closed form refines
     only the largest sample of its grid, a subset of this one: κ is not below its number but
     by rounding. The time is that of the grid sample next to the peak."""
+    coefficients, P, h, substeps = propagator(a_r, a_n, m_H, k, kp, kv, kn)
+    return propagated_peak(coefficients, P, h, substeps, drift)
+
+
+@jit
+def propagator(a_r, a_n, m_H, k, kp, kv, kn):
+    """(Ã's coefficients, e^{Ãh} (STATES×STATES), h [1/ω], substeps per reference sample) of
+    ``peak_kernel``'s system: independent of the drift β, so several β share one
+    (``propagated_peak``; ``contact_motion.motion_factors``)."""
     inverse_mu = 1.0 / m_H + max(a_r + a_n, 0.0)
     omega = math.sqrt(k * inverse_mu)
     coefficients = np.array((kp / (omega * omega), kv / omega, kn / omega, a_r / inverse_mu,
@@ -377,6 +386,13 @@ def peak_kernel(a_r, a_n, m_H, k, kp, kv, kn, drift):
             for r in range(STATES):
                 unit[r] = term[r] * scale
                 P[r, c] += unit[r]
+    return coefficients, P, h, substeps
+
+
+@jit
+def propagated_peak(coefficients, P, h, substeps, drift):
+    """``peak_kernel``'s (largest p [v_c/ω], its time [1/ω]) for the drift β with the
+    ``propagator`` of its system."""
     x0 = x1 = x2 = x3 = 0.0
     x4 = 1.0                                    # X(0): ṗ = v_c
     x5 = drift                                  # the drift's constant input (Ã independent of it)

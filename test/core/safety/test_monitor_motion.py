@@ -19,8 +19,8 @@ from lwa4_posture_control.core.safety.contact_motion import (
     channel_terms, controlled_acceleration, drift_controlled_peak_force, drift_peak_force,
     motion_factors, motion_inputs, motion_terms, moving_controlled_peak_force)
 from lwa4_posture_control.core.safety.controlled_contact import (
-    ControlledPrediction, controlled_factor_kernel, controlled_peak_force, one_dimensional_peak_force,
-    peak_kernel, propagated_peak_force)
+    ControlledPrediction, channel_kernel, controlled_factor_kernel, controlled_peak_force,
+    one_dimensional_peak_force, peak_kernel, propagated_peak_force)
 
 from test_controlled_contact import ode_peak  # noqa: E402  (the same directory)
 
@@ -204,7 +204,49 @@ def test_missing_rates_never_make_the_prediction_smaller(arm, body):
     args = list(_inputs(arm, Q, QD, 5, np.array([0.0, 0.01, 0.02]), np.array([0.6, 0.0, 0.8])))
     args[6] = np.full_like(args[6], np.nan)
     force, limit = motion_factors(*args, r.mass, r.stiffness, *GAINS, 0.1, 0.5, True)
-    from lwa4_posture_control.core.safety.controlled_contact import channel_kernel
     a_r, a_n = channel_kernel(args[0], args[2], args[4], args[5])
     kappa = max(1.0, controlled_factor_kernel(a_r, a_n, r.mass, r.stiffness, *GAINS))
     assert force == kappa and limit == kappa
+
+
+def _drifting_inputs(arm, joint, tip_acceleration):
+    """The kernel's inputs with u_c along the contact point's own acceleration (b > 0)."""
+    model, data = arm.model, arm.model.createData()
+    from lwa4_posture_control.core.safety.contact_motion import point_jacobian_and_rate
+    local = np.array([0.02, -0.03, 0.05])
+    qdd = controlled_acceleration(model, data, Q, QD, arm.tip_frame_id, GAINS[2], tip_acceleration)
+    pin.computeJointJacobiansTimeVariation(model, data, Q, QD)
+    _, J_c, J_c_rate = point_jacobian_and_rate(model, data, joint, local)
+    acceleration = J_c @ qdd + J_c_rate @ QD
+    return _inputs(arm, Q, QD, joint, local, acceleration / np.linalg.norm(acceleration),
+                   tip_acceleration)
+
+
+@pytest.mark.parametrize("joint, region, tip_acceleration, v_max", [
+    (2, "abdomen", (0.0, 0.0, 0.0), 0.2), (2, "abdomen", (0.0, 0.0, 0.0), 0.5),
+    (3, "chest", (0.0, 0.0, 0.0), 0.2), (4, "abdomen", (1.0, 0.0, 0.0), 0.5),
+    (5, "thighs_knees", (0.0, 0.0, 0.0), 0.5), (6, "hands_fingers", (0.0, 0.0, 2.0), 0.05),
+    (6, "hands_fingers", (0.0, 0.0, 2.0), 0.2)])
+def test_limit_is_two_fixed_point_steps_toward_the_bisected_speed(arm, body, joint, region,
+                                                                  tip_acceleration, v_max):
+    """v* with v*·f(v*) = v_max (f the force factor at v_c = v*: the predicted force reaches
+    F_T) by bisection; the published v_max/limit lies between v* and the one-step value
+    v₁ = v_max/f(v_max/κ), at least 5× closer to v* than v₁ (the drift b > 0 here)."""
+    r = body.region(region)
+    args = _drifting_inputs(arm, joint, tip_acceleration)
+    assert motion_inputs(*args, GAINS[2])[3] > 0.1
+
+    def factor(v):
+        return motion_factors(*args, r.mass, r.stiffness, *GAINS, v, v_max, True)[0]
+    a_r, a_n = channel_kernel(args[0], args[2], args[4], args[5])
+    kappa = max(1.0, controlled_factor_kernel(a_r, a_n, r.mass, r.stiffness, *GAINS))
+    lo, hi = 1e-6, v_max / kappa
+    assert lo * factor(lo) < v_max <= hi * factor(hi)
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if mid * factor(mid) >= v_max else (mid, hi)
+    exact = hi
+    one_step = v_max / factor(v_max / kappa)
+    published = v_max / motion_factors(*args, r.mass, r.stiffness, *GAINS, 1e-3, v_max, True)[1]
+    assert exact * (1 - 1e-9) <= published <= one_step * (1 + 1e-12)
+    assert published - exact <= 0.2 * (one_step - exact), (exact, published, one_step)
