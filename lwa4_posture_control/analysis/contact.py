@@ -31,6 +31,7 @@ import math
 import numpy as np
 
 from ..core.offline.metrics import contact_maxima
+from ..core.safety.contact_motion import commanded_acceleration
 from ..interface import CONTACT_NAMES, CONTACT_TOPIC
 from ..metrics_table import format_contact_maxima
 from .bag import RunData
@@ -82,7 +83,7 @@ class ContactRecomputed:
             keys - event_keys[np.maximum(since, 0)] < int(PERSON_SETTLE_S * 1e9))
         times = rec.stamps / 1e9
         qd = np.nan_to_num(rec.qd)
-        tip_acceleration = commanded_acceleration(rec.x_desired, times)
+        x_desired = rec.x_desired if rec.x_desired.shape == (n, 3) else np.full((n, 3), np.nan)
         e = 0
         for k in range(n):
             while e < len(events) and events[e][0] <= keys[k]:
@@ -94,7 +95,9 @@ class ContactRecomputed:
             points, self.status[k] = person.current(float(times[k]))
             if points is None:
                 continue
-            monitor.command(tip_acceleration[k])      # as the session: its ẍ_d (0 if unknown)
+            # the session's ẍ_d from the last three x_d (NaN where one is missing: 0)
+            monitor.command(commanded_acceleration(x_desired[k - 2:k + 1], times[k - 2:k + 1])
+                            if k >= 2 else np.zeros(3))
             contact = monitor.evaluate(model.state(rec.q[k], qd[k]), points)
             self.values[k] = contact.values
             self.region[k], self.link[k] = contact.region, contact.link_name
@@ -123,26 +126,6 @@ class ContactRecomputed:
 
     def column(self, name: str) -> np.ndarray:
         return self.values[:, _COLUMN[name]]
-
-
-def commanded_acceleration(x_desired, t) -> np.ndarray:
-    """ẍ_d [m/s²] per sample (N×3): the central second difference of the recorded desired tip
-    x_d [m] over the sample times t [s], for the contact monitor's motion terms (the session
-    gives it the commanded ẍ_d, core/control/session.py; with the governor its σ̇ may differ
-    from the one the controller had by one follower step; the ends take their neighbour's).
-    NaN where a neighbour has no x_d or the times do not increase: the monitor then takes 0."""
-    x, t = np.asarray(x_desired, dtype=float), np.asarray(t, dtype=float)
-    out = np.full((t.size, 3), np.nan)
-    if t.size < 3 or x.shape != (t.size, 3):
-        return out
-    before, after = t[1:-1] - t[:-2], t[2:] - t[1:-1]
-    ok = (before > 0.0) & (after > 0.0)
-    h0, h1 = before[ok, None], after[ok, None]
-    middle = np.flatnonzero(ok) + 1
-    out[middle] = 2.0 * ((x[middle + 1] - x[middle]) / h1
-                         - (x[middle] - x[middle - 1]) / h0) / (h0 + h1)
-    out[0], out[-1] = out[1], out[-2]        # the ends: the next sample's, one step off
-    return out
 
 
 def agreement(recomputed, recorded, settling=None) -> dict | None:

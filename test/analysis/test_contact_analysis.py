@@ -54,21 +54,16 @@ def test_recomputed_contact_equals_the_in_loop_contact_and_agrees_with_the_topic
     np.testing.assert_allclose(crec.column("reflected_mass"), log["reflected_mass"], rtol=1e-12)
     np.testing.assert_allclose(crec.column("approach_speed"), log["approach_speed"],
                                rtol=1e-9, atol=1e-15)
-    # within pfl_distance v_max holds the motion terms, with the session's ẍ_d: recomputed from
-    # the recorded x_d by second differences (analysis.contact.commanded_acceleration), to
-    # rounding inside, one sample off at the ends
-    np.testing.assert_allclose(crec.column("permissible_speed")[1:-1],
-                               log["permissible_speed"][1:-1], rtol=1e-9)
     np.testing.assert_allclose(crec.column("permissible_speed"), log["permissible_speed"],
-                               rtol=1e-6)
+                               rtol=1e-12)
     np.testing.assert_allclose(crec.column("clamping_force"), log["clamping_force"], rtol=1e-12)
     assert metrics["max_clamping_force_N"] == pytest.approx(np.nanmax(log["clamping_force"]),
                                                             rel=1e-12)
     assert metrics["samples_with_person"] == len(log["t"])
     assert metrics["min_distance_m"] == pytest.approx(np.nanmin(log["contact_distance"]), rel=1e-12)
     assert metrics["min_permissible_speed_m_s"] == pytest.approx(np.nanmin(log["permissible_speed"]),
-                                                                 rel=1e-9)
-    assert metrics["max_speed_ratio"] == pytest.approx(np.nanmax(log["speed_ratio"]), rel=1e-6)
+                                                                 rel=1e-12)
+    assert metrics["max_speed_ratio"] == pytest.approx(np.nanmax(log["speed_ratio"]), rel=1e-9)
     assert metrics["closest_region"] == str(log["body_region"])
     k = int(np.nanargmin(log["contact_distance"]))
     assert metrics["closest_link"] == str(log["contact_link_names"][log["contact_link"][k]])
@@ -213,3 +208,26 @@ def test_analyze_compares_the_clamping_force_of_minimize_force_with_maximize_for
     contact = result["metrics"]["minimize_force"]["contact"]
     assert contact["clamping_force_limit_N"] == 140.0                # F_s of the chest
     assert contact["agreement_with_contact_topic"]["clamping_force"]["agree"]
+
+
+def test_a_governed_run_recomputes_the_motion_terms_of_the_commanded_path(model, tmp_path):
+    """With the governor slowing the path, the monitor's ẍ_d (the second difference of the
+    last three commanded x_d, core.safety.contact_motion.commanded_acceleration) is rebuilt
+    from the recorded x_d: v_max and v_c/v_max agree with the in-loop log to rounding."""
+    from lwa4_posture_control import resources
+    from lwa4_posture_control.core.control.config import CONTROLLER_NODE, load_ros_parameters
+    from lwa4_posture_control.core.offline.experiment import session_config
+    params = load_ros_parameters(resources.config_path("pfl_scenario.yaml"), CONTROLLER_NODE)
+    cfg = preset("default", duration=1.0, human=(-0.45, -0.35, 0.73), body_region="face",
+                 path_duration=2.0)
+    cfg = replace(cfg, controller=ControllerConfig.from_parameters(
+        {**params, "objective": "none", "speed_governor": "iso_ts_15066"}))
+    log = run_experiment(cfg, model)
+    assert (log["speed_scaling"] < 1.0).sum() > 100 and np.nanmin(log["contact_distance"]) < 0.3
+    write_log_bag(log, tmp_path / "bag")
+    run = load_run(tmp_path / "bag", model.joint_names)
+    _, rec = run_metrics(run, model)
+    metrics, crec = analyse_contact(run, rec, model, session_config(cfg))
+    for name in ("permissible_speed", "speed_ratio"):
+        np.testing.assert_allclose(crec.column(name), log[name], rtol=1e-12, err_msg=name)
+        assert metrics["agreement_with_contact_topic"][name]["fraction_agreeing"] == 1.0

@@ -24,8 +24,9 @@ person is known the contact monitor (``contact.py``) gives ``Step.contact`` (els
 (``contact_objective.py``, blended over switches of the closest pair); with ``tip`` (the
 default) the torques are bit for bit those without the monitor. The monitor carries this
 controller's gains: within ``pfl_distance`` its permissible speed is the controller-aware one
-(``controlled_contact.py``: v_max/κ, κ ≥ 1, with the motion terms of this cycle's commanded
-ẍ_d, ``ContactMonitor.command``), which the governor then keeps to. ``maximize_pfl_speed``
+(``controlled_contact.py``: v_max/κ, κ ≥ 1, with the motion terms of the commanded ẍ_d:
+``contact_motion.commanded_acceleration`` of the last three x_d, ``ContactMonitor.command``),
+which the governor then keeps to. ``maximize_pfl_speed``
 (pfl_speed.py) acts at every near pair whatever ``objective_point`` says: the session gives it
 the cycle's person and the path's x′ (ẋ_d at σ = 1).
 
@@ -54,8 +55,8 @@ from .pfl_speed import PflSpeedSubtask
 from .controller import ControlOutput, PostureController, unit_direction
 from .force_direction import ForceDirection, PersonCheck
 from ..safety.constraint_rows import ConstraintRows, may_bind
-from ..safety.governor import (ConstraintTable, GovernorState, SpeedGovernor, entry_time,
-                               scaled_reference)
+from ..safety.contact_motion import commanded_acceleration
+from ..safety.governor import ConstraintTable, GovernorState, SpeedGovernor, entry_time
 from ..robot.model import ArmModel, ArmState
 from .objectives import FORCE_MEASURE
 from ..safety.person import NO_PERSON, PersonInput
@@ -122,6 +123,7 @@ class ControlSession:
         self._constraint_rows = None       # their packing (constraint_rows.py)
         self._body_constraints = {}        # body index -> (cycle refreshed, may bind)
         self._margin_time = 0.0            # governor's entry_time + dt of this cycle [s]
+        self._commands = []                # (t, x_d) of the last three cycles (ẍ_d of the monitor)
 
     def _new_contact_monitor(self) -> ContactMonitor:
         """The monitor with the controller-aware prediction of this controller's gains within
@@ -182,6 +184,7 @@ class ControlSession:
             self.contact_subtask = self._new_contact_subtask()
             self.pfl_subtask.reset()
             self.governor.restart()
+            self._commands = []
         elif self.holding:
             self.held_time += t - self.last_time
         if self.config is not self._contact_config:   # runtime parameters changed
@@ -192,11 +195,15 @@ class ControlSession:
         governed = self.config.speed_governor != "off"
         path_time, x_d, xd_d, xdd_d, dt = (self._governed_reference(t, state) if governed
                                            else self._reference(t, state))
+        commands = self._commands               # (t, x_d) of this episode's last cycles
+        commands.append((t, np.array(x_d, dtype=float)))
+        if len(commands) > 3:
+            del commands[0]
         contact = None
         if person_points is not None:
-            # ẍ_d of this cycle (governed: σ²x″ + σ̇x′ with σ̇ as it stands before ``govern``)
-            self.contact_monitor.command(self._commanded_acceleration(xd_d, xdd_d) if governed
-                                         else xdd_d)
+            times, positions = zip(*commands)
+            self.contact_monitor.command(commanded_acceleration(positions, times)
+                                         if len(commands) == 3 else _ZERO3)
             contact = self.contact_monitor.evaluate(state, person_points)
         self._cycle_points = person_points
         u, u_rate = self.direction.update(state.x, t)
@@ -254,13 +261,6 @@ class ControlSession:
         if self._update_hold(x_d, state):
             x_prime, x_second = _ZERO3, _ZERO3
         return path_time, x_d, x_prime, x_second, dt
-
-    def _commanded_acceleration(self, x_prime, x_second) -> np.ndarray:
-        """ẍ_d = σ²x″ + σ̇x′ [m/s²] with this cycle's σ and the rate σ̇ of the last cycle (this
-        cycle's is chosen by ``govern``, after the contact: it differs by at most the
-        follower's acceleration limit · dt)."""
-        path = self.governor.path
-        return scaled_reference(path.value, path.rate, x_prime, x_prime, x_second)[2]
 
     def _update_hold(self, x_d, state) -> bool:
         """Whether the trajectory waits this cycle (``trajectory_hold_error``, module doc)."""

@@ -88,6 +88,19 @@ def controlled_acceleration(model, data, q, qd, tip_frame_id: int, kn: float,
     return J_pinv @ (np.asarray(tip_acceleration, dtype=float) - Jdot @ qd) - float(kn) * null @ qd
 
 
+def commanded_acceleration(positions, times) -> np.ndarray:
+    """ẍ_d [m/s²]: the second difference of the last three commanded tip positions x_d [m]
+    (oldest first) at their times [s], the tip acceleration of the middle one (one cycle old
+    at 1 kHz, against contacts of 10–100 ms); zeros where the times do not increase. The
+    session's and ``lwa4 analyze``'s (from the recorded x_d), the same operations: the
+    contact topic stays a function of the recorded data."""
+    (x0, x1, x2), (t0, t1, t2) = positions, times
+    h0, h1 = t1 - t0, t2 - t1
+    if not (h0 > 0.0 and h1 > 0.0):
+        return np.zeros(3)
+    return 2.0 * ((np.asarray(x2) - x1) / h1 - (np.asarray(x1) - x0) / h0) / (h0 + h1)
+
+
 def motion_terms(model, data, q, qd, qdd, joint_id: int, local_point, normal) -> tuple:
     """(v_c [m/s], b [m/s²], a [1/kg], ȧ [1/(kg·s)]) of the module docstring for the point
     ``local_point`` of joint ``joint_id`` moving along the world unit ``normal`` u_c, with the

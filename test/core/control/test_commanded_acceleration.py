@@ -1,9 +1,9 @@
-"""The monitor's motion terms take the session's commanded tip acceleration ẍ_d
-(``ContactMonitor.command``, contact_motion.motion_inputs): the contact point's drift
-b = u_cᵀ(J_c q̈₀ + J̇_c q̇), q̈₀ = J⁺(ẍ_d − J̇q̇) − K_N N q̇, against central differences of the
-simulated closed loop (objective ``none``, the point held in its link, u_c fixed), on a lap
-fast enough that the path's own acceleration matters; and the governed estimate
-σ²x″ + σ̇x′ (σ̇ of the last cycle) against the ẍ_d the governor then commands."""
+"""The monitor's motion terms take the session's commanded tip acceleration ẍ_d (the second
+difference of the last three x_d, contact_motion.commanded_acceleration; ``ContactMonitor.command``):
+the contact point's drift b = u_cᵀ(J_c q̈₀ + J̇_c q̇), q̈₀ = J⁺(ẍ_d − J̇q̇) − K_N N q̇, against
+central differences of the simulated closed loop (objective ``none``, the point held in its
+link, u_c fixed), on a lap fast enough that the path's own acceleration matters; and, with
+the governor, against the ẍ_d = σ²x″ + σ̇x′ it commanded."""
 
 import numpy as np
 import pinocchio as pin
@@ -66,25 +66,32 @@ def test_drift_with_the_commanded_acceleration_is_the_closed_loops(model, q0):
         accelerations.append(np.linalg.norm(commanded))
     errors, errors_without = np.abs(errors), np.abs(errors_without)
     assert np.median(accelerations) > 0.5, accelerations    # the path does accelerate
-    assert errors.max() < 2e-3, errors                       # [m/s²]: FD and tracking error
-    assert np.median(errors_without) > 50 * errors.max(), (errors_without, errors)
+    # [m/s²]: the finite differences and the tracking error (~3e-4), and ẍ_d one cycle old
+    # (the second difference's middle sample: the path's jerk · 1 ms, up to ~6e-3 here)
+    assert errors.max() < 1e-2, errors
+    assert np.median(errors_without) > 30 * errors.max(), (errors_without, errors)
 
 
-def test_governed_estimate_is_the_commanded_acceleration_up_to_one_rate_step(model, q0):
+def test_governed_estimate_is_the_last_commanded_acceleration_up_to_one_rate_step(model, q0):
+    """With the governor, the second difference of the last three x_d is the ẍ_d = σ²x″ + σ̇x′
+    the governor commanded one cycle before, up to half a step of σ̇ (|Δσ̇| ≤ σ̈_max·dt) and
+    the path's own change over the cycle."""
     config = ControllerConfig.from_parameters({**PARAMETERS, "speed_governor": "iso_ts_15066"})
     session = ControlSession(model, config)
     sim, face = ArmSimulator(model, q0), _face(model, q0)
     limit = session.governor.path.acceleration_limit
-    slowed = 0
+    slowed, before, errors = 0, None, []
     for k in range(400):
         step = session.step(sim.q, sim.qd, k * DT, body_points=face if k == 0 else None)
         estimate = session.contact_monitor._tip_acceleration.copy()
         governor = step.governor
-        x_prime = session.trajectory.sample(step.path_time)[1]
-        commanded = governor.speed_scaling ** 2 * session.trajectory.sample(step.path_time)[2] \
-            + governor.speed_scaling_rate * x_prime
-        bound = limit * DT * np.linalg.norm(x_prime) * (1 + 1e-9) + 1e-12
-        assert np.linalg.norm(estimate - commanded) <= bound, k
+        _, x_prime, x_second = session.trajectory.sample(step.path_time)
+        commanded = (governor.speed_scaling ** 2 * x_second
+                     + governor.speed_scaling_rate * x_prime)
+        if k >= 2:
+            bound = 0.5 * limit * DT * np.linalg.norm(x_prime) + 0.05 * np.linalg.norm(before)
+            errors.append(np.linalg.norm(estimate - before) / bound)
+        before = commanded
         slowed += governor.speed_scaling < 1.0
         sim.step(step.output.tau, DT)
-    assert slowed > 50, slowed
+    assert slowed > 50 and max(errors) <= 1.0, (slowed, max(errors))

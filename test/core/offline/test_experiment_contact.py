@@ -12,22 +12,20 @@ from lwa4_posture_control.app.cli import main
 from lwa4_posture_control.core.safety.body_model import load_body_model
 from lwa4_posture_control.core.control.config import ControllerConfig
 from lwa4_posture_control.core.safety.contact import BodyPoints, ContactMonitor
+from lwa4_posture_control.core.safety.contact_motion import commanded_acceleration
 from lwa4_posture_control.core.safety.controlled_contact import ControlledPrediction
 from lwa4_posture_control.core.offline.experiment import (CONTACT_LOG_KEYS, log_metrics, preset,
-                                                          run_experiment, session_config)
+                                                          run_experiment)
 from lwa4_posture_control.errors import InvalidInput
 
 HUMAN = (0.0, -0.45, 0.6)
 
 
-def _config():
-    config = preset("default", duration=0.6, human=HUMAN, body_region="hands_fingers", path_duration=6.0)
-    return replace(config, controller=config.controller.with_changes(objective_point="contact"))
-
-
 @pytest.fixture(scope="module")
 def contact_log(model):
-    return run_experiment(_config(), model)
+    config = preset("default", duration=0.6, human=HUMAN, body_region="hands_fingers", path_duration=6.0)
+    config = replace(config, controller=config.controller.with_changes(objective_point="contact"))
+    return run_experiment(config, model)
 
 
 def test_contact_keys_and_shapes(contact_log):
@@ -46,10 +44,11 @@ def test_logged_contact_equals_a_recomputation_from_the_logged_states(model, con
     monitor = ContactMonitor(model, load_body_model(),
                              ControlledPrediction.of(config.gains, config.pfl_distance))
     person = BodyPoints.single(HUMAN, 0.15, "hands_fingers")
-    # the session's commanded ẍ_d (the motion terms' q̈₀): its path, anchored at the first tip
-    path = session_config(_config()).make_trajectory(model.tip_position(contact_log["q"][0]))
+    # the session's commanded ẍ_d (the motion terms' q̈₀), from the last three x_d
+    x_d, t = contact_log["x_desired"], contact_log["t"]
     for k in (0, 123, 599):
-        monitor.command(path.sample(float(contact_log["t"][k]))[2])
+        monitor.command(commanded_acceleration(x_d[k - 2:k + 1], t[k - 2:k + 1]) if k >= 2
+                        else np.zeros(3))
         c = monitor.evaluate(model.state(contact_log["q"][k], contact_log["qd"][k]), person)
         assert contact_log["contact_distance"][k] == pytest.approx(c.distance, abs=1e-12)
         assert contact_log["contact_point"][k] == pytest.approx(c.contact_point, abs=1e-12)
