@@ -25,8 +25,8 @@ person is known the contact monitor (``contact.py``) gives ``Step.contact`` (els
 default) the torques are bit for bit those without the monitor. The monitor carries this
 controller's gains: within ``pfl_distance`` its permissible speed is the controller-aware one
 (``controlled_contact.py``: v_max/κ, κ ≥ 1, with the motion terms of the commanded ẍ_d:
-``contact_motion.commanded_acceleration`` of the last three x_d, ``ContactMonitor.command``),
-which the governor then keeps to. ``maximize_pfl_speed``
+the second difference of the last three x_d, ``contact_motion.push_command``), which the
+governor then keeps to. ``maximize_pfl_speed``
 (pfl_speed.py) acts at every near pair whatever ``objective_point`` says: the session gives it
 the cycle's person and the path's x′ (ẋ_d at σ = 1).
 
@@ -55,7 +55,7 @@ from .pfl_speed import PflSpeedSubtask
 from .controller import ControlOutput, PostureController, unit_direction
 from .force_direction import ForceDirection, PersonCheck
 from ..safety.constraint_rows import ConstraintRows, may_bind
-from ..safety.contact_motion import commanded_acceleration
+from ..safety.contact_motion import push_command
 from ..safety.governor import ConstraintTable, GovernorState, SpeedGovernor, entry_time
 from ..robot.model import ArmModel, ArmState
 from .objectives import FORCE_MEASURE
@@ -123,7 +123,8 @@ class ControlSession:
         self._constraint_rows = None       # their packing (constraint_rows.py)
         self._body_constraints = {}        # body index -> (cycle refreshed, may bind)
         self._margin_time = 0.0            # governor's entry_time + dt of this cycle [s]
-        self._commands = []                # (t, x_d) of the last three cycles (ẍ_d of the monitor)
+        # the last three commanded x_d [m] and their times [s]: the monitor's ẍ_d (push_command)
+        self._command_positions, self._command_times, self._commands = np.zeros((3, 3)), np.zeros(3), 0
 
     def _new_contact_monitor(self) -> ContactMonitor:
         """The monitor with the controller-aware prediction of this controller's gains within
@@ -184,7 +185,7 @@ class ControlSession:
             self.contact_subtask = self._new_contact_subtask()
             self.pfl_subtask.reset()
             self.governor.restart()
-            self._commands = []
+            self._commands = 0
         elif self.holding:
             self.held_time += t - self.last_time
         if self.config is not self._contact_config:   # runtime parameters changed
@@ -195,16 +196,9 @@ class ControlSession:
         governed = self.config.speed_governor != "off"
         path_time, x_d, xd_d, xdd_d, dt = (self._governed_reference(t, state) if governed
                                            else self._reference(t, state))
-        commands = self._commands               # (t, x_d) of this episode's last cycles
-        commands.append((t, np.array(x_d, dtype=float)))
-        if len(commands) > 3:
-            del commands[0]
-        contact = None
-        if person_points is not None:
-            times, positions = zip(*commands)
-            self.contact_monitor.command(commanded_acceleration(positions, times)
-                                         if len(commands) == 3 else _ZERO3)
-            contact = self.contact_monitor.evaluate(state, person_points)
+        self._commands = push_command(self._command_positions, self._command_times,
+                                      self._commands, x_d, t, self.contact_monitor.tip_acceleration)
+        contact = None if person_points is None else self.contact_monitor.evaluate(state, person_points)
         self._cycle_points = person_points
         u, u_rate = self.direction.update(state.x, t)
         if governed:

@@ -171,7 +171,7 @@ class ConstraintRows:
         pack_rows(closest.packed, self.kept, self.requests, self.count, self.geometry, self._J,
                   self._dJ, self._support, self.joints, monitor._world_centres, state.values,
                   monitor._base, monitor._regions, monitor._gravity, monitor._effort,
-                  monitor._controlled, monitor._mass_rate, monitor._tip_acceleration,
+                  monitor._controlled, monitor._mass_rate, monitor.tip_acceleration,
                   monitor.model.limits.velocity,
                   pfl_distance, margin_time,
                   self._scratch, table.contacts, table.rows, self.within)

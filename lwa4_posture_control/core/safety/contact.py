@@ -338,7 +338,7 @@ class ContactMonitor:
         self._gravity = np.zeros(model.n)
         self._gravity_state = None
         self._mass_rate, self._mass_rate_state = np.zeros((model.n, model.n)), None
-        self._tip_acceleration = np.zeros(3)      # ẍ_d of the motion terms (``command``)
+        self.tip_acceleration = np.zeros(3)   # ẍ_d [m/s²] of the motion terms (``command``)
         self._packed_size = packed_size(model.n)
         # views into _data (joint_jacobians.py): the joint Jacobians without a Python call each
         self._jacobians, self._joint_frames = (self._data.J, self._data.dJ), joint_frames(self._data)
@@ -355,7 +355,7 @@ class ContactMonitor:
         q̈₀ = J⁺(ẍ_d − J̇q̇) − K_N N q̇ in the motion terms, until the next call (0 before;
         ``ControlSession`` sets it before ``evaluate``). Non-finite: 0."""
         values = np.asarray(tip_acceleration, dtype=float).reshape(3)
-        self._tip_acceleration[:] = values if np.isfinite(values).all() else 0.0
+        self.tip_acceleration[:] = values if np.isfinite(values).all() else 0.0
 
     @property
     def controlled(self) -> ControlledPrediction | None:
@@ -594,6 +594,6 @@ class ContactMonitor:
                                 self._world_centres[body_index], normal, state.values, self._base,
                                 self._regions, region_index, link, body_index, joint_id,
                                 float(signed), self._gravity, self._effort, self._controlled,
-                                self._mass_rate, self._tip_acceleration, True, packed)
+                                self._mass_rate, self.tip_acceleration, True, packed)
         region = self.body_model.regions[region_index]
         return Contact(packed, self.link_names[link], region.name, factor)

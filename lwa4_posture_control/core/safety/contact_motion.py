@@ -90,15 +90,51 @@ def controlled_acceleration(model, data, q, qd, tip_frame_id: int, kn: float,
 
 def commanded_acceleration(positions, times) -> np.ndarray:
     """ẍ_d [m/s²]: the second difference of the last three commanded tip positions x_d [m]
-    (oldest first) at their times [s], the tip acceleration of the middle one (one cycle old
-    at 1 kHz, against contacts of 10–100 ms); zeros where the times do not increase. The
-    session's and ``lwa4 analyze``'s (from the recorded x_d), the same operations: the
-    contact topic stays a function of the recorded data."""
-    (x0, x1, x2), (t0, t1, t2) = positions, times
-    h0, h1 = t1 - t0, t2 - t1
-    if not (h0 > 0.0 and h1 > 0.0):
-        return np.zeros(3)
-    return 2.0 * ((np.asarray(x2) - x1) / h1 - (np.asarray(x1) - x0) / h0) / (h0 + h1)
+    (3×3, oldest first) at their times [s] (``second_difference_into``)."""
+    out = np.empty(3)
+    second_difference_into(np.ascontiguousarray(positions, dtype=float),
+                           np.ascontiguousarray(times, dtype=float), out)
+    return out
+
+
+@jit
+def second_difference_into(positions, times, out):
+    """out = ẍ_d [m/s²], the second difference of the three tip positions x_d [m] (rows, oldest
+    first) at ``times`` [s]: the acceleration of the middle one (one cycle old at 1 kHz, against
+    contacts of 10–100 ms). Zeros where the times do not increase or a value is not finite.
+    The session's (``push_command``) and ``lwa4 analyze``'s, from the recorded x_d: the same
+    operations, so the contact topic stays a function of the recorded data."""
+    h0, h1 = times[1] - times[0], times[2] - times[1]
+    finite = h0 > 0.0 and h1 > 0.0
+    for c in range(3):
+        value = 0.0
+        if finite:
+            value = 2.0 * ((positions[2, c] - positions[1, c]) / h1
+                           - (positions[1, c] - positions[0, c]) / h0) / (h0 + h1)
+        out[c] = value
+        finite = finite and math.isfinite(value)
+    if not finite:
+        out[:] = 0.0
+
+
+@jit
+def push_command(positions, times, count, x_d, t, out):
+    """Append the cycle's commanded x_d [m] at t [s] to the last three (``positions`` 3×3,
+    ``times``, ``count`` of them so far) and write their ``second_difference_into`` ``out``
+    (zeros before the third); returns the new count."""
+    for r in range(2):
+        times[r] = times[r + 1]
+        for c in range(3):
+            positions[r, c] = positions[r + 1, c]
+    times[2] = t
+    for c in range(3):
+        positions[2, c] = x_d[c]
+    count = min(count + 1, 3)
+    if count < 3:
+        out[:] = 0.0
+    else:
+        second_difference_into(positions, times, out)
+    return count
 
 
 def motion_terms(model, data, q, qd, qdd, joint_id: int, local_point, normal) -> tuple:

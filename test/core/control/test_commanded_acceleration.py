@@ -51,7 +51,7 @@ def test_drift_with_the_commanded_acceleration_is_the_closed_loops(model, q0):
         if k >= 50 and k % 25 == 0:
             assert step.contact.distance <= PARAMETERS["pfl_distance"], k
             samples[k] = (step.state, _kept(step.contact),
-                          session.contact_monitor._tip_acceleration.copy())
+                          session.contact_monitor.tip_acceleration.copy())
         sim.step(step.output.tau, DT)
     errors, errors_without, accelerations = [], [], []
     for k, (state, contact, commanded) in samples.items():
@@ -83,7 +83,7 @@ def test_governed_estimate_is_the_last_commanded_acceleration_up_to_one_rate_ste
     slowed, before, errors = 0, None, []
     for k in range(400):
         step = session.step(sim.q, sim.qd, k * DT, body_points=face if k == 0 else None)
-        estimate = session.contact_monitor._tip_acceleration.copy()
+        estimate = session.contact_monitor.tip_acceleration.copy()
         governor = step.governor
         _, x_prime, x_second = session.trajectory.sample(step.path_time)
         commanded = (governor.speed_scaling ** 2 * x_second
