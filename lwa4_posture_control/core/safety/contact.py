@@ -353,7 +353,7 @@ class ContactMonitor:
     def command(self, tip_acceleration) -> None:
         """The commanded tip acceleration ẍ_d [m/s²] (base frame) of the controller's
         q̈₀ = J⁺(ẍ_d − J̇q̇) − K_N N q̇ in the motion terms, until the next call (0 before;
-        ``ControlSession`` sets it before ``evaluate``). Non-finite: 0."""
+        ``ControlSession`` writes ``tip_acceleration`` in place). Non-finite: 0."""
         values = np.asarray(tip_acceleration, dtype=float).reshape(3)
         self.tip_acceleration[:] = values if np.isfinite(values).all() else 0.0
 
