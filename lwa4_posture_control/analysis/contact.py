@@ -31,6 +31,7 @@ import math
 import numpy as np
 
 from ..core.offline.metrics import contact_maxima
+from ..core.safety.contact_motion import commanded_acceleration
 from ..interface import CONTACT_NAMES, CONTACT_TOPIC
 from ..metrics_table import format_contact_maxima
 from .bag import RunData
@@ -82,6 +83,7 @@ class ContactRecomputed:
             keys - event_keys[np.maximum(since, 0)] < int(PERSON_SETTLE_S * 1e9))
         times = rec.stamps / 1e9
         qd = np.nan_to_num(rec.qd)
+        x_desired = rec.x_desired if rec.x_desired.shape == (n, 3) else np.full((n, 3), np.nan)
         e = 0
         for k in range(n):
             while e < len(events) and events[e][0] <= keys[k]:
@@ -93,6 +95,9 @@ class ContactRecomputed:
             points, self.status[k] = person.current(float(times[k]))
             if points is None:
                 continue
+            # the session's ẍ_d from the last three x_d (NaN where one is missing: 0)
+            monitor.command(commanded_acceleration(x_desired[k - 2:k + 1], times[k - 2:k + 1])
+                            if k >= 2 else np.zeros(3))
             contact = monitor.evaluate(model.state(rec.q[k], qd[k]), points)
             self.values[k] = contact.values
             self.region[k], self.link[k] = contact.region, contact.link_name

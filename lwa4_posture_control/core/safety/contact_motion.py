@@ -41,7 +41,8 @@ import pinocchio as pin
 
 from ...errors import InvalidInput
 from .controlled_contact import (HORIZON_PERIODS, SAMPLES_PER_PERIOD, channel_kernel, contact_system,
-                                 eigenbasis, inverse3, peak_kernel, propagated_peak_force)
+                                 eigenbasis, inverse3, peak_kernel, propagated_peak,
+                                 propagated_peak_force, propagator)
 from ..numerics.jit import jit
 from ..numerics.small_linalg import dot, mat_t_vec, mat_vec
 
@@ -85,6 +86,55 @@ def controlled_acceleration(model, data, q, qd, tip_frame_id: int, kn: float,
     J_pinv = np.linalg.pinv(J)
     null = np.eye(model.nv) - J_pinv @ J
     return J_pinv @ (np.asarray(tip_acceleration, dtype=float) - Jdot @ qd) - float(kn) * null @ qd
+
+
+def commanded_acceleration(positions, times) -> np.ndarray:
+    """ẍ_d [m/s²]: the second difference of the last three commanded tip positions x_d [m]
+    (3×3, oldest first) at their times [s] (``second_difference_into``)."""
+    out = np.empty(3)
+    second_difference_into(np.ascontiguousarray(positions, dtype=float),
+                           np.ascontiguousarray(times, dtype=float), out)
+    return out
+
+
+@jit
+def second_difference_into(positions, times, out):
+    """out = ẍ_d [m/s²], the second difference of the three tip positions x_d [m] (rows, oldest
+    first) at ``times`` [s]: the acceleration of the middle one (one cycle old at 1 kHz, against
+    contacts of 10–100 ms). Zeros where the times do not increase or a value is not finite.
+    The session's (``push_command``) and ``lwa4 analyze``'s, from the recorded x_d: the same
+    operations, so the contact topic stays a function of the recorded data."""
+    h0, h1 = times[1] - times[0], times[2] - times[1]
+    finite = h0 > 0.0 and h1 > 0.0
+    for c in range(3):
+        value = 0.0
+        if finite:
+            value = 2.0 * ((positions[2, c] - positions[1, c]) / h1
+                           - (positions[1, c] - positions[0, c]) / h0) / (h0 + h1)
+        out[c] = value
+        finite = finite and math.isfinite(value)
+    if not finite:
+        out[:] = 0.0
+
+
+@jit
+def push_command(positions, times, count, x_d, t, out):
+    """Append the cycle's commanded x_d [m] at t [s] to the last three (``positions`` 3×3,
+    ``times``, ``count`` of them so far) and write their ``second_difference_into`` ``out``
+    (zeros before the third); returns the new count."""
+    for r in range(2):
+        times[r] = times[r + 1]
+        for c in range(3):
+            positions[r, c] = positions[r + 1, c]
+    times[2] = t
+    for c in range(3):
+        positions[2, c] = x_d[c]
+    count = min(count + 1, 3)
+    if count < 3:
+        out[:] = 0.0
+    else:
+        second_difference_into(positions, times, out)
+    return count
 
 
 def motion_terms(model, data, q, qd, qdd, joint_id: int, local_point, normal) -> tuple:
@@ -305,11 +355,12 @@ def _times(A, x, transpose):
 
 
 @jit
-def motion_inputs(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, kn):
+def motion_inputs(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, tip_acceleration, kn):
     """(ok, ȧ_r, ȧ_n [1/(kg·s)], b [m/s²]) at a contact point, as ``channel_terms`` and
-    ``motion_terms`` with ``controlled_acceleration`` (ẍ_d = 0): the tip Jacobian J and J̇
-    (3×n), the point's J_c and J̇_c (3×n) in one frame with the unit u_c, M⁻¹ and
-    Ṁ = C + Cᵀ (n×n), q̇, K_N [1/s]. ok False (zeros) where JJᵀ is singular."""
+    ``motion_terms`` with ``controlled_acceleration`` (ẍ_d = ``tip_acceleration`` [m/s²], the
+    commanded tip acceleration): the tip Jacobian J and J̇ (3×n), the point's J_c and J̇_c
+    (3×n) in one frame with the unit u_c and ẍ_d, M⁻¹ and Ṁ = C + Cᵀ (n×n), q̇, K_N [1/s].
+    ok False (zeros) where JJᵀ is singular."""
     n = J.shape[1]
     G, G_rate, G_inv = np.zeros((3, 3)), np.zeros((3, 3)), np.empty((3, 3))
     for a in range(3):
@@ -330,50 +381,73 @@ def motion_inputs(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, kn):
     a_r_rate = (dot(s_rate, G_inv_r) + dot(G_inv_s, r_rate)
                 - dot(G_inv_s, _times(G_rate, G_inv_r, False)))
     a_rate = dot(w_rate, m) + dot(w, m_rate)
-    # q̈₀ = J⁺(ẍ_d − J̇q̇) − K_N N q̇ with J⁺ = Jᵀ(JJᵀ)⁻¹, ẍ_d = 0
-    tip = _times(G_inv, _times(J_rate, qd, False), False)
+    # q̈₀ = J⁺(ẍ_d − J̇q̇) − K_N N q̇ with J⁺ = Jᵀ(JJᵀ)⁻¹
+    tip = _times(G_inv, _times(J_rate, qd, False) - tip_acceleration, False)
     task = _times(G_inv, _times(J, qd, False), False)
     qdd = -_times(J, tip, True) - kn * (qd - _times(J, task, True))
     return True, a_r_rate, a_rate - a_r_rate, dot(w, qdd) + dot(w_rate, qd)
 
 
 @jit
-def motion_factors(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, m_H, k, kp, kv, kn, v_c,
-                   v_max):
+def motion_factors(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, tip_acceleration, m_H, k, kp,
+                   kv, kn, v_c, v_max, with_force):
     """(force factor, limit factor) [1], both ≥ max(1, κ) (``controlled_factor``): the
     monitor's controller-aware prediction with the motion terms (docs/contact-validation.md
     "The monitor's prediction with the motion"). The drift b enters the propagator exactly
     (``controlled_contact.peak_kernel``); the channel masses are taken at t_e = t*/2, half
     the frozen contact's peak time (for the free arm the first-order result F_ISO(1 − πγ/8)).
-    The force factor is F/F_ISO at v_c, the limit factor at max(v_c, v_max/κ): the
-    governor's bound v_max/factor is taken at its limit, not at the present speed.
-    v_max [m/s] is the ISO one; arguments as ``motion_inputs``."""
+    The force factor is F/F_ISO at v_c. The limit factor is the governor's: v_max/factor is
+    the speed v* where F reaches F_T (v*·f(v*) = v_max, f the force factor at v*), by two
+    fixed-point steps v₁ = v_max/f(max(v_c, v_max/κ)), v₂ = v_max/f(max(v_c, v₁)), taken at
+    its limit, not at the present speed; the factor is max(f at both): a step that
+    overshoots (f rising with v where b < 0 and the mass grows) never lowers it below one
+    step's. The drift's speeds share one propagator.
+    ``with_force`` False: the force factor is not computed (NaN; one propagation less), for a
+    caller that reads only the limit (the governor's rows, constraint_rows.py); the limit
+    factor is the same to the last bit. v_max [m/s] is the ISO one; arguments as
+    ``motion_inputs``."""
     a_r, a_n = channel_kernel(J, J_c, u, M_inv)
     if not a_r + a_n > 0.0:
-        return 1.0, 1.0
+        return (1.0 if with_force else math.nan), 1.0
     kappa, peak_time = peak_kernel(a_r, a_n, m_H, k, kp, kv, kn, 0.0)
     base = max(1.0, kappa)
-    ok, a_r_rate, a_n_rate, drift = motion_inputs(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, kn)
+    ok, a_r_rate, a_n_rate, drift = motion_inputs(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd,
+                                                  tip_acceleration, kn)
     if not (ok and math.isfinite(a_r_rate) and math.isfinite(a_n_rate) and math.isfinite(drift)):
-        return base, base
+        return (base if with_force else math.nan), base
     omega = math.sqrt(k * (1.0 / m_H + a_r + a_n))
     t_e = 0.5 * peak_time / omega
     a_r_e, a_n_e = a_r + a_r_rate * t_e, a_n + a_n_rate * t_e
     if not a_r_e + a_n_e > 0.0:
         a_r_e, a_n_e = a_r, a_n
     if drift == 0.0 and a_r_e == a_r and a_n_e == a_n:          # at rest: nothing moves
-        return base, base
+        return (base if with_force else math.nan), base
     omega_e = math.sqrt(k * (1.0 / m_H + a_r_e + a_n_e))
-    limit_speed = v_max / base
-    speeds = (max(v_c, limit_speed), v_c)
-    factors = np.empty(2)
-    for i in range(2):
-        beta = drift / (omega_e * speeds[i]) if speeds[i] > 0.0 else math.inf
-        if i == 1 and (speeds[1] == speeds[0] or not v_c > 0.0):   # the same, or F_ISO = 0
-            factors[1] = factors[0]
-        elif not abs(beta) <= MAX_DRIFT_RATIO:
-            factors[i] = base
-        else:
-            peak = peak_kernel(a_r_e, a_n_e, m_H, k, kp, kv, kn, beta)[0]
-            factors[i] = max(base, peak * omega / omega_e)
-    return factors[1], factors[0]
+    system = propagator(a_r_e, a_n_e, m_H, k, kp, kv, kn)     # one for every speed below
+    first = max(v_c, v_max / base)
+    limit = _speed_factor(system, drift, first, base, omega, omega_e)
+    second = max(v_c, v_max / limit)          # the second fixed-point step toward v*
+    at_second = limit if second == first else _speed_factor(system, drift, second, base, omega,
+                                                              omega_e)
+    if not with_force:
+        return math.nan, max(limit, at_second)
+    if v_c == second:                         # the same speed
+        force = at_second
+    elif v_c == first or not v_c > 0.0:       # the same, or F_ISO = 0
+        force = limit
+    else:
+        force = _speed_factor(system, drift, v_c, base, omega, omega_e)
+    return force, max(limit, at_second)
+
+
+@jit
+def _speed_factor(system, drift, speed, base, omega, omega_e):
+    """max(base, F/F_ISO) [1] at the approach speed ``speed`` [m/s]: β = b/(ω_e v) through the
+    masses' ``propagator`` ``system`` (``motion_factors``); ``base`` where |β| is beyond
+    MAX_DRIFT_RATIO or v ≤ 0."""
+    beta = drift / (omega_e * speed) if speed > 0.0 else math.inf
+    if not abs(beta) <= MAX_DRIFT_RATIO:
+        return base
+    coefficients, P, h, substeps = system
+    peak = propagated_peak(coefficients, P, h, substeps, beta)[0]
+    return max(base, peak * omega / omega_e)

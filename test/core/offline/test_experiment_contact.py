@@ -12,6 +12,7 @@ from lwa4_posture_control.app.cli import main
 from lwa4_posture_control.core.safety.body_model import load_body_model
 from lwa4_posture_control.core.control.config import ControllerConfig
 from lwa4_posture_control.core.safety.contact import BodyPoints, ContactMonitor
+from lwa4_posture_control.core.safety.contact_motion import commanded_acceleration
 from lwa4_posture_control.core.safety.controlled_contact import ControlledPrediction
 from lwa4_posture_control.core.offline.experiment import (CONTACT_LOG_KEYS, log_metrics, preset,
                                                           run_experiment)
@@ -43,7 +44,11 @@ def test_logged_contact_equals_a_recomputation_from_the_logged_states(model, con
     monitor = ContactMonitor(model, load_body_model(),
                              ControlledPrediction.of(config.gains, config.pfl_distance))
     person = BodyPoints.single(HUMAN, 0.15, "hands_fingers")
+    # the session's commanded ẍ_d (the motion terms' q̈₀), from the last three x_d
+    x_d, t = contact_log["x_desired"], contact_log["t"]
     for k in (0, 123, 599):
+        monitor.command(commanded_acceleration(x_d[k - 2:k + 1], t[k - 2:k + 1]) if k >= 2
+                        else np.zeros(3))
         c = monitor.evaluate(model.state(contact_log["q"][k], contact_log["qd"][k]), person)
         assert contact_log["contact_distance"][k] == pytest.approx(c.distance, abs=1e-12)
         assert contact_log["contact_point"][k] == pytest.approx(c.contact_point, abs=1e-12)

@@ -19,8 +19,8 @@ from lwa4_posture_control.core.safety.contact_motion import (
     channel_terms, controlled_acceleration, drift_controlled_peak_force, drift_peak_force,
     motion_factors, motion_inputs, motion_terms, moving_controlled_peak_force)
 from lwa4_posture_control.core.safety.controlled_contact import (
-    ControlledPrediction, controlled_factor_kernel, controlled_peak_force, one_dimensional_peak_force,
-    peak_kernel, propagated_peak_force)
+    ControlledPrediction, channel_kernel, controlled_factor_kernel, controlled_peak_force,
+    one_dimensional_peak_force, peak_kernel, propagated_peak_force)
 
 from test_controlled_contact import ode_peak  # noqa: E402  (the same directory)
 
@@ -71,8 +71,9 @@ def test_closed_form_without_null_space_damping_falls_back_to_the_propagator(bod
             assert math.isfinite(forced) and forced > got
 
 
-def _inputs(arm, q, qd, joint_id, local, u):
-    """The kernel's inputs at a point of joint ``joint_id`` (base = world here)."""
+def _inputs(arm, q, qd, joint_id, local, u, tip_acceleration=(0.0, 0.0, 0.0)):
+    """The kernel's inputs at a point of joint ``joint_id`` (base = world here), up to the
+    commanded tip acceleration ẍ_d [m/s²]."""
     model, data = arm.model, arm.model.createData()
     pin.computeJointJacobiansTimeVariation(model, data, q, qd)
     from lwa4_posture_control.core.safety.contact_motion import point_jacobian_and_rate
@@ -80,18 +81,23 @@ def _inputs(arm, q, qd, joint_id, local, u):
     state = arm.state(q, qd)
     C = pin.computeCoriolisMatrix(model, data, q, qd)
     return (np.ascontiguousarray(state.J), np.ascontiguousarray(state.Jdot), J_c, J_c_rate, u,
-            np.ascontiguousarray(state.M_inv), C + C.T, np.asarray(qd, dtype=float))
+            np.ascontiguousarray(state.M_inv), C + C.T, np.asarray(qd, dtype=float),
+            np.array(tip_acceleration, dtype=float))
 
 
-@pytest.mark.parametrize("joint", [2, 4, 6])
-def test_monitor_inputs_match_the_validated_terms(arm, joint):
+@pytest.mark.parametrize("joint, tip_acceleration", [(2, (0.0, 0.0, 0.0)), (4, (0.0, 0.0, 0.0)),
+                                                     (6, (0.0, 0.0, 0.0)), (4, (1.5, -0.8, 2.0)),
+                                                     (6, (-3.0, 0.5, 0.0))])
+def test_monitor_inputs_match_the_validated_terms(arm, joint, tip_acceleration):
+    """b with the commanded ẍ_d in q̈₀ = J⁺(ẍ_d − J̇q̇) − K_N N q̇ (numpy's pinv, Pinocchio's
+    frame Jacobians), and the channel rates, against ``contact_motion``'s validated terms."""
     u = np.array([0.3, -0.5, 0.8])
     u /= np.linalg.norm(u)
     local = np.array([0.02, -0.03, 0.05])
-    args = _inputs(arm, Q, QD, joint, local, u)
+    args = _inputs(arm, Q, QD, joint, local, u, tip_acceleration)
     ok, a_r_rate, a_n_rate, b = motion_inputs(*args, GAINS[2])
     model, data = arm.model, arm.model.createData()
-    qdd = controlled_acceleration(model, data, Q, QD, arm.tip_frame_id, GAINS[2])
+    qdd = controlled_acceleration(model, data, Q, QD, arm.tip_frame_id, GAINS[2], tip_acceleration)
     _, b_ref, _, _ = motion_terms(model, data, Q, QD, qdd, joint, local, u)
     _, _, r_ref, n_ref = channel_terms(model, data, Q, QD, arm.tip_frame_id, joint, local, u)
     assert ok
@@ -172,13 +178,24 @@ def test_limit_factor_is_taken_at_the_permissible_speed(arm, body):
     r = body.region("abdomen")
     args = _inputs(arm, Q, QD, 4, np.array([0.0, 0.02, 0.03]), np.array([0.0, 0.6, 0.8]))
     v_max = 0.4
-    slow_force, slow_limit = motion_factors(*args, r.mass, r.stiffness, *GAINS, 0.01, v_max)
-    fast_force, fast_limit = motion_factors(*args, r.mass, r.stiffness, *GAINS, 5.0, v_max)
+    slow_force, slow_limit = motion_factors(*args, r.mass, r.stiffness, *GAINS, 0.01, v_max, True)
+    fast_force, fast_limit = motion_factors(*args, r.mass, r.stiffness, *GAINS, 5.0, v_max, True)
     assert fast_force == fast_limit            # above the permissible speed: the same evaluation
     at_limit = motion_factors(*args, r.mass, r.stiffness, *GAINS, v_max / slow_limit * 1.000001,
-                              v_max)
+                              v_max, True)
     assert slow_limit == pytest.approx(at_limit[1], rel=1e-3)
     assert slow_force >= slow_limit >= 1.0
+
+
+def test_the_limit_alone_is_the_same_limit_to_the_last_bit(arm, body):
+    """``with_force`` False (the governor's rows): the limit factor of the full evaluation,
+    bit for bit, at speeds below, at and above the permissible one; no force factor."""
+    r = body.region("abdomen")
+    args = _inputs(arm, Q, QD, 4, np.array([0.0, 0.02, 0.03]), np.array([0.0, 0.6, 0.8]))
+    for v_c in (0.0, 0.01, 0.2, 5.0):
+        force, limit = motion_factors(*args, r.mass, r.stiffness, *GAINS, v_c, 0.4, True)
+        alone, limit_alone = motion_factors(*args, r.mass, r.stiffness, *GAINS, v_c, 0.4, False)
+        assert limit_alone == limit and math.isnan(alone) and force >= limit >= 1.0, v_c
 
 
 def test_missing_rates_never_make_the_prediction_smaller(arm, body):
@@ -186,8 +203,50 @@ def test_missing_rates_never_make_the_prediction_smaller(arm, body):
     r = body.region("chest")
     args = list(_inputs(arm, Q, QD, 5, np.array([0.0, 0.01, 0.02]), np.array([0.6, 0.0, 0.8])))
     args[6] = np.full_like(args[6], np.nan)
-    force, limit = motion_factors(*args, r.mass, r.stiffness, *GAINS, 0.1, 0.5)
-    from lwa4_posture_control.core.safety.controlled_contact import channel_kernel
+    force, limit = motion_factors(*args, r.mass, r.stiffness, *GAINS, 0.1, 0.5, True)
     a_r, a_n = channel_kernel(args[0], args[2], args[4], args[5])
     kappa = max(1.0, controlled_factor_kernel(a_r, a_n, r.mass, r.stiffness, *GAINS))
     assert force == kappa and limit == kappa
+
+
+def _drifting_inputs(arm, joint, tip_acceleration):
+    """The kernel's inputs with u_c along the contact point's own acceleration (b > 0)."""
+    model, data = arm.model, arm.model.createData()
+    from lwa4_posture_control.core.safety.contact_motion import point_jacobian_and_rate
+    local = np.array([0.02, -0.03, 0.05])
+    qdd = controlled_acceleration(model, data, Q, QD, arm.tip_frame_id, GAINS[2], tip_acceleration)
+    pin.computeJointJacobiansTimeVariation(model, data, Q, QD)
+    _, J_c, J_c_rate = point_jacobian_and_rate(model, data, joint, local)
+    acceleration = J_c @ qdd + J_c_rate @ QD
+    return _inputs(arm, Q, QD, joint, local, acceleration / np.linalg.norm(acceleration),
+                   tip_acceleration)
+
+
+@pytest.mark.parametrize("joint, region, tip_acceleration, v_max", [
+    (2, "abdomen", (0.0, 0.0, 0.0), 0.2), (2, "abdomen", (0.0, 0.0, 0.0), 0.5),
+    (3, "chest", (0.0, 0.0, 0.0), 0.2), (4, "abdomen", (1.0, 0.0, 0.0), 0.5),
+    (5, "thighs_knees", (0.0, 0.0, 0.0), 0.5), (6, "hands_fingers", (0.0, 0.0, 2.0), 0.05),
+    (6, "hands_fingers", (0.0, 0.0, 2.0), 0.2)])
+def test_limit_is_two_fixed_point_steps_toward_the_bisected_speed(arm, body, joint, region,
+                                                                  tip_acceleration, v_max):
+    """v* with v*·f(v*) = v_max (f the force factor at v_c = v*: the predicted force reaches
+    F_T) by bisection; the published v_max/limit lies between v* and the one-step value
+    v₁ = v_max/f(v_max/κ), at least 5× closer to v* than v₁ (the drift b > 0 here)."""
+    r = body.region(region)
+    args = _drifting_inputs(arm, joint, tip_acceleration)
+    assert motion_inputs(*args, GAINS[2])[3] > 0.1
+
+    def factor(v):
+        return motion_factors(*args, r.mass, r.stiffness, *GAINS, v, v_max, True)[0]
+    a_r, a_n = channel_kernel(args[0], args[2], args[4], args[5])
+    kappa = max(1.0, controlled_factor_kernel(a_r, a_n, r.mass, r.stiffness, *GAINS))
+    lo, hi = 1e-6, v_max / kappa
+    assert lo * factor(lo) < v_max <= hi * factor(hi)
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if mid * factor(mid) >= v_max else (mid, hi)
+    exact = hi
+    one_step = v_max / factor(v_max / kappa)
+    published = v_max / motion_factors(*args, r.mass, r.stiffness, *GAINS, 1e-3, v_max, True)[1]
+    assert exact * (1 - 1e-9) <= published <= one_step * (1 + 1e-12)
+    assert published - exact <= 0.2 * (one_step - exact), (exact, published, one_step)
