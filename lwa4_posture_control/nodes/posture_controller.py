@@ -13,10 +13,17 @@ The hot path, and why:
 - Messages are read and written in serialized form (``serialized``): rclpy's conversions
   cost more than the control maths at 1 kHz. Each cycle publishes the command FIRST (sim_arm
   waits for it), then the diagnostics, the contact (while a person is fresh) and, on the first
-  state of each 1/``auxiliary_rate`` slot of state stamps, the auxiliary topics (each publish
-  is a DDS write per reader).
-- Person messages are checked and placed when they arrive (``ControlSession.offer_person``),
-  between two cycles, at the time of the last state answered; the next cycle does not pay.
+  state of each 1/``auxiliary_rate`` slot of state stamps, an auxiliary topic: each topic on
+  its own phase of the slot (``auxiliary_phase``), one per cycle, not all four in one (each
+  publish is a DDS write per reader).
+- The gap after a control callback takes at most one piece of other work (``_after_cycle``):
+  the person's new messages, checked and placed together (``ControlSession.offer_person``, at
+  the time of the state just answered), else one stage of the markers. A person message that
+  arrives while states come at a 1 kHz pace (the last callback less than ``PERSON_DEFER_S``
+  ago) waits for the end of the next callback, so the 30 Hz person work never starts just
+  before a state, and /human/position and /human/body_points of one tick cost one offer, not
+  two; the person is used one cycle later (≤ 1 ms). Otherwise (no loop running) it is offered
+  at once. The next cycle does not pay for either.
 - Nothing is logged on the hot path unless a warning fires; those are gated on a monotonic
   clock before the (costly) rclpy logger is called.
 - /joint_states is subscribed only once the outputs have ``wait_for_*_subscribers`` readers
@@ -45,12 +52,13 @@ from ..core.control.force_direction import HUMAN
 from ..core.control.session import ControlSession
 from ..core.safety.person import PERSON_FRESH, PERSON_STALE
 from ..errors import InvalidInput
-from ..interface import (COMMANDS_TOPIC, CONTACT_NAMES, CONTACT_TOPIC, DIAGNOSTICS_TOPIC,
-                         FORCE_DIRECTION_TOPIC, HUMAN_BODY_POINTS_TOPIC, HUMAN_POSITION_TOPIC,
-                         JOINT_STATES_TOPIC, SPEED_SCALING_TOPIC, STATE_STAMP_PREFIX,
-                         TIP_POSITION_DESIRED_TOPIC, TIP_POSITION_TOPIC, auxiliary_slot)
+from ..interface import (AUXILIARY_TOPICS, COMMANDS_TOPIC, CONTACT_NAMES, CONTACT_TOPIC,
+                         DIAGNOSTICS_TOPIC, FORCE_DIRECTION_TOPIC, HUMAN_BODY_POINTS_TOPIC,
+                         HUMAN_POSITION_TOPIC, JOINT_STATES_TOPIC, SPEED_SCALING_TOPIC,
+                         STATE_STAMP_PREFIX, TIP_POSITION_DESIRED_TOPIC, TIP_POSITION_TOPIC)
 from ..interface import DIAGNOSTIC_NAMES as _DIAGNOSTIC_NAMES
 from . import cpu_latency, scheduling, timer_slack
+from .auxiliary_phase import AuxiliaryPhases
 from .posture_controller_markers import FRAME, ControllerMarkers  # noqa: F401 (FRAME: tests)
 from .posture_controller_parameters import NODE_NAME, on_set_parameters, read_startup
 from .qos import stream_qos
@@ -91,6 +99,7 @@ def diagnostics_gather(n: int):
 
 JOINT_STATE_DEPTH = 1   # keep-last 1: always answer the newest state (module docstring)
 WARNING_PERIOD = 2.0    # s (wall), rate limit of the per-cycle condition warnings
+PERSON_DEFER_S = 0.002  # s (wall): a person message this soon after a callback waits for the next
 GATE_POLL_PERIOD = 0.01   # s (wall) between checks of the start gate's subscriber counts
 TIMING_SAMPLES = 20000
 
@@ -108,9 +117,9 @@ class PostureControllerNode(Node):
         self._params, self.config, self.model = startup.params, startup.config, startup.model
         self.frame = self.model.base_frame   # of every published point, marker and person input
         self.joints, gate = startup.joints, startup.gate
-        self._auxiliary_period_ns = startup.auxiliary_period_ns
-        self._auxiliary_slot = None     # interface.auxiliary_slot of the last auxiliary publish
-        self._auxiliary_published = 0   # messages on each auxiliary topic (the exit line)
+        # the phase of each auxiliary topic (interface.AUXILIARY_TOPICS order) and its count
+        self._auxiliary_phases = AuxiliaryPhases(startup.auxiliary_period_ns,
+                                                 len(AUXILIARY_TOPICS))
         # command order (joints parameter) -> model order
         self._model_to_command = np.array([self.model.joint_names.index(j) for j in self.joints])
         self._identity_order = bool(np.array_equal(self._model_to_command, np.arange(self.model.n)))
@@ -227,10 +236,13 @@ class PostureControllerNode(Node):
             f"{STATE_STAMP_PREFIX}0.{0:09d}".encode()))   # the label of state 0 (any would do)
         self._send_diagnostics = publish_call(self._diagnostics_pub, self._diagnostics)
         self._send_contact = publish_call(self._contact_pub, self._contact_msg)
-        self._auxiliary = [(message, publish_call(publisher, message)) for message, publisher in (
-            (self._tip_msg, self._tip_pub), (self._desired_msg, self._desired_pub),
-            (self._direction_msg, self._direction_pub))]
-        self._send_speed_scaling = publish_call(self._speed_scaling_pub, self._speed_scaling_msg)
+        # interface.AUXILIARY_TOPICS order: tip, desired tip, u (ControlOutput fields) and σ
+        self._auxiliary = [(message, publish_call(publisher, message), field)
+                           for message, publisher, field in (
+            (self._tip_msg, self._tip_pub, "x"), (self._desired_msg, self._desired_pub,
+                                                  "x_desired"),
+            (self._direction_msg, self._direction_pub, "u"),
+            (self._speed_scaling_msg, self._speed_scaling_pub, None))]
 
     def _command_message(self, label: bytes) -> SerializedMessage:
         command = self._commands.get(len(label))
@@ -278,7 +290,7 @@ class PostureControllerNode(Node):
         if HUMAN_POSITION_TOPIC not in self._person_topics_heard:
             self._log_first_person_message(HUMAN_POSITION_TOPIC)
         self._pending_person = point
-        self._offer_pending_person()
+        self._person_arrived()
 
     def _on_body_points(self, data) -> None:
         """Positions of a PoseArray (orientations ignored), offered at the next cycle; the
@@ -297,7 +309,7 @@ class PostureControllerNode(Node):
         if HUMAN_BODY_POINTS_TOPIC not in self._person_topics_heard:
             self._log_first_person_message(HUMAN_BODY_POINTS_TOPIC)
         self._pending_body_points = points
-        self._offer_pending_person()
+        self._person_arrived()
 
     def _log_first_person_message(self, topic: str) -> None:
         """Once per person topic, for its first message in frame: ``lwa4 demo`` waits for
@@ -359,15 +371,18 @@ class PostureControllerNode(Node):
         self._cpu_timings[slot] = time.thread_time() - cpu_started
         self._cycles += 1
         self._last_cycle_wall = time.monotonic()
-        if self.markers.due:   # after the timing sample: the markers are not the callback's cost
-            self.markers.build()
+        self._after_cycle()   # after the timing sample: not the callback's cost
         if out.sigma_min < self.controller.damping.sigma_threshold or out.task_exceeds_speed_limit:
             self._warn_conditions(out)
 
     def _compute(self, q, qd, stamp_ns: int):
-        """One core step (``core.control.session``); the node only logs what happened."""
-        human, self._pending_person = self._pending_person, None
-        body_points, self._pending_body_points = self._pending_body_points, None
+        """One core step (``core.control.session``); the node only logs what happened. The
+        person inputs pending before the first state go into the first step; later ones are
+        offered in the gap after a callback (``_after_cycle``), not in the cycle."""
+        human = body_points = None
+        if not self._cycles:
+            human, self._pending_person = self._pending_person, None
+            body_points, self._pending_body_points = self._pending_body_points, None
         step = self.session.step(q, qd, stamp_ns / 1e9, human, body_points)
         if step.restarted:
             if self._last_stamp_ns is not None:
@@ -406,12 +421,26 @@ class PostureControllerNode(Node):
                 self.get_logger().warning(f"{points_check.reason}; the previous body points "
                                           "are kept", throttle_duration_sec=2.0)
 
+    def _person_arrived(self) -> None:
+        """A person message in frame: offered now if no 1 kHz loop is running, else at the
+        end of the next control callback (module docstring, ``PERSON_DEFER_S``)."""
+        if not self._cycles or time.monotonic() - self._last_cycle_wall >= PERSON_DEFER_S:
+            self._offer_pending_person()
+
+    def _after_cycle(self) -> None:
+        """The gap after a control callback: the pending person inputs, else one stage of
+        the markers (at most one piece of work per gap)."""
+        if self._pending_person is not None or self._pending_body_points is not None:
+            self._offer_pending_person()
+        elif self.markers.pending:
+            self.markers.step()
+
     def _offer_pending_person(self) -> None:
-        """When a person message arrives (between two control callbacks): it is checked and
-        its spheres placed now (``ControlSession.offer_person``), at the last answered state's
-        time, so the next state's callback does not pay for it (late answers clustered at the
-        person's 30 Hz phase otherwise). Before the first state it stays pending and the first
-        cycle takes it."""
+        """The pending person inputs, checked and their spheres placed now
+        (``ControlSession.offer_person``), at the last answered state's time, so the next
+        state's callback does not pay for them (late answers clustered at the person's 30 Hz
+        phase otherwise). Before the first state they stay pending and the first cycle takes
+        them."""
         human, body_points = self._pending_person, self._pending_body_points
         checks = self.session.offer_person(human, body_points)
         if checks is None:       # before the first cycle: the next step takes them
@@ -459,20 +488,19 @@ class PostureControllerNode(Node):
             contact.values[:] = self._contact.values
             contact.set_stamp(sec, nanosec)
             self._send_contact(contact.payload())
-        slot = auxiliary_slot(stamp_ns, self._auxiliary_period_ns)
-        if slot != self._auxiliary_slot:    # the first answered state of its slot
-            self._auxiliary_slot = slot
-            self._auxiliary_published += 1
-            self._publish_auxiliary(out, sec, nanosec)
+        for i in self._auxiliary_phases.due(stamp_ns):   # the first state of a topic's slot
+            self._publish_auxiliary(i, out, sec, nanosec)
 
-    def _publish_auxiliary(self, out, sec: int, nanosec: int) -> None:
-        """tip, desired tip, u and σ, thinned to ``auxiliary_rate`` (interface.AUXILIARY_TOPICS)."""
-        for (message, send), value in zip(self._auxiliary, (out.x, out.x_desired, out.u)):
+    def _publish_auxiliary(self, i: int, out, sec: int, nanosec: int) -> None:
+        """Auxiliary topic i (interface.AUXILIARY_TOPICS: tip, desired tip, u, σ), thinned to
+        ``auxiliary_rate`` on its own phase (``auxiliary_phase``)."""
+        message, send, field = self._auxiliary[i]
+        if field is None:
+            message.values[0] = self._governor[0]
+        else:
             message.set_stamp(sec, nanosec)
-            message.values[:] = value
-            send(message.payload())
-        self._speed_scaling_msg.values[0] = self._governor[0]
-        self._send_speed_scaling(self._speed_scaling_msg.payload())
+            message.values[:] = getattr(out, field)
+        send(message.payload())
 
     def _warn_conditions(self, out) -> None:
         """Rate-limited warnings of the limit conditions. Gated here on a monotonic clock
@@ -501,7 +529,7 @@ class PostureControllerNode(Node):
         if count == 0:
             return {"cycles": 0}
         samples = self._timings[:count] * 1e6
-        return {"cycles": self._cycles, "auxiliary": self._auxiliary_published,
+        return {"cycles": self._cycles, "auxiliary": list(self._auxiliary_phases.published),
                 "median_us": float(np.median(samples)),
                 "p99_us": float(np.percentile(samples, 99)), "max_us": float(samples.max()),
                 "cpu_median_us": float(np.median(self._cpu_timings[:count] * 1e6)),
@@ -518,8 +546,9 @@ class PostureControllerNode(Node):
                 + (" (wall >> CPU: the process waited for a core)"
                    if s["median_us"] > 1.5 * s["cpu_median_us"] else "")
                 + ", of it core step CPU median "
-                f"{s['core_cpu_median_us']:.0f} us (ControlSession.step); {s['auxiliary']} "
-                "messages on each auxiliary topic (auxiliary_rate)")
+                f"{s['core_cpu_median_us']:.0f} us (ControlSession.step); messages on the "
+                "auxiliary topics (auxiliary_rate): " + ", ".join(
+                    f"{topic} {n}" for topic, n in zip(AUXILIARY_TOPICS, s["auxiliary"])))
 
 
 def main(args=None) -> int:

@@ -48,7 +48,7 @@ class FakeSim:
     def __init__(self, probe, proc):
         from geometry_msgs.msg import PointStamped, Vector3Stamped
         from sensor_msgs.msg import JointState
-        from std_msgs.msg import Float64MultiArray
+        from std_msgs.msg import Float64, Float64MultiArray
         from visualization_msgs.msg import MarkerArray
         self.probe, self.proc = probe, proc
         qos = stream_qos()
@@ -57,6 +57,9 @@ class FakeSim:
         self.commands = probe.subscribe(COMMANDS_TOPIC, Float64MultiArray, qos)
         self.directions = probe.subscribe("/posture_controller/force_direction", Vector3Stamped, qos)
         self.tips = probe.subscribe("/posture_controller/tip_position", PointStamped, qos)
+        self.desired = probe.subscribe("/posture_controller/tip_position_desired", PointStamped,
+                                       qos)
+        self.speed_scaling = probe.subscribe("/posture_controller/speed_scaling", Float64, qos)
         self.diagnostics = probe.subscribe("/posture_controller/diagnostics", JointState, qos)
         self.markers = probe.subscribe("/posture_controller/markers", MarkerArray)
         self.t = 0.0
@@ -176,28 +179,46 @@ def test_first_command_matches_the_offline_controller_bit_for_bit(sim, model):
 
 
 
-def test_auxiliary_topics_carry_the_first_state_of_each_slot(sim):
+def test_auxiliary_topics_carry_the_first_state_of_each_slot_on_their_own_phase(sim):
     """auxiliary_rate 100 Hz (the default): states 1 ms apart over 2.5 slots of 10 ms get a
-    diagnostics message each, but tip_position and force_direction only for the first state
-    of each slot, with the same values as that cycle's diagnostics."""
-    base = (round(sim.t / STEP) + 1) * STEP          # a slot boundary after every state so far
+    diagnostics message each, but auxiliary topic i of the four only the first state of each
+    slot shifted by i/4 of the 10 ms (nodes/auxiliary_phase.py), with the same values as that
+    cycle's diagnostics; after the first state, no cycle publishes two of them."""
+    period = 0.010
+    base = (math.floor(sim.t / period) + 3) * period  # a slot boundary >= 2 periods after any state
     stamps, answers = [], {}
+    sim.speed_scaling.clear()
     for k in range(25):     # one state in flight at a time: the controller answers each
         stamps.append(sim.send(t=base + 0.001 * k))
         answers[stamps[-1]] = sim.answer(stamps[-1])[2]
     sim.t = base + 0.024
-    expected = [stamps[0], stamps[10], stamps[20]]
-    wait_until(lambda: any(stamp_to_nanoseconds(m.header.stamp) == expected[-1]
-                           for m in sim.directions.messages), WAIT, "the third slot's force_direction")
-    for topic, messages, prefix, attr in (("tip_position", sim.tips.messages, "tip", "point"),
-                                          ("force_direction", sim.directions.messages,
-                                           "force_direction", "vector")):
-        got = {stamp_to_nanoseconds(m.header.stamp): m for m in messages
+    # topic i: the first state at or after each shifted boundary j·10 ms + i·2.5 ms
+    expected = {i: sorted({stamps[0]} | {stamps[math.ceil(round((j * period + i * period / 4)
+                                                                 / 0.001, 9))]
+                                         for j in range(3)
+                                         if j * period + i * period / 4 <= 0.0245})
+                for i in range(4)}
+    assert expected[0] == [stamps[0], stamps[10], stamps[20]]
+    streams = ((sim.tips, "tip", "point"), (sim.desired, "tip_desired", "point"),
+               (sim.directions, "force_direction", "vector"))
+    for i, (collector, _, _) in enumerate(streams):
+        wait_until(lambda: any(stamp_to_nanoseconds(m.header.stamp) == expected[i][-1]
+                               for m in collector.messages), WAIT, f"auxiliary topic {i}'s last")
+    per_cycle = dict.fromkeys(stamps, 0)
+    for i, (collector, prefix, attr) in enumerate(streams):
+        got = {stamp_to_nanoseconds(m.header.stamp): m for m in collector.messages
                if stamps[0] <= stamp_to_nanoseconds(m.header.stamp) <= stamps[-1]}
-        assert sorted(got) == expected, topic
+        assert sorted(got) == expected[i], prefix
         for ns, m in got.items():
+            per_cycle[ns] += 1
             vector = getattr(m, attr)
             assert [vector.x, vector.y, vector.z] == [answers[ns][f"{prefix}_{a}"] for a in "xyz"]
+    # speed_scaling (no header): one message per shifted slot, σ of the diagnostics
+    wait_until(lambda: len(sim.speed_scaling.messages) >= len(expected[3]), WAIT, "speed_scaling")
+    assert len(sim.speed_scaling.messages) == len(expected[3])
+    assert all(m.data == answers[stamps[0]]["speed_scaling"] for m in sim.speed_scaling.messages)
+    assert all(count <= 1 for ns, count in per_cycle.items() if ns != stamps[0])
+    assert {i: len(expected[i]) for i in range(4)} == {0: 3, 1: 4, 2: 3, 3: 3}
 
 
 def test_command_carries_the_state_stamp_label(sim):
