@@ -299,6 +299,10 @@ def controller_timing(text: str) -> dict:
                 m = re.search(pattern, message)
                 if m:
                     found[key] = int(m.group(1))
+            # per topic (each on its own phase): "auxiliary topics (auxiliary_rate): /t N, ..."
+            each = re.findall(r"(/\S+) (\d+)", message.split("auxiliary topics", 1)[-1])
+            if "auxiliary topics" in message and each:
+                found["auxiliary"] = {topic: int(n) for topic, n in each}
     return found
 
 
@@ -314,11 +318,13 @@ def figures(system, window, cpu0, cpu1, received, codes, viewer_messages) -> dic
                  for n in cpu0 if cpu0[n] is not None and cpu1.get(n) is not None}
     ctl = controller_timing(system.procs["posture_controller"].stderr)
     steps = counters.get("steps", 0)
-    contents = read_bag(system.bag, decode=())
+    contents = read_bag(system.bag, decode=tuple(PHASE_TOPICS.values()))
     stored = {t: r.count for t, r in contents.topics.items()}
     published = {t: steps for t in STEP_TOPICS}   # with a duration: states 0 .. steps - 1
     published.update({t: ctl.get("cycles") for t in CYCLE_TOPICS})
-    published.update({t: ctl.get("auxiliary") for t in AUXILIARY_TOPICS})
+    auxiliary = ctl.get("auxiliary")   # one count for all (older controllers) or per topic
+    published.update({t: auxiliary.get(t) if isinstance(auxiliary, dict) else auxiliary
+                      for t in AUXILIARY_TOPICS})
     lost = {t: (None if published[t] is None else published[t] - stored.get(t, 0))
             for t in published}
     warnings = sum(1 for p in system.procs.values()
@@ -327,7 +333,13 @@ def figures(system, window, cpu0, cpu1, received, codes, viewer_messages) -> dic
                   for name, p in system.procs.items()
                   for _, _, message in log_records(p.stderr) if message.startswith("scheduling:")}
     rec_msgs = (received[1] - received[0]) if None not in received else None
+    events = {name: np.asarray(contents.topics[t].log_times, dtype=float) / 1e9
+              for name, t in PHASE_TOPICS.items() if t in contents.topics}
+    period = 1.0 / node_schema("sim_arm").defaults()["rate"]
     return {"late_clusters": late_clusters(latency, wall),
+        "late_phases": late_phases(latency, wall, period, clock_offset(), events),
+        "late_offsets": late_offsets(latency, {name: header_stamps(contents, t)
+                                               for name, t in PHASE_TOPICS.items()}, period),
         "cycles_in_window": cycles, "window_s": window[1] - window[0], "per_cycle_us": per_cycle,
         "controller": ctl, "recorder_messages": rec_msgs,
         "recorder_us_per_message": (1e6 * (cpu1["recorder"] - cpu0["recorder"]) / rec_msgs
@@ -346,13 +358,119 @@ def late_clusters(latency, wall) -> dict:
     """Runs of consecutive late answers, and the share of them that start in the busiest tenth
     of the 30 Hz wall-clock phase (the controller's marker timer; the person's 30 Hz is on
     simulated time, so it drifts against it): a cause that shows in the timing log."""
-    late = np.flatnonzero(~(np.nan_to_num(latency, nan=np.inf) < 1e-3))
-    if late.size == 0:
+    starts = late_starts(latency)
+    if starts.size == 0:
         return {"clusters": 0, "at_30hz_phase": 0}
-    starts = late[np.r_[True, np.diff(late) > 1]]
     bins = np.histogram(((wall[starts] - wall[0]) * 30.0) % 1.0, bins=10, range=(0, 1))[0]
     return {"clusters": int(starts.size), "at_30hz_phase": int(bins.max()),
             "other_bins_mean": float(np.delete(bins, bins.argmax()).mean())}
+
+
+def late_starts(latency) -> np.ndarray:
+    """Indices of the states that start a run of consecutive late (or unanswered) states."""
+    late = np.flatnonzero(~(np.nan_to_num(latency, nan=np.inf) < 1e-3))
+    return late[np.r_[True, np.diff(late) > 1]] if late.size else late
+
+
+#: the 30 Hz (and 10 Hz) work of the system, each on its own clock (``late_phases``)
+PHASE_CLOCKS = ("sim_30hz", "epoch_30hz")
+PHASE_TOPICS = {"body_points": interface.HUMAN_BODY_POINTS_TOPIC,
+                "markers": interface.MARKERS_TOPIC,
+                "tip_position": interface.TIP_POSITION_TOPIC}
+PHASE_BINS = 10
+
+
+def late_phases(latency, wall, period_s: float, epoch_minus_wall: float,
+                events: dict) -> dict:
+    """Which periodic work the late answers follow: per source, the histogram (``PHASE_BINS``
+    bins) of the phase at which each run of late answers starts, and its ``lift`` (busiest bin
+    over the mean bin; 1 = no relation). Sources:
+
+    - ``sim_30hz``: state k at simulated time k·period (human_publisher's timer, on /clock);
+    - ``epoch_30hz``: the system clock's 1/30 s slots (foxglove_server's rate limit and link
+      frames: ``SlotRateLimit`` on the DDS receive time); ``wall`` is perf_counter (CLOCK_MONOTONIC),
+      ``epoch_minus_wall`` maps it to the system clock;
+    - each topic of ``events`` ({name: receive times [s, system clock]} from the bag): the
+      time since that topic's last message, over its median interval.
+
+    Two sources on one clock show the same peak; sources on different clocks separate, since
+    their relative phase is random from run to run.
+    """
+    starts = late_starts(latency)
+    if starts.size == 0:
+        return {}
+    found = {}
+
+    def add(name, phase, interval):
+        bins = np.histogram(phase, bins=PHASE_BINS, range=(0, 1))[0]
+        found[name] = {"bins": bins.tolist(), "interval_ms": 1e3 * interval,
+                       "lift": float(bins.max() / max(bins.mean(), 1e-9)),
+                       "busiest_ms": 1e3 * interval * (bins.argmax() + 0.5) / PHASE_BINS}
+
+    add("sim_30hz", (starts * period_s * 30.0) % 1.0, 1 / 30)
+    add("epoch_30hz", ((wall[starts] + epoch_minus_wall) * 30.0) % 1.0, 1 / 30)
+    late_epoch = wall[starts] + epoch_minus_wall
+    for name, times in events.items():
+        times = np.sort(np.asarray(times, dtype=float))
+        if times.size < 10:
+            continue
+        interval = float(np.median(np.diff(times)))
+        at = np.searchsorted(times, late_epoch, side="right") - 1
+        ok = (at >= 0) & (at < times.size - 1)
+        since = late_epoch[ok] - times[at[ok]]
+        add(name, np.clip(since / interval, 0.0, 1.0 - 1e-9), interval)
+    return found
+
+
+OFFSETS = range(-3, 9)   # cycles around a stamped event (``late_offsets``)
+
+
+def late_offsets(latency, events: dict, period_s: float) -> dict:
+    """How often the states around each stamped 30 Hz / 10 Hz event are late, over the base
+    rate: for each topic of ``events`` ({name: header stamps [ns]}), the event's state index
+    k = stamp / period (the person: the /clock it read; the markers: the state they show; an
+    auxiliary topic: the state of its cycle) and, for each offset d in ``OFFSETS``, the share
+    of states k + d that were late divided by the share of all states that were late
+    (1 = no relation). Unlike ``late_phases`` this needs no receive times (which lag under
+    load): it names the cycle a cost lands in."""
+    late = ~(np.nan_to_num(latency, nan=np.inf) < 1e-3)
+    base = float(late.mean()) if late.size else 0.0
+    found = {}
+    for name, stamps in events.items():
+        k0 = np.unique(np.rint(np.asarray(stamps, dtype=float) * 1e-9 / period_s).astype(int))
+        if k0.size < 10 or base == 0.0:
+            continue
+        ratio = []
+        for d in OFFSETS:
+            k = k0 + d
+            k = k[(k >= 0) & (k < late.size)]
+            ratio.append(float(late[k].mean() / base) if k.size else float("nan"))
+        found[name] = {"offsets": list(OFFSETS), "late_over_base": ratio, "events": int(k0.size),
+                       "base_late": base}
+    return found
+
+
+def header_stamps(contents, topic: str) -> list:
+    """header.stamp [ns] of the decoded messages of ``topic`` (the markers: of the first)."""
+    stamps = []
+    for m in contents.messages(topic):
+        header = m.markers[0].header if hasattr(m, "markers") else m.header
+        if hasattr(m, "markers") and not m.markers:
+            continue
+        stamps.append(header.stamp.sec * 1_000_000_000 + header.stamp.nanosec)
+    return stamps
+
+
+def clock_offset() -> float:
+    """time.time() - time.perf_counter() [s], from the closest of a few paired reads."""
+    best = None
+    for _ in range(20):
+        a = time.perf_counter()
+        epoch = time.time()
+        b = time.perf_counter()
+        if best is None or b - a < best[0]:
+            best = (b - a, epoch - 0.5 * (a + b))
+    return best[1]
 
 
 def report(result: dict, live_view: bool) -> None:
@@ -391,6 +509,17 @@ def report(result: dict, live_view: bool) -> None:
     if c["clusters"]:
         print(f"{'runs of late answers; in the busiest 30 Hz phase':<52} {c['clusters']:>10}; "
               f"{c['at_30hz_phase']} (other tenths {c['other_bins_mean']:.0f} each)")
+    for source, h in f.get("late_phases", {}).items():
+        print(f"    {source:<20} lift {h['lift']:4.2f} at {h['busiest_ms']:5.1f} of "
+              f"{h['interval_ms']:5.1f} ms: " + " ".join(f"{b:>4}" for b in h["bins"]))
+    offsets = f.get("late_offsets", {})
+    if offsets:
+        first = next(iter(offsets.values()))
+        print(f"    late share / base ({100 * first['base_late']:.1f} %) at the stamp's state k"
+              " + d, d = " + " ".join(f"{d:>4}" for d in OFFSETS))
+        for source, h in offsets.items():
+            print(f"    {source:<20} ({h['events']:>4})" + " " * 22
+                  + " ".join(f"{r:4.1f}" for r in h["late_over_base"]))
     print(f"{'steps, rate (Hz)':<52} {f['steps']:>10}, {f['rate_hz']:.1f}")
     print(f"{'overruns (re-based schedule)':<52} {f['overruns']:>10}   "
           f"({100 * f['overruns'] / steps:.2f} %, target <= 1 %)")
