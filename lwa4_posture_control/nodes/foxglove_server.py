@@ -17,7 +17,10 @@ the latched /robot_description, best effort: the publishers never wait for this 
 DDS keeps only the newest message. The per-channel rate limit (``SlotRateLimit``: one message
 per 1/max_rate s slot of the DDS receive time) decides BEFORE the take: the loop polls
 ``POLLS_PER_SLOT`` times per slot, takes a topic only when its channel is due a message, and
-hands that message's bytes to the SDK unchanged. The messages in between are overwritten in
+hands that message's bytes to the SDK unchanged. The channels are spread over ``PHASES``
+phases of the slot (``SlotRateLimit``'s offset, in the order they are added; the link frames
+half a slot from the first), so each poll serves a quarter of them, not all in one burst that
+the loops' caches and cores feel at once. The messages in between are overwritten in
 DDS's history: never copied into Python, never serialized or deserialized (nothing is
 deserialized but the served /joint_states, for the link frames, which follow the same limit).
 What is left per DDS message is the middleware's own receive thread (docs/realtime.md).
@@ -55,11 +58,17 @@ DISCOVERY_PERIOD_S = 1.0             # graph poll for configured topics of unkno
 UNWATCHED_S = 5.0                    # s without a client before a topic is unsubscribed
 SDK_LOG_PERIOD_S = 2.0               # the same SDK message at most once per this
 LATCHED_TOPICS = frozenset({ROBOT_DESCRIPTION_TOPIC})
-POLLS_PER_SLOT = 2                   # polls per 1/max_rate: each slot sees a poll despite jitter
+PHASES = 4                           # phases of the slot the channels are spread over
+POLLS_PER_SLOT = 4                   # polls per 1/max_rate: one per phase, each slot sees one
 MIN_POLL_PERIOD_S = 0.002            # the poll loop's fastest pace (max_rate up to 1000 Hz)
 ALL_POLL_PERIOD_S = 0.01             # max_rate 0: every message, taken every this often
 ALL_DEPTH = 500                      # max_rate 0: DDS keeps this many per topic between polls
 FRAMES_RATE_AT_ALL = 60.0            # Hz of the link frames when max_rate is 0
+
+def phase_offset(rate: float, phase: float) -> int:
+    """The slot offset [ns] of a phase in [0, 1) of the 1/``rate`` slot (0 for rate 0)."""
+    return int(round(phase * 1e9 / rate)) if rate > 0 else 0
+
 
 def websocket_url(address: str, port: int) -> str:
     """The address to open in the Foxglove app (``ws://127.0.0.1:8765``)."""
@@ -81,11 +90,11 @@ class _Stream:
     __slots__ = ("topic", "msgtype", "msg_class", "qos", "sub", "channel", "latched", "sent",
                  "unwatched_since", "limit")
 
-    def __init__(self, topic, msgtype, msg_class, qos, channel, latched, rate):
+    def __init__(self, topic, msgtype, msg_class, qos, channel, latched, rate, phase=0.0):
         self.topic, self.msgtype, self.msg_class, self.qos = topic, msgtype, msg_class, qos
         self.channel, self.latched, self.sent = channel, latched, 0
         self.sub, self.unwatched_since = None, None
-        self.limit = SlotRateLimit(0.0 if latched else rate)
+        self.limit = SlotRateLimit(0.0 if latched else rate, phase_offset(rate, phase))
 
 
 class _SdkLogForwarder(logging.Handler):
@@ -187,7 +196,8 @@ class FoxgloveServer:
         self.port = self.server.port
         sdk_logger.addHandler(self._forwarder)
         self.frames_channel = None
-        self.frames_limit = SlotRateLimit(self.max_rate or FRAMES_RATE_AT_ALL)
+        frames_rate = self.max_rate or FRAMES_RATE_AT_ALL
+        self.frames_limit = SlotRateLimit(frames_rate, phase_offset(frames_rate, 0.5))
         if self.link_frames_on:
             from foxglove.channels import FrameTransformsChannel
             self.frames_channel = FrameTransformsChannel(FRAME_TRANSFORMS_TOPIC,
@@ -253,7 +263,8 @@ class FoxgloveServer:
             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
         channel = foxglove.Channel(topic, schema=schema, message_encoding="cdr",
                                    context=self.context)
-        stream = _Stream(topic, msgtype, msg_class, qos, channel, latched, self.max_rate)
+        stream = _Stream(topic, msgtype, msg_class, qos, channel, latched, self.max_rate,
+                         (len(self.streams) % PHASES) / PHASES)
         self.streams[topic] = stream
         if latched:   # always: kept for late clients (and the URDF for the link frames)
             self._subscribe(stream)

@@ -69,3 +69,39 @@ def test_rate_zero_passes_every_message_and_a_negative_rate_is_refused():
     for bad in (-1.0, float("nan")):
         with pytest.raises(ValueError, match="rate"):
             SlotRateLimit(bad)
+
+
+@pytest.mark.parametrize("offset_s", [0.004, 0.0125, 1 / 60])
+def test_an_offset_shifts_the_slots_and_keeps_the_rate(offset_s):
+    times = arrivals(1000.0, 3.0, 0.004, 7)
+    offset = round(offset_s * NS_PER_S)
+    out = served(SlotRateLimit(30.0, offset), times)
+    period = round(NS_PER_S / 30.0)
+    first_of_slot = {}
+    for t in times:
+        first_of_slot.setdefault((int(t) - offset) // period, int(t))
+    assert out == sorted(first_of_slot.values())
+    assert abs(len(out) - 3.0 * 30.0) <= 2
+
+
+def test_foxglove_phases_spread_the_channels_over_the_polls():
+    """foxglove_server's layout: channels i on phase (i mod PHASES)/PHASES of the slot and
+    POLLS_PER_SLOT polls per slot. Over 3 s of polls at any poll phase, each poll after the
+    first finds at most one phase group due (not all channels at once) and each channel is due
+    once per slot."""
+    from lwa4_posture_control.nodes.foxglove_server import PHASES, POLLS_PER_SLOT, phase_offset
+    rate, channels = 30.0, 17
+    period = round(NS_PER_S / rate)
+    for poll_phase in (0.01, 0.37, 0.8):
+        limits = [SlotRateLimit(rate, phase_offset(rate, (i % PHASES) / PHASES))
+                  for i in range(channels)]
+        polls = [round((k + poll_phase) * period / POLLS_PER_SLOT) + 1_300_000_000
+                 for k in range(int(3.0 * rate * POLLS_PER_SLOT))]
+        due = [[i for i, limit in enumerate(limits) if limit.due(t)] for t in polls]
+        groups = [{i % PHASES for i in d} for d in due]
+        assert len(groups[0]) == PHASES       # the first poll starts every channel
+        assert max(len(g) for g in groups[1:]) == 1, poll_phase
+        assert max(len(d) for d in due[1:]) == math.ceil(channels / PHASES)
+        for i in range(channels):
+            n = sum(i in d for d in due)
+            assert abs(n - 3.0 * rate) <= 1, (i, n)
