@@ -315,7 +315,8 @@ class PostureControllerNode(Node):
         """Once per person topic, for its first message in frame: ``lwa4 demo`` waits for
         this line before it starts sim_arm, so the first cycle has the person."""
         self._person_topics_heard.add(topic)
-        self.get_logger().info(f"first message on {topic} (used from the next cycle)")
+        self.get_logger().info(f"first message on {topic} (used from the next cycle, or the "
+                               "one after while states arrive)")
 
     # --- control cycle -------------------------------------------------------------------
     def _match(self, names) -> np.ndarray | None:
