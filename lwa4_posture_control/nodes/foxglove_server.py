@@ -327,12 +327,16 @@ class FoxgloveServer:
         now_ns = time.time_ns()      # the clock of DDS's received timestamps
         frames_watched = self.frames_channel is not None and self.frames_channel.has_sinks()
         for stream in self.streams.values():
-            watched = stream.channel.has_sinks()
+            # a stream is looked at (its watchers, its subscription) only once its slot is due:
+            # a poll costs a cheap check per stream of the other phases
             frames = frames_watched and stream.topic == JOINT_STATES_TOPIC
+            frames_due = frames and self.frames_limit.due(now_ns)
+            if not (stream.latched or stream.limit.due(now_ns) or frames_due):
+                continue
+            watched = stream.channel.has_sinks()
             self._watch(stream, watched or frames, now)
             sub = stream.sub
-            if sub is None or not (stream.latched or (watched and stream.limit.due(now_ns))
-                                   or (frames and self.frames_limit.due(now_ns))):
+            if sub is None or not (stream.latched or watched or frames_due):
                 continue
             for data, info in self._take(stream):
                 log_time = info.get("received_timestamp") or now_ns
