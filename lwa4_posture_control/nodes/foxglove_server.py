@@ -19,8 +19,8 @@ per 1/max_rate s slot of the DDS receive time) decides BEFORE the take: the loop
 ``POLLS_PER_SLOT`` times per slot, takes a topic only when its channel is due a message, and
 hands that message's bytes to the SDK unchanged. The channels are spread over ``PHASES``
 phases of the slot (``SlotRateLimit``'s offset, in the order they are added; the link frames
-half a slot from the first), so each poll serves a quarter of them, not all in one burst that
-the loops' caches and cores feel at once. The messages in between are overwritten in
+half a slot from the first), so each poll serves half of them, not all in one burst that the
+loops' caches and cores feel at once. A poll looks only at the streams whose slot is due. The messages in between are overwritten in
 DDS's history: never copied into Python, never serialized or deserialized (nothing is
 deserialized but the served /joint_states, for the link frames, which follow the same limit).
 What is left per DDS message is the middleware's own receive thread (docs/realtime.md).
@@ -58,8 +58,8 @@ DISCOVERY_PERIOD_S = 1.0             # graph poll for configured topics of unkno
 UNWATCHED_S = 5.0                    # s without a client before a topic is unsubscribed
 SDK_LOG_PERIOD_S = 2.0               # the same SDK message at most once per this
 LATCHED_TOPICS = frozenset({ROBOT_DESCRIPTION_TOPIC})
-PHASES = 4                           # phases of the slot the channels are spread over
-POLLS_PER_SLOT = 4                   # polls per 1/max_rate: one per phase, each slot sees one
+PHASES = 2                           # phases of the slot the channels are spread over
+POLLS_PER_SLOT = 2                   # polls per 1/max_rate: one per phase, each slot sees one
 MIN_POLL_PERIOD_S = 0.002            # the poll loop's fastest pace (max_rate up to 1000 Hz)
 ALL_POLL_PERIOD_S = 0.01             # max_rate 0: every message, taken every this often
 ALL_DEPTH = 500                      # max_rate 0: DDS keeps this many per topic between polls
