@@ -62,11 +62,15 @@ def run():
     mp.setattr(posture_controller, "PERSON_DEFER_S", 1e9)          # a loop is running
     mp.setattr(posture_controller_markers, "MARKER_DEFER_MAX_AGE", 1e9)
     mp.setattr(posture_controller, "warm_up_kernels", lambda node: None)
+    # realtime_priority 0: the default (SCHED_FIFO 50) would make this pytest process, and
+    # every process it starts afterwards, a realtime one
     rclpy.init(args=["test", "--ros-args", "-p", "wait_for_command_subscribers:=0",
-                     "-p", "wait_for_diagnostics_subscribers:=0"],
+                     "-p", "wait_for_diagnostics_subscribers:=0", "-p", "realtime_priority:=0"],
                domain_id=domain_id(), signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = posture_controller.PostureControllerNode()
+        import os
+        assert os.sched_getscheduler(0) == os.SCHED_OTHER, "the test process turned realtime"
         viewer = rclpy.create_node("gap_work_viewer")
         viewer.create_subscription(MarkerArray, "/posture_controller/markers", lambda m: None, 10)
         wait_until(lambda: node.markers.publisher.get_subscription_count() >= 1, 10.0,
