@@ -53,7 +53,7 @@ from ros_helpers import (executable, log_records, ros_args, sim_summary, start_c
 from results import Results  # noqa: E402
 
 from lwa4_posture_control import interface, resources  # noqa: E402
-from lwa4_posture_control.app.demo import wait_for_complete_bag  # noqa: E402
+from lwa4_posture_control.app.demo import RECORDER_SAW_PUBLISHER, wait_for_complete_bag  # noqa: E402
 from lwa4_posture_control.app.processes import parse_overrides  # noqa: E402
 from lwa4_posture_control.app.ros_domain import reserve_domain_id  # noqa: E402
 from lwa4_posture_control.parameters.schema import node_schema  # noqa: E402
@@ -204,6 +204,9 @@ class System:
                                                    interface.HUMAN_BODY_POINTS_TOPIC)
         wait_for(lambda: all(f"recording {t} " in recorder.stderr for t in wanted), self.procs,
                  STARTUP_S, "the recorder's subscriptions")
+        mine = CYCLE_TOPICS + AUXILIARY_TOPICS     # the demo's gate (app/demo.py)
+        wait_for(lambda: all(RECORDER_SAW_PUBLISHER.format(t) in recorder.stderr for t in mine),
+                 self.procs, STARTUP_S, "the recorder's discovery of the controller's publishers")
         if self.args.live_view:
             import bench_dds
             bench_dds.DOMAIN = self.domain

@@ -47,6 +47,7 @@ CONTROLLER_TOPICS = (COMMANDS_TOPIC, TIP_POSITION_TOPIC,
                      TIP_POSITION_DESIRED_TOPIC,
                      FORCE_DIRECTION_TOPIC, DIAGNOSTICS_TOPIC,
                      MARKERS_TOPIC, CONTACT_TOPIC)
+RECORDER_SAW_PUBLISHER = "publisher seen on {}\n"   # the recorder's line (nodes/recorder.py)
 STARTUP_GRACE_S = 60.0           # sim_arm must report simulated progress within this
 PROGRESS_PERIOD_S = 0.25        # wall s between sim_arm's progress lines (the progress line)
 LOCKSTEP_COMMAND_TIMEOUT_S = 2.0  # wall time; a loaded 2-core machine must not brake a run
@@ -216,6 +217,12 @@ def run_once(objective: str, args, env: dict, out: Path, record: bool,
             # the nodes started before it must be subscribed too, or their start is not recorded
             wait_for_log_lines(group, "recorder", CONTROLLER_TOPICS + person_topics,
                                STARTUP_GRACE_S, "recording {} ", "subscribed to",
+                               "the bag may miss the start of these topics")
+            # the controller's gate counts the recorder's subscriptions its writers matched;
+            # the recorder's readers match those writers only once its own discovery saw them
+            # (0.7 s later in a loaded run): what is sent before, a volatile reader never gets
+            wait_for_log_lines(group, "recorder", CONTROLLER_TOPICS, STARTUP_GRACE_S,
+                               RECORDER_SAW_PUBLISHER, "seen the publishers of",
                                "the bag may miss the start of these topics")
         # the person's start sample must have arrived before state 0, or the first cycles
         # lack the person: the controller matched human_publisher ~0.4 s (simulated) after
