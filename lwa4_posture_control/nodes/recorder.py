@@ -15,9 +15,15 @@ at start-up, before any publisher exists, with the QoS the contract gives their 
 reliable, keep-last ``depth``, volatile; /robot_description and /rosout transient-local (what
 sim_arm and rcl's rosout publishers offer: the latched message arrives even if it was published
 before the recorder started). So nothing is lost while discovery runs: a publisher that starts
-later is matched before, or as soon as, its first subscriber-gated message (sim_arm's
-``wait_for_subscribers``) goes out. /joint_states is subscribed last, so a publisher gated on its
-subscriber count finds every other subscription of the recorder announced already.
+later is matched before, or as soon as, its first subscriber-gated message goes out.
+sim_arm's topics (``GATED_TOPICS``: /joint_states, /clock; sim_arm holds state 0 until it counts
+their subscribers) are subscribed only once a publisher of theirs is in this process's graph
+(checked every ``QOS_CHECK_PERIOD``): the reader then knows the writer when it is created, before
+the writer can count it. A reader created earlier is counted by the writer as soon as the
+writer's side has discovered it, which on a loaded machine came ~0.6 s before the reader's side
+had discovered the writer: what was sent meanwhile, a volatile reader never got. Being
+subscribed after every start-up subscription, they also let a publisher gated on them find the
+recorder's other subscriptions announced already.
 A subscription is re-created (like rosbag2's QoS adaptation) only when a discovered publisher is
 incompatible with it: a best-effort publisher -> best-effort subscription, a volatile one ->
 volatile subscription (messages queued on the old subscription are written first). Publisher
@@ -55,7 +61,7 @@ from .spin import run_node
 from ..analysis.bag import SYSTEM_TOPICS, BagWriter, typestore
 from ..errors import BagError, OutputPathError
 from ..output_paths import prepare_new_output
-from ..interface import JOINT_STATES_TOPIC, ROBOT_DESCRIPTION_TOPIC, ROSOUT_TOPIC
+from ..interface import CLOCK_TOPIC, JOINT_STATES_TOPIC, ROBOT_DESCRIPTION_TOPIC, ROSOUT_TOPIC
 
 NODE_NAME = "recorder"
 COUNTS_FILE = "recorder_counts.json"
@@ -63,7 +69,8 @@ BATCH_PERIOD = 0.005      # s between batches of takes (the history depth covers
 QOS_CHECK_PERIOD = 0.05   # s between publisher-count checks of the subscribed topics
 # Topics whose contract publishers are transient-local (sim_arm's latched URDF; rcl's rosout).
 LATCHED_TOPICS = frozenset({ROBOT_DESCRIPTION_TOPIC, ROSOUT_TOPIC})
-LAST_SUBSCRIBED = JOINT_STATES_TOPIC   # sim_arm gates state 0 on its subscriber count
+# sim_arm's topics: subscribed once their publisher is in the graph (module docstring)
+GATED_TOPICS = (JOINT_STATES_TOPIC, CLOCK_TOPIC)
 def received_counts(output) -> dict:
     """{topic: messages received} from the ``COUNTS_FILE`` in bag directory ``output``: as of
     the recorder's last flush while it records, final once it closed; {} while there is none
@@ -180,12 +187,11 @@ class Recorder:
         self.cpu_start = self._cpu()
         self.closed = False
         self.node.get_logger().info(f"recording {len(self.topics)} topics to {self.output}")
-        # The system's topics at once, with the contract QoS (/joint_states last, see above).
-        known = [t for t in self.topics if t in SYSTEM_TOPICS]
-        known.sort(key=lambda t: t == LAST_SUBSCRIBED)
-        for topic in known:
-            reliable, latched, _ = contract_qos(topic)
-            self._add(topic, SYSTEM_TOPICS[topic], reliable, latched)
+        # The system's topics at once, with the contract QoS; sim_arm's once it is seen.
+        self.gated = [t for t in self.topics if t in GATED_TOPICS]
+        for topic in self.topics:
+            if topic in SYSTEM_TOPICS and topic not in self.gated:
+                self._add_contract(topic)
         self.discover()
         self.priority = scheduling.hold(self.node, priority)   # every DDS thread exists now
 
@@ -265,8 +271,22 @@ class Recorder:
                                     f"subscription; re-subscribed {what['reliability']}, "
                                     f"{what['durability']}")
 
+    def _add_contract(self, topic: str) -> None:
+        reliable, latched, _ = contract_qos(topic)
+        self._add(topic, SYSTEM_TOPICS[topic], reliable, latched)
+
+    def subscribe_gated(self) -> None:
+        """Subscribe each of ``GATED_TOPICS`` that now has a publisher in the graph."""
+        for topic in [t for t in self.gated if self.node.count_publishers(t)]:
+            self.gated.remove(topic)
+            self._add_contract(topic)
+            if topic in self.recordings:
+                self._check_publishers(self.recordings[topic])
+
     def check_qos(self) -> None:
         """Cheap check (publisher counts) of every subscribed topic; adapt where they changed."""
+        if self.gated:
+            self.subscribe_gated()
         for rec in self.recordings.values():
             if self.node.count_publishers(rec.topic) != rec.publishers:
                 self._check_publishers(rec)
@@ -274,6 +294,8 @@ class Recorder:
     def discover(self) -> None:
         """Re-check the subscribed topics' publishers; subscribe to every configured topic of
         unknown type that now has a publisher."""
+        if self.gated:
+            self.subscribe_gated()
         for rec in self.recordings.values():
             self._check_publishers(rec)
         pending = [t for t in self.topics if t not in self.recordings and t not in self.unsupported]

@@ -188,11 +188,12 @@ def test_recorder_stopped_for_300_ms_mid_burst_loses_no_reliable_message(latched
 
 
 def test_recorder_started_first_records_from_the_first_message(tmp_path):
-    """As in `lwa4 demo`: the publishers start after the recorder; /joint_states is sent once
-    it has its subscriber (sim_arm's wait_for_subscribers); /clock and the diagnostics are
-    created just then and used at once, never waited for. The latched topic is published at
-    once, the best-effort one (and a user topic, subscribed on discovery) once they have a
-    subscriber."""
+    """As in `lwa4 demo`: the publishers start after the recorder; /joint_states and /clock are
+    sent once they have their subscriber (sim_arm's wait_for_subscribers): the recorder
+    subscribes them only once it has seen their publisher (recorder.GATED_TOPICS), the others
+    at start-up. The diagnostics are created just then and used at once, never waited for. The
+    latched topic is published at once, the best-effort one (and a user topic, subscribed on
+    discovery) once they have a subscriber."""
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from geometry_msgs.msg import PointStamped
     from rosgraph_msgs.msg import Clock
@@ -207,9 +208,13 @@ def test_recorder_started_first_records_from_the_first_message(tmp_path):
                 "/human/position": count // 10, "/user/extra": count // 10}
     rec = _recorder(bag, tmp_path / "logs", topics=topics)
     try:
-        wait_until(lambda: "recording /joint_states" in rec.stderr + rec.stdout, 30.0,
+        wait_until(lambda: "recording /posture_controller/diagnostics" in rec.stderr, 30.0,
                    "the recorder's start-up subscriptions")
         with RosProbe(name="first_probe") as probe:
+            wait_until(lambda: probe.node.count_subscribers("/posture_controller/diagnostics"),
+                       30.0, "the recorder's start-up subscription in the probe's graph")
+            assert probe.node.count_subscribers("/joint_states") == 0, rec.output()
+            assert probe.node.count_subscribers("/clock") == 0, rec.output()
             description = probe.publisher("/robot_description", String, QoSProfile(
                 depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
             description.publish(String(data="<robot name='first'/>"))
@@ -217,11 +222,11 @@ def test_recorder_started_first_records_from_the_first_message(tmp_path):
                 depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
             extra = probe.publisher("/user/extra", String, _stream_qos(100))
             states = probe.publisher("/joint_states", JointState, _stream_qos())
-            for pub in (human, extra, states):
+            clock = probe.publisher("/clock", Clock, _stream_qos())
+            for pub in (human, extra, states, clock):
                 probe.wait_for_subscribers(pub, timeout=15.0)
             # Created now and used at once, never waited for (the recorder is known already,
-            # so they match its start-up subscriptions on creation).
-            clock = probe.publisher("/clock", Clock, _stream_qos())
+            # so it matches its start-up subscription on creation).
             diagnostics = probe.publisher("/posture_controller/diagnostics", JointState,
                                           _stream_qos())
             msg = JointState(name=NAMES, position=[0.0] * 7, velocity=[0.0] * 7,
