@@ -349,8 +349,7 @@ def figures(system, window, cpu0, cpu1, received, codes, viewer_messages) -> dic
                                     if rec_msgs else None),
         "steps": steps, "late": counters.get("late", 0), "overruns": counters.get("overruns", 0),
         "brakes": counters.get("timeouts", 0), "rejected": counters.get("rejected", 0),
-        "on_time": float(np.count_nonzero(np.nan_to_num(latency, nan=np.inf) < 1e-3)
-                         / max(1, latency.size)),
+        "on_time": float(np.count_nonzero(~late_mask(latency)) / max(1, latency.size)),
         "rate_hz": (len(wall) - 1) / (wall[-1] - wall[0]) if len(wall) > 1 else float("nan"),
         "lost": lost, "warnings": warnings, "exit_codes": codes, "scheduling": scheduling,
         "viewer_messages": viewer_messages, "load": os.getloadavg(),
@@ -369,9 +368,14 @@ def late_clusters(latency, wall) -> dict:
             "other_bins_mean": float(np.delete(bins, bins.argmax()).mean())}
 
 
+def late_mask(latency) -> np.ndarray:
+    """Per state: not answered within one period (1 ms), or not answered at all (NaN)."""
+    return ~(np.nan_to_num(latency, nan=np.inf) < 1e-3)
+
+
 def late_starts(latency) -> np.ndarray:
     """Indices of the states that start a run of consecutive late (or unanswered) states."""
-    late = np.flatnonzero(~(np.nan_to_num(latency, nan=np.inf) < 1e-3))
+    late = np.flatnonzero(late_mask(latency))
     return late[np.r_[True, np.diff(late) > 1]] if late.size else late
 
 
@@ -436,7 +440,7 @@ def late_offsets(latency, events: dict, period_s: float) -> dict:
     of states k + d that were late divided by the share of all states that were late
     (1 = no relation). Unlike ``late_phases`` this needs no receive times (which lag under
     load): it names the cycle a cost lands in."""
-    late = ~(np.nan_to_num(latency, nan=np.inf) < 1e-3)
+    late = late_mask(latency)
     base = float(late.mean()) if late.size else 0.0
     found = {}
     for name, stamps in events.items():
@@ -457,9 +461,9 @@ def header_stamps(contents, topic: str) -> list:
     """header.stamp [ns] of the decoded messages of ``topic`` (the markers: of the first)."""
     stamps = []
     for m in contents.messages(topic):
-        header = m.markers[0].header if hasattr(m, "markers") else m.header
         if hasattr(m, "markers") and not m.markers:
             continue
+        header = m.markers[0].header if hasattr(m, "markers") else m.header
         stamps.append(header.stamp.sec * 1_000_000_000 + header.stamp.nanosec)
     return stamps
 
