@@ -41,8 +41,9 @@ import pinocchio as pin
 
 from ...errors import InvalidInput
 from .controlled_contact import (HORIZON_PERIODS, SAMPLES_PER_PERIOD, channel_kernel, contact_system,
-                                 eigenbasis, inverse3, peak_kernel, propagated_peak,
-                                 propagated_peak_force, propagator)
+                                 eigenbasis, inverse3, peak_kernel, propagated_peak_force,
+                                 propagator)
+from .drift_limit import response_peak, responses, unsafe_speed
 from ..numerics.jit import jit
 from ..numerics.small_linalg import dot, mat_t_vec, mat_vec
 
@@ -338,11 +339,6 @@ def moving_controlled_peak_force(a_r: float, a_n: float, a_r_rate: float, a_n_ra
 
 # --- the contact monitor's prediction with the motion terms (compiled, every cycle) -----------
 
-#: |β| = |b|/(ωv_c) above which the drift is not applied (v_c → 0: a contact point at rest
-#: along u_c, accelerating; F_ISO → 0 there and the factor would overflow)
-MAX_DRIFT_RATIO = 1e6
-
-
 @jit
 def _times(A, x, transpose):
     """A x, or Aᵀx with ``transpose``, as a new vector (``small_linalg``)."""
@@ -396,16 +392,14 @@ def motion_factors(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, tip_accelerat
     "The monitor's prediction with the motion"). The drift b enters the propagator exactly
     (``controlled_contact.peak_kernel``); the channel masses are taken at t_e = t*/2, half
     the frozen contact's peak time (for the free arm the first-order result F_ISO(1 − πγ/8)).
-    The force factor is F/F_ISO at v_c. The limit factor is the governor's: v_max/factor is
-    the speed v* where F reaches F_T (v*·f(v*) = v_max, f the force factor at v*), by two
-    fixed-point steps v₁ = v_max/f(max(v_c, v_max/κ)), v₂ = v_max/f(max(v_c, v₁)), taken at
-    its limit, not at the present speed; the factor is max(f at both): a step that
-    overshoots (f rising with v where b < 0 and the mass grows) never lowers it below one
-    step's. The drift's speeds share one propagator.
-    ``with_force`` False: the force factor is not computed (NaN; one propagation less), for a
-    caller that reads only the limit (the governor's rows, constraint_rows.py); the limit
-    factor is the same to the last bit. v_max [m/s] is the ISO one; arguments as
-    ``motion_inputs``."""
+    The force factor is F/F_ISO at v_c (κ where v_c ≤ 0: F_ISO = 0). The limit factor is the
+    governor's: v_max/factor = min(v_max/κ, v*), v* the lowest speed at which the peak with
+    the drift passes F_T (``drift_limit.unsafe_speed``: every slower approach stays below
+    it); inf where the drift alone passes F_T (v* = 0: no speed is safe). Both come from the
+    two unit responses of the masses' system, propagated once (``drift_limit``).
+    ``with_force`` False: the force factor is not computed (NaN), for a caller that reads only
+    the limit (the governor's rows, constraint_rows.py); the limit factor is the same to the
+    last bit. v_max [m/s] is the ISO one; arguments as ``motion_inputs``."""
     a_r, a_n = channel_kernel(J, J_c, u, M_inv)
     if not a_r + a_n > 0.0:
         return (1.0 if with_force else math.nan), 1.0
@@ -423,31 +417,16 @@ def motion_factors(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, tip_accelerat
     if drift == 0.0 and a_r_e == a_r and a_n_e == a_n:          # at rest: nothing moves
         return (base if with_force else math.nan), base
     omega_e = math.sqrt(k * (1.0 / m_H + a_r_e + a_n_e))
-    system = propagator(a_r_e, a_n_e, m_H, k, kp, kv, kn)     # one for every speed below
-    first = max(v_c, v_max / base)
-    limit = _speed_factor(system, drift, first, base, omega, omega_e)
-    second = max(v_c, v_max / limit)          # the second fixed-point step toward v*
-    at_second = limit if second == first else _speed_factor(system, drift, second, base, omega,
-                                                              omega_e)
+    coefficients, P, h, substeps = propagator(a_r_e, a_n_e, m_H, k, kp, kv, kn)
+    speed, drift_response = responses(int(HORIZON_PERIODS * SAMPLES_PER_PERIOD) * substeps)
+    c = drift / omega_e                       # the drift as a speed [m/s]: ω_e p = v p_v + c p_b
+    v_star, filled = unsafe_speed(speed, drift_response, P, 0, coefficients, h, substeps, c,
+                                  v_max * omega_e / omega)
+    limit = max(base, v_max / v_star) if v_star > 0.0 else math.inf
     if not with_force:
-        return math.nan, max(limit, at_second)
-    if v_c == second:                         # the same speed
-        force = at_second
-    elif v_c == first or not v_c > 0.0:       # the same, or F_ISO = 0
-        force = limit
-    else:
-        force = _speed_factor(system, drift, v_c, base, omega, omega_e)
-    return force, max(limit, at_second)
-
-
-@jit
-def _speed_factor(system, drift, speed, base, omega, omega_e):
-    """max(base, F/F_ISO) [1] at the approach speed ``speed`` [m/s]: β = b/(ω_e v) through the
-    masses' ``propagator`` ``system`` (``motion_factors``); ``base`` where |β| is beyond
-    MAX_DRIFT_RATIO or v ≤ 0."""
-    beta = drift / (omega_e * speed) if speed > 0.0 else math.inf
-    if not abs(beta) <= MAX_DRIFT_RATIO:
-        return base
-    coefficients, P, h, substeps = system
-    peak = propagated_peak(coefficients, P, h, substeps, beta)[0]
-    return max(base, peak * omega / omega_e)
+        return math.nan, limit
+    if not v_c > 0.0:
+        return base, limit
+    peak = response_peak(speed, drift_response, P, filled, coefficients, h, substeps, v_c, c)[0]
+    force = max(base, peak * omega / (omega_e * v_c))
+    return (force if math.isfinite(force) else base), limit

@@ -286,7 +286,7 @@ def _apply(x, coefficients, out):
 
 
 @jit
-def _polynomial(c, t):
+def polynomial(c, t):
     """Σ c[i] tⁱ (Horner)."""
     total = c[c.shape[0] - 1]
     for i in range(c.shape[0] - 2, -1, -1):
@@ -295,11 +295,11 @@ def _polynomial(c, t):
 
 
 @jit
-def _refined_peak(x, h, coefficients):
-    """p at the root of ṗ within ±h of the sample x = X(t_j) (ṗ(t_j − h) > 0 ≥ ṗ(t_j + h)):
-    Newton steps as ``ClosedForm.peak_between``, on the Taylor series p(t_j + τ) =
-    Σ τⁱ/i! (Ãⁱx)[3] (exact to rounding: ‖Ãh‖₁ ≤ MAX_STEP_NORM)."""
-    series = np.empty(TAYLOR_TERMS + 3)            # (Ãⁱx)[3]/i!
+def taylor_series(x, coefficients):
+    """(Ãⁱx)[3]/i! for i = 0 … TAYLOR_TERMS + 2: the Taylor series of p(t_j + τ) in τ [1/ω]
+    about the state x = X(t_j) (``_apply``'s units; exact to rounding for |τ| ≤ h:
+    ‖Ãh‖₁ ≤ MAX_STEP_NORM). Linear in x."""
+    series = np.empty(TAYLOR_TERMS + 3)
     v, w = x.copy(), np.empty(STATES)
     series[0] = v[3]
     for i in range(1, TAYLOR_TERMS + 3):
@@ -308,6 +308,13 @@ def _refined_peak(x, h, coefficients):
         for r in range(STATES):
             v[r] = w[r] * scale
         series[i] = v[3]
+    return series
+
+
+@jit
+def series_peak(series, h):
+    """(τ, p(τ)) at the root of ṗ in [−h, h] of the ``taylor_series`` p (ṗ(−h) > 0 ≥ ṗ(h)):
+    Newton steps as ``ClosedForm.peak_between``, bisection where a step leaves the bracket."""
     p = series[:TAYLOR_TERMS + 1]
     rate, slope = np.empty(TAYLOR_TERMS + 1), np.empty(TAYLOR_TERMS + 1)
     for i in range(TAYLOR_TERMS + 1):
@@ -315,18 +322,25 @@ def _refined_peak(x, h, coefficients):
         slope[i] = (i + 1) * (i + 2) * series[i + 2]
     lo, hi, t = -h, h, 0.0
     for _ in range(NEWTON_STEPS):
-        value = _polynomial(rate, t)
+        value = polynomial(rate, t)
         if value > 0.0:
             lo = t
         else:
             hi = t
-        curvature = _polynomial(slope, t)
+        curvature = polynomial(slope, t)
         step = t - value / curvature if curvature < 0.0 else 0.5 * (lo + hi)
         step = step if lo <= step <= hi else 0.5 * (lo + hi)
         if step == t:
             break
         t = step
-    return _polynomial(p, t)
+    return t, polynomial(p, t)
+
+
+@jit
+def _refined_peak(x, h, coefficients):
+    """p at the root of ṗ within ±h of the sample x = X(t_j) (ṗ(t_j − h) > 0 ≥ ṗ(t_j + h)):
+    ``series_peak`` of the ``taylor_series`` p(t_j + τ) = Σ τⁱ/i! (Ãⁱx)[3]."""
+    return series_peak(taylor_series(x, coefficients), h)[1]
 
 
 @jit
