@@ -420,9 +420,10 @@ def motion_factors(J, J_rate, J_c, J_c_rate, u, M_inv, M_rate, qd, tip_accelerat
     coefficients, P, h, substeps = propagator(a_r_e, a_n_e, m_H, k, kp, kv, kn)
     speed, drift_response = responses(int(HORIZON_PERIODS * SAMPLES_PER_PERIOD) * substeps)
     c = drift / omega_e                       # the drift as a speed [m/s]: ω_e p = v p_v + c p_b
+    cap = v_max / base                        # the frozen κ's speed: the limit is never above it
     v_star, filled = unsafe_speed(speed, drift_response, P, 0, coefficients, h, substeps, c,
-                                  v_max * omega_e / omega)
-    limit = max(base, v_max / v_star) if v_star > 0.0 else math.inf
+                                  v_max * omega_e / omega, cap)
+    limit = (base if v_star >= cap else v_max / v_star) if v_star > 0.0 else math.inf
     if not with_force:
         return math.nan, limit
     if not v_c > 0.0:

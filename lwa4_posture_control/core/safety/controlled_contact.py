@@ -314,12 +314,20 @@ def taylor_series(x, coefficients):
 @jit
 def series_peak(series, h):
     """(τ, p(τ)) at the root of ṗ in [−h, h] of the ``taylor_series`` p (ṗ(−h) > 0 ≥ ṗ(h)):
-    Newton steps as ``ClosedForm.peak_between``, bisection where a step leaves the bracket."""
-    p = series[:TAYLOR_TERMS + 1]
+    ``peak_time`` on its ṗ and p̈."""
     rate, slope = np.empty(TAYLOR_TERMS + 1), np.empty(TAYLOR_TERMS + 1)
     for i in range(TAYLOR_TERMS + 1):
         rate[i] = (i + 1) * series[i + 1]
         slope[i] = (i + 1) * (i + 2) * series[i + 2]
+    t = peak_time(rate, slope, h)
+    return t, polynomial(series[:TAYLOR_TERMS + 1], t)
+
+
+@jit
+def peak_time(rate, slope, h):
+    """τ in [−h, h] at the root of the polynomial ``rate`` ṗ (ṗ(−h) > 0 ≥ ṗ(h)), p̈ the
+    polynomial ``slope``: Newton steps as ``ClosedForm.peak_between``, bisection where a step
+    leaves the bracket."""
     lo, hi, t = -h, h, 0.0
     for _ in range(NEWTON_STEPS):
         value = polynomial(rate, t)
@@ -333,7 +341,7 @@ def series_peak(series, h):
         if step == t:
             break
         t = step
-    return t, polynomial(p, t)
+    return t
 
 
 @jit

@@ -35,8 +35,8 @@ import math
 
 import numpy as np
 
-from .controlled_contact import (NEWTON_STEPS, STATES, TAYLOR_TERMS, _refined_peak, polynomial,
-                                 series_peak, taylor_series)
+from .controlled_contact import (NEWTON_STEPS, STATES, TAYLOR_TERMS, _refined_peak, peak_time,
+                                 polynomial, taylor_series)
 from ..numerics.jit import jit
 
 #: the sampled crossings refined between samples: local minima within this share of the best
@@ -103,56 +103,70 @@ def response_peak(speed, drift, P, filled, coefficients, h, substeps, v, c):
 
 
 @jit
-def unsafe_speed(speed, drift, P, filled, coefficients, h, substeps, c, threshold):
+def unsafe_speed(speed, drift, P, filled, coefficients, h, substeps, c, threshold, cap):
     """(v* [m/s], steps filled): the lowest approach speed v ≥ 0 at which the peak ω_e·max p
     passes ``threshold`` T = F_T ω_e/k [m/s] with the drift c = b/ω_e [m/s] (module
-    docstring); inf where no speed does, 0 where the drift alone does."""
+    docstring), searched below ``cap`` [m/s] (a caller's bound: ``cap`` where no slower speed
+    passes; inf: every speed); 0 where the drift alone passes T."""
     last = speed.shape[0] - 1
-    crossing = np.full(last + 2, math.inf)         # (T − c p_b)/p_v at the steps with p_v > 0
-    lower, upper = np.zeros(last + 2), np.zeros(last + 2)   # the closed contact's v interval
-    lo, hi, best = 0.0, math.inf, math.inf
+    lower, upper = np.empty(last + 1), np.empty(last + 1)   # the closed contact's v interval
+    lo, hi, best = 0.0, math.inf, cap
     reached = 0
     for step in range(1, last + 1):
-        if not lo < min(hi, best):                 # no v left below the best that is closed
+        if not lo < min(hi, best):                 # no v below the best whose contact is closed
             break
         if step > filled:
             filled = extend(speed, drift, P, filled, step)
         reached = step
         a, d = speed[step, 3], c * drift[step, 3]
         lower[step], upper[step] = lo, hi
+        # the peak passes T at this step for a·v + d > T; lo < best here, so a candidate
+        # improves on best exactly where that holds at some v in [lo, min(hi, best))
         if a > 0.0:
-            crossing[step] = (threshold - d) / a
-            candidate = max(lo, crossing[step])
-        elif a < 0.0:
-            candidate = lo if lo < (threshold - d) / a else math.inf
-        else:
-            candidate = lo if d > threshold else math.inf
-        if candidate < hi:
-            best = min(best, candidate)
+            if threshold - d < min(hi, best) * a:
+                best = max(lo, (threshold - d) / a)
+        elif lo * a + d > threshold:               # a ≤ 0: it holds from lo on, if at all
+            best = lo
         if step % substeps == 0:                   # the contact opens where p ≤ 0 here
             if a > 0.0:
-                lo = max(lo, -d / a)
+                if -d > lo * a:
+                    lo = -d / a
             elif a < 0.0:
-                hi = min(hi, -d / a)
+                if -d > hi * a:
+                    hi = -d / a
             elif not d > 0.0:
                 hi = -math.inf
     bound = best * (1.0 + REFINE_WINDOW)
-    for step in range(1, reached + 1):
-        x = crossing[step]
-        if (x <= bound and x > lower[step] and x <= crossing[step - 1]
-                and x <= crossing[step + 1]):
-            refined = _refined_crossing(speed, drift, step, coefficients, h, c, threshold, x)
-            candidate = max(lower[step], refined)
-            if candidate < upper[step]:
-                best = min(best, candidate)
+    for step in range(1, reached + 1):             # between the samples: the crossings' minima
+        a = speed[step, 3]
+        if not a > 0.0:
+            continue
+        x = (threshold - c * drift[step, 3]) / a
+        if not (lower[step] < x <= bound and x < upper[step]):
+            continue
+        if (_crossing(speed, drift, step - 1, c, threshold) < x
+                or (step < reached and _crossing(speed, drift, step + 1, c, threshold) < x)):
+            continue                               # not a local minimum of the sampled ones
+        refined = max(lower[step], _refined_crossing(speed, drift, step, coefficients, h, c,
+                                                     threshold, x))
+        if refined < upper[step]:
+            best = min(best, refined)
     return best, filled
+
+
+@jit
+def _crossing(speed, drift, step, c, threshold):
+    """(T − c p_b)/p_v [m/s] at ``step``: the speed whose p reaches T there (inf: none, p_v ≤ 0)."""
+    a = speed[step, 3]
+    return (threshold - c * drift[step, 3]) / a if a > 0.0 else math.inf
 
 
 @jit
 def _refined_crossing(speed, drift, step, coefficients, h, c, threshold, v):
     """min over |τ − τ_step| ≤ h of (T − c p_b(τ))/p_v(τ) from the sampled crossing v, on the
-    responses' Taylor series: τ_{i+1} = the peak of v_i p_v + c p_b, v_{i+1} = the crossing
-    there (each v_i a crossing at some τ, so ≥ the minimum; quadratic convergence)."""
+    responses' Taylor series: τ_{i+1} the peak of v_i p_v + c p_b (Newton on ṗ = 0,
+    ``controlled_contact.peak_time``), v_{i+1} = the crossing there (each v_i a crossing at
+    some τ, so ≥ the minimum; quadratic convergence)."""
     unit = np.zeros(STATES)
     for r in range(STATES - 1):
         unit[r] = speed[step, r]
@@ -161,20 +175,20 @@ def _refined_crossing(speed, drift, step, coefficients, h, c, threshold, v):
         unit[r] = drift[step, r]
     unit[STATES - 1] = 1.0
     series_b = taylor_series(unit, coefficients)
-    combined = np.empty(TAYLOR_TERMS + 3)
-    rate = np.empty(TAYLOR_TERMS + 1)
+    terms = TAYLOR_TERMS + 1
+    rate, slope = np.empty(terms), np.empty(terms)               # ṗ, p̈ of v·p_v + c·p_b
+    p_v, p_b = series_v[:terms], series_b[:terms]
     for _ in range(NEWTON_STEPS):
-        for i in range(TAYLOR_TERMS + 3):
-            combined[i] = v * series_v[i] + c * series_b[i]
-        for i in range(TAYLOR_TERMS + 1):
-            rate[i] = (i + 1) * combined[i + 1]
-        if not (polynomial(rate, -h) > 0.0 >= polynomial(rate, h)):
+        for i in range(terms):
+            rate[i] = (i + 1) * (v * series_v[i + 1] + c * series_b[i + 1])
+            slope[i] = (i + 1) * (i + 2) * (v * series_v[i + 2] + c * series_b[i + 2])
+        if not polynomial(rate, -h) > 0.0 >= polynomial(rate, h):
             break                                  # no peak inside: the samples hold it
-        tau = series_peak(combined, h)[0]
-        a = polynomial(series_v[:TAYLOR_TERMS + 1], tau)
+        tau = peak_time(rate, slope, h)
+        a = polynomial(p_v, tau)
         if not a > 0.0:
             break
-        crossing = (threshold - c * polynomial(series_b[:TAYLOR_TERMS + 1], tau)) / a
+        crossing = (threshold - c * polynomial(p_b, tau)) / a
         if not crossing < v:
             break
         v = crossing
@@ -194,4 +208,5 @@ def permissible_speed(a_r: float, a_n: float, m_H: float, stiffness: float, kp: 
                                               float(kp), float(kv), float(kn))
     speed, drift_response = responses(int(HORIZON_PERIODS * SAMPLES_PER_PERIOD) * substeps)
     return unsafe_speed(speed, drift_response, P, 0, coefficients, h, substeps,
-                        float(drift) / omega, float(force_limit) * omega / float(stiffness))[0]
+                        float(drift) / omega, float(force_limit) * omega / float(stiffness),
+                        math.inf)[0]
