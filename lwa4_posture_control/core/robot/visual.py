@@ -15,7 +15,7 @@ drawable. The same fixed scale is used for every posture, so sizes compare acros
 Contact marker (``contact_marker``): a line from the closest point on the arm to the nearest
 point on the person, coloured by the speed ratio r = v_c/v_max (ISO/TS 15066 transient
 contact, docs/contact-safety.md): green (0, 1, 0) at r ≤ 0, yellow (1, 1, 0) at r = ½,
-red (1, 0, 0) at r ≥ 1, linear in between (``speed_ratio_color``; grey for a non-finite r),
+red (1, 0, 0) at r ≥ 1, linear in between (``speed_ratio_color``; grey for a NaN r),
 and a text above the line's midpoint with the body region and v_max.
 """
 
@@ -121,8 +121,9 @@ _CONTACT = {name: i for i, name in enumerate(CONTACT_NAMES)}
 
 
 def speed_ratio_color(ratio: float) -> tuple:
-    """(r, g, b) in [0, 1]: green at ratio ≤ 0 → yellow at 0.5 → red at ≥ 1 (grey if not finite)."""
-    if not math.isfinite(ratio):
+    """(r, g, b) in [0, 1]: green at ratio ≤ 0 → yellow at 0.5 → red at ≥ 1, ∞ included (v_max
+    = 0: no speed is safe; −∞ receding, green); grey for NaN."""
+    if math.isnan(ratio):
         return UNKNOWN_COLOR
     x = min(max(float(ratio), 0.0), 1.0)
     return (min(1.0, 2.0 * x), min(1.0, 2.0 * (1.0 - x)), 0.0)

@@ -319,16 +319,16 @@ def series_peak(series, h):
     for i in range(TAYLOR_TERMS + 1):
         rate[i] = (i + 1) * series[i + 1]
         slope[i] = (i + 1) * (i + 2) * series[i + 2]
-    t = peak_time(rate, slope, h)
+    t = peak_time(rate, slope, h, 0.0)
     return t, polynomial(series[:TAYLOR_TERMS + 1], t)
 
 
 @jit
-def peak_time(rate, slope, h):
+def peak_time(rate, slope, h, start):
     """τ in [−h, h] at the root of the polynomial ``rate`` ṗ (ṗ(−h) > 0 ≥ ṗ(h)), p̈ the
-    polynomial ``slope``: Newton steps as ``ClosedForm.peak_between``, bisection where a step
-    leaves the bracket."""
-    lo, hi, t = -h, h, 0.0
+    polynomial ``slope``: Newton steps from ``start`` as ``ClosedForm.peak_between``,
+    bisection where a step leaves the bracket."""
+    lo, hi, t = -h, h, start
     for _ in range(NEWTON_STEPS):
         value = polynomial(rate, t)
         if value > 0.0:

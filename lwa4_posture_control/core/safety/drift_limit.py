@@ -40,7 +40,13 @@ from .controlled_contact import (NEWTON_STEPS, STATES, TAYLOR_TERMS, _refined_pe
 from ..numerics.jit import jit
 
 #: the sampled crossings refined between samples: local minima within this share of the best
-REFINE_WINDOW = 0.05
+#: (8× the largest gain of a smooth peak between samples 2π/64 apart, 1 − cos(π/64) = 0.12 %)
+REFINE_WINDOW = 0.01
+#: relative change of the refined crossing at which its iteration stops (quadratic convergence:
+#: the next step would change it by ~ its square)
+CONVERGED = 1e-9
+#: reference samples the responses are extended by at a time (a call per step costs more)
+EXTEND_STEPS = 8
 
 
 @jit
@@ -89,7 +95,7 @@ def response_peak(speed, drift, P, filled, coefficients, h, substeps, v, c):
     p, rate = 0.0, v
     for step in range(1, speed.shape[0]):
         if step > filled:
-            filled = extend(speed, drift, P, filled, step)
+            filled = extend(speed, drift, P, filled, step + EXTEND_STEPS * substeps)
         p_last, rate_last = p, rate
         p = v * speed[step, 3] + c * drift[step, 3]
         rate = v * speed[step, 4] + c * drift[step, 4]
@@ -109,14 +115,15 @@ def unsafe_speed(speed, drift, P, filled, coefficients, h, substeps, c, threshol
     docstring), searched below ``cap`` [m/s] (a caller's bound: ``cap`` where no slower speed
     passes; inf: every speed); 0 where the drift alone passes T."""
     last = speed.shape[0] - 1
-    lower, upper = np.empty(last + 1), np.empty(last + 1)   # the closed contact's v interval
+    interval = np.empty((2, last + 1))              # the closed contact's v interval per step
+    lower, upper = interval[0], interval[1]
     lo, hi, best = 0.0, math.inf, cap
     reached = 0
     for step in range(1, last + 1):
         if not lo < min(hi, best):                 # no v below the best whose contact is closed
             break
         if step > filled:
-            filled = extend(speed, drift, P, filled, step)
+            filled = extend(speed, drift, P, filled, step + EXTEND_STEPS * substeps)
         reached = step
         a, d = speed[step, 3], c * drift[step, 3]
         lower[step], upper[step] = lo, hi
@@ -139,10 +146,10 @@ def unsafe_speed(speed, drift, P, filled, coefficients, h, substeps, c, threshol
     bound = best * (1.0 + REFINE_WINDOW)
     for step in range(1, reached + 1):             # between the samples: the crossings' minima
         a = speed[step, 3]
-        if not a > 0.0:
+        if not (a > 0.0 and threshold - c * drift[step, 3] <= bound * a):
             continue
         x = (threshold - c * drift[step, 3]) / a
-        if not (lower[step] < x <= bound and x < upper[step]):
+        if not (lower[step] < x < upper[step]):
             continue
         if (_crossing(speed, drift, step - 1, c, threshold) < x
                 or (step < reached and _crossing(speed, drift, step + 1, c, threshold) < x)):
@@ -178,20 +185,24 @@ def _refined_crossing(speed, drift, step, coefficients, h, c, threshold, v):
     terms = TAYLOR_TERMS + 1
     rate, slope = np.empty(terms), np.empty(terms)               # ṗ, p̈ of v·p_v + c·p_b
     p_v, p_b = series_v[:terms], series_b[:terms]
-    for _ in range(NEWTON_STEPS):
+    tau = 0.0
+    for iteration in range(NEWTON_STEPS):
         for i in range(terms):
             rate[i] = (i + 1) * (v * series_v[i + 1] + c * series_b[i + 1])
             slope[i] = (i + 1) * (i + 2) * (v * series_v[i + 2] + c * series_b[i + 2])
-        if not polynomial(rate, -h) > 0.0 >= polynomial(rate, h):
+        if iteration == 0 and not polynomial(rate, -h) > 0.0 >= polynomial(rate, h):
             break                                  # no peak inside: the samples hold it
-        tau = peak_time(rate, slope, h)
+        tau = peak_time(rate, slope, h, tau)       # from the last peak: it moves little
         a = polynomial(p_v, tau)
         if not a > 0.0:
             break
         crossing = (threshold - c * polynomial(p_b, tau)) / a
         if not crossing < v:
             break
+        converged = crossing >= v * (1.0 - CONVERGED)
         v = crossing
+        if converged:
+            break
     return v
 
 

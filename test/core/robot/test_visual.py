@@ -112,6 +112,8 @@ def test_speed_ratio_colour_runs_green_yellow_red():
     assert speed_ratio_color(7.0) == (1.0, 0.0, 0.0)
     assert speed_ratio_color(0.25) == pytest.approx((0.5, 1.0, 0.0))
     assert speed_ratio_color(float("nan")) == (0.5, 0.5, 0.5)
+    assert speed_ratio_color(float("inf")) == (1.0, 0.0, 0.0)     # v_max = 0: no speed is safe
+    assert speed_ratio_color(float("-inf")) == (0.0, 1.0, 0.0)    # ... while receding
 
 
 def test_contact_marker_joins_the_closest_pair_and_names_the_region():

@@ -222,31 +222,46 @@ def _drifting_inputs(arm, joint, tip_acceleration):
                    tip_acceleration)
 
 
-@pytest.mark.parametrize("joint, region, tip_acceleration, v_max", [
-    (2, "abdomen", (0.0, 0.0, 0.0), 0.2), (2, "abdomen", (0.0, 0.0, 0.0), 0.5),
-    (3, "chest", (0.0, 0.0, 0.0), 0.2), (4, "abdomen", (1.0, 0.0, 0.0), 0.5),
-    (5, "thighs_knees", (0.0, 0.0, 0.0), 0.5), (6, "hands_fingers", (0.0, 0.0, 2.0), 0.05),
-    (6, "hands_fingers", (0.0, 0.0, 2.0), 0.2)])
-def test_limit_is_two_fixed_point_steps_toward_the_bisected_speed(arm, body, joint, region,
-                                                                  tip_acceleration, v_max):
-    """v* with v*·f(v*) = v_max (f the force factor at v_c = v*: the predicted force reaches
-    F_T) by bisection; the published v_max/limit lies between v* and the one-step value
-    v₁ = v_max/f(v_max/κ), at least 5× closer to v* than v₁ (the drift b > 0 here)."""
+@pytest.mark.parametrize("joint, region, tip_acceleration, v_max, sign", [
+    (2, "abdomen", (0.0, 0.0, 0.0), 0.2, 1.0), (2, "abdomen", (0.0, 0.0, 0.0), 0.5, 1.0),
+    (3, "chest", (0.0, 0.0, 0.0), 0.2, 1.0), (4, "abdomen", (1.0, 0.0, 0.0), 0.5, 1.0),
+    (5, "thighs_knees", (0.0, 0.0, 0.0), 0.5, 1.0), (6, "hands_fingers", (0.0, 0.0, 2.0), 0.05, 1.0),
+    (6, "hands_fingers", (0.0, 0.0, 2.0), 0.2, 1.0), (3, "chest", (0.0, 0.0, 0.0), 0.2, -1.0),
+    (6, "hands_fingers", (0.0, 0.0, 2.0), 0.2, -1.0)])
+def test_limit_is_the_lowest_speed_whose_peak_passes_the_limit(arm, body, joint, region,
+                                                               tip_acceleration, v_max, sign):
+    """The published v_max/limit is min(v_max/κ, v*), v* the lowest speed whose peak with the
+    drift passes F_T, found by a scan and bisection of the forced closed form
+    (``drift_controlled_peak_force``) at the kernel's midpoint masses: u_c along the contact
+    point's own acceleration (b > 0: v* below v_max/κ, where two fixed-point steps stayed up
+    to 5.6× above it) and against it (b < 0: v_max/κ)."""
     r = body.region(region)
-    args = _drifting_inputs(arm, joint, tip_acceleration)
-    assert motion_inputs(*args, GAINS[2])[3] > 0.1
-
-    def factor(v):
-        return motion_factors(*args, r.mass, r.stiffness, *GAINS, v, v_max, True)[0]
+    args = list(_drifting_inputs(arm, joint, tip_acceleration))
+    args[4] = sign * args[4]
+    ok, a_r_rate, a_n_rate, b = motion_inputs(*args, GAINS[2])
+    assert sign * b > 0.1
     a_r, a_n = channel_kernel(args[0], args[2], args[4], args[5])
-    kappa = max(1.0, controlled_factor_kernel(a_r, a_n, r.mass, r.stiffness, *GAINS))
-    lo, hi = 1e-6, v_max / kappa
-    assert lo * factor(lo) < v_max <= hi * factor(hi)
-    for _ in range(80):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if mid * factor(mid) >= v_max else (mid, hi)
-    exact = hi
-    one_step = v_max / factor(v_max / kappa)
+    kappa, peak_time = peak_kernel(a_r, a_n, r.mass, r.stiffness, *GAINS, 0.0)
+    omega = math.sqrt(r.stiffness * (1.0 / r.mass + a_r + a_n))
+    t_e = 0.5 * peak_time / omega                       # the kernel's midpoint masses
+    a_r_e, a_n_e = a_r + a_r_rate * t_e, a_n + a_n_rate * t_e
+    limit = v_max * math.sqrt(r.stiffness / (1.0 / r.mass + a_r + a_n))       # F_T of v_max
+
+    def force(v):
+        return drift_controlled_peak_force(a_r_e, a_n_e, r.mass, r.stiffness, *GAINS, v, b)
+    frozen = v_max / max(1.0, kappa)
+    speeds = np.linspace(1e-6, frozen, 121)
+    above = [v for v in speeds if force(v) > limit]
+    if above:
+        lo, hi = above[0] - (speeds[1] - speeds[0]), above[0]
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if force(mid) > limit else (mid, hi)
+        exact = hi
+    else:
+        exact = frozen
     published = v_max / motion_factors(*args, r.mass, r.stiffness, *GAINS, 1e-3, v_max, True)[1]
-    assert exact * (1 - 1e-9) <= published <= one_step * (1 + 1e-12)
-    assert published - exact <= 0.2 * (one_step - exact), (exact, published, one_step)
+    assert published == pytest.approx(exact, rel=1e-9)
+    assert published <= exact * (1 + 1e-12)
+    if sign < 0:
+        assert published == frozen
