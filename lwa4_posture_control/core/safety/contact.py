@@ -116,9 +116,8 @@ class Contact:
     (name) and region_index (into ``BodyModel.names``);
     controlled_factor ≥ max(1, κ) and predicted_force_controlled = it·F [N] (κ with the motion
     terms, ``contact_motion.motion_factors``; 1 without it); permissible_speed is then the
-    ISO one divided by the limit factor, min(v_max/κ, v*) with v* the lowest speed at which
-    the prediction with the drift passes F_T (speed_ratio multiplied by it); 0 where the
-    drift alone passes F_T (no speed is safe: speed_ratio ∞, −∞ while receding).
+    ISO one divided by the limit factor: min(v_max/κ, v*), v* the lowest speed whose peak
+    passes F_T; 0 where the drift alone does (speed_ratio multiplied by it: ±∞ then).
     """
 
     __slots__ = ("packed", "link_name", "region", "_n", "controlled_factor")
@@ -282,13 +281,10 @@ def contact_kernel(J6, J6dot, joint_placement, contact_point, body_point, centre
     factor, limit_factor = motion_factors(
         state[J_ROWS:J_ROWS + 3], state[JDOT_ROWS:JDOT_ROWS + 3], jac.reshape((3, n)),
         jac_rate.reshape((3, n)), u, M_inv, mass_rate, qd, tip_acceleration, m_H, stiffness,
-        controlled[0],
-        controlled[1], controlled[2], v_c, v_max, with_force)
+        controlled[0], controlled[1], controlled[2], v_c, v_max, with_force)
     out[P_PERMISSIBLE_SPEED] /= limit_factor    # the governor reads this one (0: no speed is safe)
-    if math.isinf(limit_factor):                # v_c/0: ∞, never 0·∞ = NaN at rest
-        out[P_SPEED_RATIO] = -math.inf if v_c < 0.0 else math.inf
-    else:
-        out[P_SPEED_RATIO] *= limit_factor
+    out[P_SPEED_RATIO] = (out[P_SPEED_RATIO] * limit_factor if limit_factor < math.inf
+                          else math.copysign(math.inf, v_c))   # v_c/0, never 0·∞ = NaN at rest
     return factor
 
 
