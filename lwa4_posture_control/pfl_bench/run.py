@@ -100,6 +100,14 @@ def binding_by_region(limiting) -> dict:
     return {r: sum(1 for x in limiting if x == r) / len(limiting) for r in regions}
 
 
+def _speed_ratio(v_c: np.ndarray, v_max: np.ndarray) -> np.ndarray:
+    """v_c/v_max [1], with the monitor's convention where v_max = 0 (no speed is safe):
+    ±∞ by the sign of v_c, so an approach there counts against the bound; never NaN."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = v_c / v_max
+    return np.where(v_max > 0.0, ratio, np.copysign(np.inf, v_c))
+
+
 def _figures(log: dict, lap: float, governed: bool, scaling: np.ndarray, config, wall: float) -> dict:
     t = np.arange(log["path_time"].size) / RATE
     reached = np.flatnonzero(log["path_time"] >= lap - 1e-9)
@@ -110,7 +118,7 @@ def _figures(log: dict, lap: float, governed: bool, scaling: np.ndarray, config,
               "max_speed_fraction": float(np.max(log["speed_fraction"])),
               "min_distance_m": float(np.nanmin(log["contact_distance"])), "wall_s": wall}
     if governed:
-        speed_ratio = log["approach_speed"] / log["permissible_speed"]
+        speed_ratio = _speed_ratio(log["approach_speed"], log["permissible_speed"])
         g = governor_metrics({"t": t, "path_time": log["path_time"], "speed_scaling": log["speed_scaling"],
                               "speed_budget": log["speed_budget"], "approach_speed": log["approach_speed"],
                               "contact_distance": log["contact_distance"], "speed_ratio": speed_ratio,

@@ -29,3 +29,16 @@ def test_bound_held_when_the_binding_face_is_not_the_closest(model, swing, objec
     fraction = swing.controller_config(objective).limits.speed_limit_fraction
     assert result["max_speed_fraction"] <= fraction * (1 + BOUND_TOLERANCE)
     assert result["max_subtask_error_after_2s"] < 0.05          # rad/s: no runaway
+
+
+def test_speed_ratio_where_no_speed_is_safe_counts_an_approach_against_the_bound():
+    """v_max = 0 (the drift alone passes F_T): an approach is +∞, a retreat −∞, never NaN,
+    as the monitor's own speed_ratio (core/safety/contact.py)."""
+    import numpy as np
+    from lwa4_posture_control.pfl_bench.run import _speed_ratio
+    v_c = np.array([0.2, -0.1, 0.0, 0.3])
+    v_max = np.array([0.0, 0.0, 0.0, 0.6])
+    ratio = _speed_ratio(v_c, v_max)
+    assert not np.isnan(ratio).any()
+    assert ratio[0] == np.inf and ratio[1] == -np.inf
+    assert ratio[3] == v_c[3] / v_max[3]
