@@ -76,13 +76,15 @@ from ..numerics.pseudo_inverse import pseudo_inverse_into
 from ..numerics.small_linalg import dot, mat_t_vec, mat_vec
 from ..robot.model import AXES_ROWS, J_ROWS, M_ROW, ArmState
 from ..safety.contact import BodyPoints, Contact, ContactMonitor
+from ..safety.controlled_contact import controlled_factor
+from .budget_projection import PROJECTION_SWEEPS, project_into_budget
 from ..safety.follower import entry_time
 from ..safety.self_motion_budget import BUDGET_SHARE, budgeted_scale
 
 SMOOTHNESS = 4.0           # β of the smooth maximum [1]
 CLEARANCE_BAND = 0.05      # δ [m]: c(d) rises from 0 at D to 1 at D − δ
 WEIGHT_CUTOFF = 1e-4       # π_i below which a pair is left out of ∇f
-GAIN_SCALE = 1.0           # rad/s per unit of ∇f (times the objective gain k)
+GAIN_SCALE = 10.0          # rad/s per unit of ∇f (times the objective gain k): module docstring
 UPDATE_PERIOD = 0.01       # s between evaluations of g*
 _TIME_EPSILON = 1e-9   # s: cycle times k/rate land on the period up to rounding
 RAMP_TIME = entry_time()   # s: g's ramp from one g* to the next (module docstring)
@@ -90,14 +92,17 @@ RAMP_TIME = entry_time()   # s: g's ramp from one g* to the next (module docstri
 #: Σ_j |w_j|·q̇_max,j its fastest approach within the joint speed limits: the time from one
 #: evaluation until the governor binds a pair entering (UPDATE_PERIOD + RAMP_TIME + entry_time)
 BUDGET_HORIZON_TIME = UPDATE_PERIOD + 2.0 * RAMP_TIME
-BUDGET_QUERY = 0.3         # m beyond D: the farthest pairs queried for the budget
+BUDGET_QUERY = 0.3         # m beyond D: the farthest pairs queried (budget and look-ahead)
+#: T_a [s]: the sub-task weighs each pair by where the path at full speed takes it within this
+#: time, d − T_a·a (module docstring, "Looking ahead")
+LOOK_AHEAD_TIME = 1.0
 
 # columns of ``NearPairs.params``: the sphere's radius [m], the region's F_T [N], m_H [kg], k [N/m]
 R_RADIUS, R_FORCE_LIMIT, R_MASS, R_STIFFNESS = range(4)
 # columns of ``pfl_speed_terms``' per-pair output: ρ_i, π_i, V_i [m/s], κ_i, then w_i and λ_i (n each)
 T_RATIO, T_WEIGHT, T_BUDGET, T_INERTIA, T_W = range(5)
 # ``settings`` of ``pfl_speed_terms``
-S_SAFETY_FACTOR, S_PFL_DISTANCE, S_BAND, S_SMOOTHNESS, S_CUTOFF = range(5)
+S_SAFETY_FACTOR, S_PFL_DISTANCE, S_BAND, S_SMOOTHNESS, S_CUTOFF, S_LOOK_AHEAD = range(6)
 
 
 @dataclass(frozen=True)
@@ -145,6 +150,10 @@ class NearPairs:
 
     def __len__(self) -> int:
         return self.points.shape[0]
+
+    def subset(self, keep) -> "NearPairs":
+        """The pairs selected by the boolean mask (or indices) ``keep``."""
+        return NearPairs(self.points[keep], self.jacobians[keep], self.centres[keep], self.params[keep])
 
 
 @jit
@@ -242,7 +251,7 @@ def pfl_speed_terms(state, J_pinv, N, y, v, points, jacobians, centres, params, 
     J, axes = state[J_ROWS:J_ROWS + 3], state[AXES_ROWS:AXES_ROWS + 3]
     M_inv = state[M_ROW + n:M_ROW + 2 * n]
     safety_factor, horizon, band = settings[S_SAFETY_FACTOR], settings[S_PFL_DISTANCE], settings[S_BAND]
-    beta, cutoff = settings[S_SMOOTHNESS], settings[S_CUTOFF]
+    beta, cutoff, ahead = settings[S_SMOOTHNESS], settings[S_CUTOFF], settings[S_LOOK_AHEAD]
     k = points.shape[0]
     units = np.empty((k, 3))
     scalars = np.empty((k, 7))               # ‖c − p‖, μ, K, a, r, c(d), dc/ds
@@ -262,7 +271,7 @@ def pfl_speed_terms(state, J_pinv, N, y, v, points, jacobians, centres, params, 
         K = math.sqrt(params[i, R_STIFFNESS]) / (safety_factor * params[i, R_FORCE_LIMIT])
         a = dot(w, v)
         ratio = K * math.sqrt(mu) * a
-        clear, clear_slope = smoothstep((horizon - (gap - params[i, R_RADIUS])) / band)
+        clear, clear_slope = smoothstep((horizon - (gap - params[i, R_RADIUS] - ahead * a)) / band)
         scalars[i, 0], scalars[i, 1], scalars[i, 2], scalars[i, 3] = gap, mu, K, a
         scalars[i, 4], scalars[i, 5], scalars[i, 6] = ratio, clear, clear_slope
         terms[i, T_RATIO] = clear * ratio
@@ -293,10 +302,10 @@ def pfl_speed_terms(state, J_pinv, N, y, v, points, jacobians, centres, params, 
     Nw, grad_a, G_lam, term = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     for i in range(k):
         weight = terms[i, T_WEIGHT]
-        if not weight > cutoff:
-            continue
         gap, mu, K, a = scalars[i, 0], scalars[i, 1], scalars[i, 2], scalars[i, 3]
         ratio, clear, clear_slope = scalars[i, 4], scalars[i, 5], scalars[i, 6]
+        if not weight > cutoff or (clear == 0.0 and clear_slope == 0.0):   # ∇ρ_i = 0 beyond the band
+            continue
         w, lam, J_p = terms[i, T_W:T_W + n], terms[i, T_W + n:T_W + 2 * n], jacobians[i]
         _contraction_into(J_p, axes, units[i], S)
         _curvature_times(S, J_p, units[i], gap, v, moved, grad_a)       # G v
@@ -308,9 +317,9 @@ def pfl_speed_terms(state, J_pinv, N, y, v, points, jacobians, centres, params, 
             grad_a[j] += term[j] - (alpha[0] * tip_curvature[0, j] + alpha[1] * tip_curvature[1, j]
                                     + alpha[2] * tip_curvature[2, j])
         root_mu = math.sqrt(mu)
-        for j in range(n):                   # π(c ∇r + r c′ ∇d) but for the inertia part
+        for j in range(n):                   # π(c ∇r − r c′ ∇d̂/δ), ∇d̂ = −w − T_a∇a, but for the inertia part
             grad[j] += weight * (clear * K * (root_mu * grad_a[j] - a * mu * root_mu * G_lam[j])
-                                 + ratio * (clear_slope / band) * w[j])
+                                 + ratio * (clear_slope / band) * (w[j] + ahead * grad_a[j]))
         terms[i, T_INERTIA] = 0.5 * weight * clear * K * a * mu * root_mu
     return top + math.log(total) / beta
 
@@ -347,14 +356,17 @@ class Evaluation:
 
 
 class PflSpeedMeasure:
-    """f(q) and ∇f of the module docstring for a ``safety_factor`` and ``pfl_distance`` D [m]."""
+    """f(q) and ∇f of the module docstring for a ``safety_factor``, ``pfl_distance`` D [m] and
+    the look-ahead time T_a [s] (``look_ahead``; 0: the present distances alone)."""
 
     def __init__(self, pin_model: pin.Model, safety_factor: float, pfl_distance: float,
-                 band: float = CLEARANCE_BAND, smoothness: float = SMOOTHNESS):
+                 band: float = CLEARANCE_BAND, smoothness: float = SMOOTHNESS,
+                 look_ahead: float = 0.0):
         self._model = pin.Model(pin_model)
         self._data = self._model.createData()
         self.safety_factor, self.pfl_distance = float(safety_factor), float(pfl_distance)
         self.band, self.smoothness = float(band), float(smoothness)
+        self.look_ahead = float(look_ahead)
         n = self._model.nv
         self._unit = np.eye(n)
         # support[joint id, j]: joint j moves the link of that joint (pair_points_into)
@@ -402,7 +414,7 @@ class PflSpeedMeasure:
         tip = TipTerms.of(state.J, x_prime)
         terms, grad = np.empty((len(pairs), T_W + 2 * n)), np.empty(n)
         settings = np.array((self.safety_factor, self.pfl_distance, self.band, self.smoothness,
-                             cutoff))
+                             cutoff, self.look_ahead))
         value = pfl_speed_terms(state.values, tip.J_pinv, tip.N, tip.y, tip.v, pairs.points,
                                 pairs.jacobians, pairs.centres, pairs.params, settings, gradient,
                                 terms, grad)
@@ -445,7 +457,8 @@ class PflSpeedSubtask:
 
     def __init__(self, monitor: ContactMonitor, safety_factor: float, pfl_distance: float):
         self.monitor = monitor
-        self.measure = PflSpeedMeasure(monitor.model.model, safety_factor, pfl_distance)
+        self.measure = PflSpeedMeasure(monitor.model.model, safety_factor, pfl_distance,
+                                       look_ahead=LOOK_AHEAD_TIME)
         self._params_key = self._params = None    # the person's R_* columns, per body point
         self.reset()
 
@@ -459,30 +472,52 @@ class PflSpeedSubtask:
         self.measure.safety_factor, self.measure.pfl_distance = float(safety_factor), float(pfl_distance)
 
     def _target(self, state: ArmState, body_points: BodyPoints | None, x_prime, gain: float):
-        """(f, g*) [1, rad/s] for the path's x′ [m/s] (``subtask``)."""
+        """(f, g*) [1, rad/s] for the path's x′ [m/s] (``subtask``): ∇f over the pairs whose
+        look-ahead distance d − T_a·a is within D, g* within every pair's budget
+        (``_within_budget``)."""
         n = state.q.size
         if body_points is None or not np.any(x_prime):
             return 1.0, np.zeros(n)
-        monitor = self.monitor
-        distance = self.measure.pfl_distance
+        monitor, distance = self.monitor, self.measure.pfl_distance
         near = monitor.near_points(state, body_points, distance + BUDGET_QUERY)
-        inside = [pair for pair in near if pair[3] <= distance]
-        if not inside:
+        if not near:
             return 1.0, np.zeros(n)
-        evaluation = self.measure.evaluate(state, self._pairs(state, body_points, inside), x_prime)
-        band = [pair for pair in near if pair[3] > distance]
-        if band:
-            band_pairs = self.measure.evaluate(state, self._pairs(state, body_points, band), x_prime,
-                                               gradient=False)
-            fastest = np.abs(band_pairs.directions) @ monitor.model.limits.velocity
-            reach = distance + fastest * BUDGET_HORIZON_TIME
-            keep = np.array([pair[3] for pair in band]) <= reach
-            band_pairs = dataclasses.replace(band_pairs, directions=band_pairs.directions[keep],
-                                             budgets=band_pairs.budgets[keep])
-        else:
-            band_pairs = None
+        pairs = self._pairs(state, body_points, near)
+        every = self.measure.evaluate(state, pairs, x_prime, gradient=False)
+        distances = np.array([pair[3] for pair in near])
+        path_speeds = every.directions @ every.tip.v
+        acting = distances - self.measure.look_ahead * path_speeds < distance
+        if not acting.any():
+            return 1.0, np.zeros(n)
+        evaluation = self.measure.evaluate(state, pairs.subset(acting), x_prime)
         g = -gain * GAIN_SCALE * evaluation.gradient
-        return evaluation.value, budget_scale(evaluation, g, band=band_pairs) * g
+        # pairs the governor may bind before the next g* is applied (BUDGET_HORIZON_TIME)
+        fastest = np.abs(every.directions) @ monitor.model.limits.velocity
+        budgeted = distances <= distance + fastest * BUDGET_HORIZON_TIME
+        return evaluation.value, self._within_budget(state, pairs, every, budgeted, distances,
+                                                     path_speeds, g)
+
+    def _within_budget(self, state: ArmState, pairs: NearPairs, every: Evaluation, budgeted,
+                       distances, path_speeds, g) -> np.ndarray:
+        """g projected pair by pair into the self-motion's budget (budget_projection.py) of the
+        ``budgeted`` pairs, V_i the governor's: within the controller-aware prediction's
+        distance v_max/κ_i (κ_i ≥ 1, controlled_contact.py) where the path approaches."""
+        budgets = every.budgets[budgeted]
+        controlled = self.monitor.controlled
+        if controlled is not None:
+            J, M_inv = np.ascontiguousarray(state.J), np.ascontiguousarray(state.M_inv)
+            for row, i in enumerate(np.flatnonzero(budgeted)):
+                if distances[i] <= controlled.distance and path_speeds[i] > 0.0:
+                    unit = pairs.centres[i] - pairs.points[i]
+                    unit /= np.linalg.norm(unit)
+                    budgets[row] /= controlled_factor(J, pairs.jacobians[i], unit, M_inv,
+                                                      pairs.params[i, R_MASS], pairs.params[i, R_STIFFNESS],
+                                                      controlled.kp, controlled.kv, controlled.kn)
+        projected = np.empty_like(g)
+        project_into_budget(np.ascontiguousarray(every.directions[budgeted]), budgets,
+                            np.ascontiguousarray(path_speeds[budgeted]), every.tip.N, g,
+                            BUDGET_SHARE, PROJECTION_SWEEPS, projected)
+        return projected
 
     def _pairs(self, state: ArmState, body_points: BodyPoints, near) -> NearPairs:
         """``NearPairs`` of ``near_points`` tuples."""

@@ -13,7 +13,9 @@ import pinocchio as pin
 import pytest
 
 from lwa4_posture_control.core.control.objectives import make_objective
-from lwa4_posture_control.core.control.pfl_speed import (BUDGET_SHARE, CLEARANCE_BAND, SMOOTHNESS,
+from lwa4_posture_control.core.control.budget_projection import PROJECTION_SWEEPS, project_into_budget
+from lwa4_posture_control.core.control.pfl_speed import (BUDGET_HORIZON_TIME, BUDGET_QUERY, BUDGET_SHARE, CLEARANCE_BAND,
+                                                         GAIN_SCALE, LOOK_AHEAD_TIME, SMOOTHNESS,
                                                          RAMP_TIME, UPDATE_PERIOD, WEIGHT_CUTOFF, NearPair,
                                                          NearPairs, PflSpeedMeasure, PflSpeedSubtask,
                                                          T_INERTIA, T_W, budget_scale, near_pair)
@@ -78,9 +80,11 @@ def _smoothstep(s):
     return (0.0, 0.0) if s <= 0 else (1.0, 0.0) if s >= 1 else (s * s * (3 - 2 * s), 6 * s * (1 - s))
 
 
-def _reference(model, state, pairs, x_prime, pfl_distance, smoothness=SMOOTHNESS, cutoff=WEIGHT_CUTOFF):
+def _reference(model, state, pairs, x_prime, pfl_distance, smoothness=SMOOTHNESS, cutoff=WEIGHT_CUTOFF,
+               look_ahead=0.0):
     """(f, ∇f, ρ, π, V, w) of pfl_speed's docstring in numpy, the inertia term from Pinocchio's
-    ABA derivatives (∂(M⁻¹w)/∂q at q̇ = 0, gravity off), pair by pair."""
+    ABA derivatives (∂(M⁻¹w)/∂q at q̇ = 0, gravity off), pair by pair; the clearance at the
+    look-ahead distance d − T_a·a."""
     derivative_model = pin.Model(model.model)
     derivative_model.gravity.linear[:] = 0.0
     data = derivative_model.createData()
@@ -98,7 +102,7 @@ def _reference(model, state, pairs, x_prime, pfl_distance, smoothness=SMOOTHNESS
         mu = 1.0 / (1.0 / p.human_mass + w @ lam)
         K = math.sqrt(p.stiffness) / (SAFETY_FACTOR * p.force_limit)
         a = w @ v
-        c, dc = _smoothstep((pfl_distance - (gap - p.radius)) / CLEARANCE_BAND)
+        c, dc = _smoothstep((pfl_distance - (gap - p.radius - look_ahead * a)) / CLEARANCE_BAND)
         rows.append((p, gap, u, w, lam, mu, K, a, K * math.sqrt(mu) * a, c, dc))
     ratios = np.array([row[9] * row[8] for row in rows])
     top = max(1.0, ratios.max())
@@ -115,14 +119,16 @@ def _reference(model, state, pairs, x_prime, pfl_distance, smoothness=SMOOTHNESS
         ddq_dq = pin.computeABADerivatives(derivative_model, data, state.q, np.zeros(n), w)[0]
         grad_h = 2.0 * (G @ lam) + w @ ddq_dq
         grad_ratio = K * (math.sqrt(mu) * grad_a - 0.5 * a * mu ** 1.5 * grad_h)
-        grad += weight * (c * grad_ratio + ratio * (dc / CLEARANCE_BAND) * w)
+        # d̂ = d − T_a·a: ∇d̂ = −w − T_a∇a
+        grad += weight * (c * grad_ratio + ratio * (dc / CLEARANCE_BAND) * (w + look_ahead * grad_a))
     budgets = np.array([1.0 / (row[6] * math.sqrt(row[5])) for row in rows])
     return (top + math.log(total) / smoothness, grad, ratios, weights, budgets,
             np.array([row[3] for row in rows]))
 
 
+@pytest.mark.parametrize("look_ahead", [0.0, 0.5])
 @pytest.mark.parametrize("count", [3, None])   # fewer pairs than joints, and more (Λ's columns)
-def test_compiled_measure_equals_the_numpy_reference(model, monitor, count):
+def test_compiled_measure_equals_the_numpy_reference(model, monitor, count, look_ahead):
     cut = {SMOOTHNESS: 0, 40.0: 0}      # pairs left out of ∇f
     for q, person, x_prime, contacts in _scenes(model, monitor, seed=7):
         contacts = sorted(contacts, key=lambda c: c.distance)[:count]
@@ -138,12 +144,18 @@ def test_compiled_measure_equals_the_numpy_reference(model, monitor, count):
             state, pairs, x_prime, gradient=False).ratios
         top = ratios.max() if ratios.max() > -ratios.min() else ratios.min()
         x_prime = x_prime * (1.5 / top)
+        if look_ahead:          # D from the look-ahead distances d − T_a·a: c(d̂) and c′(d̂) both act
+            plain = PflSpeedMeasure(model.model, SAFETY_FACTOR, pfl_distance).evaluate(
+                state, pairs, x_prime, gradient=False)
+            ahead = np.array([c.distance for c in contacts]) - look_ahead * (plain.directions @ plain.tip.v)
+            pfl_distance = np.sort(ahead)[1] + 0.5 * CLEARANCE_BAND
         for smoothness in (SMOOTHNESS, 40.0):
-            measure = PflSpeedMeasure(model.model, SAFETY_FACTOR, pfl_distance, smoothness=smoothness)
+            measure = PflSpeedMeasure(model.model, SAFETY_FACTOR, pfl_distance, smoothness=smoothness,
+                                      look_ahead=look_ahead)
             evaluation = measure.evaluate(state, pairs, x_prime)
             cut[smoothness] += int(np.sum(evaluation.weights <= WEIGHT_CUTOFF))
             value, grad, ratios, weights, budgets, directions = _reference(
-                model, state, pairs, x_prime, pfl_distance, smoothness)
+                model, state, pairs, x_prime, pfl_distance, smoothness, look_ahead=look_ahead)
             assert evaluation.value == pytest.approx(value, rel=1e-12)
             np.testing.assert_allclose(evaluation.ratios, ratios, rtol=1e-10, atol=1e-14)
             np.testing.assert_allclose(evaluation.weights, weights, rtol=1e-10, atol=1e-14)
@@ -199,15 +211,31 @@ def test_subtask_gathers_the_monitors_pairs(model, monitor):
         for name in ("points", "jacobians", "centres", "params"):
             np.testing.assert_allclose(getattr(pairs, name), getattr(expected, name), rtol=1e-12,
                                        atol=1e-14, err_msg=name)
-        # the sub-task's g* is the reference's for these pairs, budget-scaled
-        value, target = subtask._target(state, person, x_prime, 2.0)
-        f, grad, *_ = _reference(model, state, list(map(lambda c: near_pair(c, person, monitor), contacts)),
-                                 x_prime, 1.0)
+        # the sub-task's g* is the reference's over the pairs whose look-ahead distance
+        # d − T_a·a is within D, projected into the budget of the pairs within reach; D
+        # splits the scene's pairs, and the sub-task queries those within D + BUDGET_QUERY
+        def approaches(pairs):
+            return np.array([p.jacobian.T @ ((p.centre - p.point) / np.linalg.norm(p.centre - p.point))
+                             for p in pairs]) @ (np.linalg.pinv(state.J) @ x_prime)
+        everyone = [near_pair(c, person, monitor) for c in contacts]
+        D = float(np.median([c.distance for c in contacts] - LOOK_AHEAD_TIME * approaches(everyone)))
+        contacts = near_pairs(monitor, state, person, D + BUDGET_QUERY)
+        everyone = [near_pair(c, person, monitor) for c in contacts]
+        value, target = PflSpeedSubtask(monitor, SAFETY_FACTOR, D)._target(state, person, x_prime, 2.0)
+        a, distances = approaches(everyone), np.array([c.distance for c in contacts])
+        acting = distances - LOOK_AHEAD_TIME * a < D
+        assert acting.any() and not acting.all(), "the scene must have pairs on both sides"
+        f, grad, *_ = _reference(model, state, [p for p, keep in zip(everyone, acting) if keep],
+                                 x_prime, D, look_ahead=LOOK_AHEAD_TIME)
         assert value == pytest.approx(f, rel=1e-12)
-        g = -2.0 * grad
-        evaluation = subtask.measure.evaluate(state, pairs, x_prime)
-        np.testing.assert_allclose(target, budget_scale(evaluation, g) * g, rtol=1e-8,
-                                   atol=1e-10 * np.linalg.norm(g))
+        g = -2.0 * GAIN_SCALE * grad
+        evaluation = subtask.measure.evaluate(state, NearPairs.of(everyone), x_prime, gradient=False)
+        reach = D + np.abs(evaluation.directions) @ model.limits.velocity * BUDGET_HORIZON_TIME
+        budgeted = distances <= reach
+        expected = np.empty(model.n)
+        project_into_budget(evaluation.directions[budgeted], evaluation.budgets[budgeted],
+                            a[budgeted], evaluation.tip.N, g, BUDGET_SHARE, PROJECTION_SWEEPS, expected)
+        np.testing.assert_allclose(target, expected, rtol=1e-7, atol=1e-9 * np.linalg.norm(g))
 
 
 def test_measure_against_an_independent_computation(model, monitor):
@@ -231,13 +259,20 @@ def test_measure_against_an_independent_computation(model, monitor):
         assert top <= evaluation.value <= top + math.log(len(pairs) + 1) / measure.smoothness
 
 
-def test_gradient_matches_central_differences(model, monitor):
+@pytest.mark.parametrize("look_ahead", [0.0, 0.5])
+def test_gradient_matches_central_differences(model, monitor, look_ahead):
+    """∇f against central differences, with the clearance at the present distances and at the
+    look-ahead ones d − T_a·a (then ∇d̂ = −w − T_a∇a: the path approach's gradient acts twice)."""
     in_band = 0
     for q, person, x_prime, contacts in _scenes(model, monitor):
-        # D puts the second-closest pair inside the clearance band: c(d) and c′(d) both act
-        distances = sorted(c.distance for c in contacts)
-        pfl_distance = distances[1] + 0.5 * CLEARANCE_BAND
-        measure = PflSpeedMeasure(model.model, SAFETY_FACTOR, pfl_distance, smoothness=3.0)
+        # D puts the second-closest pair inside the clearance band: c(d̂) and c′(d̂) both act
+        state = model.state(q, np.zeros(model.n))
+        plain = PflSpeedMeasure(model.model, SAFETY_FACTOR, 1.0).evaluate(
+            state, _moved_pairs(monitor, contacts, person, q), x_prime, gradient=False)
+        ahead = np.array([c.distance for c in contacts]) - look_ahead * (plain.directions @ plain.tip.v)
+        pfl_distance = np.sort(ahead)[1] + 0.5 * CLEARANCE_BAND
+        measure = PflSpeedMeasure(model.model, SAFETY_FACTOR, pfl_distance, smoothness=3.0,
+                                  look_ahead=look_ahead)
 
         def f(q_eval):
             state = model.state(q_eval, np.zeros(model.n))
@@ -251,7 +286,7 @@ def test_gradient_matches_central_differences(model, monitor):
         assert np.linalg.norm(numeric) > 1e-3, "the scene must have a gradient to check"
         np.testing.assert_allclose(evaluation.gradient, numeric, rtol=1e-5,
                                    atol=1e-6 * np.linalg.norm(numeric))
-        in_band += sum(0.0 < pfl_distance - c.distance < CLEARANCE_BAND for c in contacts)
+        in_band += int(np.sum((0.0 < pfl_distance - ahead) & (pfl_distance - ahead < CLEARANCE_BAND)))
     assert in_band >= 4
 
 
