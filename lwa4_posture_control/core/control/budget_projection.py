@@ -20,26 +20,38 @@ kept), at most ``PROJECTION_SWEEPS`` sweeps; what remains of a violation after t
 uniform scale of ``self_motion_budget.budgeted_scale`` on g', so the budget holds exactly
 whatever the number of sweeps. test/core/control/test_budget_projection.py checks g' against
 an independent solution of the same quadratic program (scipy's SLSQP).
+
+The governor's V_i. Within the controller-aware prediction's distance the governor's budget is
+safety_factor·v_max/κ (κ ≥ 1, controlled_contact.py), not the ISO one: a self-motion given the
+ISO budget where the path nearly uses the governor's would have the governor scale it to rest
+(its own uniform rule). ``controlled_budgets`` divides V_i by κ of each body point's closest
+approaching pair (the pair the governor's row of that body point holds), for every approaching
+pair of that body point within the distance: one κ per body point, not per pair (neighbouring
+links toward one body point have nearly the same κ, and a κ costs a few µs).
 """
 
 from __future__ import annotations
 
-from ..numerics.jit import jit
-from ..numerics.small_linalg import dot, mat_vec
-from ..safety.self_motion_budget import budgeted_scale, self_motion_budget
+import math
 
 import numpy as np
+
+from ..numerics.jit import jit
+from ..numerics.small_linalg import dot, mat_vec
+from ..safety.controlled_contact import channel_kernel, controlled_factor_kernel
+from ..safety.self_motion_budget import budgeted_scale, self_motion_budget
 
 PROJECTION_SWEEPS = 100   # at most, Hildreth sweeps over the pairs (it stops once a sweep moves nothing)
 
 
 @jit
-def project_into_budget(directions, budgets, path_speeds, N, g, share, sweeps, out):
+def project_into_budget(directions, budgets, path_speeds, N, g, share, sweeps, out, budgeted=None):
     """g' of the module docstring into ``out`` (n) [rad/s] for pairs with w_i (rows of
     ``directions``, k×n [m/rad]), V_i (``budgets`` [m/s]), a_i (``path_speeds`` [m/s], the
     path's approach at full speed), the null-space projector N (n×n), the objective's g
-    [rad/s] and the share β; returns the uniform scale that was left to apply after
-    ``sweeps`` sweeps (1 when the projection alone met every budget)."""
+    [rad/s] and the share β, over the pairs with ``budgeted[i]`` (all without it); returns the
+    uniform scale that was left to apply after ``sweeps`` sweeps (1 when the projection alone
+    met every budget)."""
     k, n = directions.shape
     normals = np.empty((k, n))             # N w_i
     squares = np.empty(k)                  # ‖N w_i‖² = w_iᵀN w_i
@@ -50,6 +62,9 @@ def project_into_budget(directions, budgets, path_speeds, N, g, share, sweeps, o
     for j in range(n):
         out[j] = g[j]
     for i in range(k):
+        if budgeted is not None and not budgeted[i]:
+            squares[i] = 0.0               # left out: never moved, never scaled for
+            continue
         mat_vec(N, directions[i], normals[i])
         squares[i] = dot(directions[i], normals[i])
         allowed[i] = self_motion_budget(budgets[i], path_speeds[i], share)
@@ -72,8 +87,49 @@ def project_into_budget(directions, budgets, path_speeds, N, g, share, sweeps, o
             break
     scale = 1.0
     for i in range(k):
-        scale = min(scale, budgeted_scale(budgets[i], path_speeds[i], dot(directions[i], moved), share))
+        if budgeted is None or budgeted[i]:
+            scale = min(scale, budgeted_scale(budgets[i], path_speeds[i], dot(directions[i], moved), share))
     if scale < 1.0:
         for j in range(n):
             out[j] *= scale
     return scale
+
+
+@jit
+def controlled_budgets(J, M_inv, points, jacobians, centres, params, bodies, distances,
+                       path_speeds, budgets, gains, within):
+    """V_i/κ_b in ``budgets`` (in place, k pairs) for the pairs with a_i > 0 and d_i ≤ ``within``
+    [m], κ_b = max(1, κ) at the closest such pair of the pair's body point ``bodies[i]`` (module
+    docstring); J: the tip Jacobian, M⁻¹, the pairs' points, Jacobians (k×3×n) and the body
+    points' centres in one frame; params: ``pfl_speed.NearPairs.params`` (m_H [kg] in column
+    2, k [N/m] in 3); gains: K_p, K_v, K_N."""
+    k = points.shape[0]
+    count = 0
+    for i in range(k):
+        count = max(count, bodies[i] + 1)
+    closest = np.full(count, -1)
+    for i in range(k):
+        if path_speeds[i] > 0.0 and distances[i] <= within:
+            b = bodies[i]
+            if closest[b] < 0 or distances[i] < distances[closest[b]]:
+                closest[b] = i
+    factors = np.ones(count)
+    unit = np.empty(3)
+    for b in range(count):
+        i = closest[b]
+        if i < 0:
+            continue
+        gap = 0.0
+        for c in range(3):
+            unit[c] = centres[i, c] - points[i, c]
+            gap += unit[c] * unit[c]
+        gap = math.sqrt(gap)
+        for c in range(3):
+            unit[c] /= gap
+        a_r, a_n = channel_kernel(J, jacobians[i], unit, M_inv)
+        if a_r + a_n > 0.0:
+            factors[b] = max(1.0, controlled_factor_kernel(a_r, a_n, params[i, 2], params[i, 3],
+                                                           gains[0], gains[1], gains[2]))
+    for i in range(k):
+        if path_speeds[i] > 0.0 and distances[i] <= within:
+            budgets[i] /= factors[bodies[i]]

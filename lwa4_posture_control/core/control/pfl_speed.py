@@ -76,8 +76,7 @@ from ..numerics.pseudo_inverse import pseudo_inverse_into
 from ..numerics.small_linalg import dot, mat_t_vec, mat_vec
 from ..robot.model import AXES_ROWS, J_ROWS, M_ROW, ArmState
 from ..safety.contact import BodyPoints, Contact, ContactMonitor
-from ..safety.controlled_contact import controlled_factor
-from .budget_projection import PROJECTION_SWEEPS, project_into_budget
+from .budget_projection import PROJECTION_SWEEPS, controlled_budgets, project_into_budget
 from ..safety.follower import entry_time
 from ..safety.self_motion_budget import BUDGET_SHARE, budgeted_scale
 
@@ -150,10 +149,6 @@ class NearPairs:
 
     def __len__(self) -> int:
         return self.points.shape[0]
-
-    def subset(self, keep) -> "NearPairs":
-        """The pairs selected by the boolean mask (or indices) ``keep``."""
-        return NearPairs(self.points[keep], self.jacobians[keep], self.centres[keep], self.params[keep])
 
 
 @jit
@@ -278,8 +273,8 @@ def pfl_speed_terms(state, J_pinv, N, y, v, points, jacobians, centres, params, 
         terms[i, T_BUDGET] = 1.0 / (K * math.sqrt(mu))
         top = max(top, clear * ratio)
     total = math.exp(beta * (1.0 - top))
-    for i in range(k):
-        terms[i, T_WEIGHT] = math.exp(beta * (terms[i, T_RATIO] - top))
+    for i in range(k):                       # a pair beyond the band (c = 0) is not in the sum
+        terms[i, T_WEIGHT] = math.exp(beta * (terms[i, T_RATIO] - top)) if scalars[i, 5] > 0.0 else 0.0
         total += terms[i, T_WEIGHT]
     for i in range(k):
         terms[i, T_WEIGHT] /= total
@@ -304,7 +299,7 @@ def pfl_speed_terms(state, J_pinv, N, y, v, points, jacobians, centres, params, 
         weight = terms[i, T_WEIGHT]
         gap, mu, K, a = scalars[i, 0], scalars[i, 1], scalars[i, 2], scalars[i, 3]
         ratio, clear, clear_slope = scalars[i, 4], scalars[i, 5], scalars[i, 6]
-        if not weight > cutoff or (clear == 0.0 and clear_slope == 0.0):   # ∇ρ_i = 0 beyond the band
+        if not weight > cutoff:
             continue
         w, lam, J_p = terms[i, T_W:T_W + n], terms[i, T_W + n:T_W + 2 * n], jacobians[i]
         _contraction_into(J_p, axes, units[i], S)
@@ -483,40 +478,33 @@ class PflSpeedSubtask:
         if not near:
             return 1.0, np.zeros(n)
         pairs = self._pairs(state, body_points, near)
-        every = self.measure.evaluate(state, pairs, x_prime, gradient=False)
-        distances = np.array([pair[3] for pair in near])
-        path_speeds = every.directions @ every.tip.v
-        acting = distances - self.measure.look_ahead * path_speeds < distance
-        if not acting.any():
+        evaluation = self.measure.evaluate(state, pairs, x_prime)   # pairs with d̂ ≥ D: π_i = 0
+        if not np.any(evaluation.weights):
             return 1.0, np.zeros(n)
-        evaluation = self.measure.evaluate(state, pairs.subset(acting), x_prime)
+        distances = np.array([pair[3] for pair in near])
+        path_speeds = evaluation.directions @ evaluation.tip.v
         g = -gain * GAIN_SCALE * evaluation.gradient
         # pairs the governor may bind before the next g* is applied (BUDGET_HORIZON_TIME)
-        fastest = np.abs(every.directions) @ monitor.model.limits.velocity
+        fastest = np.abs(evaluation.directions) @ monitor.model.limits.velocity
         budgeted = distances <= distance + fastest * BUDGET_HORIZON_TIME
-        return evaluation.value, self._within_budget(state, pairs, every, budgeted, distances,
-                                                     path_speeds, g)
+        bodies = np.array([pair[1] for pair in near])
+        return evaluation.value, self._within_budget(state, pairs, evaluation, budgeted, bodies,
+                                                     distances, path_speeds, g)
 
-    def _within_budget(self, state: ArmState, pairs: NearPairs, every: Evaluation, budgeted,
-                       distances, path_speeds, g) -> np.ndarray:
+    def _within_budget(self, state: ArmState, pairs: NearPairs, evaluation: Evaluation, budgeted,
+                       bodies, distances, path_speeds, g) -> np.ndarray:
         """g projected pair by pair into the self-motion's budget (budget_projection.py) of the
-        ``budgeted`` pairs, V_i the governor's: within the controller-aware prediction's
-        distance v_max/κ_i (κ_i ≥ 1, controlled_contact.py) where the path approaches."""
-        budgets = every.budgets[budgeted]
+        ``budgeted`` pairs, V_i the governor's (``controlled_budgets``)."""
+        budgets = evaluation.budgets.copy()
         controlled = self.monitor.controlled
         if controlled is not None:
-            J, M_inv = np.ascontiguousarray(state.J), np.ascontiguousarray(state.M_inv)
-            for row, i in enumerate(np.flatnonzero(budgeted)):
-                if distances[i] <= controlled.distance and path_speeds[i] > 0.0:
-                    unit = pairs.centres[i] - pairs.points[i]
-                    unit /= np.linalg.norm(unit)
-                    budgets[row] /= controlled_factor(J, pairs.jacobians[i], unit, M_inv,
-                                                      pairs.params[i, R_MASS], pairs.params[i, R_STIFFNESS],
-                                                      controlled.kp, controlled.kv, controlled.kn)
+            controlled_budgets(np.ascontiguousarray(state.J), np.ascontiguousarray(state.M_inv),
+                               pairs.points, pairs.jacobians, pairs.centres, pairs.params, bodies,
+                               np.where(budgeted, distances, np.inf), path_speeds, budgets,
+                               np.array((controlled.kp, controlled.kv, controlled.kn)), controlled.distance)
         projected = np.empty_like(g)
-        project_into_budget(np.ascontiguousarray(every.directions[budgeted]), budgets,
-                            np.ascontiguousarray(path_speeds[budgeted]), every.tip.N, g,
-                            BUDGET_SHARE, PROJECTION_SWEEPS, projected)
+        project_into_budget(evaluation.directions, budgets, path_speeds, evaluation.tip.N, g,
+                            BUDGET_SHARE, PROJECTION_SWEEPS, projected, budgeted)
         return projected
 
     def _pairs(self, state: ArmState, body_points: BodyPoints, near) -> NearPairs:

@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from lwa4_posture_control.core.control.budget_projection import PROJECTION_SWEEPS, project_into_budget
+from lwa4_posture_control.core.control.budget_projection import (PROJECTION_SWEEPS, controlled_budgets,
+                                                                 project_into_budget)
+from lwa4_posture_control.core.safety.controlled_contact import controlled_factor
 from lwa4_posture_control.core.safety.self_motion_budget import BUDGET_SHARE, budgeted_scale
 
 
@@ -84,3 +86,35 @@ def test_no_pairs_and_receding_motion_are_left_alone():
     receding = -np.sign(directions @ N @ g)[:, None] * directions   # every b_i < 0
     project_into_budget(receding, budgets, path_speeds, N, g, BUDGET_SHARE, PROJECTION_SWEEPS, out)
     np.testing.assert_array_equal(out, g)
+
+
+def test_governor_budgets_divide_by_the_controlled_factor_of_each_body_points_closest_pair(model, q0):
+    """``controlled_budgets``: V_i/κ_b for the approaching pairs within the distance, κ_b the
+    controller-aware factor (controlled_contact.controlled_factor) at the closest approaching
+    pair of body point b; every other V_i unchanged."""
+    rng = np.random.default_rng(8)
+    state = model.state(q0, np.zeros(model.n))
+    k, n = 6, model.n
+    points = state.x + rng.normal(scale=0.05, size=(k, 3))
+    jacobians = np.array([state.J + rng.normal(scale=0.05, size=(3, n)) for _ in range(k)])
+    centres = points + rng.normal(scale=0.2, size=(k, 3))
+    params = np.tile([0.08, 65.0, 4.4, 75e3], (k, 1))
+    bodies = np.array([0, 0, 0, 1, 1, 1])
+    distances = np.array([0.10, 0.05, 0.20, 0.15, 0.08, 0.40])
+    path_speeds = np.array([0.1, -0.1, 0.2, 0.1, 0.3, 0.2])   # pair 1 recedes, pair 5 is beyond
+    budgets = rng.uniform(0.2, 0.4, size=k)
+    gains = np.array([400.0, 40.0, 50.0])
+    out = budgets.copy()
+    controlled_budgets(np.ascontiguousarray(state.J), np.ascontiguousarray(state.M_inv), points,
+                       jacobians, centres, params, bodies, distances, path_speeds, out, gains, 0.3)
+
+    def factor(i):
+        u = (centres[i] - points[i]) / np.linalg.norm(centres[i] - points[i])
+        return controlled_factor(state.J, jacobians[i], u, state.M_inv, 4.4, 75e3, *gains)
+
+    kappa = {0: factor(0), 1: factor(4)}            # the closest approaching pair of each body point
+    assert kappa[0] > 1.0 and kappa[1] > 1.0, "the scene must have a controlled factor"
+    expected = budgets.copy()
+    for i in (0, 2, 3, 4):
+        expected[i] /= kappa[bodies[i]]
+    np.testing.assert_allclose(out, expected, rtol=1e-12)

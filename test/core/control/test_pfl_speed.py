@@ -106,7 +106,8 @@ def _reference(model, state, pairs, x_prime, pfl_distance, smoothness=SMOOTHNESS
         rows.append((p, gap, u, w, lam, mu, K, a, K * math.sqrt(mu) * a, c, dc))
     ratios = np.array([row[9] * row[8] for row in rows])
     top = max(1.0, ratios.max())
-    exponentials = np.exp(smoothness * (ratios - top))
+    # a pair beyond the clearance band (c = 0) is not in the sum
+    exponentials = np.where([row[9] > 0.0 for row in rows], np.exp(smoothness * (ratios - top)), 0.0)
     total = math.exp(smoothness * (1.0 - top)) + exponentials.sum()
     weights = exponentials / total
     grad = np.zeros(n)
