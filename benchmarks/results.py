@@ -221,6 +221,14 @@ MATRICES = {
                   ("min_speed_scaling", "min σ"), ("max_speed_ratio", "max v_c/v_max"),
                   ("max_predicted_force_N", "max F [N] (F_T 65)"),
                   ("bound_max_ratio_settled", "max v_c/(0.8·v_max), settled")]),
+    # what a continuous self-motion can reach of the oracle's gain (benchmarks/posture_reach.py)
+    "posture_reach": ("posture_reach",
+                      [(name, name) for name in ("face_beside_wide_swing", "handover_head_nearby",
+                                                 "heads_over_workbench", "person_walking_through")],
+                      [("T_none_s", "Σ(T/K)/σ* on none's postures [s]"),
+                       *((f"within_{r}_rad.percent_shorter", f"best within {r} rad [% shorter]")
+                         for r in ("0.1", "0.25", "0.5", "1.0")),
+                       ("maximize_pfl_speed.percent_shorter", "maximize_pfl_speed's postures [% shorter]")]),
     # one row per arm; the cycle-time columns come from each arm's bench_core file (the row's
     # third element names it in place of the column's benchmark)
     "robots": ("robots",

@@ -3,14 +3,15 @@ ISO/TS 15066 limit permits (DESIGN.md "What the posture buys, in ISO units"). No
 certified safety function.
 
 The measure. For every pair i (each arm link × each body point, ``path_scaling.near_pairs``)
-within ``pfl_distance`` D [m], with p_i held fixed in its link, u_i = (c_i − p_i)/‖c_i − p_i‖
+near the person, with p_i held fixed in its link, u_i = (c_i − p_i)/‖c_i − p_i‖
 toward the sphere's centre c_i, J_i (3×n), w_i = J_iᵀu_i, the tip's J⁺ and x′ = dx/dτ [m/s]:
 
     a_i = w_iᵀ J⁺x′                     the path's approach speed at full speed [m/s]
     h_i = w_iᵀ M⁻¹ w_i = 1/m_R,i,   μ_i = (1/m_H + h_i)⁻¹       [1/kg], [kg]
     r_i = a_i / V_i = a_i √(μ_i k) / (safety_factor · F_T)     the slow-down the pair asks, 1/σ*_i
-    ρ_i = c(d_i) r_i,   c(d) = smoothstep((D − d)/δ), δ = ``CLEARANCE_BAND``
-    f = (1/β) log(e^β + Σ_i e^{β ρ_i})                          smooth max(1, ρ_i), β = ``SMOOTHNESS``
+    d̂_i = d_i − T_a a_i                 where the path at full speed takes the pair within T_a [m]
+    ρ_i = c(d̂_i) r_i,   c(d) = smoothstep((D − d)/δ), δ = ``CLEARANCE_BAND``, D = ``pfl_distance``
+    f = (1/β) log(e^β + Σ_{i: c > 0} e^{β ρ_i})                 smooth max(1, ρ_i), β = ``SMOOTHNESS``
 
 f is a smooth form of 1/σ, the lap-time density dt/dτ the governor imposes (σ = min(1,
 min_i σ*_i) within D, 1 beyond). Descending f (g = −k∇f) lowers m_R (through μ), lowers the
@@ -18,13 +19,23 @@ path's approach a_i (a posture in which the path carries the point less toward t
 buys clearance (c falls to 0 at D: a pair beyond D does not bind). The smooth maximum keeps
 ∇f continuous when the binding pair switches, so there is no blend of pairs.
 
-Gradient (exact, for p_i fixed in its link and the person at rest; ρ_i = ‖c_i − p_i‖):
+Looking ahead (T_a = ``LOOK_AHEAD_TIME``; 0 in ``PflSpeedMeasure`` unless given). With the
+present distance alone (T_a = 0) a pair enters the objective only when it enters D, with the
+path already at full speed toward the person: on the LWA4D the posture then had no time left
+to change before the binding stretch, whose σ* the self-motion can raise only by a few
+hundredths over ~0.5 rad of posture (docs/posture-suite.md, "Why it was inert").
+The path's own approach a_i is known (x′ is the trajectory's), so each pair is weighed by the
+distance it will have in T_a at full path speed, d̂_i, to first order: the self-motion starts
+reshaping the posture for the pairs the path brings near, and lets go of those it carries away.
+∇d̂ = −w − T_a∇a.
+
+Gradient (exact, for p_i fixed in its link and the person at rest; ρ_i = ‖c_i − p_i‖ below):
 
     ∂w/∂q = G = S_p − J_iᵀ(I − u_iu_iᵀ)J_i/ρ_i        S_p = u_iᵀH_i (position Hessian of p_i)
     ∇a = G v − S_α v + S_y N w,   v = J⁺x′, y = (JJᵀ)⁻¹x′, α = J⁺ᵀw, S_x = xᵀH (tip)
     ∇h = 2Gλ + wᵀ ∂(M⁻¹w)/∂q = 2Gλ − λᵀ ∂(Mλ)/∂q,   λ = M⁻¹w held  (∂M⁻¹ = −M⁻¹ ∂M M⁻¹)
     ∇r = K(√μ ∇a − ½ a μ^{3/2} ∇h),   K = √k/(safety_factor·F_T);   ∇d = −w
-    ∇ρ = c ∇r + r c′(d) ∇d,   ∇f = Σ π_i ∇ρ_i,  π_i = e^{βρ_i}/(e^β + Σ_j e^{βρ_j})
+    ∇ρ = c ∇r + r c′(d̂) ∇d̂,  ∇d̂ = −w − T_a∇a,   ∇f = Σ π_i ∇ρ_i,  π_i = e^{βρ_i}/(e^β + Σ_j e^{βρ_j})
 
 (∂J⁺/∂q_l = −J⁺H_lJ⁺ + N H_lᵀ(JJᵀ)⁻¹ for full row rank; undamped, as away from singularities
 the controller's J⁺ is.) test/core/control/test_pfl_speed.py checks ∇f against central finite
@@ -42,15 +53,23 @@ J_i = J_v + J_ω × p_i over the link's joints, from one ``computeJointJacobians
 than joints, 2Σ_j C(q, e_j)ᵀΛ[:, j], Λ = Σ_i κ_i λ_iλ_iᵀ (C is linear in q̇): at most n calls
 (``inertia_term``).
 
-The sub-task (``PflSpeedSubtask``). g* = −k·``GAIN_SCALE``·∇f, then scaled so that the
-self-motion's own approach b_i = w_iᵀN g stays within ``BUDGET_SHARE``·max(V_i − max(a_i, 0), 0),
-the budget the path leaves at full speed (``budgeted_scale`` of self_motion_budget.py, the rule
-the governor applies to every objective's self-motion; it charges b first, σ*_i = (V_i −
-b_i)/a_i: a share of V_i itself let the self-motion slow the path by up to half, and cost the
-Panda's face scenario 17 % of its lap), for every pair within D and
-every pair beyond it that the governor may bind before the next g* is applied
-(``BUDGET_HORIZON_TIME``: the self-motion drove a link onto the second face at 0.6 m/s from
-just beyond D). g* is
+The sub-task (``PflSpeedSubtask``). g* = −k·``GAIN_SCALE``·∇f over the pairs within
+D + ``BUDGET_QUERY`` (those with d̂ ≥ D have c = 0 and are left out of the sum), then projected
+pair by pair (budget_projection.py) so that the self-motion's own approach b_i = w_iᵀN g stays
+within ``BUDGET_SHARE``·max(V_i − max(a_i, 0), 0), the budget the path leaves at full speed
+(the rule the governor applies to every objective's self-motion, self_motion_budget.py; it
+charges b first, σ*_i = (V_i − b_i)/a_i), V_i the governor's (v_max/κ within D), for every
+pair within D and every pair beyond it that the governor may bind before the next g* is
+applied (``BUDGET_HORIZON_TIME``: the self-motion drove a link onto the second face at 0.6 m/s
+from just beyond D). A uniform scale s·g, as the governor applies, stopped the whole
+self-motion wherever the path held one pair at its budget (a_i ≥ V_i, nothing left) and g
+approached it at all: on the LWA4D exactly in the stretch where σ < 1, so the objective was
+inert there. The projection removes only the approach toward the pairs beyond their budget
+and keeps the rest of the descent, so the governor's own scale then stays at 1.
+``GAIN_SCALE`` = 10: ∇f is the gradient of a dimensionless slow-down (about 0.1–1 per rad
+where a face binds on the LWA4D) and the joint speed limits bound the self-motion anyway
+(limits.py scales it within ``speed_limit_fraction``); with a unit scale the posture moved
+too little within a binding stretch to change its σ*. g* is
 evaluated every ``UPDATE_PERIOD`` [s] and the applied g ramps linearly from its value toward
 the new g* at the slope (g* − g)/``RAMP_TIME``, with ġ the ramp's slope: g is continuous and
 eq. (4) is consistent with the g applied. RAMP_TIME is the governor's entry_time (0.072 s,
@@ -64,7 +83,6 @@ Without a fresh person (none, stale) g* = 0: the ramp takes the self-motion to r
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
