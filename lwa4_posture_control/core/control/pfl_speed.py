@@ -3,14 +3,15 @@ ISO/TS 15066 limit permits (DESIGN.md "What the posture buys, in ISO units"). No
 certified safety function.
 
 The measure. For every pair i (each arm link × each body point, ``path_scaling.near_pairs``)
-within ``pfl_distance`` D [m], with p_i held fixed in its link, u_i = (c_i − p_i)/‖c_i − p_i‖
+near the person, with p_i held fixed in its link, u_i = (c_i − p_i)/‖c_i − p_i‖
 toward the sphere's centre c_i, J_i (3×n), w_i = J_iᵀu_i, the tip's J⁺ and x′ = dx/dτ [m/s]:
 
     a_i = w_iᵀ J⁺x′                     the path's approach speed at full speed [m/s]
     h_i = w_iᵀ M⁻¹ w_i = 1/m_R,i,   μ_i = (1/m_H + h_i)⁻¹       [1/kg], [kg]
     r_i = a_i / V_i = a_i √(μ_i k) / (safety_factor · F_T)     the slow-down the pair asks, 1/σ*_i
-    ρ_i = c(d_i) r_i,   c(d) = smoothstep((D − d)/δ), δ = ``CLEARANCE_BAND``
-    f = (1/β) log(e^β + Σ_i e^{β ρ_i})                          smooth max(1, ρ_i), β = ``SMOOTHNESS``
+    d̂_i = d_i − T_a a_i                 where the path at full speed takes the pair within T_a [m]
+    ρ_i = c(d̂_i) r_i,   c(d) = smoothstep((D − d)/δ), δ = ``CLEARANCE_BAND``, D = ``pfl_distance``
+    f = (1/β) log(e^β + Σ_{i: c > 0} e^{β ρ_i})                 smooth max(1, ρ_i), β = ``SMOOTHNESS``
 
 f is a smooth form of 1/σ, the lap-time density dt/dτ the governor imposes (σ = min(1,
 min_i σ*_i) within D, 1 beyond). Descending f (g = −k∇f) lowers m_R (through μ), lowers the
@@ -18,13 +19,23 @@ path's approach a_i (a posture in which the path carries the point less toward t
 buys clearance (c falls to 0 at D: a pair beyond D does not bind). The smooth maximum keeps
 ∇f continuous when the binding pair switches, so there is no blend of pairs.
 
-Gradient (exact, for p_i fixed in its link and the person at rest; ρ_i = ‖c_i − p_i‖):
+Looking ahead (T_a = ``LOOK_AHEAD_TIME``; 0 in ``PflSpeedMeasure`` unless given). With the
+present distance alone (T_a = 0) a pair enters the objective only when it enters D, with the
+path already at full speed toward the person: on the LWA4D the posture then had no time left
+to change before the binding stretch, whose σ* the self-motion can raise only by a few
+hundredths over ~0.5 rad of posture (docs/posture-suite.md, "Why it was inert").
+The path's own approach a_i is known (x′ is the trajectory's), so each pair is weighed by the
+distance it will have in T_a at full path speed, d̂_i, to first order: the self-motion starts
+reshaping the posture for the pairs the path brings near, and lets go of those it carries away.
+∇d̂ = −w − T_a∇a.
+
+Gradient (exact, for p_i fixed in its link and the person at rest; ρ_i = ‖c_i − p_i‖ below):
 
     ∂w/∂q = G = S_p − J_iᵀ(I − u_iu_iᵀ)J_i/ρ_i        S_p = u_iᵀH_i (position Hessian of p_i)
     ∇a = G v − S_α v + S_y N w,   v = J⁺x′, y = (JJᵀ)⁻¹x′, α = J⁺ᵀw, S_x = xᵀH (tip)
     ∇h = 2Gλ + wᵀ ∂(M⁻¹w)/∂q = 2Gλ − λᵀ ∂(Mλ)/∂q,   λ = M⁻¹w held  (∂M⁻¹ = −M⁻¹ ∂M M⁻¹)
     ∇r = K(√μ ∇a − ½ a μ^{3/2} ∇h),   K = √k/(safety_factor·F_T);   ∇d = −w
-    ∇ρ = c ∇r + r c′(d) ∇d,   ∇f = Σ π_i ∇ρ_i,  π_i = e^{βρ_i}/(e^β + Σ_j e^{βρ_j})
+    ∇ρ = c ∇r + r c′(d̂) ∇d̂,  ∇d̂ = −w − T_a∇a,   ∇f = Σ π_i ∇ρ_i,  π_i = e^{βρ_i}/(e^β + Σ_j e^{βρ_j})
 
 (∂J⁺/∂q_l = −J⁺H_lJ⁺ + N H_lᵀ(JJᵀ)⁻¹ for full row rank; undamped, as away from singularities
 the controller's J⁺ is.) test/core/control/test_pfl_speed.py checks ∇f against central finite
@@ -42,15 +53,23 @@ J_i = J_v + J_ω × p_i over the link's joints, from one ``computeJointJacobians
 than joints, 2Σ_j C(q, e_j)ᵀΛ[:, j], Λ = Σ_i κ_i λ_iλ_iᵀ (C is linear in q̇): at most n calls
 (``inertia_term``).
 
-The sub-task (``PflSpeedSubtask``). g* = −k·``GAIN_SCALE``·∇f, then scaled so that the
-self-motion's own approach b_i = w_iᵀN g stays within ``BUDGET_SHARE``·max(V_i − max(a_i, 0), 0),
-the budget the path leaves at full speed (``budgeted_scale`` of self_motion_budget.py, the rule
-the governor applies to every objective's self-motion; it charges b first, σ*_i = (V_i −
-b_i)/a_i: a share of V_i itself let the self-motion slow the path by up to half, and cost the
-Panda's face scenario 17 % of its lap), for every pair within D and
-every pair beyond it that the governor may bind before the next g* is applied
-(``BUDGET_HORIZON_TIME``: the self-motion drove a link onto the second face at 0.6 m/s from
-just beyond D). g* is
+The sub-task (``PflSpeedSubtask``). g* = −k·``GAIN_SCALE``·∇f over the pairs within
+D + ``BUDGET_QUERY`` (those with d̂ ≥ D have c = 0 and are left out of the sum), then projected
+pair by pair (budget_projection.py) so that the self-motion's own approach b_i = w_iᵀN g stays
+within ``BUDGET_SHARE``·max(V_i − max(a_i, 0), 0), the budget the path leaves at full speed
+(the rule the governor applies to every objective's self-motion, self_motion_budget.py; it
+charges b first, σ*_i = (V_i − b_i)/a_i), V_i the governor's (v_max/κ within D), for every
+pair within D and every pair beyond it that the governor may bind before the next g* is
+applied (``BUDGET_HORIZON_TIME``: the self-motion drove a link onto the second face at 0.6 m/s
+from just beyond D). A uniform scale s·g, as the governor applies, stopped the whole
+self-motion wherever the path held one pair at its budget (a_i ≥ V_i, nothing left) and g
+approached it at all: on the LWA4D exactly in the stretch where σ < 1, so the objective was
+inert there. The projection removes only the approach toward the pairs beyond their budget
+and keeps the rest of the descent, so the governor's own scale then stays at 1.
+``GAIN_SCALE`` = 10: ∇f is the gradient of a dimensionless slow-down (about 0.1–1 per rad
+where a face binds on the LWA4D) and the joint speed limits bound the self-motion anyway
+(limits.py scales it within ``speed_limit_fraction``); with a unit scale the posture moved
+too little within a binding stretch to change its σ*. g* is
 evaluated every ``UPDATE_PERIOD`` [s] and the applied g ramps linearly from its value toward
 the new g* at the slope (g* − g)/``RAMP_TIME``, with ġ the ramp's slope: g is continuous and
 eq. (4) is consistent with the g applied. RAMP_TIME is the governor's entry_time (0.072 s,
@@ -64,7 +83,6 @@ Without a fresh person (none, stale) g* = 0: the ramp takes the self-motion to r
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -76,13 +94,14 @@ from ..numerics.pseudo_inverse import pseudo_inverse_into
 from ..numerics.small_linalg import dot, mat_t_vec, mat_vec
 from ..robot.model import AXES_ROWS, J_ROWS, M_ROW, ArmState
 from ..safety.contact import BodyPoints, Contact, ContactMonitor
+from .budget_projection import PROJECTION_SWEEPS, controlled_budgets, project_into_budget
 from ..safety.follower import entry_time
 from ..safety.self_motion_budget import BUDGET_SHARE, budgeted_scale
 
 SMOOTHNESS = 4.0           # β of the smooth maximum [1]
 CLEARANCE_BAND = 0.05      # δ [m]: c(d) rises from 0 at D to 1 at D − δ
 WEIGHT_CUTOFF = 1e-4       # π_i below which a pair is left out of ∇f
-GAIN_SCALE = 1.0           # rad/s per unit of ∇f (times the objective gain k)
+GAIN_SCALE = 10.0          # rad/s per unit of ∇f (times the objective gain k): module docstring
 UPDATE_PERIOD = 0.01       # s between evaluations of g*
 _TIME_EPSILON = 1e-9   # s: cycle times k/rate land on the period up to rounding
 RAMP_TIME = entry_time()   # s: g's ramp from one g* to the next (module docstring)
@@ -90,14 +109,17 @@ RAMP_TIME = entry_time()   # s: g's ramp from one g* to the next (module docstri
 #: Σ_j |w_j|·q̇_max,j its fastest approach within the joint speed limits: the time from one
 #: evaluation until the governor binds a pair entering (UPDATE_PERIOD + RAMP_TIME + entry_time)
 BUDGET_HORIZON_TIME = UPDATE_PERIOD + 2.0 * RAMP_TIME
-BUDGET_QUERY = 0.3         # m beyond D: the farthest pairs queried for the budget
+BUDGET_QUERY = 0.3         # m beyond D: the farthest pairs queried (budget and look-ahead)
+#: T_a [s]: the sub-task weighs each pair by where the path at full speed takes it within this
+#: time, d − T_a·a (module docstring, "Looking ahead")
+LOOK_AHEAD_TIME = 1.0
 
 # columns of ``NearPairs.params``: the sphere's radius [m], the region's F_T [N], m_H [kg], k [N/m]
 R_RADIUS, R_FORCE_LIMIT, R_MASS, R_STIFFNESS = range(4)
 # columns of ``pfl_speed_terms``' per-pair output: ρ_i, π_i, V_i [m/s], κ_i, then w_i and λ_i (n each)
 T_RATIO, T_WEIGHT, T_BUDGET, T_INERTIA, T_W = range(5)
 # ``settings`` of ``pfl_speed_terms``
-S_SAFETY_FACTOR, S_PFL_DISTANCE, S_BAND, S_SMOOTHNESS, S_CUTOFF = range(5)
+S_SAFETY_FACTOR, S_PFL_DISTANCE, S_BAND, S_SMOOTHNESS, S_CUTOFF, S_LOOK_AHEAD = range(6)
 
 
 @dataclass(frozen=True)
@@ -242,7 +264,7 @@ def pfl_speed_terms(state, J_pinv, N, y, v, points, jacobians, centres, params, 
     J, axes = state[J_ROWS:J_ROWS + 3], state[AXES_ROWS:AXES_ROWS + 3]
     M_inv = state[M_ROW + n:M_ROW + 2 * n]
     safety_factor, horizon, band = settings[S_SAFETY_FACTOR], settings[S_PFL_DISTANCE], settings[S_BAND]
-    beta, cutoff = settings[S_SMOOTHNESS], settings[S_CUTOFF]
+    beta, cutoff, ahead = settings[S_SMOOTHNESS], settings[S_CUTOFF], settings[S_LOOK_AHEAD]
     k = points.shape[0]
     units = np.empty((k, 3))
     scalars = np.empty((k, 7))               # ‖c − p‖, μ, K, a, r, c(d), dc/ds
@@ -262,15 +284,15 @@ def pfl_speed_terms(state, J_pinv, N, y, v, points, jacobians, centres, params, 
         K = math.sqrt(params[i, R_STIFFNESS]) / (safety_factor * params[i, R_FORCE_LIMIT])
         a = dot(w, v)
         ratio = K * math.sqrt(mu) * a
-        clear, clear_slope = smoothstep((horizon - (gap - params[i, R_RADIUS])) / band)
+        clear, clear_slope = smoothstep((horizon - (gap - params[i, R_RADIUS] - ahead * a)) / band)
         scalars[i, 0], scalars[i, 1], scalars[i, 2], scalars[i, 3] = gap, mu, K, a
         scalars[i, 4], scalars[i, 5], scalars[i, 6] = ratio, clear, clear_slope
         terms[i, T_RATIO] = clear * ratio
         terms[i, T_BUDGET] = 1.0 / (K * math.sqrt(mu))
         top = max(top, clear * ratio)
     total = math.exp(beta * (1.0 - top))
-    for i in range(k):
-        terms[i, T_WEIGHT] = math.exp(beta * (terms[i, T_RATIO] - top))
+    for i in range(k):                       # a pair beyond the band (c = 0) is not in the sum
+        terms[i, T_WEIGHT] = math.exp(beta * (terms[i, T_RATIO] - top)) if scalars[i, 5] > 0.0 else 0.0
         total += terms[i, T_WEIGHT]
     for i in range(k):
         terms[i, T_WEIGHT] /= total
@@ -293,10 +315,10 @@ def pfl_speed_terms(state, J_pinv, N, y, v, points, jacobians, centres, params, 
     Nw, grad_a, G_lam, term = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     for i in range(k):
         weight = terms[i, T_WEIGHT]
-        if not weight > cutoff:
-            continue
         gap, mu, K, a = scalars[i, 0], scalars[i, 1], scalars[i, 2], scalars[i, 3]
         ratio, clear, clear_slope = scalars[i, 4], scalars[i, 5], scalars[i, 6]
+        if not weight > cutoff:
+            continue
         w, lam, J_p = terms[i, T_W:T_W + n], terms[i, T_W + n:T_W + 2 * n], jacobians[i]
         _contraction_into(J_p, axes, units[i], S)
         _curvature_times(S, J_p, units[i], gap, v, moved, grad_a)       # G v
@@ -308,9 +330,9 @@ def pfl_speed_terms(state, J_pinv, N, y, v, points, jacobians, centres, params, 
             grad_a[j] += term[j] - (alpha[0] * tip_curvature[0, j] + alpha[1] * tip_curvature[1, j]
                                     + alpha[2] * tip_curvature[2, j])
         root_mu = math.sqrt(mu)
-        for j in range(n):                   # π(c ∇r + r c′ ∇d) but for the inertia part
+        for j in range(n):                   # π(c ∇r − r c′ ∇d̂/δ), ∇d̂ = −w − T_a∇a, but for the inertia part
             grad[j] += weight * (clear * K * (root_mu * grad_a[j] - a * mu * root_mu * G_lam[j])
-                                 + ratio * (clear_slope / band) * w[j])
+                                 + ratio * (clear_slope / band) * (w[j] + ahead * grad_a[j]))
         terms[i, T_INERTIA] = 0.5 * weight * clear * K * a * mu * root_mu
     return top + math.log(total) / beta
 
@@ -347,14 +369,17 @@ class Evaluation:
 
 
 class PflSpeedMeasure:
-    """f(q) and ∇f of the module docstring for a ``safety_factor`` and ``pfl_distance`` D [m]."""
+    """f(q) and ∇f of the module docstring for a ``safety_factor``, ``pfl_distance`` D [m] and
+    the look-ahead time T_a [s] (``look_ahead``; 0: the present distances alone)."""
 
     def __init__(self, pin_model: pin.Model, safety_factor: float, pfl_distance: float,
-                 band: float = CLEARANCE_BAND, smoothness: float = SMOOTHNESS):
+                 band: float = CLEARANCE_BAND, smoothness: float = SMOOTHNESS,
+                 look_ahead: float = 0.0):
         self._model = pin.Model(pin_model)
         self._data = self._model.createData()
         self.safety_factor, self.pfl_distance = float(safety_factor), float(pfl_distance)
         self.band, self.smoothness = float(band), float(smoothness)
+        self.look_ahead = float(look_ahead)
         n = self._model.nv
         self._unit = np.eye(n)
         # support[joint id, j]: joint j moves the link of that joint (pair_points_into)
@@ -402,7 +427,7 @@ class PflSpeedMeasure:
         tip = TipTerms.of(state.J, x_prime)
         terms, grad = np.empty((len(pairs), T_W + 2 * n)), np.empty(n)
         settings = np.array((self.safety_factor, self.pfl_distance, self.band, self.smoothness,
-                             cutoff))
+                             cutoff, self.look_ahead))
         value = pfl_speed_terms(state.values, tip.J_pinv, tip.N, tip.y, tip.v, pairs.points,
                                 pairs.jacobians, pairs.centres, pairs.params, settings, gradient,
                                 terms, grad)
@@ -445,7 +470,8 @@ class PflSpeedSubtask:
 
     def __init__(self, monitor: ContactMonitor, safety_factor: float, pfl_distance: float):
         self.monitor = monitor
-        self.measure = PflSpeedMeasure(monitor.model.model, safety_factor, pfl_distance)
+        self.measure = PflSpeedMeasure(monitor.model.model, safety_factor, pfl_distance,
+                                       look_ahead=LOOK_AHEAD_TIME)
         self._params_key = self._params = None    # the person's R_* columns, per body point
         self.reset()
 
@@ -459,30 +485,45 @@ class PflSpeedSubtask:
         self.measure.safety_factor, self.measure.pfl_distance = float(safety_factor), float(pfl_distance)
 
     def _target(self, state: ArmState, body_points: BodyPoints | None, x_prime, gain: float):
-        """(f, g*) [1, rad/s] for the path's x′ [m/s] (``subtask``)."""
+        """(f, g*) [1, rad/s] for the path's x′ [m/s] (``subtask``): ∇f over the pairs whose
+        look-ahead distance d − T_a·a is within D, g* within every pair's budget
+        (``_within_budget``)."""
         n = state.q.size
         if body_points is None or not np.any(x_prime):
             return 1.0, np.zeros(n)
-        monitor = self.monitor
-        distance = self.measure.pfl_distance
+        monitor, distance = self.monitor, self.measure.pfl_distance
         near = monitor.near_points(state, body_points, distance + BUDGET_QUERY)
-        inside = [pair for pair in near if pair[3] <= distance]
-        if not inside:
+        if not near:
             return 1.0, np.zeros(n)
-        evaluation = self.measure.evaluate(state, self._pairs(state, body_points, inside), x_prime)
-        band = [pair for pair in near if pair[3] > distance]
-        if band:
-            band_pairs = self.measure.evaluate(state, self._pairs(state, body_points, band), x_prime,
-                                               gradient=False)
-            fastest = np.abs(band_pairs.directions) @ monitor.model.limits.velocity
-            reach = distance + fastest * BUDGET_HORIZON_TIME
-            keep = np.array([pair[3] for pair in band]) <= reach
-            band_pairs = dataclasses.replace(band_pairs, directions=band_pairs.directions[keep],
-                                             budgets=band_pairs.budgets[keep])
-        else:
-            band_pairs = None
+        pairs = self._pairs(state, body_points, near)
+        evaluation = self.measure.evaluate(state, pairs, x_prime)   # pairs with d̂ ≥ D: π_i = 0
+        if not np.any(evaluation.weights):
+            return 1.0, np.zeros(n)
+        distances = np.array([pair[3] for pair in near])
+        path_speeds = evaluation.directions @ evaluation.tip.v
         g = -gain * GAIN_SCALE * evaluation.gradient
-        return evaluation.value, budget_scale(evaluation, g, band=band_pairs) * g
+        # pairs the governor may bind before the next g* is applied (BUDGET_HORIZON_TIME)
+        fastest = np.abs(evaluation.directions) @ monitor.model.limits.velocity
+        budgeted = distances <= distance + fastest * BUDGET_HORIZON_TIME
+        bodies = np.array([pair[1] for pair in near])
+        return evaluation.value, self._within_budget(state, pairs, evaluation, budgeted, bodies,
+                                                     distances, path_speeds, g)
+
+    def _within_budget(self, state: ArmState, pairs: NearPairs, evaluation: Evaluation, budgeted,
+                       bodies, distances, path_speeds, g) -> np.ndarray:
+        """g projected pair by pair into the self-motion's budget (budget_projection.py) of the
+        ``budgeted`` pairs, V_i the governor's (``controlled_budgets``)."""
+        budgets = evaluation.budgets.copy()
+        controlled = self.monitor.controlled
+        if controlled is not None:
+            controlled_budgets(np.ascontiguousarray(state.J), np.ascontiguousarray(state.M_inv),
+                               pairs.points, pairs.jacobians, pairs.centres, pairs.params, bodies,
+                               np.where(budgeted, distances, np.inf), path_speeds, budgets,
+                               np.array((controlled.kp, controlled.kv, controlled.kn)), controlled.distance)
+        projected = np.empty_like(g)
+        project_into_budget(evaluation.directions, budgets, path_speeds, evaluation.tip.N, g,
+                            BUDGET_SHARE, PROJECTION_SWEEPS, projected, budgeted)
+        return projected
 
     def _pairs(self, state: ArmState, body_points: BodyPoints, near) -> NearPairs:
         """``NearPairs`` of ``near_points`` tuples."""
