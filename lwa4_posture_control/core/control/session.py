@@ -56,7 +56,7 @@ from .controller import ControlOutput, PostureController, unit_direction
 from .force_direction import ForceDirection, PersonCheck
 from ..safety.constraint_rows import ConstraintRows, may_bind
 from ..safety.contact_motion import push_command
-from ..safety.governor import ConstraintTable, GovernorState, SpeedGovernor, entry_time
+from ..safety.governor import C_PARTNER, ConstraintTable, GovernorState, SpeedGovernor, entry_time
 from ..robot.model import ArmModel, ArmState
 from .objectives import FORCE_MEASURE
 from ..safety.person import NO_PERSON, PersonInput
@@ -288,15 +288,23 @@ class ControlSession:
         at 1 kHz. Rows 3 + b: the closest pair of every other body point b within
         pfl_distance (a second face approached while the first is closer must bind before it
         becomes the closest), refreshed in turn, ``OTHER_BODIES_PER_CYCLE`` a cycle: a row is
-        at most ⌈(N − 1)/2⌉ cycles old for N body points. Every refreshed row is packed, and
-        its ``_may_bind`` decided, in one compiled call (constraint_rows.py)."""
+        at most ⌈(N − 1)/2⌉ cycles old for N body points. Rows 3 + N + b: body point b's
+        closest pair of the next closest link, refreshed with row 3 + b (``_second_link``): the
+        body point's closest pair switches to it (a face whose closest link jumps from the upper
+        arm to the wrist, which approaches 2.5× faster: the UR5's walking person); it binds only
+        once it may become the closest within margin_time (``C_PARTNER``: its distance beyond
+        the closest pair's at most margin_time times its faster approach; governor.py). Every
+        refreshed row is packed, and its ``_may_bind`` decided, in one compiled call
+        (constraint_rows.py)."""
         bodies = len(self._cycle_points) if self._cycle_points is not None else 1
         table, rows = self._constraint_table, self._constraint_rows
-        if table is None or table.rows.shape[0] != 3 + bodies:
-            table = self._constraint_table = ConstraintTable(self.model.n, 3 + bodies)
+        size = 3 + 2 * bodies
+        if table is None or table.rows.shape[0] != size:
+            table = self._constraint_table = ConstraintTable(self.model.n, size)
+            table.rows[3 + bodies:, C_PARTNER] = 4 + np.arange(bodies)   # row 3 + N + b: 3 + b's
             self._body_constraints = {}
-        if rows is None or rows.size != 3 + bodies or rows.monitor is not self.contact_monitor:
-            rows = self._constraint_rows = ConstraintRows(self.contact_monitor, 3 + bodies)
+        if rows is None or rows.size != size or rows.monitor is not self.contact_monitor:
+            rows = self._constraint_rows = ConstraintRows(self.contact_monitor, size)
         rows.begin()
         pending = []                       # (cache, its key, entry before ``within``, request)
         self._other_body_constraints(state, contact, rows, bodies, pending)
@@ -345,8 +353,9 @@ class ControlSession:
 
     def _other_body_constraints(self, state, contact, rows: ConstraintRows, bodies: int,
                                 pending: list) -> None:
-        """Rows 3 + b of ``_governor_constraints``: body point b's closest pair, requested on
-        its turn (or when its row is older than a round), kept (a, b, v_max included) between."""
+        """Rows 3 + b and 3 + N + b of ``_governor_constraints``: body point b's closest pair
+        and that of its next closest link (cache key N + b), requested on its turn (or when its
+        row is older than a round), kept (a, b, v_max included) between."""
         cache, cycle, kept = self._body_constraints, self._governor_cycle, rows.kept
         monitor = self.contact_monitor
         stride = max(1, -(-(bodies - 1) // OTHER_BODIES_PER_CYCLE))
@@ -354,14 +363,30 @@ class ControlSession:
         for body in range(bodies):
             row = 3 + body
             if body == closest:
-                kept[row] = 0.0                    # row 0 holds it
+                kept[row] = kept[row + bodies] = 0.0     # rows 0–2 hold them
                 cache.pop(body, None)
+                cache.pop(bodies + body, None)
                 continue
-            cached = cache.get(body)
+            cached, second = cache.get(body), cache.get(bodies + body)
             if cached is None or cached[0] <= cycle - stride or (cycle + body) % stride == 0:
-                pending.append((cache, body, (cycle,), rows.request(state, row, monitor.body_pair(body))))
+                pair = monitor.body_pair(body)
+                pending.append((cache, body, (cycle,), rows.request(state, row, pair)))
+                pair = self._second_link(pair, body)
+                if pair < 0:
+                    cache[bodies + body], kept[row + bodies] = (cycle, False), 0.0
+                else:
+                    pending.append((cache, bodies + body, (cycle,),
+                                    rows.request(state, row + bodies, pair)))
             else:
                 kept[row] = 1.0 if cached[1] else 0.0
+                kept[row + bodies] = 1.0 if second is not None and second[1] else 0.0
+
+    def _second_link(self, pair: int, body: int) -> int:
+        """The closest pair of body point ``body``'s next closest link after that of ``pair``
+        (its closest pair), or -1 where there is none."""
+        monitor = self.contact_monitor
+        links = monitor.next_closest_links(body, monitor._object_link[monitor._pairs[pair][0]], 1)
+        return monitor.link_pair(links[0], body) if links else -1
 
     def _governed_step(self, state, t, u, u_rate, restarted, check, contact, person, points_check,
                        path_time, x_d, x_prime, x_second, dt):

@@ -134,6 +134,18 @@ def follow(value, rate, target, dt, rate_limit, acceleration_limit):
     return new_value, new_rate
 
 
+@jit
+def path_look_ahead(margin_time, sigma, sigma_rate, acceleration_limit):
+    """The time [s] over which the governor looks a pair's path approach a ahead by its rate ȧ
+    (governor.py, "A rising σ"): margin_time [s] while σ rests or falls; while σ rises at
+    σ̇ > 0 [1/s] it must first stop rising (σ̇/J more) and reaches σ̂ = min(1, σ + σ̇²/(2J)),
+    and a path-driven ȧ grows with σ: (margin_time + σ̇/J)·σ̂/σ, the ratio at most 2."""
+    if sigma_rate <= 0.0 or sigma <= 0.0:
+        return margin_time
+    highest = _smaller(sigma + sigma_rate * sigma_rate / (2.0 * acceleration_limit), 1.0)
+    return (margin_time + sigma_rate / acceleration_limit) * _smaller(highest / sigma, 2.0)
+
+
 class ScaleFollower:
     """A scale in [0, 1] following its target with |rate| ≤ A and |acceleration| ≤ J. After
     ``step``: ``value`` is the one planned for the next cycle, ``rate`` the rate to it."""

@@ -20,9 +20,7 @@ with V = safety_factor · v_max the budget [m/s] and s ∈ [0, 1] the self-motio
 
 The self-motion, whatever the objective, takes only a share of what the path leaves at full
 speed (the path has priority: σ* = 1 where a ≤ V once s is at s*; where a > V the
-self-motion stops). With s* = min(1, V/b) a self-motion could take the whole budget: σ* fell
-to 0 and the path stopped while the self-motion drove on toward the person (the Panda's
-``minimize_effective_mass``, up to 3.3·v_max). A receding self-motion (b < 0) is not
+self-motion stops; docs/speed-governor.md for why). A receding self-motion (b < 0) is not
 credited to the path, nor a receding path (a < 0) to the self-motion: either may turn. The
 self-motion is scaled as limits.py scales it for the joint speeds, so that eq. (4) stays
 consistent with the g applied: g ← s g, ġ ← s ġ + ṡ g. A pair binds from its acting distance
@@ -41,50 +39,45 @@ closes v₁·(entry_time + dt). So a pair binds from
 
 on, and σ is at its σ* when the pair reaches ``pfl_distance``: v_c ≤ V holds at every sample
 within pfl_distance, entries included (not only from T_stop after each entry), up to the
-controller's tracking. The session evaluates the constraints of every pair within that
-distance for the fastest approach the pair's point can have within the joint speed limits
-or at the current joint speeds where higher (``ControlSession._may_bind``), a superset; the
-kernel applies each with its own a and b.
+controller's tracking. The session evaluates every pair within that distance for its fastest
+approach (``ControlSession._may_bind``), a superset; the kernel applies each with its a and b.
 Until the closest pair is within pfl_distance the reason stays ``FAR`` and no V or prediction
 is reported (σ* may already be below 1): the reported zone is pfl_distance, as before.
 Within pfl_distance the monitor's v_max is the controller-aware one (v_max/κ, κ ≥ 1), beyond
 it the ISO one v_max,ISO = κ·v_max, so V falls by κ at the boundary: σ* falls with it, and
 meanwhile v_c ≤ safety_factor·v_max,ISO = safety_factor·κ·v_max < v_max for κ < 1/safety_factor.
 
-Looking ahead. σ* = V/a holds the bound at the a of this cycle, but a changes while σ falls
-to σ*: when the path accelerates from rest with the arm already within pfl_distance, and when
-a link slides past a face (its closest point moves along the link, u_c turns, and a goes from
-receding to approaching at ~9 m/s² on the Panda, 1.8 m/s past the face; the contact's own
-u̇_c, that of a point held in the link, has the opposite sign there). The self-motion's b
-changes likewise when the objective's g moves to a new g*. So each row's a and b are looked
-ahead by their measured rates over margin_time (``ahead_speed``):
+Looking ahead (docs/speed-governor.md). a and b change while σ follows its target: a path
+accelerating from rest within pfl_distance, a link sliding past a face (u_c turns; on the
+Panda a goes from receding to approaching at ~9 m/s²), a new g*. So each row's a and b are
+looked ahead by their measured rates (``ahead_speed``): b ← b + margin_time·max(ḃ, 0) and
+a ← a + T_a·max(ȧ, 0), with ȧ = (a − a_before)/age from the youngest row of the last cycle
+that held the same pair (link, body point; ``previous_row``; 0 for a new pair). The
+self-motion is charged at the highest scale it may have meanwhile, s̄ = max(s, s*_i):
+σ* = clamp((V − s̄·max(b, 0))/a, 0, 1). A falling a or b is not credited.
 
-    a ← a + margin_time·max(ȧ, 0),   b ← b + margin_time·max(ḃ, 0)
+A rising σ (``path_look_ahead``). T_a = margin_time holds for σ at rest; a σ rising at σ̇ > 0
+must first stop rising (σ̇/J more) and rises meanwhile to σ̂ = min(1, σ + σ̇²/(2J)), and a
+path-driven ȧ grows with σ (a changes per path time). So T_a = (margin_time + σ̇/J)·σ̂/σ
+(the ratio at most 2). Without it, a neighbour that receded released σ toward 0.9 while the
+Panda's hand turned toward the face: 1.055·v_max within pfl_distance.
 
-with ȧ = (a − a_before)/age from the youngest row of the last cycle that held the same pair
-(link, body point; ``previous_row``: the pair may move between rows as the closest pair
-switches); 0 for a pair new to the table, or after a cycle without a table. The self-motion
-is charged at the highest scale it may have meanwhile, s̄ = max(s, s*_i) (s moves toward
-s* ≤ s*_i, the row's own target): σ* = clamp((V − s̄·max(b, 0))/a, 0, 1); s*_i is taken with
-the looked-ahead a and b. A falling a or b is not credited (receding may stop at any moment).
+The strict cap (``strict_scale``; self_motion_budget.py). A b that grows faster than s can
+fall (``minimize_effective_mass`` after the Panda's lap, the path at rest: 2.8·v_max) is
+capped: the s applied is at most the largest s_N with σ·max(a, 0) + s_N·b ≤ V at every row
+within its acting distance (this cycle's σ, a, b); the follower goes on from s_N (its rate
+at most 0): s drops at once and rises smoothly.
 
-Switches of the closest pair. The closest pair often jumps between neighbouring links (the
-forearm and the wrist pass the person side by side), and with it a and v_max: a target taken
-from the closest pair alone would jump, and σ could only follow within T_stop. So the targets
-are the smallest over the closest pair and the closest pairs of the two next closest links to
-the same body point that may bind (``ControlSession``; ``targets``; the two are re-evaluated on
-alternate cycles): distances change continuously, so the closest pair switches to one of them,
-and the binding constraint was already active. (Not the links before and after in the
-monitor's order: the Panda's pair jumps from a finger to the hand, two links apart.)
+Switches of the closest pair. The targets are the smallest over the closest pair, the closest
+pairs of the two next closest links to its body point and, for every other body point, its
+closest pair and that of its next closest link (``ControlSession._governor_constraints``;
+``C_PARTNER``): a closest pair switches to one of them, whose constraint was already active.
 
-One compiled call per cycle. While the governor acts, ``SpeedGovernor.govern`` runs the whole
-cycle above in one kernel (jit.py), ``governed_cycle``: the objective's g (or the one given),
-J⁺ and N once, a and b of every constraint refreshed this cycle (a ``ConstraintTable``: the
-contacts' packed values, contact.py's layout), the targets, both followers and the scaled
-reference and g. Its parts are the same kernels the Python API uses (``follow``,
-``constraint_targets``, ``approach_speeds``): one implementation of each rule, tested against
-the plain-Python composition (test/core/safety/test_governor_cycle.py). While σ and s rest at 1 with
-targets of 1 (no person, or none within pfl_distance) nothing is called: the same numbers.
+One compiled call per cycle. While the governor acts, ``SpeedGovernor.govern`` runs the cycle
+in one kernel, ``governed_cycle`` (g, J⁺ and N once, a and b of every refreshed row of a
+``ConstraintTable``, the targets, both followers, the scaled reference and g), made of the
+kernels the Python API uses: tested against the plain-Python composition
+(test/core/safety/test_governor_cycle.py). At rest at 1 with targets of 1 nothing is called.
 """
 
 from __future__ import annotations
@@ -101,11 +94,11 @@ from ..numerics.jit import jit
 from ..robot.model import AXES_RATE_ROWS, AXES_ROWS, J_ROWS, JDOT_ROWS, kernel_vector
 from ..control.objectives import force_measure_terms
 from .person import PERSON_FRESH, PERSON_STALE
-from .self_motion_budget import BUDGET_SHARE, budgeted_scale
+from .self_motion_budget import BUDGET_SHARE, budgeted_scale, capped_scale
 from ..numerics.pseudo_inverse import pseudo_inverse_into
 from ..numerics.small_linalg import dot, mat_t_vec, mat_vec
 from .follower import (ACCELERATION_LIMIT, RATE_LIMIT, ScaleFollower, _larger, _smaller,  # noqa: F401
-                       entry_time, follow, stop_time, stopping_distance)
+                       entry_time, follow, path_look_ahead, stop_time, stopping_distance)
 
 GOVERNORS = ("off", "iso_ts_15066")
 #: relative tolerance of the bound v_c ≤ safety_factor·v_max on the SIMULATED approach speed:
@@ -186,8 +179,8 @@ CONSTRAINT_ROWS = 3
 # this cycle, then d [m], v_max, a, b [m/s]; the pair's key (link, body point; 0: none), the age of
 # a and b [s] (time since they were computed) and their rates ȧ, ḃ [m/s²] (``previous_row``)
 (C_ACTIVE, C_FRESH, C_DISTANCE, C_PERMISSIBLE_SPEED, C_PATH_SPEED,
- C_SELF_MOTION_SPEED, C_KEY, C_AGE, C_PATH_SPEED_RATE, C_SELF_MOTION_SPEED_RATE) = range(10)
-COLUMNS = C_SELF_MOTION_SPEED_RATE + 1
+ C_SELF_MOTION_SPEED, C_KEY, C_AGE, C_PATH_SPEED_RATE, C_SELF_MOTION_SPEED_RATE, C_PARTNER) = range(11)
+COLUMNS = C_PARTNER + 1   # C_PARTNER: 1 + the row of the body point's closest pair (0: none)
 #: keys of a pair in C_KEY: 1 + link · PAIR_KEY_STRIDE + body point
 PAIR_KEY_STRIDE = 1 << 16
 
@@ -208,20 +201,28 @@ def ahead_speed(speed, rate, margin_time):
 
 
 @jit
-def constraint_targets(rows, safety_factor, pfl_distance, self_motion_scale, margin_time):
+def constraint_targets(rows, safety_factor, pfl_distance, self_motion_scale, margin_time,
+                       sigma, sigma_rate, acceleration_limit):
     """(σ*, s*): the smallest targets over the active ``rows`` (``ConstraintTable`` columns)
     within their ``acting_distance`` (``pfl_distance`` [m] plus ``margin_time`` [s] of their
-    approach), with V = safety_factor·v_max, a and b looked ahead by margin_time
+    approach), with V = safety_factor·v_max, a looked ahead over ``path_look_ahead`` (σ, σ̇
+    [1/s] of this cycle, J = ``acceleration_limit`` [1/s²]) and b over margin_time
     (``ahead_speed``) and the highest self-motion scale s̄ = max(s, s*_i) that s may have
     meanwhile (it moves from s of the last cycle toward s* ≤ s*_i); module docstring:
     s*_i = ``budgeted_scale`` (s*_i·b ≤ β·max(V − max(a, 0), 0), self_motion_budget.py),
     σ* = clamp((V − s̄·max(b, 0))/a, 0, 1)."""
     path_target = self_target = 1.0
+    path_margin = path_look_ahead(margin_time, sigma, sigma_rate, acceleration_limit)
     for i in range(rows.shape[0]):
-        a = ahead_speed(rows[i, C_PATH_SPEED], rows[i, C_PATH_SPEED_RATE], margin_time)
+        a = ahead_speed(rows[i, C_PATH_SPEED], rows[i, C_PATH_SPEED_RATE], path_margin)
         b = ahead_speed(rows[i, C_SELF_MOTION_SPEED], rows[i, C_SELF_MOTION_SPEED_RATE], margin_time)
         if (rows[i, C_ACTIVE] == 0.0
                 or rows[i, C_DISTANCE] > acting_distance(pfl_distance, a, b, margin_time)):
+            continue
+        partner = int(rows[i, C_PARTNER]) - 1     # a next closest link binds once it may become
+        if partner >= 0 and rows[partner, C_ACTIVE] != 0.0 and rows[i, C_DISTANCE] - rows[  # closest
+                partner, C_DISTANCE] > margin_time * _larger(a + b - rows[partner, C_PATH_SPEED]
+                                                             - rows[partner, C_SELF_MOTION_SPEED], 0.0):
             continue
         budget = safety_factor * rows[i, C_PERMISSIBLE_SPEED]
         highest = budgeted_scale(budget, a, b, BUDGET_SHARE)
@@ -230,6 +231,19 @@ def constraint_targets(rows, safety_factor, pfl_distance, self_motion_scale, mar
         if a > 0.0:
             path_target = _smaller(path_target, _smaller(_larger(remaining / a, 0.0), 1.0))
     return path_target, self_target
+
+
+@jit
+def strict_scale(rows, safety_factor, pfl_distance, scale, sigma, margin_time):
+    """The self-motion scale applied this cycle: s capped, at every active row within its
+    ``acting_distance``, to σ·max(a, 0) + s·b ≤ safety_factor·v_max with this cycle's σ, a
+    and b (``self_motion_budget.capped_scale``, "The strict cap")."""
+    for i in range(rows.shape[0]):
+        a, b = rows[i, C_PATH_SPEED], rows[i, C_SELF_MOTION_SPEED]
+        if (rows[i, C_ACTIVE] != 0.0
+                and rows[i, C_DISTANCE] <= acting_distance(pfl_distance, a, b, margin_time)):
+            scale = capped_scale(scale, safety_factor * rows[i, C_PERMISSIBLE_SPEED], sigma * a, b)
+    return scale
 
 
 @jit
@@ -267,16 +281,15 @@ class ConstraintTable:
 
 
 # --- the governed cycle, compiled ------------------------------------------------------------
-# the sub-task g of ``governed_cycle``: none needed, given (in ``cycle[V_G…]``), or the compiled
-# force objective's (objectives.py), evaluated in the kernel
+# the sub-task g of ``governed_cycle``: none, given (``cycle[V_G…]``), or the force objective's
 SUBTASK_NONE, SUBTASK_GIVEN, SUBTASK_FORCE_MEASURE = 0, 1, 2
 # ``settings`` of ``governed_cycle``
 (K_SIGNED_GAIN, K_SIGMA_THRESHOLD, K_LAMBDA_MAX, K_SAFETY_FACTOR, K_PFL_DISTANCE, K_RATE_LIMIT,
  K_ACCELERATION_LIMIT, K_ENTRY_TIME) = range(8)
 # the ``cycle`` array of ``governed_cycle`` (in and out): scalars, then ẋ_d, ẍ_d, g, ġ
 (V_SIGMA, V_SIGMA_RATE, V_SCALE, V_SCALE_RATE, V_DT, V_PATH_TARGET, V_SELF_TARGET, V_PREDICTED,
- V_BUDGET, V_VALUE) = range(10)
-V_XD, V_XDD, V_G = 10, 13, 16
+ V_BUDGET, V_VALUE, V_APPLIED_SCALE) = range(11)
+V_XD, V_XDD, V_G = 11, 14, 17
 
 
 def cycle_size(n: int) -> int:
@@ -344,11 +357,19 @@ def governed_cycle(state, u_in, u_rate, settings, subtask, contacts, rows, const
             rows[i, C_KEY], rows[i, C_AGE] = key, 0.0
         cycle[V_PATH_TARGET], cycle[V_SELF_TARGET] = constraint_targets(
             rows, settings[K_SAFETY_FACTOR], settings[K_PFL_DISTANCE], cycle[V_SCALE],
-            settings[K_ENTRY_TIME] + cycle[V_DT])
+            settings[K_ENTRY_TIME] + cycle[V_DT], cycle[V_SIGMA], cycle[V_SIGMA_RATE],
+            settings[K_ACCELERATION_LIMIT])
         cycle[V_BUDGET] = settings[K_SAFETY_FACTOR] * rows[0, C_PERMISSIBLE_SPEED]
     dt, rate_limit, acceleration_limit = cycle[V_DT], settings[K_RATE_LIMIT], settings[K_ACCELERATION_LIMIT]
     sigma, s = cycle[V_SIGMA], cycle[V_SCALE]          # the values of this cycle (planned before)
-    s_next, s_rate = follow(s, cycle[V_SCALE_RATE], cycle[V_SELF_TARGET], dt, rate_limit,
+    s_rate_before = cycle[V_SCALE_RATE]
+    if constrained:                                    # the strict cap: s drops at once, if need be
+        capped = strict_scale(rows, settings[K_SAFETY_FACTOR], settings[K_PFL_DISTANCE], s, sigma,
+                              settings[K_ENTRY_TIME] + dt)
+        if capped < s:
+            s, s_rate_before = capped, _smaller(s_rate_before, 0.0)
+    cycle[V_APPLIED_SCALE] = s
+    s_next, s_rate = follow(s, s_rate_before, cycle[V_SELF_TARGET], dt, rate_limit,
                             acceleration_limit)
     sigma_next, sigma_rate = follow(sigma, cycle[V_SIGMA_RATE], cycle[V_PATH_TARGET], dt,
                                     rate_limit, acceleration_limit)
@@ -445,20 +466,18 @@ class SpeedGovernor:
             return (*decided, math.nan)
         if not constraints:          # fresh, but no arm point within pfl_distance
             return 1.0, 1.0, FAR, math.nan
-        settings = self.settings
-        rows = np.zeros((len(constraints), COLUMNS))
-        for i, (contact, a, b, *rates) in enumerate(constraints):
-            rows[i, :C_SELF_MOTION_SPEED + 1] = (1.0, 0.0, contact.distance, contact.permissible_speed, a, b)
-            if rates:
-                rows[i, C_PATH_SPEED_RATE], rows[i, C_SELF_MOTION_SPEED_RATE] = rates
-        margin_time = entry_time(self.path.rate_limit, self.path.acceleration_limit) + period
-        path_target, self_target = constraint_targets(rows, settings.safety_factor,
-                                                      settings.pfl_distance, self.self_motion.value,
-                                                      margin_time)
+        settings, path = self.settings, self.path
+        path_target, self_target = constraint_targets(
+            _constraint_rows(constraints), settings.safety_factor, settings.pfl_distance,
+            self.self_motion.value, self._margin_time(period), path.value, path.rate,
+            path.acceleration_limit)
         first = constraints[0][0]
         if first.distance > settings.pfl_distance:    # acting before the zone: no V reported
             return path_target, self_target, FAR, math.nan
         return path_target, self_target, LIMITED, settings.safety_factor * first.permissible_speed
+
+    def _margin_time(self, period: float) -> float:     # entry_time + one period [s]
+        return entry_time(self.path.rate_limit, self.path.acceleration_limit) + period
 
     def update(self, dt: float, path_time: float, status: str, constraints=()) -> GovernorState:
         """One cycle in Python, from ``targets``: the σ and s of this cycle (planned the cycle
@@ -468,6 +487,12 @@ class SpeedGovernor:
         ``govern`` is the same cycle compiled, as the session runs it."""
         path_target, self_target, reason, budget = self.targets(status, constraints, dt)
         sigma, s = self.path.value, self.self_motion.value     # this cycle's, planned before
+        if reason in (LIMITED, FAR) and constraints:           # the strict cap (``strict_scale``)
+            capped = strict_scale(_constraint_rows(constraints), self.settings.safety_factor,
+                                  self.settings.pfl_distance, s, sigma, self._margin_time(dt))
+            if capped < s:
+                s = self.self_motion.value = capped
+                self.self_motion.rate = min(self.self_motion.rate, 0.0)
         self.self_motion.step(self_target, dt)
         self.path.step(path_target, dt)
         predicted = math.nan
@@ -537,9 +562,9 @@ class SpeedGovernor:
         scaled = governed_cycle(state.values, u, u_rate, self._settings_values, kind, rows.contacts,
                                 rows.rows, table is not None, kernel_vector(x_prime, 3, "x_prime"),
                                 kernel_vector(x_second, 3, "x_second"), cycle)
-        sigma, s = path.value, self_motion.value         # this cycle's (the kernel's input)
+        sigma = path.value                               # this cycle's (the kernel's input)
         (sigma_next, sigma_rate, s_next, s_rate, _, path_target, _, predicted, budget,
-         value) = cycle[:V_XD].tolist()
+         value, s) = cycle[:V_XD].tolist()            # s: the scale applied (the strict cap)
         path.value, path.rate = sigma_next, sigma_rate
         self_motion.value, self_motion.rate = s_next, s_rate
         if scaled:
@@ -561,6 +586,15 @@ class SpeedGovernor:
                                                               self.path.acceleration_limit)
         values[K_ENTRY_TIME] = entry_time(self.path.rate_limit, self.path.acceleration_limit)
         return values
+
+
+def _constraint_rows(constraints) -> np.ndarray:
+    """``ConstraintTable`` rows of ``SpeedGovernor.targets``' (contact, a, b[, ȧ, ḃ])."""
+    rows = np.zeros((len(constraints), COLUMNS))
+    for i, (contact, a, b, *rates) in enumerate(constraints):
+        rows[i, :C_SELF_MOTION_SPEED + 1] = (1.0, 0.0, contact.distance, contact.permissible_speed, a, b)
+        rows[i, C_PATH_SPEED_RATE:C_SELF_MOTION_SPEED_RATE + 1] = rates or (0.0, 0.0)
+    return rows
 
 
 _NO_VECTOR = np.zeros(3)   # u, u̇ when the kernel evaluates no force objective

@@ -14,6 +14,13 @@ self-motion needs no budget). The path has priority: with s at this scale the go
 self-motion stops. A receding path (a < 0) is not credited to the self-motion: σ may be low
 for another pair, and then the path recedes slower than a says.
 
+The strict cap. s follows its target s* with bounded rates (follower.py), so when b grows
+faster than s can fall (a self-motion that speeds up toward the person while the path is at
+rest, σ = 0 or after the lap), s·b may exceed V although s* did not. So the scale applied in
+a cycle is also at most the largest s_N with σ·max(a, 0) + s_N·b ≤ V at every pair within its
+acting distance (``capped_scale``; σ the path scaling commanded in that cycle): the commanded
+approach speed then stays within V whatever s's follower does, also with the path at rest.
+
 Used by the speed governor for the self-motion scale s* of every constraint row, whatever the
 objective (governor.py ``constraint_targets``), and by ``maximize_pfl_speed`` for its g*
 before the governor sees it (pfl_speed.py ``budget_scale``). Before, the governor's s* was
@@ -44,3 +51,17 @@ def budgeted_scale(budget, path_speed, self_motion_speed, share):
         return 1.0
     allowed = self_motion_budget(budget, path_speed, share)
     return allowed / self_motion_speed if allowed < self_motion_speed else 1.0
+
+
+@jit
+def capped_scale(scale, budget, path_part, self_motion_speed):
+    """min(s, s_N) with s_N the largest scale in [0, 1] for which σ·max(a, 0) + s_N·b ≤ V
+    (module docstring, "The strict cap"): ``path_part`` = σ·a [m/s] the path's commanded
+    approach, b [m/s] the self-motion's at scale 1, V = ``budget`` [m/s]; s unchanged for b ≤ 0."""
+    if self_motion_speed <= 0.0:
+        return scale
+    left = budget - (path_part if path_part > 0.0 else 0.0)
+    if left <= 0.0:
+        return 0.0
+    allowed = left / self_motion_speed
+    return allowed if allowed < scale else scale

@@ -7,7 +7,7 @@ import numpy as np
 
 from lwa4_posture_control.errors import InvalidInput
 from lwa4_posture_control.core.control.session import OTHER_BODIES_PER_CYCLE, ControlSession
-from lwa4_posture_control.core.safety.governor import ConstraintTable, acting_distance
+from lwa4_posture_control.core.safety.governor import C_PARTNER, ConstraintTable, acting_distance
 
 
 class PythonRowsSession(ControlSession):
@@ -16,8 +16,9 @@ class PythonRowsSession(ControlSession):
     def _governor_constraints(self, state, contact) -> ConstraintTable:
         bodies = len(self._cycle_points) if self._cycle_points is not None else 1
         table = self._constraint_table
-        if table is None or table.rows.shape[0] != 3 + bodies:
-            table = self._constraint_table = ConstraintTable(self.model.n, 3 + bodies)
+        if table is None or table.rows.shape[0] != 3 + 2 * bodies:
+            table = self._constraint_table = ConstraintTable(self.model.n, 3 + 2 * bodies)
+            table.rows[3 + bodies:, C_PARTNER] = 4 + np.arange(bodies)
             self._body_constraints = {}
         table.refresh(0, contact)
         self._python_other_bodies(state, contact, table, bodies)
@@ -66,10 +67,22 @@ class PythonRowsSession(ControlSession):
             row = 3 + body
             if body == contact.body_index:
                 table.keep(row, False)
+                table.keep(row + bodies, False)
                 cache.pop(body, None)
+                cache.pop(bodies + body, None)
                 continue
-            cached = cache.get(body)
+            cached, second = cache.get(body), cache.get(bodies + body)
             if cached is None or cached[0] <= cycle - stride or (cycle + body) % stride == 0:
-                cache[body] = (cycle, self._python_refresh(table, row, monitor.body_contact(state, body), state))
+                closest = monitor.body_contact(state, body)
+                cache[body] = (cycle, self._python_refresh(table, row, closest, state))
+                links = monitor.next_closest_links(body, closest.link_index, 1)
+                try:                      # the next closest link's pair (session._second_link)
+                    other = monitor.pair_contact(state, links[0], body)
+                except (IndexError, InvalidInput):
+                    cache[bodies + body] = (cycle, False)
+                    table.keep(row + bodies, False)
+                    continue
+                cache[bodies + body] = (cycle, self._python_refresh(table, row + bodies, other, state))
             else:
                 table.keep(row, cached[1])
+                table.keep(row + bodies, second is not None and second[1])

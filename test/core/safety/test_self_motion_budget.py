@@ -36,8 +36,8 @@ def test_with_s_at_its_target_the_path_keeps_full_speed_where_it_alone_is_within
         rows = np.zeros((1, COLUMNS))
         rows[0, [C_ACTIVE, C_DISTANCE, C_PERMISSIBLE_SPEED, C_PATH_SPEED, C_SELF_MOTION_SPEED]] = (
             1.0, 0.1, budget / 0.8, a, b)
-        _, s_target = constraint_targets(rows, 0.8, 0.3, 1.0, 0.0)
-        sigma, s_again = constraint_targets(rows, 0.8, 0.3, s_target, 0.0)
+        _, s_target = constraint_targets(rows, 0.8, 0.3, 1.0, 0.0, 1.0, 0.0, 250.0)
+        sigma, s_again = constraint_targets(rows, 0.8, 0.3, s_target, 0.0, 1.0, 0.0, 250.0)
         assert s_again == s_target
         if a <= budget:
             assert sigma == 1.0
