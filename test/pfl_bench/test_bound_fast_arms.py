@@ -11,7 +11,15 @@ where it failed (docs/speed-governor.md, "Looking ahead"):
   monitor's link order (person_walking_through, maximize_pfl_speed, up to 1.7 s);
 - the self-motion of minimize_effective_mass takes more than the path leaves: with s* =
   min(1, V/b) it drove the hand into the zone at 1.87·v_max at 0.28 s (s = 0.93, b = 2·V) and
-  then held σ at 0 (face_beside_wide_swing; its approach budget, self_motion_budget.py).
+  then held σ at 0 (face_beside_wide_swing; its approach budget, self_motion_budget.py);
+- σ rising while the hand's approach turns (maximize_pfl_speed, the walking person, up to
+  2.6 s): a receding neighbour releases σ toward 0.9 while the hand's a turns from −0.44 to
+  +0.3 m/s at ~9 m/s² per path time; main's governor reached 1.055·v_max within pfl_distance
+  (1.32 of safety_factor·v_max settled); a's rate is now looked ahead over the time a rising σ
+  needs to turn (governor.path_look_ahead);
+- the self-motion's b growing faster than s can fall (minimize_effective_mass, the face, up to
+  2.75 s; main 1.017 of safety_factor·v_max settled): the applied s is capped every cycle to
+  σ·max(a, 0) + s·b ≤ V (governor.strict_scale).
 
 Checked with ``governor_metrics`` as the suite checks it, on the simulated approach speed v_c:
 v_c ≤ v_max at every sample within pfl_distance and v_c ≤ safety_factor·v_max (within
@@ -33,7 +41,9 @@ RATE = 1000.0
 CASES = {"start_within_the_zone": ("face_beside_wide_swing", "none", 0.3),
          "hand_sliding_past_the_face": ("person_walking_through", "none", 2.35),
          "pair_jumping_finger_to_hand": ("person_walking_through", "maximize_pfl_speed", 1.7),
-         "self_motion_within_its_budget": ("face_beside_wide_swing", "minimize_effective_mass", 0.4)}
+         "self_motion_within_its_budget": ("face_beside_wide_swing", "minimize_effective_mass", 0.4),
+         "rising_sigma_while_the_hand_turns": ("person_walking_through", "maximize_pfl_speed", 2.6),
+         "self_motion_capped_every_cycle": ("face_beside_wide_swing", "minimize_effective_mass", 2.75)}
 
 
 @pytest.fixture(scope="module")
