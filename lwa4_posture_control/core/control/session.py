@@ -290,10 +290,10 @@ class ControlSession:
         becomes the closest), refreshed in turn, ``OTHER_BODIES_PER_CYCLE`` a cycle: a row is
         at most ⌈(N − 1)/2⌉ cycles old for N body points. Rows 3 + N + b: body point b's
         closest pair of the next closest link, refreshed with row 3 + b (``_second_link``): the
-        body point's closest pair switches to it (a face whose closest link jumps from the upper
-        arm to the wrist, which approaches 2.5× faster: the UR5's walking person); it binds only
-        once it may become the closest within margin_time (``C_PARTNER``: its distance beyond
-        the closest pair's at most margin_time times its faster approach; governor.py). Every
+        body point's closest pair switches to it (the UR5's walking person: the face's closest
+        link jumped from the forearm to a wrist link 2.5× faster); it binds only once it may
+        become the closest within margin_time (``C_PARTNER``: its distance beyond the closest
+        pair's at most margin_time times its faster approach; governor.py). Every
         refreshed row is packed, and its ``_may_bind`` decided, in one compiled call
         (constraint_rows.py)."""
         bodies = len(self._cycle_points) if self._cycle_points is not None else 1
