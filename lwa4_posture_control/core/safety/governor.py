@@ -43,9 +43,8 @@ controller's tracking. The session evaluates every pair within that distance for
 approach (``ControlSession._may_bind``), a superset; the kernel applies each with its a and b.
 Until the closest pair is within pfl_distance the reason stays ``FAR`` and no V or prediction
 is reported (σ* may already be below 1): the reported zone is pfl_distance, as before.
-Within pfl_distance the monitor's v_max is the controller-aware one (v_max/κ, κ ≥ 1), beyond
-it the ISO one v_max,ISO = κ·v_max, so V falls by κ at the boundary: σ* falls with it, and
-meanwhile v_c ≤ safety_factor·v_max,ISO = safety_factor·κ·v_max < v_max for κ < 1/safety_factor.
+Within pfl_distance v_max is the controller-aware v_max,ISO/κ: V falls by κ at the boundary,
+and meanwhile v_c ≤ safety_factor·κ·v_max < v_max for κ < 1/safety_factor.
 
 Looking ahead (docs/speed-governor.md). a and b change while σ follows its target: a path
 accelerating from rest within pfl_distance, a link sliding past a face (u_c turns; on the
@@ -59,8 +58,9 @@ self-motion is charged at the highest scale it may have meanwhile, s̄ = max(s, 
 A rising σ (``path_look_ahead``). T_a = margin_time holds for σ at rest; a σ rising at σ̇ > 0
 must first stop rising (σ̇/J more) and rises meanwhile to σ̂ = min(1, σ + σ̇²/(2J)), and a
 path-driven ȧ grows with σ (a changes per path time). So T_a = (margin_time + σ̇/J)·σ̂/σ
-(the ratio at most 2). Without it, a neighbour that receded released σ toward 0.9 while the
-Panda's hand turned toward the face: 1.055·v_max within pfl_distance.
+(the ratio at most 2): a receding neighbour released σ while the Panda's hand turned toward
+the face (1.055·v_max). A pair binds from the acting distance of max(a⁺ + b⁺, −ḋ), −ḋ the
+measured closing speed (``C_CLOSING``): a person who walks into the arm closes faster.
 
 The strict cap (``strict_scale``; self_motion_budget.py). A b that grows faster than s can
 fall (``minimize_effective_mass`` after the Panda's lap, the path at rest: 2.8·v_max) is
@@ -178,9 +178,10 @@ CONSTRAINT_ROWS = 3
 # columns of ``ConstraintTable.rows``: in use, a and b to be computed from the packed contact
 # this cycle, then d [m], v_max, a, b [m/s]; the pair's key (link, body point; 0: none), the age of
 # a and b [s] (time since they were computed) and their rates ȧ, ḃ [m/s²] (``previous_row``)
-(C_ACTIVE, C_FRESH, C_DISTANCE, C_PERMISSIBLE_SPEED, C_PATH_SPEED,
- C_SELF_MOTION_SPEED, C_KEY, C_AGE, C_PATH_SPEED_RATE, C_SELF_MOTION_SPEED_RATE, C_PARTNER) = range(11)
-COLUMNS = C_PARTNER + 1   # C_PARTNER: 1 + the row of the body point's closest pair (0: none)
+(C_ACTIVE, C_FRESH, C_DISTANCE, C_PERMISSIBLE_SPEED, C_PATH_SPEED, C_SELF_MOTION_SPEED, C_KEY,
+ C_AGE, C_PATH_SPEED_RATE, C_SELF_MOTION_SPEED_RATE, C_PARTNER, C_CLOSING) = range(12)
+COLUMNS = C_CLOSING + 1   # C_PARTNER: 1 + the row of the body point's closest pair (0: none);
+#                           C_CLOSING: −ḋ [m/s] measured, the person's own motion included
 #: keys of a pair in C_KEY: 1 + link · PAIR_KEY_STRIDE + body point
 PAIR_KEY_STRIDE = 1 << 16
 
@@ -217,7 +218,8 @@ def constraint_targets(rows, safety_factor, pfl_distance, self_motion_scale, mar
         a = ahead_speed(rows[i, C_PATH_SPEED], rows[i, C_PATH_SPEED_RATE], path_margin)
         b = ahead_speed(rows[i, C_SELF_MOTION_SPEED], rows[i, C_SELF_MOTION_SPEED_RATE], margin_time)
         if (rows[i, C_ACTIVE] == 0.0
-                or rows[i, C_DISTANCE] > acting_distance(pfl_distance, a, b, margin_time)):
+                or rows[i, C_DISTANCE] > acting_distance(pfl_distance, _larger(
+                    _larger(a, 0.0) + _larger(b, 0.0), rows[i, C_CLOSING]), 0.0, margin_time)):
             continue
         partner = int(rows[i, C_PARTNER]) - 1     # a next closest link binds once it may become
         if partner >= 0 and rows[partner, C_ACTIVE] != 0.0 and rows[i, C_DISTANCE] - rows[  # closest
@@ -259,10 +261,8 @@ def previous_row(key, keys, ages):
 
 
 class ConstraintTable:
-    """The arm points the governor limits in one cycle, as ``governed_cycle`` reads them: row i
-    of ``contacts`` holds a contact's packed values (contact.py's layout, for J_c, u_c, d and
-    v_max), row i of ``rows`` the columns C_* above. A row that is not refreshed keeps its
-    values, a and b included, from the cycle it was (a constraint one cycle old)."""
+    """The arm points the governor limits in one cycle: row i of ``contacts`` a contact's packed
+    values (contact.py), row i of ``rows`` the columns C_*; a row not refreshed keeps its values."""
 
     __slots__ = ("contacts", "rows")
 
@@ -292,8 +292,7 @@ SUBTASK_NONE, SUBTASK_GIVEN, SUBTASK_FORCE_MEASURE = 0, 1, 2
 V_XD, V_XDD, V_G = 11, 14, 17
 
 
-def cycle_size(n: int) -> int:
-    return V_G + 2 * n
+def cycle_size(n: int) -> int: return V_G + 2 * n  # noqa: E704
 
 
 @jit
@@ -334,6 +333,7 @@ def governed_cycle(state, u_in, u_rate, settings, subtask, contacts, rows, const
         dt = cycle[V_DT]
         keys, ages = rows[:, C_KEY].copy(), rows[:, C_AGE] + dt
         path_speeds, self_speeds = rows[:, C_PATH_SPEED].copy(), rows[:, C_SELF_MOTION_SPEED].copy()
+        distances = rows[:, C_DISTANCE].copy()
         for i in range(rows.shape[0]):
             rows[i, C_AGE] += dt
             if rows[i, C_ACTIVE] == 0.0 or rows[i, C_FRESH] == 0.0:
@@ -350,8 +350,9 @@ def governed_cycle(state, u_in, u_rate, settings, subtask, contacts, rows, const
             rows[i, C_PATH_SPEED], rows[i, C_SELF_MOTION_SPEED] = a, b
             key = 1.0 + packed[P_LINK] * PAIR_KEY_STRIDE + packed[P_BODY_INDEX]
             before = previous_row(key, keys, ages)
-            rows[i, C_PATH_SPEED_RATE] = rows[i, C_SELF_MOTION_SPEED_RATE] = 0.0
+            rows[i, C_PATH_SPEED_RATE] = rows[i, C_SELF_MOTION_SPEED_RATE] = rows[i, C_CLOSING] = 0.0
             if before >= 0:
+                rows[i, C_CLOSING] = (distances[before] - packed[P_DISTANCE]) / ages[before]
                 rows[i, C_PATH_SPEED_RATE] = (a - path_speeds[before]) / ages[before]
                 rows[i, C_SELF_MOTION_SPEED_RATE] = (b - self_speeds[before]) / ages[before]
             rows[i, C_KEY], rows[i, C_AGE] = key, 0.0
@@ -455,12 +456,10 @@ class SpeedGovernor:
 
     def targets(self, status: str, constraints, period: float = 1e-3):
         """(σ*, s*, reason, V of the first constraint) for the person ``status`` (``person.py``)
-        and ``constraints``: (contact, a, b) or (contact, a, b, ȧ, ḃ) per arm point near the
-        person — the closest pair first, then e.g. the next closest links — with the approach
-        speeds a, b [m/s] of ``approach_speeds`` and their rates ȧ, ḃ [m/s²] (0 if not given;
-        ``previous_row``), each binding within its ``acting_distance`` (one control
-        ``period`` [s] included). The targets are the smallest over the constraints, so a
-        switch of the closest pair between them is no jump of σ*."""
+        and ``constraints``: (contact, a, b[, ȧ, ḃ[, −ḋ]]) per arm point near the person, the
+        closest pair first, with a, b [m/s] of ``approach_speeds``, their rates [m/s²] and the
+        measured closing speed −ḋ [m/s] (0 if not given; ``previous_row``), each binding within
+        its ``acting_distance`` (one ``period`` [s] included): the smallest targets."""
         decided = self._status_targets(status)
         if decided is not None:
             return (*decided, math.nan)
@@ -593,7 +592,8 @@ def _constraint_rows(constraints) -> np.ndarray:
     rows = np.zeros((len(constraints), COLUMNS))
     for i, (contact, a, b, *rates) in enumerate(constraints):
         rows[i, :C_SELF_MOTION_SPEED + 1] = (1.0, 0.0, contact.distance, contact.permissible_speed, a, b)
-        rows[i, C_PATH_SPEED_RATE:C_SELF_MOTION_SPEED_RATE + 1] = rates or (0.0, 0.0)
+        rows[i, C_PATH_SPEED_RATE:C_SELF_MOTION_SPEED_RATE + 1] = rates[:2] or (0.0, 0.0)
+        rows[i, C_CLOSING] = rates[2] if len(rates) > 2 else 0.0
     return rows
 
 

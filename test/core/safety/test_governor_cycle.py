@@ -19,7 +19,7 @@ from lwa4_posture_control.core.control.config import (CONTROLLER_NODE, Controlle
 from lwa4_posture_control.core.safety.contact import Contact
 from lwa4_posture_control.core.control.controller import unit_direction
 from lwa4_posture_control.core.offline.experiment import PAPER_Q0
-from lwa4_posture_control.core.safety.governor import (C_ACTIVE, C_AGE, C_FRESH, C_KEY,
+from lwa4_posture_control.core.safety.governor import (C_ACTIVE, C_AGE, C_DISTANCE, C_FRESH, C_KEY,
                                                        C_PATH_SPEED, C_SELF_MOTION_SPEED, CONSTRAINT_ROWS,
                                                        PAIR_KEY_STRIDE,
                                                        approach_speeds, scaled_reference)
@@ -64,7 +64,7 @@ class Reference:
                 a, b = approach_speeds(np.array(state.J), float(damping.sigma_threshold),
                                        float(damping.lambda_max), contact.jacobian,
                                        contact.direction, x_prime, np.array(subtask[1]))
-                self.kept[row] = (contact, a, b, *_rates(before, _key(contact), a, b))
+                self.kept[row] = (contact, a, b, *_rates(before, _key(contact), a, b, contact.distance))
             constraints.append(self.kept[row])
         result = governor.update(dt, path_time, status, constraints)
         _, xd, xdd = scaled_reference(result.speed_scaling, result.speed_scaling_rate, None,
@@ -84,23 +84,23 @@ class Reference:
         if table is None or not governor._constrained:
             return []
         rows = table.rows
-        return [(rows[i, C_KEY], rows[i, C_PATH_SPEED], rows[i, C_SELF_MOTION_SPEED], rows[i, C_AGE] + dt)
-                for i in range(rows.shape[0]) if rows[i, C_KEY] != 0.0]
+        return [(rows[i, C_KEY], rows[i, C_PATH_SPEED], rows[i, C_SELF_MOTION_SPEED], rows[i, C_AGE] + dt,
+                 rows[i, C_DISTANCE]) for i in range(rows.shape[0]) if rows[i, C_KEY] != 0.0]
 
 
 def _key(contact):
     return 1.0 + contact.link_index * PAIR_KEY_STRIDE + contact.body_index
 
 
-def _rates(before, pair, a, b):
-    """(ȧ, ḃ) [m/s²] of ``pair``: the differences to its youngest values before over that age;
-    0 if new."""
-    ages = [(age, a_before, b_before) for other, a_before, b_before, age in before
+def _rates(before, pair, a, b, distance):
+    """(ȧ, ḃ [m/s²], −ḋ [m/s]) of ``pair``: the differences to its youngest values before over
+    that age; 0 if new."""
+    ages = [(age, a_before, b_before, d_before) for other, a_before, b_before, age, d_before in before
             if other == pair and age > 0.0]
     if not ages:
-        return 0.0, 0.0
-    age, a_before, b_before = min(ages, key=lambda item: item[0])
-    return (a - a_before) / age, (b - b_before) / age
+        return 0.0, 0.0, 0.0
+    age, a_before, b_before, d_before = min(ages, key=lambda item: item[0])
+    return (a - a_before) / age, (b - b_before) / age, (d_before - distance) / age
 
 
 def _assert_same(expected, got):
