@@ -7,7 +7,8 @@ path point x_d(τ_k) and x′(τ_k) [m/s] and the person at τ_k:
     σ_best(τ_k) = max over postures q on the self-motion manifold at x_d(τ_k) of σ*(q)
 
 with σ*(q) = min(1, min_i V_i/a_i) of ``path_scaling.permissible_scaling`` at q̇ = J⁺x′ (s = 0),
-and T_best = Σ_k (T/K)/σ_best(τ_k), the midpoint rule of ∫dτ/σ_best. The postures are the IK
+at most σ_q, the σ at which J⁺x′ stays within the joint speed limits (``limits.path_speed_scaling``,
+as the governor keeps it), and T_best = Σ_k (T/K)/σ_best(τ_k), the midpoint rule of ∫dτ/σ_best. The postures are the IK
 solutions within the joint limits (``inverse_kinematics.py``) from ``samples`` seeds: the
 reference posture q_ref(τ_k) (IK continued along the path from the rest posture q0 in steps of
 ``CONTINUATION_STEP``: the minimum-norm motion, close to what objective ``none`` does), half of
@@ -22,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.robot.inverse_kinematics import TipInverseKinematics
+from ..core.robot.limits import path_speed_scaling
 from ..core.robot.model import ArmModel
 from ..core.safety.body_model import load_body_model
 from ..core.safety.contact import ContactMonitor
@@ -53,15 +55,18 @@ class Oracle:
         self.monitor = ContactMonitor(self.model, load_body_model(self.config.body_model_file))
 
     def sigma(self, q, tau: float) -> tuple[float, float]:
-        """(σ*(q), smallest pair distance [m]) at path time τ [s] (s = 0, q̇ = J⁺x′)."""
+        """(min(σ*(q), σ_q), smallest pair distance [m]) at path time τ [s] (s = 0, q̇ = J⁺x′;
+        σ_q: the joint speed limits', as the governor's)."""
         _, x_prime, _ = self.trajectory.sample(tau)
         state = self.model.state(q, np.zeros(self.model.n))
         if not np.any(x_prime):
             return 1.0, np.inf
-        scaling = permissible_scaling(self.monitor, state, self.scenario.person_at(tau),
-                                      path_joint_velocity(state.J, x_prime),
+        path_velocity = path_joint_velocity(state.J, x_prime)
+        scaling = permissible_scaling(self.monitor, state, self.scenario.person_at(tau), path_velocity,
                                       self.config.safety_factor, self.config.pfl_distance)
-        return scaling.sigma, scaling.min_distance
+        joints = path_speed_scaling(path_velocity, self.model.limits.velocity,
+                                    self.config.limits.speed_limit_fraction)
+        return min(scaling.sigma, joints), scaling.min_distance
 
     def reference_postures(self, taus) -> list[np.ndarray]:
         """q_ref(τ) at each of ``taus`` (increasing): IK continued from q0 along the path."""

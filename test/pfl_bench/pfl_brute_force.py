@@ -9,8 +9,8 @@ H = 1e-6                 # rad·s of the central difference along J⁺x′
 
 
 def brute_scaling(oracle, q, tau):
-    """(σ*, region of the limiting pair or None): min(1, min_i 0.8·v_max,i/a_i) over the pairs
-    within pfl_distance, a_i = −ḋ_i along numpy's pinv(J)x′ by a central difference of coal's
+    """(σ*, region of the limiting pair or None): min(1, min_i 0.8·v_max,i/a_i, σ_q) over the pairs
+    within pfl_distance (σ_q: the joint speed limits' σ at q̇; region None where it binds), a_i = −ḋ_i along numpy's pinv(J)x′ by a central difference of coal's
     distance; v_max from the body model at the monitor's m_R."""
     model, monitor, config = oracle.model, oracle.monitor, oracle.config
     person = oracle.scenario.person_at(tau)
@@ -37,4 +37,9 @@ def brute_scaling(oracle, q, tau):
             v_max = permissible_speed(body_model.region(contact.region), contact.reflected_mass)
             if config.safety_factor * v_max / a < sigma:
                 sigma, region = config.safety_factor * v_max / a, contact.region
+    # the joint speeds: σ·|q̇_j| ≤ f·q̇_max,j (the governor's σ_q)
+    bounds = config.limits.speed_limit_fraction * model.limits.velocity
+    joints = min(1.0, float(np.min(bounds / np.maximum(np.abs(qd), 1e-300))))
+    if joints < sigma:
+        sigma, region = joints, None
     return sigma, region

@@ -56,6 +56,7 @@ from .controller import ControlOutput, PostureController, unit_direction
 from .force_direction import ForceDirection, PersonCheck
 from ..safety.constraint_rows import ConstraintRows, may_bind
 from ..safety.contact_motion import push_command
+from ..safety.approach_speed import damped_path_speed_scaling
 from ..safety.governor import C_PARTNER, ConstraintTable, GovernorState, SpeedGovernor, entry_time
 from ..robot.model import ArmModel, ArmState
 from .objectives import FORCE_MEASURE
@@ -405,9 +406,13 @@ class ControlSession:
             else:
                 subtask = objective.subtask(state, unit_direction(u), u_rate, k)
         table = self._governor_constraints(state, contact) if near else None
+        damping, limits = controller.damping, controller.limits
+        joint_scaling = damped_path_speed_scaling(state.J, damping.sigma_threshold, damping.lambda_max,
+                                                  x_prime, self.model.limits.velocity,
+                                                  limits.speed_limit_fraction)
         cycle, xd_d, xdd_d, subtask = governor.govern(
-            dt, path_time, person, state, x_prime, x_second, controller.damping, table, subtask,
-            force_objective)
+            dt, path_time, person, state, x_prime, x_second, damping, table, subtask,
+            force_objective, joint_scaling)
         out = controller.compute_from_state(state, x_d, xd_d, xdd_d, u, u_rate, subtask)
         return Step(state, out, restarted, check, contact, person, points_check,
                     cycle.speed_scaling, path_time, cycle)

@@ -149,3 +149,19 @@ def speed_scale_rate(s, j, task_velocity_rate, null_velocity, null_velocity_rate
     if j < 0:
         return 0.0
     return -(task_velocity_rate[j] + s * null_velocity_rate[j]) / null_velocity[j]
+
+
+@jit
+def path_speed_scaling(path_velocity, velocity_limit, fraction):
+    """σ_q [1]: the largest path speed scaling in [0, 1] at which the path's own joint velocity
+    σ·q̇_path (q̇_path = J⁺x′ [rad/s], x′ = dx/dτ) stays within fraction·velocity_limit per
+    joint; 1 with ``fraction`` 0 (scaling off). The speed governor keeps σ* ≤ σ_q (governor.py,
+    "The joint speeds"): the null-space scale above can stop the self-motion, not the path."""
+    sigma = 1.0
+    if fraction <= 0.0:
+        return sigma
+    for i in range(path_velocity.shape[0]):
+        speed, bound = abs(path_velocity[i]), fraction * velocity_limit[i]
+        if speed * sigma > bound:
+            sigma = bound / speed
+    return sigma

@@ -73,6 +73,10 @@ pairs of the two next closest links to its body point and, for every other body 
 closest pair and that of its next closest link (``ControlSession._governor_constraints``;
 ``C_PARTNER``): a closest pair switches to one of them, whose constraint was already active.
 
+The joint speeds. σ* ≤ σ_q, the largest σ at which the path's own joint velocity σJ⁺x′
+stays within speed_limit_fraction·q̇_max (``limits.path_speed_scaling``; limits.py can only
+stop the self-motion): a posture the self-motion reached may need the path slower.
+
 One compiled call per cycle. While the governor acts, ``SpeedGovernor.govern`` runs the cycle
 in one kernel, ``governed_cycle`` (g, J⁺ and N once, a and b of every refreshed row of a
 ``ConstraintTable``, the targets, both followers, the scaled reference and g), made of the
@@ -96,14 +100,14 @@ from ..control.objectives import force_measure_terms
 from .person import PERSON_FRESH, PERSON_STALE
 from .self_motion_budget import BUDGET_SHARE, budgeted_scale, capped_scale
 from ..numerics.pseudo_inverse import pseudo_inverse_into
-from ..numerics.small_linalg import dot, mat_t_vec, mat_vec
+from ..numerics.small_linalg import dot
+from .approach_speed import approach_speeds, approach_speeds_of  # noqa: F401 (public API)
 from .follower import (ACCELERATION_LIMIT, RATE_LIMIT, ScaleFollower, _larger, _smaller,  # noqa: F401
                        entry_time, follow, path_look_ahead, stop_time, stopping_distance)
 
 GOVERNORS = ("off", "iso_ts_15066")
-#: relative tolerance of the bound v_c ≤ safety_factor·v_max on the SIMULATED approach speed:
-#: the controller tracks the commanded velocity σJ⁺x′ + sNg up to its feedback terms (µm tip
-#: errors, the self-motion's ė_N); measured ≤ 0.5 % in the tests' runs and docs/speed-governor.md's scenario
+#: relative tolerance of the bound v_c ≤ safety_factor·v_max on the SIMULATED approach speed (the
+#: controller tracks σJ⁺x′ + sNg up to its feedback terms); measured ≤ 0.5 % (docs/speed-governor.md)
 BOUND_TOLERANCE = 0.01
 
 # reasons of the target (``GovernorState.reason``)
@@ -141,29 +145,6 @@ class GovernorSettings:
     @property
     def active(self) -> bool:
         return self.mode != "off"
-
-
-@jit
-def _approach_speeds_of(w, J_pinv, N, x_prime, g):
-    """(a, b) = (wᵀJ⁺x′, wᵀN g) for w = J_cᵀu_c [m/rad] (``approach_speeds``)."""
-    joint_velocity = np.empty(w.shape[0])
-    mat_vec(J_pinv, x_prime, joint_velocity)
-    a = dot(w, joint_velocity)
-    mat_vec(N, g, joint_velocity)
-    return a, dot(w, joint_velocity)
-
-
-@jit
-def approach_speeds(J, sigma_threshold, lambda_max, contact_jacobian, direction, x_prime, g):
-    """(a, b) [m/s]: a = u_cᵀJ_cJ⁺x′ (the path's approach speed at σ = 1) and b = u_cᵀJ_cN g
-    (the self-motion's), with J_c (3×n) [m/rad] and u_c of the contact point, x′ [m/s], g
-    [rad/s]; J⁺ and N of the tip Jacobian J, damped as in the controller."""
-    m, n = J.shape
-    J_pinv, A_inv, N = np.empty((n, m)), np.empty((m, m)), np.empty((n, n))
-    pseudo_inverse_into(J, sigma_threshold, lambda_max, J_pinv, A_inv, N)
-    w = np.empty(n)
-    mat_t_vec(contact_jacobian, direction, w)
-    return _approach_speeds_of(w, J_pinv, N, x_prime, g)
 
 
 def scaled_reference(sigma: float, sigma_rate: float, x, x_prime, x_second):
@@ -288,8 +269,8 @@ SUBTASK_NONE, SUBTASK_GIVEN, SUBTASK_FORCE_MEASURE = 0, 1, 2
  K_ACCELERATION_LIMIT, K_ENTRY_TIME) = range(8)
 # the ``cycle`` array of ``governed_cycle`` (in and out): scalars, then ẋ_d, ẍ_d, g, ġ
 (V_SIGMA, V_SIGMA_RATE, V_SCALE, V_SCALE_RATE, V_DT, V_PATH_TARGET, V_SELF_TARGET, V_PREDICTED,
- V_BUDGET, V_VALUE, V_APPLIED_SCALE) = range(11)
-V_XD, V_XDD, V_G = 11, 14, 17
+ V_BUDGET, V_VALUE, V_APPLIED_SCALE, V_JOINT_SCALING) = range(12)
+V_XD, V_XDD, V_G = 12, 15, 18
 
 
 def cycle_size(n: int) -> int: return V_G + 2 * n  # noqa: E704
@@ -299,17 +280,14 @@ def cycle_size(n: int) -> int: return V_G + 2 * n  # noqa: E704
 def governed_cycle(state, u_in, u_rate, settings, subtask, contacts, rows, constrained, x_prime,
                    x_second, cycle):
     """One governor cycle (module docstring) in ``cycle``; returns whether g and ġ were scaled.
-
     state: ``ArmState.values``; u_in (not yet unit), u̇ [1/s]: the force direction, for the
     compiled force objective; settings: the K_* values; subtask: SUBTASK_*; contacts, rows: a
     ``ConstraintTable`` (its fresh rows get d, v_max, a, b here); constrained: the targets are
-    the table's, else ``cycle[V_PATH_TARGET]``, ``cycle[V_SELF_TARGET]`` as given; x′ [m/s],
-    x″ [m/s²] of the trajectory at τ. ``cycle`` in: this cycle's σ and s, the rates of the
-    last cycle σ̇, ṡ, dt [s] (and the given targets, g, ġ); out: the next cycle's σ and s with
-    the rates σ̇, ṡ to them, σ*, s*, the prediction σa + s·b and V of row 0 (NaN unless
-    constrained), f, ẋ_d = σx′, ẍ_d = σ²x″ + σ̇x′, and g ← s g, ġ ← s ġ + ṡ g when scaled,
-    with this cycle's σ, s and the new rates (module docstring, "One curve").
-    """
+    the table's, else ``cycle[V_PATH_TARGET]``, ``cycle[V_SELF_TARGET]`` as given; either at
+    most σ_q (``cycle[V_JOINT_SCALING]``); x′ [m/s], x″ [m/s²] at τ. ``cycle`` in: this
+    cycle's σ and s, σ̇, ṡ of the last, dt [s] (the given targets, g, ġ); out: the next σ, s
+    with the rates to them, σ*, s*, σa + s·b and V of row 0 (NaN unless constrained), f,
+    ẋ_d = σx′, ẍ_d = σ²x″ + σ̇x′, and g ← s g, ġ ← s ġ + ṡ g when scaled ("One curve")."""
     n = state.shape[1]
     g, g_rate = cycle[V_G:V_G + n], cycle[V_G + n:V_G + 2 * n]
     if subtask == SUBTASK_FORCE_MEASURE:     # u normalised as the controller's kernel does
@@ -344,7 +322,7 @@ def governed_cycle(state, u_in, u_rate, settings, subtask, contacts, rows, const
                 for c in range(3):
                     total += packed[P_JACOBIAN + c * n + j] * packed[P_DIRECTION + c]
                 w[j] = total
-            a, b = _approach_speeds_of(w, J_pinv, N, x_prime, g)
+            a, b = approach_speeds_of(w, J_pinv, N, x_prime, g)
             rows[i, C_DISTANCE] = packed[P_DISTANCE]
             rows[i, C_PERMISSIBLE_SPEED] = packed[P_PERMISSIBLE_SPEED]
             rows[i, C_PATH_SPEED], rows[i, C_SELF_MOTION_SPEED] = a, b
@@ -361,6 +339,7 @@ def governed_cycle(state, u_in, u_rate, settings, subtask, contacts, rows, const
             settings[K_ENTRY_TIME] + cycle[V_DT], cycle[V_SIGMA], cycle[V_SIGMA_RATE],
             settings[K_ACCELERATION_LIMIT])
         cycle[V_BUDGET] = settings[K_SAFETY_FACTOR] * rows[0, C_PERMISSIBLE_SPEED]
+    cycle[V_PATH_TARGET] = min(cycle[V_PATH_TARGET], cycle[V_JOINT_SCALING])   # σ* ≤ σ_q
     dt, rate_limit, acceleration_limit = cycle[V_DT], settings[K_RATE_LIMIT], settings[K_ACCELERATION_LIMIT]
     sigma, s = cycle[V_SIGMA], cycle[V_SCALE]          # the values of this cycle (planned before)
     s_rate_before = cycle[V_SCALE_RATE]
@@ -478,13 +457,15 @@ class SpeedGovernor:
     def _margin_time(self, period: float) -> float:     # entry_time + one period [s]
         return entry_time(self.path.rate_limit, self.path.acceleration_limit) + period
 
-    def update(self, dt: float, path_time: float, status: str, constraints=()) -> GovernorState:
+    def update(self, dt: float, path_time: float, status: str, constraints=(),
+               joint_speed_scaling: float = 1.0) -> GovernorState:
         """One cycle in Python, from ``targets``: the σ and s of this cycle (planned the cycle
         before) with the rates chosen now for the next dt [s] (module docstring, "One curve");
         ``path_time`` τ [s] is reported; the prediction σa + s·b is that of the first (closest)
         constraint.
         ``govern`` is the same cycle compiled, as the session runs it."""
         path_target, self_target, reason, budget = self.targets(status, constraints, dt)
+        path_target = min(path_target, joint_speed_scaling)    # σ* ≤ σ_q
         sigma, s = self.path.value, self.self_motion.value     # this cycle's, planned before
         if reason in (LIMITED, FAR) and constraints:           # the strict cap (``strict_scale``)
             capped = strict_scale(_constraint_rows(constraints), self.settings.safety_factor,
@@ -502,7 +483,8 @@ class SpeedGovernor:
                              path_target, reason, predicted, budget)
 
     def govern(self, dt: float, path_time: float, status: str, state, x_prime, x_second, damping,
-               table: ConstraintTable | None = None, subtask=None, force_objective=None):
+               table: ConstraintTable | None = None, subtask=None, force_objective=None,
+               joint_speed_scaling: float = 1.0):
         """One cycle in one kernel call (``governed_cycle``): the targets from the fresh and
         kept rows of ``table`` (None: no arm point within pfl_distance; the person ``status``
         decides), σ and s advanced by dt [s], and the scaled reference.
@@ -513,6 +495,7 @@ class SpeedGovernor:
             subtask: (f, g [rad/s], ġ [rad/s²]) of the self-motion, or None; else
             force_objective: (signed gain ±k, u, u̇ [1/s]) to evaluate the compiled force
                 objective's g (objectives.py) in the kernel, as the controller's would.
+            joint_speed_scaling: σ_q, the most σ the joint speed limits allow (``limits.py``).
         Returns (``GovernorState``, ẋ_d [m/s], ẍ_d [m/s²], the sub-task for the controller:
         g ← s g and ġ ← s ġ + ṡ g when s is not at rest at 1, else ``subtask`` as given,
         None for the force objective: the controller's kernel evaluates the same g). The
@@ -524,6 +507,7 @@ class SpeedGovernor:
         if table is None:
             self._constrained = False
             path_target, self_target, reason = self._status_targets(status) or (1.0, 1.0, FAR)
+            path_target = min(path_target, joint_speed_scaling)
             if (path_target == self_target == path.value == self_motion.value == 1.0
                     and path.rate == self_motion.rate == 0.0):   # at rest at full speed
                 return (GovernorState(1.0, 0.0, path_time, 1.0, 0.0, 1.0, reason), x_prime,
@@ -535,6 +519,7 @@ class SpeedGovernor:
             self._idle_table = ConstraintTable(n)
         cycle[V_SIGMA], cycle[V_SIGMA_RATE], cycle[V_DT] = path.value, path.rate, dt
         cycle[V_SCALE], cycle[V_SCALE_RATE] = self_motion.value, self_motion.rate
+        cycle[V_JOINT_SCALING] = joint_speed_scaling
         if table is None:            # (FAR: a fresh person, but no arm point within pfl_distance)
             cycle[V_PATH_TARGET], cycle[V_SELF_TARGET] = path_target, self_target
         else:
@@ -563,7 +548,7 @@ class SpeedGovernor:
                                 kernel_vector(x_second, 3, "x_second"), cycle)
         sigma = path.value                               # this cycle's (the kernel's input)
         (sigma_next, sigma_rate, s_next, s_rate, _, path_target, _, predicted, budget,
-         value, s) = cycle[:V_XD].tolist()            # s: the scale applied (the strict cap)
+         value, s) = cycle[:V_JOINT_SCALING].tolist()            # s: the scale applied (the strict cap)
         path.value, path.rate = sigma_next, sigma_rate
         self_motion.value, self_motion.rate = s_next, s_rate
         if scaled:

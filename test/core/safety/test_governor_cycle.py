@@ -48,7 +48,7 @@ class Reference:
         self.kept = {}
 
     def cycle(self, governor, dt, path_time, status, state, x_prime, x_second, damping,
-              table=None, subtask=None, force_objective=None):
+              table=None, subtask=None, force_objective=None, joint_speed_scaling=1.0):
         governor = copy.deepcopy(governor)
         if subtask is None and force_objective is not None:
             gain, u, u_rate = force_objective
@@ -66,7 +66,7 @@ class Reference:
                                        contact.direction, x_prime, np.array(subtask[1]))
                 self.kept[row] = (contact, a, b, *_rates(before, _key(contact), a, b, contact.distance))
             constraints.append(self.kept[row])
-        result = governor.update(dt, path_time, status, constraints)
+        result = governor.update(dt, path_time, status, constraints, joint_speed_scaling)
         _, xd, xdd = scaled_reference(result.speed_scaling, result.speed_scaling_rate, None,
                                       x_prime, x_second)
         s, s_rate = result.self_motion_scale, result.self_motion_scale_rate
@@ -178,8 +178,9 @@ def test_the_compiled_cycle_is_the_python_composition_on_random_inputs(model):
         else:
             g = rng.normal(scale=(0.05, 3.0)[k % 2], size=7)        # large g: b > V, s* < 1
             subtask, force_objective = (rng.normal(), g, rng.normal(size=7)), None
+        joint_speed_scaling = (1.0, rng.uniform(0.0, 1.0))[k % 5 == 0]   # σ_q binds now and then
         args = (1e-3, 0.5, status, state, x_prime, x_second, session.controller.damping, table,
-                subtask, force_objective)
+                subtask, force_objective, joint_speed_scaling)
         expected = reference.cycle(governor, *args)
         got = governor.govern(*args)
         _assert_same(expected, got)
