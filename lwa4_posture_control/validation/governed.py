@@ -80,8 +80,10 @@ def governed_approach(region_name: str, direction=(0.0, -1.0, 0.0), tip_speed: f
             "peak_over_force_limit": finer.peak_force / region.force_limit}
 
 
-#: (region, tip speed [m/s]) of the governed approaches: the regions whose v_max this arm's
-#: tip reaches within its joint speed limits (DESIGN.md "Where the LWA4D binds")
+#: (region, tip speed [m/s]) of the governed approaches (DESIGN.md "Where the LWA4D binds"):
+#: the face's v_max lies within what the tip reaches within the joint speed limits along this
+#: path (0.24 m/s), the forehead's (~0.28 m/s) beyond it: there the governor's joint-speed cap
+#: σ_q binds first and the peak stays below F_T (docs/contact-validation.md)
 GOVERNED_CASES = (("face", 0.25), ("skull_forehead", 0.4))
 
 
