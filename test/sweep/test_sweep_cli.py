@@ -53,7 +53,8 @@ def test_a_row_equals_a_serial_lwa4_experiment_run(client, tmp_path, capsys):
     """A governed lap at the contact point with a params file: every result column that
     metrics.json also has is the same float, bit for bit (the lap time included)."""
     params = str(config_path("pfl_scenario.yaml"))   # the governor scenario's wide lap
-    spec = {"duration": 3.5, "path_duration": 3.0, "governor": "iso_ts_15066", "params": params,
+    # the 3 s lap needs the joints beyond their limits: the governor slows it to ~4.4 s
+    spec = {"duration": 5.0, "path_duration": 3.0, "governor": "iso_ts_15066", "params": params,
             "objective_point": "contact", "objectives": ["minimize_force"],
             "human": {"body_region": "face", "x": -0.7, "y": 0.2, "z": 0.8}}
     out = tmp_path / "sweep"
@@ -62,7 +63,7 @@ def test_a_row_equals_a_serial_lwa4_experiment_run(client, tmp_path, capsys):
     (row,) = pq.read_table(out / "results.parquet").to_pylist()
     assert row["status"] == "ok", row["error"]
     assert main(["experiment", "--out", str(tmp_path / "serial"), "--objective", "minimize_force",
-                 "--duration", "3.5", "--path-duration", "3.0", "--governor", "iso_ts_15066",
+                 "--duration", "5.0", "--path-duration", "3.0", "--governor", "iso_ts_15066",
                  "--params", params,
                  "--objective-point", "contact", "--human", "-0.7", "0.2", "0.8",
                  "--body-region", "face"]) == 0

@@ -116,8 +116,8 @@ def test_governor_stops_the_path_where_the_drift_alone_passes_the_limit(tmp_path
     """A 4 s lap; at t₀ = 1.2 s a face appears 0.15 m from the path along its acceleration, with
     F_T so low (0.05 N) that the arm's own drift toward it passes F_T: the monitor publishes
     v_max = 0 and speed_ratio ±∞ (receding) there, the governor's target is exactly σ* = 0 (the
-    ISO v_max, tiny but > 0, would give σ* = V/a > 0), σ falls below 0.5 % within 0.4 s, and no
-    torque, σ or published value is NaN."""
+    ISO v_max, tiny but > 0, would give σ* = V/a > 0), σ falls below 0.5 % within 0.4 s, the
+    approach stays within v_max, and no torque, σ or published value is NaN."""
     params = load_ros_parameters(resources.config_path("pfl_scenario.yaml"), CONTROLLER_NODE)
     config = ControllerConfig.from_parameters({
         **params, "objective": "none", "human_body_region": "face",
@@ -130,7 +130,7 @@ def test_governor_stops_the_path_where_the_drift_alone_passes_the_limit(tmp_path
     face = x + 0.15 * x_second / np.linalg.norm(x_second)
     session, sim = ControlSession(model, config), ArmSimulator(model, np.array(PAPER_Q0))
     zero_limit = zero_target = 0
-    sigma_after = []
+    sigma_after, excess_after = [], []
     for k in range(int(round((start + 0.4) * 1000))):
         t = k / 1000.0
         step = session.step(sim.q, sim.qd, t, human=face if t >= start else None)
@@ -147,8 +147,12 @@ def test_governor_stops_the_path_where_the_drift_alone_passes_the_limit(tmp_path
                 zero_target += step.governor.target == 0.0
         if t >= start + 0.3:                  # σ falls from 1 at most at the follower's rate
             sigma_after.append(step.speed_scaling)
+            if contact is not None:
+                excess_after.append(contact.approach_speed - contact.permissible_speed)
         sim.step(out.tau, 1e-3)
     assert zero_limit > 0 and zero_target > 0, (zero_limit, zero_target)
-    # the stop: σ near 0 once the drift alone passed F_T; then the drift (∝ σ²) has faded and
-    # the (tiny) finite v_max holds σ low
-    assert min(sigma_after) < 0.005 and max(sigma_after) < 0.05, (min(sigma_after), max(sigma_after))
+    # the stop: σ near 0 once the drift alone passed F_T; then the drift (∝ σ²) has faded, and σ
+    # moves only where the pair recedes (σ* = 1 for a receding path, at most the joint speeds'
+    # σ_q) or within the (tiny) finite v_max: the approach never passes v_max
+    assert min(sigma_after) < 0.005 and max(sigma_after) < 0.2, (min(sigma_after), max(sigma_after))
+    assert max(excess_after) <= 1e-3, max(excess_after)
