@@ -121,6 +121,7 @@ class ControlSession:
         self._governor_cycle = 0           # governed cycles with a near person (neighbour turns)
         self._neighbour_constraints = {}   # side (0, 1: next closest links) -> (key, cycle, within)
         self._constraint_table = None      # the governor's rows (``_governor_constraints``)
+        self._joint_speed_limit = None     # (q̇_max, speed_limit_fraction) the governor caps s to
         self._constraint_rows = None       # their packing (constraint_rows.py)
         self._body_constraints = {}        # body index -> (cycle refreshed, may bind)
         self._margin_time = 0.0            # governor's entry_time + dt of this cycle [s]
@@ -410,9 +411,12 @@ class ControlSession:
         joint_scaling = damped_path_speed_scaling(state.J, damping.sigma_threshold, damping.lambda_max,
                                                   x_prime, self.model.limits.velocity,
                                                   limits.speed_limit_fraction)
+        speed_limit = self._joint_speed_limit
+        if speed_limit is None or speed_limit[1] != limits.speed_limit_fraction:
+            speed_limit = self._joint_speed_limit = (self.model.limits.velocity, limits.speed_limit_fraction)
         cycle, xd_d, xdd_d, subtask = governor.govern(
             dt, path_time, person, state, x_prime, x_second, damping, table, subtask,
-            force_objective, joint_scaling)
+            force_objective, joint_scaling, speed_limit)
         out = controller.compute_from_state(state, x_d, xd_d, xdd_d, u, u_rate, subtask)
         return Step(state, out, restarted, check, contact, person, points_check,
                     cycle.speed_scaling, path_time, cycle)

@@ -92,13 +92,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...errors import InvalidInput
-from .contact import (P_BODY_INDEX, P_DIRECTION, P_DISTANCE, P_JACOBIAN, P_LINK,
+from .contact import (P_APPROACH_SPEED, P_BODY_INDEX, P_DIRECTION, P_DISTANCE, P_JACOBIAN, P_LINK,
                       P_PERMISSIBLE_SPEED, packed_size)
 from ..numerics.jit import jit
 from ..robot.model import AXES_RATE_ROWS, AXES_ROWS, J_ROWS, JDOT_ROWS, kernel_vector
 from ..control.objectives import force_measure_terms
 from .person import PERSON_FRESH, PERSON_STALE
-from .self_motion_budget import BUDGET_SHARE, budgeted_scale, capped_scale
+from .self_motion_budget import BUDGET_SHARE, budgeted_scale, capped_scale, self_motion_speed_scale
 from ..numerics.pseudo_inverse import pseudo_inverse_into
 from ..numerics.small_linalg import dot
 from .approach_speed import approach_speeds, approach_speeds_of  # noqa: F401 (public API)
@@ -160,8 +160,8 @@ CONSTRAINT_ROWS = 3
 # this cycle, then d [m], v_max, a, b [m/s]; the pair's key (link, body point; 0: none), the age of
 # a and b [s] (time since they were computed) and their rates ȧ, ḃ [m/s²] (``previous_row``)
 (C_ACTIVE, C_FRESH, C_DISTANCE, C_PERMISSIBLE_SPEED, C_PATH_SPEED, C_SELF_MOTION_SPEED, C_KEY,
- C_AGE, C_PATH_SPEED_RATE, C_SELF_MOTION_SPEED_RATE, C_PARTNER, C_CLOSING) = range(12)
-COLUMNS = C_CLOSING + 1   # C_PARTNER: 1 + the row of the body point's closest pair (0: none);
+ C_AGE, C_PATH_SPEED_RATE, C_SELF_MOTION_SPEED_RATE, C_PARTNER, C_CLOSING, C_MEASURED) = range(13)
+COLUMNS = C_MEASURED + 1   # C_PARTNER: 1 + the row of the body point's closest pair (0: none);
 #                           C_CLOSING: −ḋ [m/s] measured, the person's own motion included
 #: keys of a pair in C_KEY: 1 + link · PAIR_KEY_STRIDE + body point
 PAIR_KEY_STRIDE = 1 << 16
@@ -210,7 +210,7 @@ def constraint_targets(rows, safety_factor, pfl_distance, self_motion_scale, mar
         budget = safety_factor * rows[i, C_PERMISSIBLE_SPEED]
         highest = budgeted_scale(budget, a, b, BUDGET_SHARE)
         self_target = _smaller(self_target, highest)
-        remaining = budget - _larger(self_motion_scale, highest) * _larger(b, 0.0)
+        remaining = budget - _larger(_larger(_larger(self_motion_scale, highest) * b, rows[i, C_MEASURED]), 0.0)
         if a > 0.0:
             path_target = _smaller(path_target, _smaller(_larger(remaining / a, 0.0), 1.0))
     return path_target, self_target
@@ -266,7 +266,7 @@ class ConstraintTable:
 SUBTASK_NONE, SUBTASK_GIVEN, SUBTASK_FORCE_MEASURE = 0, 1, 2
 # ``settings`` of ``governed_cycle``
 (K_SIGNED_GAIN, K_SIGMA_THRESHOLD, K_LAMBDA_MAX, K_SAFETY_FACTOR, K_PFL_DISTANCE, K_RATE_LIMIT,
- K_ACCELERATION_LIMIT, K_ENTRY_TIME) = range(8)
+ K_ACCELERATION_LIMIT, K_ENTRY_TIME, K_SPEED_FRACTION, K_VELOCITY_LIMIT) = range(10)   # K_VELOCITY_LIMIT: n values
 # the ``cycle`` array of ``governed_cycle`` (in and out): scalars, then ẋ_d, ẍ_d, g, ġ
 (V_SIGMA, V_SIGMA_RATE, V_SCALE, V_SCALE_RATE, V_DT, V_PATH_TARGET, V_SELF_TARGET, V_PREDICTED,
  V_BUDGET, V_VALUE, V_APPLIED_SCALE, V_JOINT_SCALING) = range(12)
@@ -302,6 +302,7 @@ def governed_cycle(state, u_in, u_rate, settings, subtask, contacts, rows, const
             g[i] *= gain
             g_rate[i] *= gain
     cycle[V_PREDICTED] = cycle[V_BUDGET] = math.nan
+    joint_scale = 1.0
     if constrained:
         J = state[J_ROWS:J_ROWS + 3]
         m = J.shape[0]
@@ -334,11 +335,14 @@ def governed_cycle(state, u_in, u_rate, settings, subtask, contacts, rows, const
                 rows[i, C_PATH_SPEED_RATE] = (a - path_speeds[before]) / ages[before]
                 rows[i, C_SELF_MOTION_SPEED_RATE] = (b - self_speeds[before]) / ages[before]
             rows[i, C_KEY], rows[i, C_AGE] = key, 0.0
+            rows[i, C_MEASURED] = packed[P_APPROACH_SPEED] - (cycle[V_SIGMA] - cycle[V_SIGMA_RATE] * dt) * a
         cycle[V_PATH_TARGET], cycle[V_SELF_TARGET] = constraint_targets(
             rows, settings[K_SAFETY_FACTOR], settings[K_PFL_DISTANCE], cycle[V_SCALE],
             settings[K_ENTRY_TIME] + cycle[V_DT], cycle[V_SIGMA], cycle[V_SIGMA_RATE],
             settings[K_ACCELERATION_LIMIT])
         cycle[V_BUDGET] = settings[K_SAFETY_FACTOR] * rows[0, C_PERMISSIBLE_SPEED]
+        joint_scale = self_motion_speed_scale(J_pinv, N, cycle[V_SIGMA], x_prime, g,
+                                              settings[K_VELOCITY_LIMIT:], settings[K_SPEED_FRACTION])
     cycle[V_PATH_TARGET] = min(cycle[V_PATH_TARGET], cycle[V_JOINT_SCALING])   # σ* ≤ σ_q
     dt, rate_limit, acceleration_limit = cycle[V_DT], settings[K_RATE_LIMIT], settings[K_ACCELERATION_LIMIT]
     sigma, s = cycle[V_SIGMA], cycle[V_SCALE]          # the values of this cycle (planned before)
@@ -346,6 +350,7 @@ def governed_cycle(state, u_in, u_rate, settings, subtask, contacts, rows, const
     if constrained:                                    # the strict cap: s drops at once, if need be
         capped = strict_scale(rows, settings[K_SAFETY_FACTOR], settings[K_PFL_DISTANCE], s, sigma,
                               settings[K_ENTRY_TIME] + dt)
+        capped = _smaller(capped, joint_scale)          # and within the joint speed limits
         if capped < s:
             s, s_rate_before = capped, _smaller(s_rate_before, 0.0)
     cycle[V_APPLIED_SCALE] = s
@@ -484,7 +489,7 @@ class SpeedGovernor:
 
     def govern(self, dt: float, path_time: float, status: str, state, x_prime, x_second, damping,
                table: ConstraintTable | None = None, subtask=None, force_objective=None,
-               joint_speed_scaling: float = 1.0):
+               joint_speed_scaling: float = 1.0, joint_speed_limit=None):
         """One cycle in one kernel call (``governed_cycle``): the targets from the fresh and
         kept rows of ``table`` (None: no arm point within pfl_distance; the person ``status``
         decides), σ and s advanced by dt [s], and the scaled reference.
@@ -496,6 +501,8 @@ class SpeedGovernor:
             force_objective: (signed gain ±k, u, u̇ [1/s]) to evaluate the compiled force
                 objective's g (objectives.py) in the kernel, as the controller's would.
             joint_speed_scaling: σ_q, the most σ the joint speed limits allow (``limits.py``).
+            joint_speed_limit: (q̇_max [rad/s], speed_limit_fraction) of the controller: s is at
+                most s_q (``self_motion_speed_scale``); None: not capped.
         Returns (``GovernorState``, ẋ_d [m/s], ẍ_d [m/s²], the sub-task for the controller:
         g ← s g and ġ ← s ġ + ṡ g when s is not at rest at 1, else ``subtask`` as given,
         None for the force objective: the controller's kernel evaluates the same g). The
@@ -536,9 +543,10 @@ class SpeedGovernor:
         else:
             kind = SUBTASK_NONE
         key = self._settings_key
-        if key is None or key[0] is not self.settings or key[1] is not damping or key[2] != gain:
-            self._settings_values = self._pack_settings(damping, gain)
-            self._settings_key = (self.settings, damping, gain)
+        if (key is None or key[0] is not self.settings or key[1] is not damping or key[2] != gain
+                or key[3] is not joint_speed_limit):
+            self._settings_values = self._pack_settings(damping, gain, n, joint_speed_limit)
+            self._settings_key = (self.settings, damping, gain, joint_speed_limit)
         rows = table if table is not None else self._idle_table
         if table is not None and not self._constrained:
             table.rows[:, C_KEY] = 0.0     # a from before a gap: no rate (``path_speed_rate``)
@@ -559,9 +567,11 @@ class SpeedGovernor:
                               predicted, budget),
                 cycle[V_XD:V_XD + 3], cycle[V_XDD:V_XDD + 3], subtask)
 
-    def _pack_settings(self, damping, gain: float) -> np.ndarray:
+    def _pack_settings(self, damping, gain: float, n: int, joint_speed_limit) -> np.ndarray:
         """``governed_cycle``'s settings (K_*) from the governor's, the damping and ±k."""
-        values = np.empty(K_ENTRY_TIME + 1)
+        velocity_limit, fraction = joint_speed_limit if joint_speed_limit is not None else ((), 0.0)
+        values = np.zeros(K_VELOCITY_LIMIT + n)
+        values[K_SPEED_FRACTION], values[K_VELOCITY_LIMIT:K_VELOCITY_LIMIT + len(velocity_limit)] = fraction, velocity_limit
         values[K_SIGNED_GAIN] = gain
         values[K_SIGMA_THRESHOLD], values[K_LAMBDA_MAX] = damping.sigma_threshold, damping.lambda_max
         values[K_SAFETY_FACTOR] = self.settings.safety_factor

@@ -30,7 +30,11 @@ fell to 0 and the path stopped while the self-motion drove the arm on toward the
 
 from __future__ import annotations
 
+import numpy as np
+
 from ..numerics.jit import jit
+from ..numerics.small_linalg import mat_vec
+from ..robot.limits import speed_scale
 
 BUDGET_SHARE = 0.5   # β: the self-motion's share of what the path leaves of V at full speed
 
@@ -65,3 +69,17 @@ def capped_scale(scale, budget, path_part, self_motion_speed):
         return 0.0
     allowed = left / self_motion_speed
     return allowed if allowed < scale else scale
+
+
+@jit
+def self_motion_speed_scale(J_pinv, N, sigma, x_prime, g, velocity_limit, fraction):
+    """s_q: the largest s ∈ [0, 1] at which σJ⁺x′ + s·N g [rad/s] stays within
+    fraction·q̇_max [rad/s] per joint (``limits.speed_scale``, as the controller scales N g;
+    module docstring, "The joint speeds"); 1 with ``fraction`` 0."""
+    n = g.shape[0]
+    task, null = np.empty(n), np.empty(n)
+    mat_vec(J_pinv, x_prime, task)
+    for i in range(n):
+        task[i] *= sigma
+    mat_vec(N, g, null)
+    return speed_scale(task, null, velocity_limit, fraction)[0]
