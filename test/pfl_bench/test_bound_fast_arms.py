@@ -22,7 +22,8 @@ where it failed (docs/speed-governor.md, "Looking ahead"):
   σ·max(a, 0) + s·b ≤ V (governor.strict_scale);
 - a receding pair whose approach rate dips while a crosses 0 and then re-accelerates to ~5 m/s²
   (minimize_force, the walking person, up to 3.5 s; main 1.010·v_max at 3.45 s): σ was released
-  toward 1 at the dip; the rate ȧ is now held over margin_time (governor, "Looking ahead");
+  toward 1 at the dip. It holds now (0.97·v_max) because the measured self-motion charge below
+  changed σ's history before, not by a rule for the dip (docs/speed-governor.md, "Still open");
 - on the UR5 the self-motion of minimize_effective_mass asks for joint speeds far above the
   limits, limits.py's null-space scale jumped between 0.01 and 1 from cycle to cycle, and the
   arm's self-motion lagged its command (‖ė_N‖ up to 2 rad/s): v_c exceeded σa + s·b by up to

@@ -51,9 +51,10 @@ accelerating from rest within pfl_distance, a link sliding past a face (u_c turn
 Panda a goes from receding to approaching at ~9 m/s²), a new g*. So each row's a and b are
 looked ahead by their measured rates (``ahead_speed``): b ← b + margin_time·max(ḃ, 0) and
 a ← a + T_a·max(ȧ, 0), with ȧ = (a − a_before)/age from the youngest row of the last cycle
-that held the same pair (link, body point; ``previous_row``; 0 for a new pair). The
-self-motion is charged at the highest scale it may have meanwhile, s̄ = max(s, s*_i):
-σ* = clamp((V − s̄·max(b, 0))/a, 0, 1). A falling a or b is not credited.
+that held the same pair (link, body point; ``pair_rates.previous_row``; 0 for a new pair). The
+self-motion is charged at the highest scale it may have meanwhile, s̄ = max(s,
+s*_i), or by what it measurably adds, r = v_c − σ_before·a (v_c of q̇; ``C_MEASURED``):
+σ* = clamp((V − max(s̄·b, r, 0))/a, 0, 1). A falling a or b is not credited.
 
 A rising σ (``path_look_ahead``). T_a = margin_time holds for σ at rest; a σ rising at σ̇ > 0
 must first stop rising (σ̇/J more) and rises meanwhile to σ̂ = min(1, σ + σ̇²/(2J)), and a
@@ -75,7 +76,13 @@ closest pair and that of its next closest link (``ControlSession._governor_const
 
 The joint speeds. σ* ≤ σ_q, the largest σ at which the path's own joint velocity σJ⁺x′
 stays within speed_limit_fraction·q̇_max (``limits.path_speed_scaling``; limits.py can only
-stop the self-motion): a posture the self-motion reached may need the path slower.
+stop the self-motion): a posture the self-motion reached may need the path slower. And s is
+at most s_q, the largest s at which σJ⁺x′ + s·N g stays within them
+(``self_motion_budget.self_motion_speed_scale``; the strict cap's rule: s drops at once and
+rises smoothly): on the UR5, minimize_effective_mass's g asked for several times the joint
+speeds, limits.py's scale of N g jumped between 0.01 and 1 from cycle to cycle and the arm's
+self-motion lagged its command, v_c exceeding σa + s·b by up to 15 % of V; r above charges
+what remains of such a lag.
 
 One compiled call per cycle. While the governor acts, ``SpeedGovernor.govern`` runs the cycle
 in one kernel, ``governed_cycle`` (g, J⁺ and N once, a and b of every refreshed row of a
@@ -97,6 +104,7 @@ from .contact import (P_APPROACH_SPEED, P_BODY_INDEX, P_DIRECTION, P_DISTANCE, P
 from ..numerics.jit import jit
 from ..robot.model import AXES_RATE_ROWS, AXES_ROWS, J_ROWS, JDOT_ROWS, kernel_vector
 from ..control.objectives import force_measure_terms
+from .pair_rates import ahead_speed, previous_row
 from .person import PERSON_FRESH, PERSON_STALE
 from .self_motion_budget import BUDGET_SHARE, budgeted_scale, capped_scale, self_motion_speed_scale
 from ..numerics.pseudo_inverse import pseudo_inverse_into
@@ -162,7 +170,8 @@ CONSTRAINT_ROWS = 3
 (C_ACTIVE, C_FRESH, C_DISTANCE, C_PERMISSIBLE_SPEED, C_PATH_SPEED, C_SELF_MOTION_SPEED, C_KEY,
  C_AGE, C_PATH_SPEED_RATE, C_SELF_MOTION_SPEED_RATE, C_PARTNER, C_CLOSING, C_MEASURED) = range(13)
 COLUMNS = C_MEASURED + 1   # C_PARTNER: 1 + the row of the body point's closest pair (0: none);
-#                           C_CLOSING: −ḋ [m/s] measured, the person's own motion included
+#     C_CLOSING: −ḋ [m/s] measured, the person's own motion included; C_MEASURED: r [m/s]
+#     (module docstring, "Looking ahead")
 #: keys of a pair in C_KEY: 1 + link · PAIR_KEY_STRIDE + body point
 PAIR_KEY_STRIDE = 1 << 16
 
@@ -176,13 +185,6 @@ def acting_distance(pfl_distance, path_speed, self_motion_speed, margin_time):
 
 
 @jit
-def ahead_speed(speed, rate, margin_time):
-    """v + margin_time·max(v̇, 0) [m/s]: the approach speed (a or b) a pair may reach while σ
-    falls to its target (module docstring, "Looking ahead"), v̇ [m/s²] its measured rate."""
-    return speed + margin_time * _larger(rate, 0.0)
-
-
-@jit
 def constraint_targets(rows, safety_factor, pfl_distance, self_motion_scale, margin_time,
                        sigma, sigma_rate, acceleration_limit):
     """(σ*, s*): the smallest targets over the active ``rows`` (``ConstraintTable`` columns)
@@ -192,7 +194,7 @@ def constraint_targets(rows, safety_factor, pfl_distance, self_motion_scale, mar
     (``ahead_speed``) and the highest self-motion scale s̄ = max(s, s*_i) that s may have
     meanwhile (it moves from s of the last cycle toward s* ≤ s*_i); module docstring:
     s*_i = ``budgeted_scale`` (s*_i·b ≤ β·max(V − max(a, 0), 0), self_motion_budget.py),
-    σ* = clamp((V − s̄·max(b, 0))/a, 0, 1)."""
+    σ* = clamp((V − max(s̄·b, r, 0))/a, 0, 1), r the measured ``C_MEASURED``."""
     path_target = self_target = 1.0
     path_margin = path_look_ahead(margin_time, sigma, sigma_rate, acceleration_limit)
     for i in range(rows.shape[0]):
@@ -210,7 +212,8 @@ def constraint_targets(rows, safety_factor, pfl_distance, self_motion_scale, mar
         budget = safety_factor * rows[i, C_PERMISSIBLE_SPEED]
         highest = budgeted_scale(budget, a, b, BUDGET_SHARE)
         self_target = _smaller(self_target, highest)
-        remaining = budget - _larger(_larger(_larger(self_motion_scale, highest) * b, rows[i, C_MEASURED]), 0.0)
+        charged = _larger(_larger(self_motion_scale, highest) * b, rows[i, C_MEASURED])
+        remaining = budget - _larger(charged, 0.0)
         if a > 0.0:
             path_target = _smaller(path_target, _smaller(_larger(remaining / a, 0.0), 1.0))
     return path_target, self_target
@@ -227,18 +230,6 @@ def strict_scale(rows, safety_factor, pfl_distance, scale, sigma, margin_time):
                 and rows[i, C_DISTANCE] <= acting_distance(pfl_distance, a, b, margin_time)):
             scale = capped_scale(scale, safety_factor * rows[i, C_PERMISSIBLE_SPEED], sigma * a, b)
     return scale
-
-
-@jit
-def previous_row(key, keys, ages):
-    """The youngest row of the last cycle's ``keys`` that holds the pair ``key`` (its a and b
-    computed ``ages`` [s] ago), or -1: the rates ȧ = (a − a_before)/age, ḃ likewise, are 0 for
-    a pair new to the table (no look-ahead, as without it)."""
-    best = -1
-    for j in range(keys.shape[0]):
-        if keys[j] == key and ages[j] > 0.0 and (best < 0 or ages[j] < ages[best]):
-            best = j
-    return best
 
 
 class ConstraintTable:
@@ -335,6 +326,7 @@ def governed_cycle(state, u_in, u_rate, settings, subtask, contacts, rows, const
                 rows[i, C_PATH_SPEED_RATE] = (a - path_speeds[before]) / ages[before]
                 rows[i, C_SELF_MOTION_SPEED_RATE] = (b - self_speeds[before]) / ages[before]
             rows[i, C_KEY], rows[i, C_AGE] = key, 0.0
+            # r = v_c − σ_before·a: the measured approach beyond the path's (σ of the cycle before)
             rows[i, C_MEASURED] = packed[P_APPROACH_SPEED] - (cycle[V_SIGMA] - cycle[V_SIGMA_RATE] * dt) * a
         cycle[V_PATH_TARGET], cycle[V_SELF_TARGET] = constraint_targets(
             rows, settings[K_SAFETY_FACTOR], settings[K_PFL_DISTANCE], cycle[V_SCALE],
@@ -440,9 +432,9 @@ class SpeedGovernor:
 
     def targets(self, status: str, constraints, period: float = 1e-3):
         """(σ*, s*, reason, V of the first constraint) for the person ``status`` (``person.py``)
-        and ``constraints``: (contact, a, b[, ȧ, ḃ[, −ḋ]]) per arm point near the person, the
-        closest pair first, with a, b [m/s] of ``approach_speeds``, their rates [m/s²] and the
-        measured closing speed −ḋ [m/s] (0 if not given; ``previous_row``), each binding within
+        and ``constraints``: (contact, a, b[, ȧ, ḃ[, −ḋ[, r]]]) per arm point near the person,
+        the closest pair first, with a, b [m/s] of ``approach_speeds``, their rates [m/s²], the
+        measured closing speed −ḋ and r [m/s] (0 if not given; ``previous_row``), each binding within
         its ``acting_distance`` (one ``period`` [s] included): the smallest targets."""
         decided = self._status_targets(status)
         if decided is not None:
@@ -463,11 +455,11 @@ class SpeedGovernor:
         return entry_time(self.path.rate_limit, self.path.acceleration_limit) + period
 
     def update(self, dt: float, path_time: float, status: str, constraints=(),
-               joint_speed_scaling: float = 1.0) -> GovernorState:
+               joint_speed_scaling: float = 1.0, self_motion_speed_scaling: float = 1.0) -> GovernorState:
         """One cycle in Python, from ``targets``: the σ and s of this cycle (planned the cycle
         before) with the rates chosen now for the next dt [s] (module docstring, "One curve");
         ``path_time`` τ [s] is reported; the prediction σa + s·b is that of the first (closest)
-        constraint.
+        constraint; s at most s_q = ``self_motion_speed_scaling`` near the person.
         ``govern`` is the same cycle compiled, as the session runs it."""
         path_target, self_target, reason, budget = self.targets(status, constraints, dt)
         path_target = min(path_target, joint_speed_scaling)    # σ* ≤ σ_q
@@ -475,6 +467,7 @@ class SpeedGovernor:
         if reason in (LIMITED, FAR) and constraints:           # the strict cap (``strict_scale``)
             capped = strict_scale(_constraint_rows(constraints), self.settings.safety_factor,
                                   self.settings.pfl_distance, s, sigma, self._margin_time(dt))
+            capped = min(capped, self_motion_speed_scaling)
             if capped < s:
                 s = self.self_motion.value = capped
                 self.self_motion.rate = min(self.self_motion.rate, 0.0)
@@ -583,12 +576,13 @@ class SpeedGovernor:
 
 
 def _constraint_rows(constraints) -> np.ndarray:
-    """``ConstraintTable`` rows of ``SpeedGovernor.targets``' (contact, a, b[, ȧ, ḃ])."""
+    """``ConstraintTable`` rows of ``SpeedGovernor.targets``' (contact, a, b[, ȧ, ḃ[, −ḋ[, r]]])."""
     rows = np.zeros((len(constraints), COLUMNS))
     for i, (contact, a, b, *rates) in enumerate(constraints):
         rows[i, :C_SELF_MOTION_SPEED + 1] = (1.0, 0.0, contact.distance, contact.permissible_speed, a, b)
         rows[i, C_PATH_SPEED_RATE:C_SELF_MOTION_SPEED_RATE + 1] = rates[:2] or (0.0, 0.0)
         rows[i, C_CLOSING] = rates[2] if len(rates) > 2 else 0.0
+        rows[i, C_MEASURED] = rates[3] if len(rates) > 3 else 0.0
     return rows
 
 

@@ -75,7 +75,8 @@ def capped_scale(scale, budget, path_part, self_motion_speed):
 def self_motion_speed_scale(J_pinv, N, sigma, x_prime, g, velocity_limit, fraction):
     """s_q: the largest s ∈ [0, 1] at which σJ⁺x′ + s·N g [rad/s] stays within
     fraction·q̇_max [rad/s] per joint (``limits.speed_scale``, as the controller scales N g;
-    module docstring, "The joint speeds"); 1 with ``fraction`` 0."""
+    J⁺ and N damped as there): the governor's s is at most s_q (governor.py, "The joint
+    speeds"), so limits.py need not cut N g from one cycle to the next; 1 with ``fraction`` 0."""
     n = g.shape[0]
     task, null = np.empty(n), np.empty(n)
     mat_vec(J_pinv, x_prime, task)

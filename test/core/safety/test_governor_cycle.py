@@ -19,10 +19,12 @@ from lwa4_posture_control.core.control.config import (CONTROLLER_NODE, Controlle
 from lwa4_posture_control.core.safety.contact import Contact
 from lwa4_posture_control.core.control.controller import unit_direction
 from lwa4_posture_control.core.offline.experiment import PAPER_Q0
+from lwa4_posture_control.core.numerics.pseudo_inverse import pseudo_inverse_into
 from lwa4_posture_control.core.safety.governor import (C_ACTIVE, C_AGE, C_DISTANCE, C_FRESH, C_KEY,
                                                        C_PATH_SPEED, C_SELF_MOTION_SPEED, CONSTRAINT_ROWS,
                                                        PAIR_KEY_STRIDE,
                                                        approach_speeds, scaled_reference)
+from lwa4_posture_control.core.safety.self_motion_budget import self_motion_speed_scale
 from lwa4_posture_control.core.control.objectives import MinimizeForce
 from lwa4_posture_control.core.safety.person import PERSON_FRESH, PERSON_STALE
 from lwa4_posture_control.core.control.session import ControlSession
@@ -48,7 +50,8 @@ class Reference:
         self.kept = {}
 
     def cycle(self, governor, dt, path_time, status, state, x_prime, x_second, damping,
-              table=None, subtask=None, force_objective=None, joint_speed_scaling=1.0):
+              table=None, subtask=None, force_objective=None, joint_speed_scaling=1.0,
+              joint_speed_limit=None):
         governor = copy.deepcopy(governor)
         if subtask is None and force_objective is not None:
             gain, u, u_rate = force_objective
@@ -56,6 +59,7 @@ class Reference:
             subtask = (value, gain * grad, gain * grad_rate)
         constraints = []
         before = self._rows_before(governor, table, dt)
+        sigma_before = governor.path.value - governor.path.rate * dt   # r = v_c − σ_before·a
         for row in range(CONSTRAINT_ROWS if table is not None else 0):
             if table.rows[row, C_ACTIVE] == 0.0:
                 continue
@@ -64,9 +68,12 @@ class Reference:
                 a, b = approach_speeds(np.array(state.J), float(damping.sigma_threshold),
                                        float(damping.lambda_max), contact.jacobian,
                                        contact.direction, x_prime, np.array(subtask[1]))
-                self.kept[row] = (contact, a, b, *_rates(before, _key(contact), a, b, contact.distance))
+                rates = _rates(before, _key(contact), a, b, contact.distance)
+                self.kept[row] = (contact, a, b, *rates, contact.approach_speed - sigma_before * a)
             constraints.append(self.kept[row])
-        result = governor.update(dt, path_time, status, constraints, joint_speed_scaling)
+        result = governor.update(dt, path_time, status, constraints, joint_speed_scaling,
+                                 _joint_scale(governor, state, damping, x_prime, subtask, table,
+                                              joint_speed_limit))
         _, xd, xdd = scaled_reference(result.speed_scaling, result.speed_scaling_rate, None,
                                       x_prime, x_second)
         s, s_rate = result.self_motion_scale, result.self_motion_scale_rate
@@ -86,6 +93,20 @@ class Reference:
         rows = table.rows
         return [(rows[i, C_KEY], rows[i, C_PATH_SPEED], rows[i, C_SELF_MOTION_SPEED], rows[i, C_AGE] + dt,
                  rows[i, C_DISTANCE]) for i in range(rows.shape[0]) if rows[i, C_KEY] != 0.0]
+
+
+def _joint_scale(governor, state, damping, x_prime, subtask, table, joint_speed_limit):
+    """s_q of ``self_motion_speed_scale`` at this cycle's σ (1 without a table or limits)."""
+    if table is None or joint_speed_limit is None or subtask is None:
+        return 1.0
+    J = np.array(state.J)
+    n = J.shape[1]
+    J_pinv, A_inv, N = np.empty((n, 3)), np.empty((3, 3)), np.empty((n, n))
+    pseudo_inverse_into(J, float(damping.sigma_threshold), float(damping.lambda_max), J_pinv, A_inv, N)
+    velocity_limit, fraction = joint_speed_limit
+    return self_motion_speed_scale(J_pinv, N, governor.path.value, np.asarray(x_prime, float),
+                                   np.array(subtask[1], float), np.asarray(velocity_limit, float),
+                                   float(fraction))
 
 
 def _key(contact):
@@ -163,7 +184,7 @@ def test_the_compiled_cycle_is_the_python_composition_on_random_inputs(model):
     q0 = np.array(PAPER_Q0)
     step = session.step(q0, np.zeros(7), 0.0, human=np.array(FACE_ON_PATH))
     governor, reference = session.governor, Reference()
-    checked = 0
+    checked = joint_capped = 0
     for k in range(1, 400):
         state = model.state(q0 + rng.normal(scale=0.2, size=7), rng.normal(scale=0.3, size=7))
         contact = session.contact_monitor.evaluate(state, session.person.current(0.0)[0])
@@ -179,13 +200,16 @@ def test_the_compiled_cycle_is_the_python_composition_on_random_inputs(model):
             g = rng.normal(scale=(0.05, 3.0)[k % 2], size=7)        # large g: b > V, s* < 1
             subtask, force_objective = (rng.normal(), g, rng.normal(size=7)), None
         joint_speed_scaling = (1.0, rng.uniform(0.0, 1.0))[k % 5 == 0]   # σ_q binds now and then
+        speed_limit = (session.model.limits.velocity, 0.9) if k % 2 else None  # s ≤ s_q now and then
         args = (1e-3, 0.5, status, state, x_prime, x_second, session.controller.damping, table,
-                subtask, force_objective, joint_speed_scaling)
+                subtask, force_objective, joint_speed_scaling, speed_limit)
         expected = reference.cycle(governor, *args)
         got = governor.govern(*args)
         _assert_same(expected, got)
         checked += got[0].reason == "iso_ts_15066" and got[0].target < 1.0
-    assert checked > 50 and step.governor is not None
+        joint_capped += _joint_scale(governor, state, session.controller.damping, x_prime,
+                                     subtask, table, speed_limit) < 1.0
+    assert checked > 50 and joint_capped > 20 and step.governor is not None
 
 
 # one governed cycle near the person, printed whole: compiled and as plain Python must agree
