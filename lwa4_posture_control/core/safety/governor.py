@@ -51,9 +51,10 @@ accelerating from rest within pfl_distance, a link sliding past a face (u_c turn
 Panda a goes from receding to approaching at ~9 m/s²), a new g*. So each row's a and b are
 looked ahead by their measured rates (``ahead_speed``): b ← b + margin_time·max(ḃ, 0) and
 a ← a + T_a·max(ȧ, 0), with ȧ = (a − a_before)/age from the youngest row of the last cycle
-that held the same pair (link, body point; ``previous_row``; 0 for a new pair). The
-self-motion is charged at the highest scale it may have meanwhile, s̄ = max(s, s*_i):
-σ* = clamp((V − s̄·max(b, 0))/a, 0, 1). A falling a or b is not credited.
+that held the same pair (link, body point; ``pair_rates.previous_row``; 0 for a new pair). The
+self-motion is charged at the highest scale it may have meanwhile, s̄ = max(s,
+s*_i), or by what it measurably adds, r = v_c − σ_before·a (v_c of q̇; ``C_MEASURED``):
+σ* = clamp((V − max(s̄·b, r, 0))/a, 0, 1). A falling a or b is not credited.
 
 A rising σ (``path_look_ahead``). T_a = margin_time holds for σ at rest; a σ rising at σ̇ > 0
 must first stop rising (σ̇/J more) and rises meanwhile to σ̂ = min(1, σ + σ̇²/(2J)), and a
@@ -75,7 +76,13 @@ closest pair and that of its next closest link (``ControlSession._governor_const
 
 The joint speeds. σ* ≤ σ_q, the largest σ at which the path's own joint velocity σJ⁺x′
 stays within speed_limit_fraction·q̇_max (``limits.path_speed_scaling``; limits.py can only
-stop the self-motion): a posture the self-motion reached may need the path slower.
+stop the self-motion): a posture the self-motion reached may need the path slower. And s is
+at most s_q, the largest s at which σJ⁺x′ + s·N g stays within them
+(``self_motion_budget.self_motion_speed_scale``; the strict cap's rule: s drops at once and
+rises smoothly): on the UR5, minimize_effective_mass's g asked for several times the joint
+speeds, limits.py's scale of N g jumped between 0.01 and 1 from cycle to cycle and the arm's
+self-motion lagged its command, v_c exceeding σa + s·b by up to 15 % of V; r above charges
+what remains of such a lag.
 
 One compiled call per cycle. While the governor acts, ``SpeedGovernor.govern`` runs the cycle
 in one kernel, ``governed_cycle`` (g, J⁺ and N once, a and b of every refreshed row of a
@@ -92,13 +99,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...errors import InvalidInput
-from .contact import (P_BODY_INDEX, P_DIRECTION, P_DISTANCE, P_JACOBIAN, P_LINK,
+from .contact import (P_APPROACH_SPEED, P_BODY_INDEX, P_DIRECTION, P_DISTANCE, P_JACOBIAN, P_LINK,
                       P_PERMISSIBLE_SPEED, packed_size)
 from ..numerics.jit import jit
 from ..robot.model import AXES_RATE_ROWS, AXES_ROWS, J_ROWS, JDOT_ROWS, kernel_vector
 from ..control.objectives import force_measure_terms
+from .pair_rates import ahead_speed, previous_row
 from .person import PERSON_FRESH, PERSON_STALE
-from .self_motion_budget import BUDGET_SHARE, budgeted_scale, capped_scale
+from .self_motion_budget import BUDGET_SHARE, budgeted_scale, capped_scale, self_motion_speed_scale
 from ..numerics.pseudo_inverse import pseudo_inverse_into
 from ..numerics.small_linalg import dot
 from .approach_speed import approach_speeds, approach_speeds_of  # noqa: F401 (public API)
@@ -160,9 +168,10 @@ CONSTRAINT_ROWS = 3
 # this cycle, then d [m], v_max, a, b [m/s]; the pair's key (link, body point; 0: none), the age of
 # a and b [s] (time since they were computed) and their rates ȧ, ḃ [m/s²] (``previous_row``)
 (C_ACTIVE, C_FRESH, C_DISTANCE, C_PERMISSIBLE_SPEED, C_PATH_SPEED, C_SELF_MOTION_SPEED, C_KEY,
- C_AGE, C_PATH_SPEED_RATE, C_SELF_MOTION_SPEED_RATE, C_PARTNER, C_CLOSING) = range(12)
-COLUMNS = C_CLOSING + 1   # C_PARTNER: 1 + the row of the body point's closest pair (0: none);
-#                           C_CLOSING: −ḋ [m/s] measured, the person's own motion included
+ C_AGE, C_PATH_SPEED_RATE, C_SELF_MOTION_SPEED_RATE, C_PARTNER, C_CLOSING, C_MEASURED) = range(13)
+COLUMNS = C_MEASURED + 1   # C_PARTNER: 1 + the row of the body point's closest pair (0: none);
+#     C_CLOSING: −ḋ [m/s] measured, the person's own motion included; C_MEASURED: r [m/s]
+#     (module docstring, "Looking ahead")
 #: keys of a pair in C_KEY: 1 + link · PAIR_KEY_STRIDE + body point
 PAIR_KEY_STRIDE = 1 << 16
 
@@ -176,13 +185,6 @@ def acting_distance(pfl_distance, path_speed, self_motion_speed, margin_time):
 
 
 @jit
-def ahead_speed(speed, rate, margin_time):
-    """v + margin_time·max(v̇, 0) [m/s]: the approach speed (a or b) a pair may reach while σ
-    falls to its target (module docstring, "Looking ahead"), v̇ [m/s²] its measured rate."""
-    return speed + margin_time * _larger(rate, 0.0)
-
-
-@jit
 def constraint_targets(rows, safety_factor, pfl_distance, self_motion_scale, margin_time,
                        sigma, sigma_rate, acceleration_limit):
     """(σ*, s*): the smallest targets over the active ``rows`` (``ConstraintTable`` columns)
@@ -192,7 +194,7 @@ def constraint_targets(rows, safety_factor, pfl_distance, self_motion_scale, mar
     (``ahead_speed``) and the highest self-motion scale s̄ = max(s, s*_i) that s may have
     meanwhile (it moves from s of the last cycle toward s* ≤ s*_i); module docstring:
     s*_i = ``budgeted_scale`` (s*_i·b ≤ β·max(V − max(a, 0), 0), self_motion_budget.py),
-    σ* = clamp((V − s̄·max(b, 0))/a, 0, 1)."""
+    σ* = clamp((V − max(s̄·b, r, 0))/a, 0, 1), r the measured ``C_MEASURED``."""
     path_target = self_target = 1.0
     path_margin = path_look_ahead(margin_time, sigma, sigma_rate, acceleration_limit)
     for i in range(rows.shape[0]):
@@ -210,7 +212,8 @@ def constraint_targets(rows, safety_factor, pfl_distance, self_motion_scale, mar
         budget = safety_factor * rows[i, C_PERMISSIBLE_SPEED]
         highest = budgeted_scale(budget, a, b, BUDGET_SHARE)
         self_target = _smaller(self_target, highest)
-        remaining = budget - _larger(self_motion_scale, highest) * _larger(b, 0.0)
+        charged = _larger(_larger(self_motion_scale, highest) * b, rows[i, C_MEASURED])
+        remaining = budget - _larger(charged, 0.0)
         if a > 0.0:
             path_target = _smaller(path_target, _smaller(_larger(remaining / a, 0.0), 1.0))
     return path_target, self_target
@@ -227,18 +230,6 @@ def strict_scale(rows, safety_factor, pfl_distance, scale, sigma, margin_time):
                 and rows[i, C_DISTANCE] <= acting_distance(pfl_distance, a, b, margin_time)):
             scale = capped_scale(scale, safety_factor * rows[i, C_PERMISSIBLE_SPEED], sigma * a, b)
     return scale
-
-
-@jit
-def previous_row(key, keys, ages):
-    """The youngest row of the last cycle's ``keys`` that holds the pair ``key`` (its a and b
-    computed ``ages`` [s] ago), or -1: the rates ȧ = (a − a_before)/age, ḃ likewise, are 0 for
-    a pair new to the table (no look-ahead, as without it)."""
-    best = -1
-    for j in range(keys.shape[0]):
-        if keys[j] == key and ages[j] > 0.0 and (best < 0 or ages[j] < ages[best]):
-            best = j
-    return best
 
 
 class ConstraintTable:
@@ -266,7 +257,7 @@ class ConstraintTable:
 SUBTASK_NONE, SUBTASK_GIVEN, SUBTASK_FORCE_MEASURE = 0, 1, 2
 # ``settings`` of ``governed_cycle``
 (K_SIGNED_GAIN, K_SIGMA_THRESHOLD, K_LAMBDA_MAX, K_SAFETY_FACTOR, K_PFL_DISTANCE, K_RATE_LIMIT,
- K_ACCELERATION_LIMIT, K_ENTRY_TIME) = range(8)
+ K_ACCELERATION_LIMIT, K_ENTRY_TIME, K_SPEED_FRACTION, K_VELOCITY_LIMIT) = range(10)   # K_VELOCITY_LIMIT: n values
 # the ``cycle`` array of ``governed_cycle`` (in and out): scalars, then ẋ_d, ẍ_d, g, ġ
 (V_SIGMA, V_SIGMA_RATE, V_SCALE, V_SCALE_RATE, V_DT, V_PATH_TARGET, V_SELF_TARGET, V_PREDICTED,
  V_BUDGET, V_VALUE, V_APPLIED_SCALE, V_JOINT_SCALING) = range(12)
@@ -302,6 +293,7 @@ def governed_cycle(state, u_in, u_rate, settings, subtask, contacts, rows, const
             g[i] *= gain
             g_rate[i] *= gain
     cycle[V_PREDICTED] = cycle[V_BUDGET] = math.nan
+    joint_scale = 1.0
     if constrained:
         J = state[J_ROWS:J_ROWS + 3]
         m = J.shape[0]
@@ -334,11 +326,15 @@ def governed_cycle(state, u_in, u_rate, settings, subtask, contacts, rows, const
                 rows[i, C_PATH_SPEED_RATE] = (a - path_speeds[before]) / ages[before]
                 rows[i, C_SELF_MOTION_SPEED_RATE] = (b - self_speeds[before]) / ages[before]
             rows[i, C_KEY], rows[i, C_AGE] = key, 0.0
+            # r = v_c − σ_before·a: the measured approach beyond the path's (σ of the cycle before)
+            rows[i, C_MEASURED] = packed[P_APPROACH_SPEED] - (cycle[V_SIGMA] - cycle[V_SIGMA_RATE] * dt) * a
         cycle[V_PATH_TARGET], cycle[V_SELF_TARGET] = constraint_targets(
             rows, settings[K_SAFETY_FACTOR], settings[K_PFL_DISTANCE], cycle[V_SCALE],
             settings[K_ENTRY_TIME] + cycle[V_DT], cycle[V_SIGMA], cycle[V_SIGMA_RATE],
             settings[K_ACCELERATION_LIMIT])
         cycle[V_BUDGET] = settings[K_SAFETY_FACTOR] * rows[0, C_PERMISSIBLE_SPEED]
+        joint_scale = self_motion_speed_scale(J_pinv, N, cycle[V_SIGMA], x_prime, g,
+                                              settings[K_VELOCITY_LIMIT:], settings[K_SPEED_FRACTION])
     cycle[V_PATH_TARGET] = min(cycle[V_PATH_TARGET], cycle[V_JOINT_SCALING])   # σ* ≤ σ_q
     dt, rate_limit, acceleration_limit = cycle[V_DT], settings[K_RATE_LIMIT], settings[K_ACCELERATION_LIMIT]
     sigma, s = cycle[V_SIGMA], cycle[V_SCALE]          # the values of this cycle (planned before)
@@ -346,6 +342,7 @@ def governed_cycle(state, u_in, u_rate, settings, subtask, contacts, rows, const
     if constrained:                                    # the strict cap: s drops at once, if need be
         capped = strict_scale(rows, settings[K_SAFETY_FACTOR], settings[K_PFL_DISTANCE], s, sigma,
                               settings[K_ENTRY_TIME] + dt)
+        capped = _smaller(capped, joint_scale)          # and within the joint speed limits
         if capped < s:
             s, s_rate_before = capped, _smaller(s_rate_before, 0.0)
     cycle[V_APPLIED_SCALE] = s
@@ -435,9 +432,9 @@ class SpeedGovernor:
 
     def targets(self, status: str, constraints, period: float = 1e-3):
         """(σ*, s*, reason, V of the first constraint) for the person ``status`` (``person.py``)
-        and ``constraints``: (contact, a, b[, ȧ, ḃ[, −ḋ]]) per arm point near the person, the
-        closest pair first, with a, b [m/s] of ``approach_speeds``, their rates [m/s²] and the
-        measured closing speed −ḋ [m/s] (0 if not given; ``previous_row``), each binding within
+        and ``constraints``: (contact, a, b[, ȧ, ḃ[, −ḋ[, r]]]) per arm point near the person,
+        the closest pair first, with a, b [m/s] of ``approach_speeds``, their rates [m/s²], the
+        measured closing speed −ḋ and r [m/s] (0 if not given; ``previous_row``), each binding within
         its ``acting_distance`` (one ``period`` [s] included): the smallest targets."""
         decided = self._status_targets(status)
         if decided is not None:
@@ -458,11 +455,11 @@ class SpeedGovernor:
         return entry_time(self.path.rate_limit, self.path.acceleration_limit) + period
 
     def update(self, dt: float, path_time: float, status: str, constraints=(),
-               joint_speed_scaling: float = 1.0) -> GovernorState:
+               joint_speed_scaling: float = 1.0, self_motion_speed_scaling: float = 1.0) -> GovernorState:
         """One cycle in Python, from ``targets``: the σ and s of this cycle (planned the cycle
         before) with the rates chosen now for the next dt [s] (module docstring, "One curve");
         ``path_time`` τ [s] is reported; the prediction σa + s·b is that of the first (closest)
-        constraint.
+        constraint; s at most s_q = ``self_motion_speed_scaling`` near the person.
         ``govern`` is the same cycle compiled, as the session runs it."""
         path_target, self_target, reason, budget = self.targets(status, constraints, dt)
         path_target = min(path_target, joint_speed_scaling)    # σ* ≤ σ_q
@@ -470,6 +467,7 @@ class SpeedGovernor:
         if reason in (LIMITED, FAR) and constraints:           # the strict cap (``strict_scale``)
             capped = strict_scale(_constraint_rows(constraints), self.settings.safety_factor,
                                   self.settings.pfl_distance, s, sigma, self._margin_time(dt))
+            capped = min(capped, self_motion_speed_scaling)
             if capped < s:
                 s = self.self_motion.value = capped
                 self.self_motion.rate = min(self.self_motion.rate, 0.0)
@@ -484,7 +482,7 @@ class SpeedGovernor:
 
     def govern(self, dt: float, path_time: float, status: str, state, x_prime, x_second, damping,
                table: ConstraintTable | None = None, subtask=None, force_objective=None,
-               joint_speed_scaling: float = 1.0):
+               joint_speed_scaling: float = 1.0, joint_speed_limit=None):
         """One cycle in one kernel call (``governed_cycle``): the targets from the fresh and
         kept rows of ``table`` (None: no arm point within pfl_distance; the person ``status``
         decides), σ and s advanced by dt [s], and the scaled reference.
@@ -496,6 +494,8 @@ class SpeedGovernor:
             force_objective: (signed gain ±k, u, u̇ [1/s]) to evaluate the compiled force
                 objective's g (objectives.py) in the kernel, as the controller's would.
             joint_speed_scaling: σ_q, the most σ the joint speed limits allow (``limits.py``).
+            joint_speed_limit: (q̇_max [rad/s], speed_limit_fraction) of the controller: s is at
+                most s_q (``self_motion_speed_scale``); None: not capped.
         Returns (``GovernorState``, ẋ_d [m/s], ẍ_d [m/s²], the sub-task for the controller:
         g ← s g and ġ ← s ġ + ṡ g when s is not at rest at 1, else ``subtask`` as given,
         None for the force objective: the controller's kernel evaluates the same g). The
@@ -536,9 +536,10 @@ class SpeedGovernor:
         else:
             kind = SUBTASK_NONE
         key = self._settings_key
-        if key is None or key[0] is not self.settings or key[1] is not damping or key[2] != gain:
-            self._settings_values = self._pack_settings(damping, gain)
-            self._settings_key = (self.settings, damping, gain)
+        if (key is None or key[0] is not self.settings or key[1] is not damping or key[2] != gain
+                or key[3] is not joint_speed_limit):
+            self._settings_values = self._pack_settings(damping, gain, n, joint_speed_limit)
+            self._settings_key = (self.settings, damping, gain, joint_speed_limit)
         rows = table if table is not None else self._idle_table
         if table is not None and not self._constrained:
             table.rows[:, C_KEY] = 0.0     # a from before a gap: no rate (``path_speed_rate``)
@@ -559,9 +560,11 @@ class SpeedGovernor:
                               predicted, budget),
                 cycle[V_XD:V_XD + 3], cycle[V_XDD:V_XDD + 3], subtask)
 
-    def _pack_settings(self, damping, gain: float) -> np.ndarray:
+    def _pack_settings(self, damping, gain: float, n: int, joint_speed_limit) -> np.ndarray:
         """``governed_cycle``'s settings (K_*) from the governor's, the damping and ±k."""
-        values = np.empty(K_ENTRY_TIME + 1)
+        velocity_limit, fraction = joint_speed_limit if joint_speed_limit is not None else ((), 0.0)
+        values = np.zeros(K_VELOCITY_LIMIT + n)
+        values[K_SPEED_FRACTION], values[K_VELOCITY_LIMIT:K_VELOCITY_LIMIT + len(velocity_limit)] = fraction, velocity_limit
         values[K_SIGNED_GAIN] = gain
         values[K_SIGMA_THRESHOLD], values[K_LAMBDA_MAX] = damping.sigma_threshold, damping.lambda_max
         values[K_SAFETY_FACTOR] = self.settings.safety_factor
@@ -573,12 +576,13 @@ class SpeedGovernor:
 
 
 def _constraint_rows(constraints) -> np.ndarray:
-    """``ConstraintTable`` rows of ``SpeedGovernor.targets``' (contact, a, b[, ȧ, ḃ])."""
+    """``ConstraintTable`` rows of ``SpeedGovernor.targets``' (contact, a, b[, ȧ, ḃ[, −ḋ[, r]]])."""
     rows = np.zeros((len(constraints), COLUMNS))
     for i, (contact, a, b, *rates) in enumerate(constraints):
         rows[i, :C_SELF_MOTION_SPEED + 1] = (1.0, 0.0, contact.distance, contact.permissible_speed, a, b)
         rows[i, C_PATH_SPEED_RATE:C_SELF_MOTION_SPEED_RATE + 1] = rates[:2] or (0.0, 0.0)
         rows[i, C_CLOSING] = rates[2] if len(rates) > 2 else 0.0
+        rows[i, C_MEASURED] = rates[3] if len(rates) > 3 else 0.0
     return rows
 
 
