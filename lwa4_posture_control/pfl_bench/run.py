@@ -28,6 +28,7 @@ import time
 import numpy as np
 
 from ..core.offline.experiment import governor_metrics
+from ..core.offline.metrics import speed_ratio
 from ..core.robot.model import ArmModel
 from ..core.robot.simulator import ArmSimulator
 from ..core.control.session import ControlSession
@@ -100,14 +101,6 @@ def binding_by_region(limiting) -> dict:
     return {r: sum(1 for x in limiting if x == r) / len(limiting) for r in regions}
 
 
-def _speed_ratio(v_c: np.ndarray, v_max: np.ndarray) -> np.ndarray:
-    """v_c/v_max [1], with the monitor's convention where v_max = 0 (no speed is safe):
-    ±∞ by the sign of v_c, so an approach there counts against the bound; never NaN."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = v_c / v_max
-    return np.where(v_max > 0.0, ratio, np.copysign(np.inf, v_c))
-
-
 def _figures(log: dict, lap: float, governed: bool, scaling: np.ndarray, config, wall: float) -> dict:
     t = np.arange(log["path_time"].size) / RATE
     reached = np.flatnonzero(log["path_time"] >= lap - 1e-9)
@@ -118,12 +111,12 @@ def _figures(log: dict, lap: float, governed: bool, scaling: np.ndarray, config,
               "max_speed_fraction": float(np.max(log["speed_fraction"])),
               "min_distance_m": float(np.nanmin(log["contact_distance"])), "wall_s": wall}
     if governed:
-        speed_ratio = _speed_ratio(log["approach_speed"], log["permissible_speed"])
+        ratios = speed_ratio(log["approach_speed"], log["permissible_speed"])
         g = governor_metrics({"t": t, "path_time": log["path_time"], "speed_scaling": log["speed_scaling"],
                               "speed_budget": log["speed_budget"], "approach_speed": log["approach_speed"],
-                              "contact_distance": log["contact_distance"], "speed_ratio": speed_ratio,
+                              "contact_distance": log["contact_distance"], "speed_ratio": ratios,
                               "pfl_distance": config.pfl_distance, "dt": 1.0 / RATE}, lap)
-        ratio = speed_ratio[log["contact_distance"] <= config.pfl_distance]
+        ratio = ratios[log["contact_distance"] <= config.pfl_distance]
         result.update({"min_speed_scaling": g["min_speed_scaling"],
                        "bound_max_ratio_settled": g.get("bound_max_ratio_settled", math.nan),
                        "max_speed_ratio_near": float(np.max(ratio)) if ratio.size else math.nan,

@@ -45,7 +45,7 @@ from lwa4_posture_control.core.control.session import ControlSession
 from lwa4_posture_control.core.offline.experiment import governor_metrics
 from lwa4_posture_control.core.robot.simulator import ArmSimulator
 from lwa4_posture_control.core.safety.governor import BOUND_TOLERANCE
-from lwa4_posture_control.pfl_bench.run import _speed_ratio
+from lwa4_posture_control.core.offline.metrics import speed_ratio
 from lwa4_posture_control.pfl_bench.scenario import load_suite
 
 RATE = 1000.0
@@ -86,7 +86,7 @@ def _run(scenario, objective, model):
             log["approach_speed"][k], log["contact_distance"][k] = c.approach_speed, c.distance
             log["permissible_speed"][k] = c.permissible_speed
         sim.step(step.output.tau, 1.0 / RATE)
-    log["speed_ratio"] = _speed_ratio(log["approach_speed"], log["permissible_speed"])  # as the suite
+    log["speed_ratio"] = speed_ratio(log["approach_speed"], log["permissible_speed"])  # as the suite
     return log, config
 
 

@@ -32,13 +32,13 @@ def test_bound_held_when_the_binding_face_is_not_the_closest(model, swing, objec
 
 
 def test_speed_ratio_where_no_speed_is_safe_counts_an_approach_against_the_bound():
-    """v_max = 0 (the drift alone passes F_T): an approach is +∞, a retreat −∞, never NaN,
+    """core/offline/metrics.speed_ratio (the suite's and the experiment's bound): v_max = 0 (the drift alone passes F_T): an approach is +∞, a retreat −∞, never NaN,
     as the monitor's own speed_ratio (core/safety/contact.py)."""
     import numpy as np
-    from lwa4_posture_control.pfl_bench.run import _speed_ratio
+    from lwa4_posture_control.core.offline.metrics import speed_ratio
     v_c = np.array([0.2, -0.1, 0.0, 0.3])
     v_max = np.array([0.0, 0.0, 0.0, 0.6])
-    ratio = _speed_ratio(v_c, v_max)
+    ratio = speed_ratio(v_c, v_max)
     assert not np.isnan(ratio).any()
     assert ratio[0] == np.inf and ratio[1] == -np.inf
     assert ratio[3] == v_c[3] / v_max[3]

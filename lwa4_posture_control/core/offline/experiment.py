@@ -44,7 +44,8 @@ from ..control.control_output import output_layout
 from ..control.controller import PostureController, unit_direction
 from ..control.force_direction import MAX_PERSON_COORDINATE
 from ..safety.governor import BOUND_TOLERANCE, stop_time
-from .metrics import clamping_comparison, compare_force_runs, contact_maxima, tracking_metrics
+from .metrics import (clamping_comparison, compare_force_runs, contact_maxima, speed_ratio,
+                      tracking_metrics)
 from ..robot.description import RobotDescription, RobotDescriptionError
 from ..robot.model import ArmModel, as_vector
 from ..control.session import ControlSession
@@ -308,7 +309,8 @@ def governor_metrics(log: dict, lap: float) -> dict:
     for name, mask in (("", limited), ("settled_", settled)):
         if mask.any():
             result[f"bound_worst_margin_{name}m_s"] = float(np.min(budget[mask] - v_c[mask]))
-            result[f"bound_max_ratio_{name.rstrip('_') or 'all'}"] = float(np.max(v_c[mask] / budget[mask]))
+            result[f"bound_max_ratio_{name.rstrip('_') or 'all'}"] = float(np.max(speed_ratio(v_c[mask],
+                                                                                       budget[mask])))
     near = np.nan_to_num(log["contact_distance"], nan=np.inf) <= _pfl_distance(log)
     # the two claims of docs/clamping.md: v_c ≤ safety_factor·v_max once settled (within the tolerance of
     # the controller's tracking) and v_c ≤ v_max at every sample within pfl_distance

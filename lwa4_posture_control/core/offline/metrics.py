@@ -13,6 +13,15 @@ import numpy as np
 TRANSIENT_S = 2.0
 
 
+def speed_ratio(v_c, v_max) -> np.ndarray:
+    """v_c/v_max [1] with the monitor's convention where v_max = 0 (no speed is safe): ±∞ by
+    the sign of v_c, so an approach there counts against the bound; never NaN, no warning."""
+    v_c, v_max = np.asarray(v_c, dtype=float), np.asarray(v_max, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = v_c / v_max
+    return np.where(v_max > 0.0, ratio, np.copysign(np.inf, v_c))
+
+
 def tracking_metrics(t, q, qd, x, x_desired, subtask_error_norm, objective, force_measure,
                      limits, transient: float = TRANSIENT_S) -> dict:
     """Metrics of one run (docs/design.md ``metrics.json`` keys plus extras).
