@@ -22,8 +22,8 @@ acting distance (``capped_scale``; σ the path scaling commanded in that cycle):
 approach speed then stays within V whatever s's follower does, also with the path at rest.
 
 Used by the speed governor for the self-motion scale s* of every constraint row, whatever the
-objective (governor.py ``constraint_targets``), and by ``maximize_pfl_speed`` for its g*
-before the governor sees it (pfl_speed.py ``budget_scale``). Before, the governor's s* was
+objective (governor.py ``constraint_targets``); ``maximize_pfl_speed`` keeps each pair within
+its own budget before the governor sees g* (budget_projection.py). Before, the governor's s* was
 min(1, V/b): the self-motion of ``minimize_effective_mass`` could take the whole budget, σ*
 fell to 0 and the path stopped while the self-motion drove the arm on toward the person.
 """
