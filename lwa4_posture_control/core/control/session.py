@@ -56,7 +56,6 @@ from .controller import ControlOutput, PostureController, unit_direction
 from .force_direction import ForceDirection, PersonCheck
 from ..safety.constraint_rows import ConstraintRows, may_bind
 from ..safety.contact_motion import push_command
-from ..safety.approach_speed import damped_path_speed_scaling
 from ..safety.governor import C_PARTNER, ConstraintTable, GovernorState, SpeedGovernor, entry_time
 from ..robot.model import ArmModel, ArmState
 from .objectives import FORCE_MEASURE
@@ -121,7 +120,7 @@ class ControlSession:
         self._governor_cycle = 0           # governed cycles with a near person (neighbour turns)
         self._neighbour_constraints = {}   # side (0, 1: next closest links) -> (key, cycle, within)
         self._constraint_table = None      # the governor's rows (``_governor_constraints``)
-        self._joint_speed_limit = None     # (q̇_max, speed_limit_fraction) the governor caps s to
+        self._joint_speed_limit = None     # (q̇_max, speed_limit_fraction) the governor caps σ, s to
         self._constraint_rows = None       # their packing (constraint_rows.py)
         self._body_constraints = {}        # body index -> (cycle refreshed, may bind)
         self._margin_time = 0.0            # governor's entry_time + dt of this cycle [s]
@@ -407,16 +406,13 @@ class ControlSession:
             else:
                 subtask = objective.subtask(state, unit_direction(u), u_rate, k)
         table = self._governor_constraints(state, contact) if near else None
-        damping, limits = controller.damping, controller.limits
-        joint_scaling = damped_path_speed_scaling(state.J, damping.sigma_threshold, damping.lambda_max,
-                                                  x_prime, self.model.limits.velocity,
-                                                  limits.speed_limit_fraction)
+        limits = controller.limits
         speed_limit = self._joint_speed_limit
         if speed_limit is None or speed_limit[1] != limits.speed_limit_fraction:
             speed_limit = self._joint_speed_limit = (self.model.limits.velocity, limits.speed_limit_fraction)
         cycle, xd_d, xdd_d, subtask = governor.govern(
-            dt, path_time, person, state, x_prime, x_second, damping, table, subtask,
-            force_objective, joint_scaling, speed_limit)
+            dt, path_time, person, state, x_prime, x_second, controller.damping, table, subtask,
+            force_objective, speed_limit)
         out = controller.compute_from_state(state, x_d, xd_d, xdd_d, u, u_rate, subtask)
         return Step(state, out, restarted, check, contact, person, points_check,
                     cycle.speed_scaling, path_time, cycle)

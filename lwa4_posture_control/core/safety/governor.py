@@ -109,7 +109,8 @@ from .person import PERSON_FRESH, PERSON_STALE
 from .self_motion_budget import BUDGET_SHARE, budgeted_scale, capped_scale, self_motion_speed_scale
 from ..numerics.pseudo_inverse import pseudo_inverse_into
 from ..numerics.small_linalg import dot
-from .approach_speed import approach_speeds, approach_speeds_of  # noqa: F401 (public API)
+from .approach_speed import (approach_speeds, approach_speeds_of,  # noqa: F401 (public API)
+                             damped_path_speed_scaling)
 from .follower import (ACCELERATION_LIMIT, RATE_LIMIT, ScaleFollower, _larger, _smaller,  # noqa: F401
                        entry_time, follow, path_look_ahead, stop_time, stopping_distance)
 
@@ -482,7 +483,7 @@ class SpeedGovernor:
 
     def govern(self, dt: float, path_time: float, status: str, state, x_prime, x_second, damping,
                table: ConstraintTable | None = None, subtask=None, force_objective=None,
-               joint_speed_scaling: float = 1.0, joint_speed_limit=None):
+               joint_speed_limit=None):
         """One cycle in one kernel call (``governed_cycle``): the targets from the fresh and
         kept rows of ``table`` (None: no arm point within pfl_distance; the person ``status``
         decides), σ and s advanced by dt [s], and the scaled reference.
@@ -493,9 +494,9 @@ class SpeedGovernor:
             subtask: (f, g [rad/s], ġ [rad/s²]) of the self-motion, or None; else
             force_objective: (signed gain ±k, u, u̇ [1/s]) to evaluate the compiled force
                 objective's g (objectives.py) in the kernel, as the controller's would.
-            joint_speed_scaling: σ_q, the most σ the joint speed limits allow (``limits.py``).
-            joint_speed_limit: (q̇_max [rad/s], speed_limit_fraction) of the controller: s is at
-                most s_q (``self_motion_speed_scale``); None: not capped.
+            joint_speed_limit: (q̇_max [rad/s], speed_limit_fraction) of the controller: σ's
+                target is at most σ_q (``approach_speed.damped_path_speed_scaling``) and s at
+                most s_q (``self_motion_speed_scale``); None: neither capped.
         Returns (``GovernorState``, ẋ_d [m/s], ẍ_d [m/s²], the sub-task for the controller:
         g ← s g and ġ ← s ġ + ṡ g when s is not at rest at 1, else ``subtask`` as given,
         None for the force objective: the controller's kernel evaluates the same g). The
@@ -504,6 +505,8 @@ class SpeedGovernor:
         numbers).
         """
         path, self_motion = self.path, self.self_motion
+        joint_speed_scaling = 1.0 if joint_speed_limit is None else damped_path_speed_scaling(
+            state.J, damping.sigma_threshold, damping.lambda_max, x_prime, *joint_speed_limit)
         if table is None:
             self._constrained = False
             path_target, self_target, reason = self._status_targets(status) or (1.0, 1.0, FAR)

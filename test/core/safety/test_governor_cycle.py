@@ -25,6 +25,7 @@ from lwa4_posture_control.core.safety.governor import (C_ACTIVE, C_AGE, C_DISTAN
                                                        PAIR_KEY_STRIDE,
                                                        approach_speeds, scaled_reference)
 from lwa4_posture_control.core.safety.self_motion_budget import self_motion_speed_scale
+from lwa4_posture_control.core.safety.approach_speed import damped_path_speed_scaling
 from lwa4_posture_control.core.control.objectives import MinimizeForce
 from lwa4_posture_control.core.safety.person import PERSON_FRESH, PERSON_STALE
 from lwa4_posture_control.core.control.session import ControlSession
@@ -50,8 +51,7 @@ class Reference:
         self.kept = {}
 
     def cycle(self, governor, dt, path_time, status, state, x_prime, x_second, damping,
-              table=None, subtask=None, force_objective=None, joint_speed_scaling=1.0,
-              joint_speed_limit=None):
+              table=None, subtask=None, force_objective=None, joint_speed_limit=None):
         governor = copy.deepcopy(governor)
         if subtask is None and force_objective is not None:
             gain, u, u_rate = force_objective
@@ -71,6 +71,10 @@ class Reference:
                 rates = _rates(before, _key(contact), a, b, contact.distance)
                 self.kept[row] = (contact, a, b, *rates, contact.approach_speed - sigma_before * a)
             constraints.append(self.kept[row])
+        joint_speed_scaling = 1.0 if joint_speed_limit is None else damped_path_speed_scaling(
+            np.array(state.J), float(damping.sigma_threshold), float(damping.lambda_max),
+            np.asarray(x_prime, float), np.asarray(joint_speed_limit[0], float),
+            float(joint_speed_limit[1]))
         result = governor.update(dt, path_time, status, constraints, joint_speed_scaling,
                                  _joint_scale(governor, state, damping, x_prime, subtask, table,
                                               joint_speed_limit))
@@ -184,7 +188,7 @@ def test_the_compiled_cycle_is_the_python_composition_on_random_inputs(model):
     q0 = np.array(PAPER_Q0)
     step = session.step(q0, np.zeros(7), 0.0, human=np.array(FACE_ON_PATH))
     governor, reference = session.governor, Reference()
-    checked = joint_capped = 0
+    checked = joint_capped = path_capped = 0
     for k in range(1, 400):
         state = model.state(q0 + rng.normal(scale=0.2, size=7), rng.normal(scale=0.3, size=7))
         contact = session.contact_monitor.evaluate(state, session.person.current(0.0)[0])
@@ -199,17 +203,20 @@ def test_the_compiled_cycle_is_the_python_composition_on_random_inputs(model):
         else:
             g = rng.normal(scale=(0.05, 3.0)[k % 2], size=7)        # large g: b > V, s* < 1
             subtask, force_objective = (rng.normal(), g, rng.normal(size=7)), None
-        joint_speed_scaling = (1.0, rng.uniform(0.0, 1.0))[k % 5 == 0]   # σ_q binds now and then
-        speed_limit = (session.model.limits.velocity, 0.9) if k % 2 else None  # s ≤ s_q now and then
+        # σ ≤ σ_q and s ≤ s_q now and then (x′ of 0.3 m/s per axis passes the LWA4D's joint limits)
+        speed_limit = (session.model.limits.velocity, 0.9) if k % 2 else None
         args = (1e-3, 0.5, status, state, x_prime, x_second, session.controller.damping, table,
-                subtask, force_objective, joint_speed_scaling, speed_limit)
+                subtask, force_objective, speed_limit)
         expected = reference.cycle(governor, *args)
         got = governor.govern(*args)
         _assert_same(expected, got)
         checked += got[0].reason == "iso_ts_15066" and got[0].target < 1.0
         joint_capped += _joint_scale(governor, state, session.controller.damping, x_prime,
                                      subtask, table, speed_limit) < 1.0
-    assert checked > 50 and joint_capped > 20 and step.governor is not None
+        path_capped += speed_limit is not None and damped_path_speed_scaling(
+            np.array(state.J), float(session.controller.damping.sigma_threshold),
+            float(session.controller.damping.lambda_max), x_prime, speed_limit[0], 0.9) < 1.0
+    assert checked > 50 and joint_capped > 20 and path_capped > 20 and step.governor is not None
 
 
 # one governed cycle near the person, printed whole: compiled and as plain Python must agree
