@@ -38,7 +38,7 @@ import numpy as np
 
 from ..numerics.jit import jit
 from ..numerics.small_linalg import dot, mat_vec
-from ..safety.controlled_contact import channel_kernel, controlled_factor_kernel
+from ..safety.controlled_contact import controlled_factor
 from ..safety.self_motion_budget import budgeted_scale, self_motion_budget
 
 PROJECTION_SWEEPS = 100   # at most, Hildreth sweeps over the pairs (it stops once a sweep moves nothing)
@@ -126,10 +126,8 @@ def controlled_budgets(J, M_inv, points, jacobians, centres, params, bodies, dis
         gap = math.sqrt(gap)
         for c in range(3):
             unit[c] /= gap
-        a_r, a_n = channel_kernel(J, jacobians[i], unit, M_inv)
-        if a_r + a_n > 0.0:
-            factors[b] = max(1.0, controlled_factor_kernel(a_r, a_n, params[i, 2], params[i, 3],
-                                                           gains[0], gains[1], gains[2]))
+        factors[b] = controlled_factor(J, jacobians[i], unit, M_inv, params[i, 2], params[i, 3],
+                                       gains[0], gains[1], gains[2])
     for i in range(k):
         if path_speeds[i] > 0.0 and distances[i] <= within:
             budgets[i] /= factors[bodies[i]]

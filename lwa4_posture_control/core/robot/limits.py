@@ -156,12 +156,6 @@ def path_speed_scaling(path_velocity, velocity_limit, fraction):
     """σ_q [1]: the largest path speed scaling in [0, 1] at which the path's own joint velocity
     σ·q̇_path (q̇_path = J⁺x′ [rad/s], x′ = dx/dτ) stays within fraction·velocity_limit per
     joint; 1 with ``fraction`` 0 (scaling off). The speed governor keeps σ* ≤ σ_q (governor.py,
-    "The joint speeds"): the null-space scale above can stop the self-motion, not the path."""
-    sigma = 1.0
-    if fraction <= 0.0:
-        return sigma
-    for i in range(path_velocity.shape[0]):
-        speed, bound = abs(path_velocity[i]), fraction * velocity_limit[i]
-        if speed * sigma > bound:
-            sigma = bound / speed
-    return sigma
+    "The joint speeds"): the null-space scale above can stop the self-motion, not the path.
+    It is ``speed_scale`` with no main-task velocity and the path's as the scaled one."""
+    return speed_scale(np.zeros_like(path_velocity), path_velocity, velocity_limit, fraction)[0]
