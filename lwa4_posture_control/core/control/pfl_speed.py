@@ -96,7 +96,7 @@ from ..robot.model import AXES_ROWS, J_ROWS, M_ROW, ArmState
 from ..safety.contact import BodyPoints, Contact, ContactMonitor
 from .budget_projection import PROJECTION_SWEEPS, controlled_budgets, project_into_budget
 from ..safety.follower import entry_time
-from ..safety.self_motion_budget import BUDGET_SHARE, budgeted_scale
+from ..safety.self_motion_budget import BUDGET_SHARE
 
 SMOOTHNESS = 4.0           # β of the smooth maximum [1]
 CLEARANCE_BAND = 0.05      # δ [m]: c(d) rises from 0 at D to 1 at D − δ
@@ -435,33 +435,6 @@ class PflSpeedMeasure:
             grad += self.inertia_term(state.q, terms)
         return Evaluation(value, grad, terms[:, T_RATIO].copy(), terms[:, T_WEIGHT].copy(),
                           np.ascontiguousarray(terms[:, T_W:T_W + n]), terms[:, T_BUDGET].copy(), tip)
-
-
-@jit
-def _budget_scale(directions, budgets, v, N, g, share):
-    """``budget_scale`` for w_i (rows of ``directions``), V_i, v = J⁺x′, N and g."""
-    Ng = np.empty(g.shape[0])
-    mat_vec(N, g, Ng)
-    scale = 1.0
-    for i in range(directions.shape[0]):
-        scale = min(scale, budgeted_scale(budgets[i], dot(directions[i], v), dot(directions[i], Ng),
-                                          share))
-    return scale
-
-
-def budget_scale(evaluation: Evaluation, g: np.ndarray, share: float = BUDGET_SHARE,
-                 band: Evaluation | None = None) -> float:
-    """The largest s ∈ [0, 1] with s·b_i ≤ share·max(V_i − max(a_i, 0), 0) for every pair,
-    b_i = w_iᵀN g and a_i = w_iᵀJ⁺x′ [m/s] (``self_motion_budget.budgeted_scale``, the rule the
-    governor applies too): the self-motion may use only the budget the path leaves at full
-    speed, over ``evaluation``'s pairs and those of ``band`` (pairs beyond pfl_distance that
-    the governor may already bind, same state and x′)."""
-    directions, budgets = evaluation.directions, evaluation.budgets
-    if band is not None and band.budgets.size:
-        directions, budgets = np.vstack((directions, band.directions)), np.concatenate((budgets, band.budgets))
-    return _budget_scale(np.ascontiguousarray(directions), np.ascontiguousarray(budgets),
-                         evaluation.tip.v, evaluation.tip.N, np.ascontiguousarray(g, dtype=float),
-                         float(share))
 
 
 class PflSpeedSubtask:

@@ -18,7 +18,7 @@ from lwa4_posture_control.core.control.pfl_speed import (BUDGET_HORIZON_TIME, BU
                                                          GAIN_SCALE, LOOK_AHEAD_TIME, SMOOTHNESS,
                                                          RAMP_TIME, UPDATE_PERIOD, WEIGHT_CUTOFF, NearPair,
                                                          NearPairs, PflSpeedMeasure, PflSpeedSubtask,
-                                                         T_INERTIA, T_W, budget_scale, near_pair)
+                                                         T_INERTIA, T_W, near_pair)
 from lwa4_posture_control.core.safety.body_model import load_body_model, permissible_speed
 from lwa4_posture_control.core.safety.contact import BodyPoints, ContactMonitor
 from lwa4_posture_control.core.safety.path_scaling import near_pairs
@@ -291,26 +291,6 @@ def test_gradient_matches_central_differences(model, monitor, look_ahead):
     assert in_band >= 4
 
 
-def test_self_motion_approach_within_its_budget(model, monitor):
-    for q, person, x_prime, contacts in _scenes(model, monitor, seed=11):
-        state = model.state(q, np.zeros(model.n))
-        measure = PflSpeedMeasure(model.model, SAFETY_FACTOR, 2.0)
-        evaluation = measure.evaluate(state, [near_pair(c, person, monitor) for c in contacts], x_prime)
-        g = -50.0 * evaluation.gradient             # a large gain: the budget must bind
-        scale = budget_scale(evaluation, g)
-        assert 0.0 <= scale <= 1.0
-        N = np.eye(model.n) - np.linalg.pinv(state.J) @ state.J
-        b = np.array([w @ N @ (scale * g) for w in evaluation.directions])
-        a = evaluation.directions @ (np.linalg.pinv(state.J) @ x_prime)   # the path's, at σ = 1
-        # what the path leaves of V_i at full speed (a receding path is not credited)
-        slack = np.maximum(evaluation.budgets - np.maximum(a, 0.0), 0.0)
-        assert np.all(b <= BUDGET_SHARE * slack + 1e-9 * evaluation.budgets)
-        # the largest such scale: it is 1, or one pair's b is at its share
-        unscaled = np.array([w @ N @ g for w in evaluation.directions])
-        assert scale == 1.0 or np.any(np.isclose(b, BUDGET_SHARE * slack, rtol=1e-9, atol=1e-12)
-                                      & (unscaled > 0.0))
-
-
 def test_ramp_rate_is_the_rate_of_the_applied_g(model, monitor, q0):
     state = model.state(q0, np.zeros(model.n))
     tip = state.x
@@ -348,4 +328,3 @@ def test_no_pairs_is_full_speed_and_no_gradient(model, q0):
     evaluation = PflSpeedMeasure(model.model, SAFETY_FACTOR, 0.3).evaluate(state, [], np.array([0.0, 0.2, 0.0]))
     assert evaluation.value == 1.0 and evaluation.ratios.size == 0
     np.testing.assert_array_equal(evaluation.gradient, 0.0)
-    assert budget_scale(evaluation, np.ones(model.n)) == 1.0
